@@ -1,0 +1,19 @@
+//! machband: a CPU rasterizer for lit triangle meshes.
+//!
+//! The crate has two renderers that share only the scene model ([`scene`]) and the scalar
+//! lighting equation ([`lighting`]):
+//! - the fast renderer ([`render`]): vertex -> clip -> setup -> binner -> raster -> shade ->
+//!   framebuffer, in structure-of-arrays batches over 8-wide SIMD lanes, tiles on threads;
+//! - the reference renderer ([`reference`]): the textbook scan-line form in f64, the oracle.
+//!
+//! Images leave through [`output`] (PNG, EXR).
+
+pub mod error;
+pub mod lighting;
+pub mod output;
+pub mod reference;
+pub mod scene;
+
+pub use error::{Error, Result};
+pub use output::Image;
+pub use scene::Scene;

@@ -1,0 +1,1 @@
+//! The reference renderer: the textbook scan-line form in f64.

@@ -1,0 +1,125 @@
+//! The camera: view as gluLookAt, projection as gluPerspective or a symmetric glOrtho,
+//! and the window mapping of the format (row 0 at the top).
+
+use glam::{DMat4, DVec3, DVec4};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// Vertical field of view in degrees, 0 < fovy < 180.
+    Perspective { fovy_deg: f64 },
+    /// Height of the orthographic view volume; its width is height * aspect.
+    Orthographic { height: f64 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub eye: DVec3,
+    pub target: DVec3,
+    pub up: DVec3,
+    pub projection: Projection,
+    pub near: f64,
+    pub far: f64,
+}
+
+impl Camera {
+    /// The camera's backward axis, normalize(eye - target): V for an infinite viewer.
+    pub fn backward(&self) -> DVec3 {
+        (self.eye - self.target).normalize()
+    }
+
+    /// World to eye space, as gluLookAt.
+    pub fn view(&self) -> DMat4 {
+        let f = (self.target - self.eye).normalize();
+        let s = f.cross(self.up).normalize();
+        let u = s.cross(f);
+        DMat4::from_cols(
+            DVec4::new(s.x, u.x, -f.x, 0.0),
+            DVec4::new(s.y, u.y, -f.y, 0.0),
+            DVec4::new(s.z, u.z, -f.z, 0.0),
+            DVec4::new(-s.dot(self.eye), -u.dot(self.eye), f.dot(self.eye), 1.0),
+        )
+    }
+
+    /// Eye to clip space, as gluPerspective or glOrtho(-w/2, w/2, -h/2, h/2, near, far).
+    pub fn projection(&self, aspect: f64) -> DMat4 {
+        let (n, f) = (self.near, self.far);
+        match self.projection {
+            Projection::Perspective { fovy_deg } => {
+                let t = 1.0 / (fovy_deg.to_radians() * 0.5).tan();
+                DMat4::from_cols(
+                    DVec4::new(t / aspect, 0.0, 0.0, 0.0),
+                    DVec4::new(0.0, t, 0.0, 0.0),
+                    DVec4::new(0.0, 0.0, (f + n) / (n - f), -1.0),
+                    DVec4::new(0.0, 0.0, 2.0 * f * n / (n - f), 0.0),
+                )
+            }
+            Projection::Orthographic { height } => {
+                let (w, h) = (height * aspect, height);
+                DMat4::from_cols(
+                    DVec4::new(2.0 / w, 0.0, 0.0, 0.0),
+                    DVec4::new(0.0, 2.0 / h, 0.0, 0.0),
+                    DVec4::new(0.0, 0.0, -2.0 / (f - n), 0.0),
+                    DVec4::new(0.0, 0.0, -(f + n) / (f - n), 1.0),
+                )
+            }
+        }
+    }
+
+    /// World to clip space for a window of `width` x `height` pixels.
+    pub fn view_projection(&self, width: u32, height: u32) -> DMat4 {
+        self.projection(f64::from(width) / f64::from(height)) * self.view()
+    }
+
+    pub fn is_orthographic(&self) -> bool {
+        matches!(self.projection, Projection::Orthographic { .. })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam(projection: Projection) -> Camera {
+        Camera {
+            eye: DVec3::new(1.0, 2.0, 5.0),
+            target: DVec3::new(0.0, 0.5, 0.0),
+            up: DVec3::Y,
+            projection,
+            near: 0.5,
+            far: 50.0,
+        }
+    }
+
+    #[test]
+    fn target_projects_to_the_window_centre_and_near_far_to_minus_one_one() {
+        for p in [
+            Projection::Perspective { fovy_deg: 60.0 },
+            Projection::Orthographic { height: 3.0 },
+        ] {
+            let c = cam(p);
+            let vp = c.view_projection(640, 480);
+            let t = vp * c.target.extend(1.0);
+            assert!((t.x / t.w).abs() < 1e-12 && (t.y / t.w).abs() < 1e-12, "{p:?}: {t}");
+            let dir = (c.target - c.eye).normalize();
+            let near = vp * (c.eye + dir * c.near).extend(1.0);
+            let far = vp * (c.eye + dir * c.far).extend(1.0);
+            assert!((near.z / near.w + 1.0).abs() < 1e-12, "{p:?}: near {near}");
+            assert!((far.z / far.w - 1.0).abs() < 1e-9, "{p:?}: far {far}");
+        }
+    }
+
+    #[test]
+    fn perspective_w_is_eye_distance_along_the_view_axis() {
+        let c = cam(Projection::Perspective { fovy_deg: 45.0 });
+        let vp = c.view_projection(100, 100);
+        let dir = (c.target - c.eye).normalize();
+        let p = c.eye + dir * 7.0;
+        let clip = vp * p.extend(1.0);
+        assert!((clip.w - 7.0).abs() < 1e-12);
+        // The top of the view at distance d is d * tan(fovy / 2) above the axis.
+        let up = c.view().inverse().transform_vector3(DVec3::Y);
+        let top = p + up * 7.0 * (22.5f64).to_radians().tan();
+        let clip = vp * top.extend(1.0);
+        assert!((clip.y / clip.w - 1.0).abs() < 1e-12, "{}", clip.y / clip.w);
+    }
+}

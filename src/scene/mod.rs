@@ -1,0 +1,191 @@
+//! The scene model: what a scene file (`docs/scene-format.md`) says, resolved into world
+//! space and checked. Both renderers take a [`Scene`] and nothing else.
+//!
+//! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
+//!   format, errors naming file, line and key);
+//! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files,
+//!   with transforms, `array` copies and the three normal rules;
+//! - [`teapot`] tessellates Newell's Bezier patches;
+//! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho).
+
+pub mod camera;
+pub mod mesh;
+pub mod parse;
+pub mod teapot;
+
+use std::path::Path;
+
+use glam::DVec3;
+
+pub use camera::{Camera, Projection};
+pub use mesh::Mesh;
+
+use crate::Result;
+
+/// The built-in default scene (also `assets/scenes/default.toml`).
+pub const DEFAULT_SCENE: &str = include_str!("../../assets/scenes/default.toml");
+
+/// A loaded scene: options, camera, lights, materials, and world-space meshes in
+/// submission order.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub output: Output,
+    pub render: RenderOptions,
+    pub camera: Camera,
+    /// Global ambient intensity `I_a` (`[ambient] color`).
+    pub ambient: DVec3,
+    /// Lights in file order.
+    pub lights: Vec<Light>,
+    /// Materials; index 0 is the default material (OpenGL's), file materials follow in
+    /// file order.
+    pub materials: Vec<Material>,
+    /// Meshes in file order; `array` copies of one `[[mesh]]` are concatenated into one
+    /// [`Mesh`] in their submission order (x fastest, then y, then z).
+    pub meshes: Vec<Mesh>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Encoding {
+    /// byte = round(clamp(c, 0, 1) * 255)
+    Direct,
+    /// the sRGB transfer curve, then as `Direct`
+    Srgb,
+}
+
+#[derive(Clone, Debug)]
+pub struct Output {
+    pub width: u32,
+    pub height: u32,
+    pub background: DVec3,
+    pub encoding: Encoding,
+    /// 1, 4, 8 or 16.
+    pub samples: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shading {
+    Flat,
+    Gouraud,
+    Phong,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpecularModel {
+    /// S = N.H, H = normalize(L + V)
+    Blinn,
+    /// S = R.V, R = 2(N.L)N - L
+    Phong,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cull {
+    Back,
+    Front,
+    None,
+}
+
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub shading: Shading,
+    pub specular: SpecularModel,
+    pub local_viewer: bool,
+    pub two_sided: bool,
+    pub cull: Cull,
+    pub perspective_correct: bool,
+    pub shadows: bool,
+    pub clamp: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightPosition {
+    /// w = 1: a point source at this world position.
+    Point(DVec3),
+    /// w = 0: a directional source; the unit vector points towards the light.
+    Directional(DVec3),
+}
+
+/// A distributed (area) source: `samples[0] * samples[1]` point sources on a rectangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Area {
+    pub u: DVec3,
+    pub v: DVec3,
+    /// [nu, nv], each >= 1.
+    pub samples: [u32; 2],
+}
+
+#[derive(Clone, Debug)]
+pub struct Light {
+    pub position: LightPosition,
+    pub ambient: DVec3,
+    pub diffuse: DVec3,
+    pub specular: DVec3,
+    /// [kc, kl, kq]; [1, 0, 0] for directional lights.
+    pub attenuation: DVec3,
+    /// Unit vector (normalised on load).
+    pub spot_direction: DVec3,
+    pub spot_exponent: f64,
+    /// 180 means "not a spot light"; else 0 ..= 90.
+    pub spot_cutoff_deg: f64,
+    pub area: Option<Area>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpecularWeight {
+    Constant,
+    Schlick,
+}
+
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: String,
+    pub ambient: DVec3,
+    pub diffuse: DVec3,
+    pub specular: DVec3,
+    pub emission: DVec3,
+    /// Per channel n_s (a scalar in the file is copied to all three).
+    pub shininess: DVec3,
+    pub specular_weight: SpecularWeight,
+}
+
+impl Default for Material {
+    /// OpenGL's default material, the format's defaults.
+    fn default() -> Self {
+        Material {
+            name: String::from("default"),
+            ambient: DVec3::splat(0.2),
+            diffuse: DVec3::splat(0.8),
+            specular: DVec3::ZERO,
+            emission: DVec3::ZERO,
+            shininess: DVec3::ZERO,
+            specular_weight: SpecularWeight::Constant,
+        }
+    }
+}
+
+impl Scene {
+    /// Loads a scene file; mesh paths resolve against the file's folder.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| crate::Error::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        parse::parse_scene(&text, path, dir)
+    }
+
+    /// Parses scene text. `file` names the text in errors; `dir` is where relative mesh
+    /// paths resolve.
+    pub fn from_str(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
+        parse::parse_scene(text, file, dir)
+    }
+
+    /// The built-in default scene (its teapot and meshes need no files).
+    pub fn default_scene() -> Result<Scene> {
+        parse::parse_scene(DEFAULT_SCENE, Path::new("<built-in default scene>"), Path::new("."))
+    }
+
+    /// Total triangle count over all meshes.
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.triangles.len()).sum()
+    }
+}

@@ -1,0 +1,1 @@
+//! Newell's teapot: 32 bicubic Bezier patches tessellated with analytic normals.
