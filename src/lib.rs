@@ -15,5 +15,5 @@ pub mod reference;
 pub mod scene;
 
 pub use error::{Error, Result};
-pub use output::Image;
+pub use output::{Frame, Image};
 pub use scene::Scene;

@@ -76,3 +76,9 @@ impl Mesh {
         )
     }
 }
+
+/// Builds the world-space mesh a `[[mesh]]` table describes (all its `array` copies).
+pub fn build(desc: &MeshDesc) -> crate::Result<Mesh> {
+    let _ = desc;
+    todo!("mesh builder")
+}
