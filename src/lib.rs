@@ -8,11 +8,20 @@
 //!
 //! Images leave through [`output`] (PNG, EXR).
 
+pub mod binner;
+pub mod clip;
 pub mod error;
+pub mod framebuffer;
 pub mod lighting;
 pub mod output;
+pub mod raster;
 pub mod reference;
+pub mod render;
 pub mod scene;
+pub mod setup;
+pub mod shade;
+pub mod simd;
+pub mod vertex;
 
 pub use error::{Error, Result};
 pub use output::{Frame, Image};

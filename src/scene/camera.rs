@@ -70,6 +70,22 @@ impl Camera {
         self.projection(f64::from(width) / f64::from(height)) * self.view()
     }
 
+    /// Clip space to window coordinates of the format: x = (x/w + 1)/2 * width,
+    /// y = (1 - y/w)/2 * height, row 0 at the top. Both renderers snap these values, so
+    /// this is the one formula (and operation order) for it.
+    pub fn window(clip: DVec4, width: u32, height: u32) -> (f64, f64) {
+        (
+            (clip.x / clip.w + 1.0) * 0.5 * f64::from(width),
+            (1.0 - clip.y / clip.w) * 0.5 * f64::from(height),
+        )
+    }
+
+    /// A window coordinate snapped to 1/256 pixel (8 sub-pixel bits), round to nearest,
+    /// ties to even, as an integer-valued f64 in 1/256 pixel units.
+    pub fn snap(v: f64) -> f64 {
+        (v * 256.0).round_ties_even()
+    }
+
     pub fn is_orthographic(&self) -> bool {
         matches!(self.projection, Projection::Orthographic { .. })
     }
@@ -99,7 +115,10 @@ mod tests {
             let c = cam(p);
             let vp = c.view_projection(640, 480);
             let t = vp * c.target.extend(1.0);
-            assert!((t.x / t.w).abs() < 1e-12 && (t.y / t.w).abs() < 1e-12, "{p:?}: {t}");
+            assert!(
+                (t.x / t.w).abs() < 1e-12 && (t.y / t.w).abs() < 1e-12,
+                "{p:?}: {t}"
+            );
             let dir = (c.target - c.eye).normalize();
             let near = vp * (c.eye + dir * c.near).extend(1.0);
             let far = vp * (c.eye + dir * c.far).extend(1.0);

@@ -25,11 +25,27 @@ pub struct Mesh {
 pub enum MeshSource {
     /// A Wavefront OBJ file (path already resolved against the scene's folder).
     Obj(PathBuf),
-    Sphere { radius: f64, segments: u32, rings: u32 },
-    Plane { size: [f64; 2], subdivisions: [u32; 2] },
-    Torus { major: f64, minor: f64, segments: u32, sides: u32 },
-    Cube { size: f64 },
-    Teapot { subdivisions: u32 },
+    Sphere {
+        radius: f64,
+        segments: u32,
+        rings: u32,
+    },
+    Plane {
+        size: [f64; 2],
+        subdivisions: [u32; 2],
+    },
+    Torus {
+        major: f64,
+        minor: f64,
+        segments: u32,
+        sides: u32,
+    },
+    Cube {
+        size: f64,
+    },
+    Teapot {
+        subdivisions: u32,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -181,7 +181,11 @@ impl Scene {
 
     /// The built-in default scene (its teapot and meshes need no files).
     pub fn default_scene() -> Result<Scene> {
-        parse::parse_scene(DEFAULT_SCENE, Path::new("<built-in default scene>"), Path::new("."))
+        parse::parse_scene(
+            DEFAULT_SCENE,
+            Path::new("<built-in default scene>"),
+            Path::new("."),
+        )
     }
 
     /// Total triangle count over all meshes.

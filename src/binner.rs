@@ -1,0 +1,208 @@
+//! Binning: triangles, in fixed chunks of submission order, are clipped where needed, set
+//! up and appended to per-chunk, per-tile lists. Chunks run in parallel; a tile later walks
+//! chunk 0's list, then chunk 1's, ..., so the merged order is the submission order
+//! whatever the thread count (the chunking depends only on the scene).
+
+use rayon::prelude::*;
+
+use crate::clip::{ClipVertex, Clipper, outcode};
+use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, setup};
+use crate::shade::{LightKernel, MatX8, MaterialF32};
+use crate::simd::{V3, f32x8};
+use crate::vertex::{Geometry, VertexBuffers, VertexOut};
+
+/// Source triangles per chunk: with clipping's fans (at most 3 pieces each) a chunk's
+/// setups stay below 2^16, so an id is (chunk << 16 | index).
+pub const CHUNK_TRIANGLES: usize = 1 << 14;
+
+/// One chunk's setups, planes and tile lists, reused across frames.
+#[derive(Clone, Debug, Default)]
+pub struct SetupChunk {
+    pub tris: Vec<TriSetup>,
+    pub planes: Vec<[f32; 3]>,
+    pub big: Vec<BigEdges>,
+    pub bins: Vec<Vec<u32>>,
+    clipper: Clipper,
+}
+
+/// Frame-wide inputs of the binning stage.
+pub struct BinParams<'a> {
+    pub setup: SetupParams,
+    pub tiles: usize,
+    pub perspective_correct: bool,
+    pub orthographic: bool,
+    pub width: u32,
+    pub height: u32,
+    /// Flat shading: lights the per-triangle colour after setup.
+    pub flat: Option<(&'a LightKernel, bool)>,
+    pub materials: &'a [MaterialF32],
+}
+
+/// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count).
+pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<SetupChunk>) {
+    let n = geo.triangles.len().div_ceil(CHUNK_TRIANGLES);
+    chunks.resize_with(n, SetupChunk::default);
+    chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+        chunk.tris.clear();
+        chunk.planes.clear();
+        chunk.big.clear();
+        chunk.bins.resize_with(p.tiles, Vec::new);
+        for b in &mut chunk.bins {
+            b.clear();
+        }
+        let start = c * CHUNK_TRIANGLES;
+        let end = (start + CHUNK_TRIANGLES).min(geo.triangles.len());
+        let mut mesh = geo.mesh_of_triangle(start);
+        for t in start..end {
+            if t >= mesh.end_triangle {
+                mesh = geo.mesh_of_triangle(t);
+            }
+            let idx = geo.triangles[t];
+            let v = idx.map(|i| &vb.verts[i as usize]);
+            let codes = [
+                outcode(&v[0].clip),
+                outcode(&v[1].clip),
+                outcode(&v[2].clip),
+            ];
+            if codes[0] & codes[1] & codes[2] != 0 {
+                continue;
+            }
+            let needs_clip = (codes[0] | codes[1] | codes[2]) != 0;
+            if !needs_clip && outside_xy(&v) {
+                continue;
+            }
+            let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
+            let orig = [cv(0), cv(1), cv(2)];
+            let mut sink = SetupSink {
+                tris: &mut chunk.tris,
+                planes: &mut chunk.planes,
+                big: &mut chunk.big,
+                bins: &mut chunk.bins,
+            };
+            if !needs_clip {
+                let sv = |k: usize| SetupVertex {
+                    sx: v[k].sx,
+                    sy: v[k].sy,
+                    key: v[k].key,
+                    q: if p.perspective_correct && !p.orthographic {
+                        1.0 / v[k].clip[3]
+                    } else {
+                        1.0
+                    },
+                    v: orig[k],
+                };
+                let s = [sv(0), sv(1), sv(2)];
+                setup(
+                    &p.setup,
+                    t as u32,
+                    mesh.material,
+                    mesh.back_material,
+                    [&s[0], &s[1], &s[2]],
+                    [&orig[0], &orig[1], &orig[2]],
+                    &mut sink,
+                );
+            } else {
+                let poly = chunk.clipper.clip(orig);
+                let mut fan = [SetupVertex::default(); 8];
+                let count = poly.len().min(8);
+                for (k, pv) in poly.iter().take(count).enumerate() {
+                    let (wx, wy) = crate::scene::Camera::window(
+                        glam::DVec4::from_array(pv.clip),
+                        p.width,
+                        p.height,
+                    );
+                    fan[k] = SetupVertex {
+                        sx: crate::scene::Camera::snap(wx),
+                        sy: crate::scene::Camera::snap(wy),
+                        key: if p.orthographic {
+                            pv.key
+                        } else {
+                            1.0 / pv.clip[3]
+                        },
+                        q: if p.perspective_correct && !p.orthographic {
+                            1.0 / pv.clip[3]
+                        } else {
+                            1.0
+                        },
+                        v: *pv,
+                    };
+                }
+                for k in 1..count.saturating_sub(1) {
+                    setup(
+                        &p.setup,
+                        t as u32,
+                        mesh.material,
+                        mesh.back_material,
+                        [&fan[0], &fan[k], &fan[k + 1]],
+                        [&orig[0], &orig[1], &orig[2]],
+                        &mut sink,
+                    );
+                }
+            }
+        }
+        if let Some((kernel, clamp)) = p.flat {
+            light_flat(chunk, kernel, p.materials, clamp);
+        }
+    });
+}
+
+/// All three vertices beyond one side plane (only valid when none needs clipping, so w > 0).
+fn outside_xy(v: &[&VertexOut; 3]) -> bool {
+    let all = |f: &dyn Fn(&[f64; 4]) -> bool| f(&v[0].clip) && f(&v[1].clip) && f(&v[2].clip);
+    all(&|c| c[0] > c[3])
+        || all(&|c| c[0] < -c[3])
+        || all(&|c| c[1] > c[3])
+        || all(&|c| c[1] < -c[3])
+}
+
+fn clip_vertex(geo: &Geometry, vb: &VertexBuffers, i: usize, v: &VertexOut) -> ClipVertex {
+    let col = |b: &Vec<[f32; 4]>| b.get(i).map_or([0.0; 3], |c| [c[0], c[1], c[2]]);
+    ClipVertex {
+        clip: v.clip,
+        key: v.key,
+        pos: [geo.wx[i], geo.wy[i], geo.wz[i]],
+        normal: [geo.nx[i], geo.ny[i], geo.nz[i]],
+        front: col(&vb.front),
+        back: col(&vb.back),
+    }
+}
+
+/// Flat: replaces each setup's [centroid, face normal] by [colour, -], 8 triangles per batch.
+fn light_flat(
+    chunk: &mut SetupChunk,
+    kernel: &LightKernel,
+    materials: &[MaterialF32],
+    clamp: bool,
+) {
+    let n = chunk.tris.len();
+    let mut i = 0;
+    while i < n {
+        let lanes = (n - i).min(8);
+        let mut ids = [0u32; 8];
+        let mut p = [[0f32; 8]; 3];
+        let mut nn = [[0f32; 8]; 3];
+        for l in 0..8 {
+            let k = i + l.min(lanes - 1);
+            ids[l] = chunk.tris[k].material;
+            for ch in 0..3 {
+                p[ch][l] = chunk.planes[2 * k][ch];
+                nn[ch][l] = chunk.planes[2 * k + 1][ch];
+            }
+        }
+        let v3 = |a: [[f32; 8]; 3]| V3 {
+            x: f32x8::new(a[0]),
+            y: f32x8::new(a[1]),
+            z: f32x8::new(a[2]),
+        };
+        let m = MatX8::gather(materials, &ids);
+        let mut c = kernel.shade(&m, v3(p), v3(nn));
+        if clamp {
+            c = c.max(f32x8::ZERO).min(f32x8::ONE);
+        }
+        let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+        for l in 0..lanes {
+            chunk.planes[2 * (i + l)] = [r[l], g[l], b[l]];
+        }
+        i += 8;
+    }
+}

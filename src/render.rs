@@ -1,0 +1,418 @@
+//! The fast renderer: drives the stages (vertex -> clip/setup/bin -> raster -> shade ->
+//! framebuffer) on its own thread pool and keeps every buffer between frames, so a
+//! second frame of the same scene allocates nothing.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::binner::{self, BinParams, CHUNK_TRIANGLES, SetupChunk};
+use crate::framebuffer::{Target, TileScratch, resolve_linear, resolve_rgba8};
+use crate::lighting::Lighting;
+use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
+use crate::scene::{Cull, Scene, Shading};
+use crate::setup::{Interp, SetupParams};
+use crate::shade::{self, LightKernel, MaterialF32, ShadeParams};
+use crate::vertex::{self, Geometry, VertexBuffers, VertexParams};
+use crate::{Error, Result};
+
+/// Sample offsets from the pixel centre, 1/16 pixel units, as Direct3D and Vulkan define
+/// the standard multisample patterns.
+pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
+    const S1: [(i32, i32); 1] = [(0, 0)];
+    const S4: [(i32, i32); 4] = [(-2, -6), (6, -2), (-6, 2), (2, 6)];
+    const S8: [(i32, i32); 8] = [
+        (1, -3),
+        (-1, 3),
+        (5, 1),
+        (-3, -5),
+        (-5, 5),
+        (-7, -1),
+        (3, 7),
+        (7, -7),
+    ];
+    const S16: [(i32, i32); 16] = [
+        (1, 1),
+        (-1, -3),
+        (-3, 2),
+        (4, -1),
+        (-5, -2),
+        (2, 5),
+        (5, 3),
+        (3, -5),
+        (-2, 6),
+        (0, -7),
+        (-4, -6),
+        (-6, 4),
+        (-8, 0),
+        (7, -4),
+        (6, 7),
+        (-7, -8),
+    ];
+    match samples {
+        4 => &S4,
+        8 => &S8,
+        16 => &S16,
+        _ => &S1,
+    }
+}
+
+/// A scene in the fast path's layout, built once and reused for every frame.
+pub struct Prepared<'a> {
+    pub scene: &'a Scene,
+    pub geometry: Geometry,
+    pub lighting: Lighting,
+    pub materials: Vec<MaterialF32>,
+}
+
+impl<'a> Prepared<'a> {
+    pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
+        let tris = scene.triangle_count();
+        if tris.div_ceil(CHUNK_TRIANGLES) >= 0xffff {
+            return Err(Error::Invalid(format!(
+                "{tris} triangles: the fast renderer takes at most {} per scene",
+                (0xffff - 1) * CHUNK_TRIANGLES
+            )));
+        }
+        Ok(Prepared {
+            scene,
+            geometry: Geometry::new(scene),
+            lighting: Lighting::new(scene),
+            materials: scene
+                .materials
+                .iter()
+                .map(|m| MaterialF32::new(m, scene.ambient))
+                .collect(),
+        })
+    }
+}
+
+/// Wall time of each stage of the last frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimes {
+    pub vertex: Duration,
+    pub setup_bin: Duration,
+    pub raster_shade: Duration,
+    /// Part of `raster_shade` spent resolving tiles into the image, summed over threads
+    /// and divided by the thread count.
+    pub resolve: Duration,
+}
+
+/// The fast renderer with its thread pool and reusable buffers.
+pub struct Renderer {
+    pool: rayon::ThreadPool,
+    threads: usize,
+    kernel: LightKernel,
+    vb: VertexBuffers,
+    chunks: Vec<SetupChunk>,
+    rows: Vec<TileScratch>,
+    pub times: StageTimes,
+}
+
+impl Renderer {
+    /// A renderer on `threads` worker threads (0: one per core).
+    pub fn new(threads: usize) -> Result<Renderer> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("machband-{i}"))
+            .build()
+            .map_err(|e| Error::Invalid(format!("cannot start {threads} render threads: {e}")))?;
+        Ok(Renderer {
+            threads: pool.current_num_threads(),
+            pool,
+            kernel: LightKernel::default(),
+            vb: VertexBuffers::default(),
+            chunks: Vec::new(),
+            rows: Vec::new(),
+            times: StageTimes::default(),
+        })
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Renders a scene to a linear image with its coverage (convenience: prepares the scene
+    /// each call; use [`Renderer::render_prepared`] for repeated frames).
+    pub fn render(&mut self, scene: &Scene) -> Result<Frame> {
+        let prepared = Prepared::new(scene)?;
+        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
+        let samples = scene.output.samples as usize;
+        let mut pixels = alloc(w * h, [0f32; 4])?;
+        let mut coverage = alloc(w * h * samples, NO_TRIANGLE)?;
+        self.render_prepared(&prepared, Target::Linear(&mut pixels), Some(&mut coverage))?;
+        Ok(Frame {
+            image: Image {
+                width: w as u32,
+                height: h as u32,
+                pixels,
+            },
+            samples: samples as u32,
+            coverage,
+        })
+    }
+
+    /// Renders one frame of a prepared scene into `target` (width * height pixels) and,
+    /// if asked, the per-sample coverage (width * height * samples source triangle ids).
+    pub fn render_prepared(
+        &mut self,
+        p: &Prepared,
+        mut target: Target,
+        coverage: Option<&mut [u32]>,
+    ) -> Result<()> {
+        let scene = p.scene;
+        let (w, h) = (scene.output.width, scene.output.height);
+        let samples = scene.output.samples as usize;
+        let npx = w as usize * h as usize;
+        let len = match &target {
+            Target::Linear(px) => px.len(),
+            Target::Rgba8(px, _) => px.len(),
+        };
+        if len != npx || coverage.as_ref().is_some_and(|c| c.len() != npx * samples) {
+            return Err(Error::Invalid(format!(
+                "target buffers do not match the scene's {w}x{h} x {samples} samples"
+            )));
+        }
+        let interp = match scene.render.shading {
+            Shading::Flat => Interp::Flat,
+            Shading::Gouraud => Interp::Gouraud,
+            Shading::Phong => Interp::Phong,
+        };
+        self.kernel.update(&p.lighting);
+        let cam = &scene.camera;
+        let ortho = cam.is_orthographic();
+        let tiles_x = (w as usize).div_ceil(TILE);
+        let tiles_y = (h as usize).div_ceil(TILE);
+        let Renderer {
+            pool,
+            kernel,
+            vb,
+            chunks,
+            rows,
+            times,
+            threads,
+            ..
+        } = self;
+        let kernel = &*kernel;
+        pool.install(|| {
+            // Vertex stage.
+            let t0 = Instant::now();
+            let vparams = VertexParams {
+                view_projection: cam.view_projection(w, h),
+                view: cam.view(),
+                width: w,
+                height: h,
+                orthographic: ortho,
+                light: (interp == Interp::Gouraud).then_some(kernel),
+                two_sided: scene.render.two_sided,
+                clamp: scene.render.clamp,
+                materials: &p.materials,
+            };
+            vertex::run(&p.geometry, &vparams, vb);
+            let t1 = Instant::now();
+            // Clip, set up, bin.
+            let bparams = BinParams {
+                setup: SetupParams {
+                    width: w as i32,
+                    height: h as i32,
+                    cull_back: scene.render.cull == Cull::Back,
+                    cull_front: scene.render.cull == Cull::Front,
+                    two_sided: scene.render.two_sided,
+                    interp,
+                    msaa: samples > 1,
+                    tile_shift: TILE_SHIFT,
+                    tiles_x: tiles_x as i32,
+                },
+                tiles: tiles_x * tiles_y,
+                perspective_correct: scene.render.perspective_correct,
+                orthographic: ortho,
+                width: w,
+                height: h,
+                flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
+                materials: &p.materials,
+            };
+            binner::run(&p.geometry, vb, &bparams, chunks);
+            let t2 = Instant::now();
+            // Raster, shade, resolve: one job per row of tiles.
+            rows.resize_with(tiles_y, TileScratch::default);
+            let sparams = ShadeParams {
+                chunks,
+                interp,
+                kernel,
+                materials: &p.materials,
+                clamp: scene.render.clamp,
+                samples,
+            };
+            let bg = scene.output.background;
+            let background = [bg.x as f32, bg.y as f32, bg.z as f32];
+            let offsets: Vec<(i32, i32)> = sample_offsets(samples as u32)
+                .iter()
+                .map(|&(x, y)| (x * 16, y * 16))
+                .collect();
+            let row_px = TILE * w as usize;
+            let resolve_ns = AtomicU64::new(0);
+            let ctx = TileJob {
+                width: w as usize,
+                height: h as usize,
+                tiles_x,
+                samples,
+                offsets: &offsets,
+                shade: &sparams,
+                resolve_ns: &resolve_ns,
+            };
+            match &mut target {
+                Target::Linear(px) => {
+                    rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
+                        ctx.run(ty, s, out, cov, |tile, color, rows| {
+                            resolve_linear(tile, color, background, rows, w as usize)
+                        })
+                    })
+                }
+                Target::Rgba8(px, enc) => {
+                    let enc = *enc;
+                    rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
+                        ctx.run(ty, s, out, cov, |tile, color, rows| {
+                            resolve_rgba8(tile, color, background, enc, rows, w as usize)
+                        })
+                    })
+                }
+            }
+            let t3 = Instant::now();
+            times.vertex = t1 - t0;
+            times.setup_bin = t2 - t1;
+            times.raster_shade = t3 - t2;
+            times.resolve = Duration::from_nanos(resolve_ns.into_inner() / *threads as u64);
+        });
+        Ok(())
+    }
+}
+
+/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles in
+/// parallel, each on its own disjoint slices of the image (no locks, no unsafe).
+fn rows_parallel<T: Send>(
+    px: &mut [T],
+    scratch: &mut [TileScratch],
+    coverage: Option<&mut [u32]>,
+    row_px: usize,
+    samples: usize,
+    f: impl Fn(usize, &mut TileScratch, &mut [T], Option<&mut [u32]>) + Sync,
+) {
+    match coverage {
+        Some(cov) => px
+            .par_chunks_mut(row_px)
+            .zip(scratch.par_iter_mut())
+            .zip(cov.par_chunks_mut(row_px * samples))
+            .enumerate()
+            .for_each(|(ty, ((p, s), c))| f(ty, s, p, Some(c))),
+        None => px
+            .par_chunks_mut(row_px)
+            .zip(scratch.par_iter_mut())
+            .enumerate()
+            .for_each(|(ty, (p, s))| f(ty, s, p, None)),
+    }
+}
+
+/// What every row-of-tiles job shares.
+struct TileJob<'a> {
+    width: usize,
+    height: usize,
+    tiles_x: usize,
+    samples: usize,
+    offsets: &'a [(i32, i32)],
+    shade: &'a ShadeParams<'a>,
+    resolve_ns: &'a AtomicU64,
+}
+
+impl TileJob<'_> {
+    /// Rasterizes, shades and resolves the tiles of row `ty`.
+    fn run<T>(
+        &self,
+        ty: usize,
+        scratch: &mut TileScratch,
+        out: &mut [T],
+        mut cov: Option<&mut [u32]>,
+        resolve: impl Fn(&TileRect, &[[f32; 4]], &mut [T]),
+    ) {
+        let mut spent = Duration::ZERO;
+        for tx in 0..self.tiles_x {
+            let tile = TileRect {
+                x: (tx * TILE) as i32,
+                y: (ty * TILE) as i32,
+                w: (self.width - tx * TILE).min(TILE) as i32,
+                h: (self.height - ty * TILE).min(TILE) as i32,
+            };
+            let ti = ty * self.tiles_x + tx;
+            scratch.vis.clear(self.samples);
+            for (c, chunk) in self.shade.chunks.iter().enumerate() {
+                for &i in &chunk.bins[ti] {
+                    raster::draw(
+                        &tile,
+                        &chunk.tris[i as usize],
+                        &chunk.big,
+                        raster::encode(c, i),
+                        self.offsets,
+                        &mut scratch.vis,
+                    );
+                }
+            }
+            shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
+            scratch.clear_color();
+            shade::shade_requests(&tile, &scratch.requests, self.shade, &mut scratch.color);
+            let r0 = Instant::now();
+            resolve(&tile, &scratch.color, out);
+            spent += r0.elapsed();
+            if let Some(cov) = cov.as_deref_mut() {
+                write_coverage(
+                    &tile,
+                    scratch,
+                    self.samples,
+                    self.shade.chunks,
+                    cov,
+                    self.width,
+                );
+            }
+        }
+        self.resolve_ns
+            .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
+    }
+}
+
+/// Writes a tile's per-sample source triangle ids (pixel-major) into its coverage rows.
+fn write_coverage(
+    tile: &TileRect,
+    scratch: &TileScratch,
+    samples: usize,
+    chunks: &[SetupChunk],
+    cov: &mut [u32],
+    width: usize,
+) {
+    for y in 0..tile.h as usize {
+        for x in 0..tile.w as usize {
+            for s in 0..samples {
+                let id = scratch.vis.ids[(s * TILE + y) * TILE + x];
+                let src = if id == raster::NONE {
+                    NO_TRIANGLE
+                } else {
+                    let (c, i) = decode(id);
+                    chunks[c].tris[i].id
+                };
+                cov[(y * width + tile.x as usize + x) * samples + s] = src;
+            }
+        }
+    }
+}
+
+/// A buffer of `n` copies of `v`, or a clear error where the memory is not there.
+fn alloc<T: Clone>(n: usize, v: T) -> Result<Vec<T>> {
+    let mut b = Vec::new();
+    b.try_reserve_exact(n).map_err(|_| {
+        Error::Invalid(format!(
+            "cannot allocate {} MiB for the frame",
+            (n * std::mem::size_of::<T>()) >> 20
+        ))
+    })?;
+    b.resize(n, v);
+    Ok(b)
+}

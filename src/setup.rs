@@ -1,0 +1,295 @@
+//! Setup: a snapped triangle becomes exact fixed-point edge functions (top-left rule),
+//! a pixel bounding box, and f32 plane equations for depth and attributes, relative to the
+//! triangle's first vertex so they keep their precision anywhere on a large window.
+//!
+//! Edge functions. For an edge a -> b of a triangle with positive area (row 0 at the top),
+//! E(P) = (Xb - Xa)(Py - Ya) - (Yb - Ya)(Px - Xa) in 1/256 pixel units, inside where
+//! E >= t (t = 0 on a top or left edge, 1 otherwise). At the sample of pixel (px, py)
+//! with offset o from the centre this is exactly
+//! `px * ga + py * gb >= K`, `K = ceil((t - E(centre of pixel 0,0) - o.x ga - o.y gb) / 256)`
+//! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
+
+use crate::clip::ClipVertex;
+
+/// Triangles whose bounding box is at most this many 1/256-pixel units on a side (32768
+/// pixels) use 32-bit edge steps: inside a 64-pixel tile an edge crossing it then stays
+/// below 2^31. Larger ones (rare) take the exact 128-bit path.
+pub const SMALL_EXTENT: i64 = 1 << 23;
+
+/// Edge data for the rare triangles beyond [`SMALL_EXTENT`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BigEdges {
+    pub ga: [i64; 3],
+    pub gb: [i64; 3],
+    /// t - E(centre of pixel 0,0)
+    pub base: [i128; 3],
+}
+
+/// One rasterizable triangle.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TriSetup {
+    pub ga: [i32; 3],
+    pub gb: [i32; 3],
+    /// t - E(centre of pixel 0,0), per edge.
+    pub base: [i64; 3],
+    /// Inclusive pixel bounds, clamped to the window.
+    pub x0: i32,
+    pub y0: i32,
+    pub x1: i32,
+    pub y1: i32,
+    /// Index into the chunk's [`BigEdges`], or u32::MAX for the 32-bit path.
+    pub big: u32,
+    /// Global submission index of the source triangle.
+    pub id: u32,
+    /// Material to light with (back material for a two-sided back face).
+    pub material: u32,
+    /// Back-facing and lit with -N (two-sided).
+    pub flip: bool,
+    /// Reference point of the planes: first vertex, in pixels.
+    pub rx: f32,
+    pub ry: f32,
+    /// Depth key plane (d/dx, d/dy, value at the reference point); larger is nearer.
+    pub depth: [f32; 3],
+}
+
+/// The interpolation the frame needs, which fixes the planes per triangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interp {
+    /// [centroid, face normal] at setup, replaced by [colour, -] once lit.
+    Flat,
+    /// q, r, g, b (perspective: q = 1/w and colour / w; else q = 1 and colour).
+    Gouraud,
+    /// q, normal (3), position (3), face normal (constant).
+    Phong,
+}
+
+impl Interp {
+    pub fn stride(self) -> usize {
+        match self {
+            Interp::Flat => 2,
+            Interp::Gouraud => 4,
+            Interp::Phong => 8,
+        }
+    }
+}
+
+/// A vertex ready for setup.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SetupVertex {
+    pub sx: f64,
+    pub sy: f64,
+    pub key: f64,
+    /// 1/w for perspective-correct interpolation, 1 otherwise.
+    pub q: f64,
+    pub v: ClipVertex,
+}
+
+/// Frame-wide setup parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct SetupParams {
+    pub width: i32,
+    pub height: i32,
+    pub cull_back: bool,
+    pub cull_front: bool,
+    pub two_sided: bool,
+    pub interp: Interp,
+    /// Extra pixels of bounding box for multisample offsets.
+    pub msaa: bool,
+    pub tile_shift: u32,
+    pub tiles_x: i32,
+}
+
+/// What setup appends to.
+pub struct SetupSink<'a> {
+    pub tris: &'a mut Vec<TriSetup>,
+    pub planes: &'a mut Vec<[f32; 3]>,
+    pub big: &'a mut Vec<BigEdges>,
+    pub bins: &'a mut [Vec<u32>],
+}
+
+/// Pixel range whose samples can lie in [lo, hi] (1/256 units), inclusive.
+fn pixel_range(lo: f64, hi: f64, margin: f64, size: i32) -> (i32, i32) {
+    let a = ((lo - 128.0 - margin) / 256.0).ceil().max(0.0);
+    let b = ((hi - 128.0 + margin) / 256.0)
+        .floor()
+        .min(f64::from(size - 1));
+    (a as i32, b as i32)
+}
+
+/// The plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as (d/dx, d/dy, f0).
+#[inline]
+fn plane(x1: f64, y1: f64, x2: f64, y2: f64, inv_det: f64, f: [f64; 3]) -> [f32; 3] {
+    let (d1, d2) = (f[1] - f[0], f[2] - f[0]);
+    [
+        ((d1 * y2 - d2 * y1) * inv_det) as f32,
+        ((d2 * x1 - d1 * x2) * inv_det) as f32,
+        f[0] as f32,
+    ]
+}
+
+/// Sets up one triangle (vertices in submission order); appends it and bins it, or drops
+/// it (culled, zero area, off screen). Returns whether it was kept.
+pub fn setup(
+    p: &SetupParams,
+    id: u32,
+    material: u32,
+    back_material: u32,
+    vs: [&SetupVertex; 3],
+    orig: [&ClipVertex; 3],
+    out: &mut SetupSink,
+) -> bool {
+    // Signed doubled area in 1/256 units, row 0 at the top; negative = counter-clockwise
+    // on screen = front-facing.
+    let (x0, y0) = (vs[0].sx, vs[0].sy);
+    let (x1, y1) = (vs[1].sx, vs[1].sy);
+    let (x2, y2) = (vs[2].sx, vs[2].sy);
+    let lim = 2f64.powi(62);
+    if !(x0.abs() < lim
+        && y0.abs() < lim
+        && x1.abs() < lim
+        && y1.abs() < lim
+        && x2.abs() < lim
+        && y2.abs() < lim)
+    {
+        return false;
+    }
+    let (ix0, iy0, ix1, iy1, ix2, iy2) = (
+        x0 as i64, y0 as i64, x1 as i64, y1 as i64, x2 as i64, y2 as i64,
+    );
+    let area = i128::from(ix1 - ix0) * i128::from(iy2 - iy0)
+        - i128::from(iy1 - iy0) * i128::from(ix2 - ix0);
+    if area == 0 {
+        return false;
+    }
+    let front = area < 0;
+    if (front && p.cull_front) || (!front && p.cull_back) {
+        return false;
+    }
+    let margin = if p.msaa { 128.0 } else { 0.0 };
+    let (px0, px1) = pixel_range(x0.min(x1).min(x2), x0.max(x1).max(x2), margin, p.width);
+    let (py0, py1) = pixel_range(y0.min(y1).min(y2), y0.max(y1).max(y2), margin, p.height);
+    if px0 > px1 || py0 > py1 {
+        return false;
+    }
+    // Positive orientation for the edge functions: swap 1 and 2 of a front face.
+    let order = if front { [0, 2, 1] } else { [0, 1, 2] };
+    let xs = [ix0, ix1, ix2];
+    let ys = [iy0, iy1, iy2];
+    let ext_x = xs.iter().max().unwrap_or(&0) - xs.iter().min().unwrap_or(&0);
+    let ext_y = ys.iter().max().unwrap_or(&0) - ys.iter().min().unwrap_or(&0);
+    let small = ext_x <= SMALL_EXTENT && ext_y <= SMALL_EXTENT;
+    let mut t = TriSetup {
+        x0: px0,
+        y0: py0,
+        x1: px1,
+        y1: py1,
+        big: u32::MAX,
+        id,
+        material: if p.two_sided && !front {
+            back_material
+        } else {
+            material
+        },
+        flip: p.two_sided && !front,
+        rx: (x0 / 256.0) as f32,
+        ry: (y0 / 256.0) as f32,
+        ..TriSetup::default()
+    };
+    let mut big = BigEdges::default();
+    for k in 0..3 {
+        let a = order[k];
+        let b = order[(k + 1) % 3];
+        let ga = ys[a] - ys[b];
+        let gb = xs[b] - xs[a];
+        let top_left = ga > 0 || (ga == 0 && gb > 0);
+        let tbias = i128::from(!top_left);
+        // E at the centre of pixel (0, 0): (Xb - Xa)(128 - Ya) - (Yb - Ya)(128 - Xa).
+        let e00 =
+            i128::from(gb) * i128::from(128 - ys[a]) + i128::from(ga) * i128::from(128 - xs[a]);
+        let base = tbias - e00;
+        if small {
+            t.ga[k] = ga as i32;
+            t.gb[k] = gb as i32;
+            t.base[k] = base as i64;
+        } else {
+            big.ga[k] = ga;
+            big.gb[k] = gb;
+            big.base[k] = base;
+        }
+    }
+    if !small {
+        t.big = out.big.len() as u32;
+        out.big.push(big);
+    }
+    // Planes, in pixels relative to vertex 0.
+    let (dx1, dy1) = ((x1 - x0) / 256.0, (y1 - y0) / 256.0);
+    let (dx2, dy2) = ((x2 - x0) / 256.0, (y2 - y0) / 256.0);
+    let inv_det = 1.0 / (dx1 * dy2 - dx2 * dy1);
+    let pl = |f: [f64; 3]| plane(dx1, dy1, dx2, dy2, inv_det, f);
+    t.depth = pl([vs[0].key, vs[1].key, vs[2].key]);
+    let q = [vs[0].q, vs[1].q, vs[2].q];
+    match p.interp {
+        Interp::Flat => {
+            let (a, b, c) = (&orig[0].pos, &orig[1].pos, &orig[2].pos);
+            let centroid = [
+                (f64::from(a[0]) + f64::from(b[0]) + f64::from(c[0])) / 3.0,
+                (f64::from(a[1]) + f64::from(b[1]) + f64::from(c[1])) / 3.0,
+                (f64::from(a[2]) + f64::from(b[2]) + f64::from(c[2])) / 3.0,
+            ];
+            out.planes.push(centroid.map(|v| v as f32));
+            out.planes.push(face_normal(orig, t.flip));
+        }
+        Interp::Gouraud => {
+            out.planes.push(pl(q));
+            for ch in 0..3 {
+                let col = |v: &SetupVertex| {
+                    f64::from(if t.flip { v.v.back[ch] } else { v.v.front[ch] }) * v.q
+                };
+                out.planes.push(pl([col(vs[0]), col(vs[1]), col(vs[2])]));
+            }
+        }
+        Interp::Phong => {
+            out.planes.push(pl(q));
+            for ch in 0..3 {
+                out.planes.push(pl([
+                    f64::from(vs[0].v.normal[ch]) * q[0],
+                    f64::from(vs[1].v.normal[ch]) * q[1],
+                    f64::from(vs[2].v.normal[ch]) * q[2],
+                ]));
+            }
+            for ch in 0..3 {
+                out.planes.push(pl([
+                    f64::from(vs[0].v.pos[ch]) * q[0],
+                    f64::from(vs[1].v.pos[ch]) * q[1],
+                    f64::from(vs[2].v.pos[ch]) * q[2],
+                ]));
+            }
+            out.planes.push(face_normal(orig, t.flip));
+        }
+    }
+    // Bin.
+    let index = out.tris.len() as u32;
+    let s = p.tile_shift;
+    for ty in (py0 >> s)..=(py1 >> s) {
+        for tx in (px0 >> s)..=(px1 >> s) {
+            out.bins[(ty * p.tiles_x + tx) as usize].push(index);
+        }
+    }
+    out.tris.push(t);
+    true
+}
+
+/// The world-space face normal of the format of the source triangle (from its f32 world
+/// positions, evaluated in f64), negated for a flipped back face.
+fn face_normal(vs: [&ClipVertex; 3], flip: bool) -> [f32; 3] {
+    let p = |v: &ClipVertex| {
+        glam::DVec3::new(
+            f64::from(v.pos[0]),
+            f64::from(v.pos[1]),
+            f64::from(v.pos[2]),
+        )
+    };
+    let n = crate::scene::mesh::face_normal(p(vs[0]), p(vs[1]), p(vs[2]));
+    let n = if flip { -n } else { n };
+    [n.x as f32, n.y as f32, n.z as f32]
+}

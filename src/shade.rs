@@ -1,0 +1,442 @@
+//! Shade: the lighting equation on 8 points at once (f32, structure of arrays), and the
+//! per-tile shading of visible samples in full batches of 8.
+//!
+//! [`LightKernel`] is the SIMD twin of the scalar [`crate::lighting::Lighting`] (f64); tests
+//! check them lane by lane. Lights are expanded (area lights into their point samples)
+//! once per frame; decisions that depend only on a light (point or directional, spot,
+//! attenuation) are taken once per light per batch, never per lane.
+
+use crate::lighting::{Lighting, SampleKind};
+use crate::scene::{Material, SpecularModel, SpecularWeight};
+use crate::simd::{V3, f32x8, pow};
+
+fn f3(v: glam::DVec3) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// One light sample in f32.
+#[derive(Clone, Copy, Debug)]
+struct LightF32 {
+    point: bool,
+    /// Position (point) or unit direction towards the light (directional).
+    pos: [f32; 3],
+    ambient: [f32; 3],
+    diffuse: [f32; 3],
+    specular: [f32; 3],
+    /// None when [1, 0, 0] (no attenuation).
+    att: Option<[f32; 3]>,
+    /// (unit direction, exponent, cos cutoff)
+    spot: Option<([f32; 3], f32, f32)>,
+}
+
+/// A material in f32, with its light-independent part folded.
+#[derive(Clone, Copy, Debug)]
+pub struct MaterialF32 {
+    pub ambient: [f32; 3],
+    pub diffuse: [f32; 3],
+    pub specular: [f32; 3],
+    /// emission + ambient * global ambient
+    pub base: [f32; 3],
+    pub shininess: [f32; 3],
+    pub schlick: bool,
+}
+
+impl MaterialF32 {
+    pub fn new(m: &Material, global_ambient: glam::DVec3) -> MaterialF32 {
+        MaterialF32 {
+            ambient: f3(m.ambient),
+            diffuse: f3(m.diffuse),
+            specular: f3(m.specular),
+            base: f3(m.emission + m.ambient * global_ambient),
+            shininess: f3(m.shininess),
+            schlick: m.specular_weight == SpecularWeight::Schlick,
+        }
+    }
+}
+
+/// A material per lane.
+#[derive(Clone, Copy, Debug)]
+pub struct MatX8 {
+    pub ambient: V3,
+    pub diffuse: V3,
+    pub specular: V3,
+    pub base: V3,
+    pub shininess: V3,
+    /// Lane mask: Schlick weight.
+    pub schlick: f32x8,
+    /// Every lane has one shininess in all three channels (one pow instead of three).
+    pub grey_shininess: bool,
+    /// Some lane has a nonzero specular coefficient.
+    pub any_specular: bool,
+}
+
+impl MatX8 {
+    pub fn splat(m: &MaterialF32) -> MatX8 {
+        MatX8 {
+            ambient: V3::splat(m.ambient),
+            diffuse: V3::splat(m.diffuse),
+            specular: V3::splat(m.specular),
+            base: V3::splat(m.base),
+            shininess: V3::splat(m.shininess),
+            schlick: if m.schlick {
+                f32x8::splat(f32::from_bits(u32::MAX))
+            } else {
+                f32x8::ZERO
+            },
+            grey_shininess: m.shininess[0] == m.shininess[1] && m.shininess[1] == m.shininess[2],
+            any_specular: m.specular != [0.0; 3] || m.schlick,
+        }
+    }
+
+    /// Lane i takes `mats[ids[i]]`.
+    pub fn gather(mats: &[MaterialF32], ids: &[u32; 8]) -> MatX8 {
+        if ids.iter().all(|&i| i == ids[0]) {
+            return MatX8::splat(&mats[ids[0] as usize]);
+        }
+        let g = |f: &dyn Fn(&MaterialF32) -> [f32; 3]| -> V3 {
+            let mut x = [0f32; 8];
+            let mut y = [0f32; 8];
+            let mut z = [0f32; 8];
+            for l in 0..8 {
+                let v = f(&mats[ids[l] as usize]);
+                x[l] = v[0];
+                y[l] = v[1];
+                z[l] = v[2];
+            }
+            V3 {
+                x: f32x8::new(x),
+                y: f32x8::new(y),
+                z: f32x8::new(z),
+            }
+        };
+        let mut schlick = [0f32; 8];
+        let mut grey = true;
+        let mut any_specular = false;
+        for l in 0..8 {
+            let m = &mats[ids[l] as usize];
+            if m.schlick {
+                schlick[l] = f32::from_bits(u32::MAX);
+            }
+            grey &= m.shininess[0] == m.shininess[1] && m.shininess[1] == m.shininess[2];
+            any_specular |= m.specular != [0.0; 3] || m.schlick;
+        }
+        MatX8 {
+            ambient: g(&|m| m.ambient),
+            diffuse: g(&|m| m.diffuse),
+            specular: g(&|m| m.specular),
+            base: g(&|m| m.base),
+            shininess: g(&|m| m.shininess),
+            schlick: f32x8::new(schlick),
+            grey_shininess: grey,
+            any_specular,
+        }
+    }
+}
+
+/// The lighting environment in f32, ready for 8-lane evaluation.
+#[derive(Clone, Debug, Default)]
+pub struct LightKernel {
+    lights: Vec<LightF32>,
+    blinn: bool,
+    local_viewer: bool,
+    eye: [f32; 3],
+    backward: [f32; 3],
+}
+
+impl LightKernel {
+    /// Refills from `lighting` (reusing the allocation).
+    pub fn update(&mut self, lighting: &Lighting) {
+        self.lights.clear();
+        self.lights.extend(lighting.samples.iter().map(|s| {
+            let (point, pos) = match s.kind {
+                SampleKind::Point(p) => (true, f3(p)),
+                SampleKind::Directional(d) => (false, f3(d)),
+            };
+            let att = (point && s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
+                .then(|| f3(s.attenuation));
+            LightF32 {
+                point,
+                pos,
+                ambient: f3(s.ambient),
+                diffuse: f3(s.diffuse),
+                specular: f3(s.specular),
+                att,
+                spot: s
+                    .spot
+                    .map(|sp| (f3(sp.direction), sp.exponent as f32, sp.cos_cutoff as f32)),
+            }
+        }));
+        self.blinn = lighting.specular == SpecularModel::Blinn;
+        self.local_viewer = lighting.local_viewer;
+        self.eye = f3(lighting.eye);
+        self.backward = f3(lighting.backward);
+    }
+
+    /// The lit colour at 8 points `p` with unit normals `n` (unclamped).
+    #[inline]
+    pub fn shade(&self, m: &MatX8, p: V3, n: V3) -> V3 {
+        let zero = f32x8::ZERO;
+        let one = f32x8::ONE;
+        let v = if self.local_viewer {
+            let to = V3::splat(self.eye).sub(p);
+            let len = to.length();
+            let ok = len.simd_gt(zero);
+            V3::select(ok, to.scale(one / len), V3::splat(self.backward))
+        } else {
+            V3::splat(self.backward)
+        };
+        let mut c = m.base;
+        for l in &self.lights {
+            let (ldir, dist) = if l.point {
+                let to = V3::splat(l.pos).sub(p);
+                let d = to.length();
+                let at = d.simd_eq(zero);
+                (V3::select(at, n, to.scale(one / d)), d)
+            } else {
+                (V3::splat(l.pos), zero)
+            };
+            let ndotl = n.dot(ldir);
+            let mut bracket = m.ambient.mul(V3::splat(l.ambient));
+            bracket = bracket.add(m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero)));
+            let lit = ndotl.simd_gt(zero);
+            if m.any_specular && l.specular != [0.0; 3] && lit.any() {
+                let s = if self.blinn {
+                    let h = ldir.add(v);
+                    let hl = h.length();
+                    let ok = hl.simd_gt(zero);
+                    ok.select(n.dot(h) / hl, zero)
+                } else {
+                    let r = n.scale(ndotl + ndotl).sub(ldir);
+                    r.dot(v)
+                };
+                let s = s.max(zero);
+                let sp = if m.grey_shininess {
+                    let k = pow(s, m.shininess.x);
+                    V3 { x: k, y: k, z: k }
+                } else {
+                    V3 {
+                        x: pow(s, m.shininess.x),
+                        y: pow(s, m.shininess.y),
+                        z: pow(s, m.shininess.z),
+                    }
+                };
+                let k5 = {
+                    let t = one - ndotl.max(zero);
+                    let t2 = t * t;
+                    t2 * t2 * t
+                };
+                let w = V3::select(
+                    m.schlick,
+                    m.specular
+                        .add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
+                    m.specular,
+                );
+                let spec = w.mul(V3::splat(l.specular)).mul(sp);
+                let spec = V3::select(lit, spec, V3::splat([0.0; 3]));
+                bracket = bracket.add(spec);
+            }
+            let mut term = bracket;
+            if let Some((dir, exp, cos_cutoff)) = l.spot {
+                let cos = -ldir.dot(V3::splat(dir));
+                let inside = cos.simd_ge(f32x8::splat(cos_cutoff));
+                let f = inside.select(pow(cos.max(zero), f32x8::splat(exp)), zero);
+                term = term.scale(f);
+            }
+            if let Some(k) = l.att {
+                let den =
+                    f32x8::splat(k[0]) + dist * (f32x8::splat(k[1]) + dist * f32x8::splat(k[2]));
+                let inf = den.simd_le(zero);
+                let att = one / den;
+                let fix = |t: f32x8| {
+                    inf.select(
+                        t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
+                        t * att,
+                    )
+                };
+                term = V3 {
+                    x: fix(term.x),
+                    y: fix(term.y),
+                    z: fix(term.z),
+                };
+            }
+            c = c.add(term);
+        }
+        c
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Tile shading: visible samples in full batches of 8.
+
+use crate::binner::SetupChunk;
+use crate::raster::{NONE, TILE, TileRect, Visibility, decode};
+use crate::setup::Interp;
+
+/// One shading request: a tile pixel, a visible triangle there, and the fraction of the
+/// pixel's samples it owns.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Request {
+    pub pixel: u16,
+    pub id: u32,
+    pub weight: f32,
+}
+
+/// Frame-wide inputs of the tile shader.
+pub struct ShadeParams<'a> {
+    pub chunks: &'a [SetupChunk],
+    pub interp: Interp,
+    pub kernel: &'a LightKernel,
+    pub materials: &'a [MaterialF32],
+    pub clamp: bool,
+    pub samples: usize,
+}
+
+/// Collects the visible (pixel, triangle) pairs of a tile.
+pub fn requests(tile: &TileRect, vis: &Visibility, samples: usize, out: &mut Vec<Request>) {
+    out.clear();
+    let plane = TILE * TILE;
+    for y in 0..tile.h as usize {
+        for x in 0..tile.w as usize {
+            let p = y * TILE + x;
+            if samples == 1 {
+                let id = vis.ids[p];
+                if id != NONE {
+                    out.push(Request {
+                        pixel: p as u16,
+                        id,
+                        weight: 1.0,
+                    });
+                }
+                continue;
+            }
+            // Distinct ids among the pixel's samples, each with its share.
+            let first = out.len();
+            for s in 0..samples {
+                let id = vis.ids[s * plane + p];
+                if id == NONE {
+                    continue;
+                }
+                match out[first..].iter_mut().find(|r| r.id == id) {
+                    Some(r) => r.weight += 1.0,
+                    None => out.push(Request {
+                        pixel: p as u16,
+                        id,
+                        weight: 1.0,
+                    }),
+                }
+            }
+            let k = 1.0 / samples as f32;
+            for r in &mut out[first..] {
+                r.weight *= k;
+            }
+        }
+    }
+}
+
+/// Shades `reqs` and accumulates weight * colour (rgb) and weight (a) into `color`.
+pub fn shade_requests(tile: &TileRect, reqs: &[Request], p: &ShadeParams, color: &mut [[f32; 4]]) {
+    let stride = p.interp.stride();
+    for batch in reqs.chunks(8) {
+        let lanes = batch.len();
+        let req = |l: usize| &batch[l.min(lanes - 1)];
+        let get = |l: usize| {
+            let (c, i) = decode(req(l).id);
+            let ch = &p.chunks[c];
+            (&ch.tris[i], &ch.planes[i * stride..(i + 1) * stride])
+        };
+        let out = |color: &mut [[f32; 4]], c: V3| {
+            let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+            for (l, q) in batch.iter().enumerate() {
+                let w = q.weight;
+                let px = &mut color[q.pixel as usize];
+                px[0] += w * r[l];
+                px[1] += w * g[l];
+                px[2] += w * b[l];
+                px[3] += w;
+            }
+        };
+        if p.interp == Interp::Flat {
+            for q in batch {
+                let (c, i) = decode(q.id);
+                let col = p.chunks[c].planes[i * stride];
+                let px = &mut color[q.pixel as usize];
+                for ch in 0..3 {
+                    px[ch] += q.weight * col[ch];
+                }
+                px[3] += q.weight;
+            }
+            continue;
+        }
+        // Pixel centre relative to each lane's triangle reference point.
+        let mut fx = [0f32; 8];
+        let mut fy = [0f32; 8];
+        let mut pl = [[[0f32; 8]; 3]; 8];
+        let mut mats = [0u32; 8];
+        let mut flip = [0f32; 8];
+        let mut face = [[0f32; 8]; 3];
+        let planes = if p.interp == Interp::Gouraud { 4 } else { 7 };
+        for l in 0..8 {
+            let (t, pls) = get(l);
+            let pix = req(l).pixel as i32;
+            let (x, y) = (tile.x + pix % TILE as i32, tile.y + pix / TILE as i32);
+            fx[l] = (x as f32 + 0.5) - t.rx;
+            fy[l] = (y as f32 + 0.5) - t.ry;
+            for k in 0..planes {
+                for c in 0..3 {
+                    pl[k][c][l] = pls[k][c];
+                }
+            }
+            if p.interp == Interp::Phong {
+                mats[l] = t.material;
+                if t.flip {
+                    flip[l] = f32::from_bits(u32::MAX);
+                }
+                for c in 0..3 {
+                    face[c][l] = pls[7][c];
+                }
+            }
+        }
+        let (fx, fy) = (f32x8::new(fx), f32x8::new(fy));
+        let ev =
+            |k: usize| f32x8::new(pl[k][2]) + f32x8::new(pl[k][0]) * fx + f32x8::new(pl[k][1]) * fy;
+        let q = ev(0);
+        let inv_q = f32x8::ONE / q;
+        if p.interp == Interp::Gouraud {
+            let c = V3 {
+                x: ev(1) * inv_q,
+                y: ev(2) * inv_q,
+                z: ev(3) * inv_q,
+            };
+            out(color, c);
+            continue;
+        }
+        let n = V3 {
+            x: ev(1),
+            y: ev(2),
+            z: ev(3),
+        };
+        let pos = V3 {
+            x: ev(4) * inv_q,
+            y: ev(5) * inv_q,
+            z: ev(6) * inv_q,
+        };
+        let len = n.length();
+        let zero = len.simd_eq(f32x8::ZERO);
+        let face = V3 {
+            x: f32x8::new(face[0]),
+            y: f32x8::new(face[1]),
+            z: f32x8::new(face[2]),
+        };
+        let n = n.scale(f32x8::ONE / len);
+        let flip = f32x8::new(flip);
+        let n = V3::select(flip, n.neg(), n);
+        // A zero interpolated normal takes the face normal (already flipped for back faces).
+        let n = V3::select(zero, face, n);
+        let m = MatX8::gather(p.materials, &mats);
+        let mut c = p.kernel.shade(&m, pos, n);
+        if p.clamp {
+            c = c.max(f32x8::ZERO).min(f32x8::ONE);
+        }
+        out(color, c);
+    }
+}
