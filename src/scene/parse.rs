@@ -1,9 +1,1216 @@
-//! Scene text (TOML) to [`Scene`]: every key, default and range of `docs/scene-format.md`.
+//! Scene text (TOML) to [`Scene`]: every key, default, type and range of
+//! `docs/scene-format.md`.
+//!
+//! [`parse_desc`] takes the text of a scene file, the file's name (for errors) and the
+//! folder that relative paths resolve against, and gives a [`SceneDesc`]: the scene with
+//! its options, camera, lights and materials checked and resolved, and one [`MeshDesc`]
+//! per `[[mesh]]`, not yet built. [`parse_scene`] then builds each with [`mesh::build`].
+//! Every problem (TOML syntax, unknown key, wrong type, out of range, NaN or infinity, a
+//! name that does not resolve, an absurd size) is an [`Error::Scene`] naming the file, the
+//! 1-based line and column of the offending key or value, and its dotted key path
+//! (`light[1].position`, `mesh[0].sphere.radius`).
 
+use std::collections::HashMap;
+use std::ops::Range;
 use std::path::Path;
 
-use crate::{Result, Scene};
+use glam::DVec3;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
 
-pub fn parse_scene(_text: &str, _file: &Path, _dir: &Path) -> Result<Scene> {
-    todo!("scene parser")
+use super::mesh::{self, MeshDesc, MeshSource, NormalRule};
+use super::{
+    Area, Camera, Cull, Encoding, Light, LightPosition, Material, Output, Projection,
+    RenderOptions, Scene, Shading, SpecularModel, SpecularWeight,
+};
+use crate::{Error, Result};
+
+/// The most vertices, and the most triangles, that one `[[mesh]]` (all its `array` copies)
+/// may make; also the most `array` copies of one mesh. Procedural sizes are checked here;
+/// for an OBJ the builder must check copies times the file's size.
+pub const MAX_MESH_ELEMENTS: u64 = 1 << 28;
+
+/// The most triangles that the procedural meshes of one scene may make together.
+pub const MAX_SCENE_TRIANGLES: u64 = 1 << 28;
+
+/// The most point sources (nu * nv) one distributed light may have.
+pub const MAX_AREA_SAMPLES: u64 = 1 << 16;
+
+/// A parsed and checked scene whose meshes are not yet built.
+#[derive(Clone, Debug)]
+pub struct SceneDesc {
+    /// Everything but the meshes (`scene.meshes` is empty).
+    pub scene: Scene,
+    /// One description per `[[mesh]]`, in file order.
+    pub meshes: Vec<MeshDesc>,
+}
+
+/// Parses and checks scene text, then builds its meshes in file order.
+pub fn parse_scene(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
+    let SceneDesc { mut scene, meshes } = parse_desc(text, file, dir)?;
+    scene.meshes.reserve(meshes.len());
+    for desc in &meshes {
+        scene.meshes.push(mesh::build(desc)?);
+    }
+    Ok(scene)
+}
+
+/// Parses and checks scene text. `file` names the text in errors; `dir` is where relative
+/// OBJ paths resolve (they are not opened here).
+pub fn parse_desc(text: &str, file: &Path, dir: &Path) -> Result<SceneDesc> {
+    let cx = Ctx { file, text };
+    let root = DeTable::parse(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        cx.error(&span, "(syntax)", format!("invalid TOML: {}", e.message()))
+    })?;
+    let empty = DeTable::new();
+    let top = Table {
+        cx: &cx,
+        path: String::new(),
+        span: 0..0,
+        map: root.get_ref(),
+    };
+
+    // The version first: a file of another format may well have keys this one lacks.
+    match top.get("format") {
+        None => {
+            return Err(cx.error(
+                &(0..0),
+                "format",
+                "missing required key `format`; expected `format = 1` (the format version)",
+            ));
+        }
+        Some(v) => {
+            let n = integer(&cx, "format", v)?;
+            if n != 1 {
+                return Err(cx.error(
+                    &v.span(),
+                    "format",
+                    format!("unsupported format version {n}; this build reads format 1"),
+                ));
+            }
+        }
+    }
+    top.check_keys(&[
+        "format", "output", "render", "camera", "ambient", "light", "material", "mesh",
+    ])?;
+
+    let output = parse_output(&top.table_or("output", &empty, OUTPUT_KEYS)?)?;
+    let render = parse_render(&top.table_or("render", &empty, RENDER_KEYS)?)?;
+    let camera = parse_camera(&top.table_or("camera", &empty, CAMERA_KEYS)?, &output)?;
+    let ambient = top
+        .table_or("ambient", &empty, &["color"])?
+        .vec3_or("color", DVec3::splat(0.2))?;
+
+    let mut lights = Vec::new();
+    for t in top.tables("light", LIGHT_KEYS)? {
+        lights.push(parse_light(&t)?);
+    }
+
+    let mut materials = vec![Material::default()];
+    let mut names: HashMap<String, (u32, String)> = HashMap::new();
+    for t in top.tables("material", MATERIAL_KEYS)? {
+        let m = parse_material(&t)?;
+        if let Some((_, first)) = names.get(&m.name) {
+            let span = t.value_span("name");
+            return Err(cx.error(
+                &span,
+                &t.key("name"),
+                format!(
+                    "material name {:?} is already used by {first}; names must be unique",
+                    m.name
+                ),
+            ));
+        }
+        let index = u32::try_from(materials.len())
+            .map_err(|_| cx.error(&t.span, &t.path, "too many materials (at most 2^32 - 1)"))?;
+        names.insert(m.name.clone(), (index, t.path.clone()));
+        materials.push(m);
+    }
+
+    let mut meshes = Vec::new();
+    let mut scene_triangles: u128 = 0;
+    for t in top.tables("mesh", MESH_KEYS)? {
+        let (desc, triangles) = parse_mesh(&t, dir, &names)?;
+        scene_triangles += triangles;
+        if scene_triangles > u128::from(MAX_SCENE_TRIANGLES) {
+            return Err(cx.error(
+                &t.span,
+                &t.path,
+                format!(
+                    "the scene's procedural meshes make {scene_triangles} triangles up to and \
+                     including this one; at most {MAX_SCENE_TRIANGLES} (2^28) are allowed"
+                ),
+            ));
+        }
+        meshes.push(desc);
+    }
+
+    Ok(SceneDesc {
+        scene: Scene {
+            output,
+            render,
+            camera,
+            ambient,
+            lights,
+            materials,
+            meshes: Vec::new(),
+        },
+        meshes,
+    })
+}
+
+const OUTPUT_KEYS: &[&str] = &["width", "height", "background", "encoding", "samples"];
+const RENDER_KEYS: &[&str] = &[
+    "shading",
+    "specular",
+    "local_viewer",
+    "two_sided",
+    "cull",
+    "perspective_correct",
+    "shadows",
+    "clamp",
+];
+const CAMERA_KEYS: &[&str] = &[
+    "eye",
+    "target",
+    "up",
+    "fovy_deg",
+    "ortho_height",
+    "near",
+    "far",
+];
+const LIGHT_KEYS: &[&str] = &[
+    "position",
+    "ambient",
+    "diffuse",
+    "specular",
+    "attenuation",
+    "spot_direction",
+    "spot_exponent",
+    "spot_cutoff_deg",
+    "area",
+];
+const MATERIAL_KEYS: &[&str] = &[
+    "name",
+    "ambient",
+    "diffuse",
+    "specular",
+    "emission",
+    "shininess",
+    "specular_weight",
+];
+const SOURCE_KEYS: &[&str] = &["obj", "sphere", "plane", "torus", "cube", "teapot"];
+const MESH_KEYS: &[&str] = &[
+    "obj",
+    "sphere",
+    "plane",
+    "torus",
+    "cube",
+    "teapot",
+    "material",
+    "back_material",
+    "normals",
+    "translate",
+    "rotate_deg",
+    "scale",
+    "array",
+];
+
+fn parse_output(t: &Table) -> Result<Output> {
+    let width = t.u32_in("width", 1920, 1, 32768)?;
+    let height = t.u32_in("height", 1080, 1, 32768)?;
+    let background = t.vec3_or("background", DVec3::ZERO)?;
+    let encoding = t.choice(
+        "encoding",
+        Encoding::Direct,
+        &[("direct", Encoding::Direct), ("srgb", Encoding::Srgb)],
+    )?;
+    let samples = match t.get("samples") {
+        None => 1,
+        Some(v) => match integer(t.cx, &t.key("samples"), v)? {
+            n @ (1 | 4 | 8 | 16) => n as u32,
+            n => {
+                return Err(t.value_error(
+                    "samples",
+                    format!("expected 1, 4, 8 or 16 samples per pixel, got {n}"),
+                ));
+            }
+        },
+    };
+    Ok(Output {
+        width,
+        height,
+        background,
+        encoding,
+        samples,
+    })
+}
+
+fn parse_render(t: &Table) -> Result<RenderOptions> {
+    Ok(RenderOptions {
+        shading: t.choice(
+            "shading",
+            Shading::Gouraud,
+            &[
+                ("flat", Shading::Flat),
+                ("gouraud", Shading::Gouraud),
+                ("phong", Shading::Phong),
+            ],
+        )?,
+        specular: t.choice(
+            "specular",
+            SpecularModel::Blinn,
+            &[
+                ("blinn", SpecularModel::Blinn),
+                ("phong", SpecularModel::Phong),
+            ],
+        )?,
+        local_viewer: t.bool_or("local_viewer", false)?,
+        two_sided: t.bool_or("two_sided", false)?,
+        cull: t.choice(
+            "cull",
+            Cull::Back,
+            &[
+                ("back", Cull::Back),
+                ("front", Cull::Front),
+                ("none", Cull::None),
+            ],
+        )?,
+        perspective_correct: t.bool_or("perspective_correct", true)?,
+        shadows: t.bool_or("shadows", false)?,
+        clamp: t.bool_or("clamp", true)?,
+    })
+}
+
+fn parse_camera(t: &Table, output: &Output) -> Result<Camera> {
+    let eye = t.vec3_or("eye", DVec3::new(0.0, 0.0, 5.0))?;
+    let target = t.vec3_or("target", DVec3::ZERO)?;
+    let up = t.vec3_or("up", DVec3::Y)?;
+
+    let projection = match (t.key_span("fovy_deg"), t.key_span("ortho_height")) {
+        (Some(a), Some(b)) => {
+            let (span, key) = if a.start > b.start {
+                (a, "fovy_deg")
+            } else {
+                (b, "ortho_height")
+            };
+            return Err(t.cx.error(
+                &span,
+                &t.key(key),
+                format!(
+                    "{} and {} are both set; a camera is perspective (fovy_deg) or \
+                     orthographic (ortho_height), not both",
+                    t.key("fovy_deg"),
+                    t.key("ortho_height")
+                ),
+            ));
+        }
+        (None, Some(_)) => Projection::Orthographic {
+            height: t.f64_in("ortho_height", 4.0, |h| h > 0.0, "a height > 0")?,
+        },
+        _ => Projection::Perspective {
+            fovy_deg: t.f64_in(
+                "fovy_deg",
+                45.0,
+                |f| f > 0.0 && f < 180.0,
+                "an angle in degrees with 0 < fovy_deg < 180",
+            )?,
+        },
+    };
+
+    let near = t.f64_or("near", 0.1)?;
+    let far = t.f64_or("far", 100.0)?;
+    let perspective = matches!(projection, Projection::Perspective { .. });
+    if perspective && near <= 0.0 {
+        return Err(t.value_error(
+            "near",
+            format!("a perspective camera needs near > 0, got {near}"),
+        ));
+    }
+    if far <= near {
+        let key = if t.get("far").is_some() {
+            "far"
+        } else {
+            "near"
+        };
+        return Err(t.value_error(
+            key,
+            format!("expected near < far, got near = {near}, far = {far}"),
+        ));
+    }
+
+    let view_dir = target - eye;
+    let blame = |keys: &[&'static str]| {
+        keys.iter()
+            .copied()
+            .find(|k| t.get(k).is_some())
+            .unwrap_or(keys[0])
+    };
+    if view_dir == DVec3::ZERO || !view_dir.is_finite() {
+        let key = blame(&["target", "eye"]);
+        return Err(t.value_error(
+            key,
+            format!(
+                "target - eye must be a nonzero finite vector (eye = {eye}, target = {target})"
+            ),
+        ));
+    }
+    if up == DVec3::ZERO {
+        return Err(t.value_error("up", "up must be a nonzero vector"));
+    }
+    let sin = robust_normalize(view_dir)
+        .cross(robust_normalize(up))
+        .length();
+    if sin.is_nan() || sin <= 1e-12 {
+        let key = blame(&["up", "target", "eye"]);
+        return Err(t.value_error(
+            key,
+            format!(
+                "up {up} is parallel to the view direction target - eye = {view_dir}; \
+                 choose an up that is not along the view direction"
+            ),
+        ));
+    }
+
+    let camera = Camera {
+        eye,
+        target,
+        up,
+        projection,
+        near,
+        far,
+    };
+    if !camera.view().is_finite() {
+        let key = blame(&["up", "target", "eye"]);
+        return Err(t.value_error(
+            key,
+            "eye, target and up give a non-finite view matrix (values too large or too small)",
+        ));
+    }
+    if !camera
+        .view_projection(output.width, output.height)
+        .is_finite()
+    {
+        let key = blame(&["far", "near"]);
+        return Err(t.value_error(
+            key,
+            format!(
+                "near = {near} and far = {far} give a non-finite projection matrix \
+                 (values too large or too close)"
+            ),
+        ));
+    }
+    Ok(camera)
+}
+
+fn parse_light(t: &Table) -> Result<Light> {
+    let [x, y, z, w] = t.numbers_or("position", [0.0, 0.0, 1.0, 0.0])?;
+    let xyz = DVec3::new(x, y, z);
+    let ambient = t.vec3_or("ambient", DVec3::ZERO)?;
+    let diffuse = t.vec3_or("diffuse", DVec3::ONE)?;
+    let specular = t.vec3_or("specular", DVec3::ONE)?;
+
+    if w == 0.0 {
+        if xyz == DVec3::ZERO {
+            return Err(t.value_error(
+                "position",
+                "a directional light (w = 0) needs a nonzero direction xyz",
+            ));
+        }
+        for key in [
+            "attenuation",
+            "spot_direction",
+            "spot_exponent",
+            "spot_cutoff_deg",
+            "area",
+        ] {
+            if let Some(span) = t.key_span(key) {
+                return Err(t.cx.error(
+                    &span,
+                    &t.key(key),
+                    format!(
+                        "`{key}` is only allowed on a point light (position w = 1); \
+                         this light is directional (w = 0)"
+                    ),
+                ));
+            }
+        }
+        return Ok(Light {
+            position: LightPosition::Directional(robust_normalize(xyz)),
+            ambient,
+            diffuse,
+            specular,
+            attenuation: DVec3::X,
+            spot_direction: DVec3::NEG_Z,
+            spot_exponent: 0.0,
+            spot_cutoff_deg: 180.0,
+            area: None,
+        });
+    }
+    if w != 1.0 {
+        let span = t
+            .get("position")
+            .and_then(|v| v.get_ref().as_array())
+            .and_then(|a| a.get(3))
+            .map_or_else(|| t.value_span("position"), |v| v.span());
+        return Err(t.cx.error(
+            &span,
+            &t.key("position"),
+            format!(
+                "w (the 4th number) must be 1 (a point light) or 0 (a directional light), got {}",
+                t.cx.snippet(&span)
+            ),
+        ));
+    }
+
+    let attenuation = t.vec3_or("attenuation", DVec3::X)?;
+    if let Some(i) = (0..3).find(|&i| attenuation[i] < 0.0) {
+        return Err(t.element_error(
+            "attenuation",
+            i,
+            "attenuation factors (constant, linear, quadratic) must each be >= 0",
+        ));
+    }
+    let dir = t.vec3_or("spot_direction", DVec3::NEG_Z)?;
+    if dir == DVec3::ZERO {
+        return Err(t.value_error("spot_direction", "spot_direction must be nonzero"));
+    }
+    let spot_exponent = t.f64_in(
+        "spot_exponent",
+        0.0,
+        |e| (0.0..=10000.0).contains(&e),
+        "a number in 0 ..= 10000",
+    )?;
+    let spot_cutoff_deg = t.f64_in(
+        "spot_cutoff_deg",
+        180.0,
+        |c| c == 180.0 || (0.0..=90.0).contains(&c),
+        "180 (not a spot light) or an angle in 0 ..= 90 degrees",
+    )?;
+    let area = match t.table("area", &["u", "v", "samples"])? {
+        None => None,
+        Some(a) => {
+            let samples = a.u32s_or("samples", [4, 4], 1, u32::MAX)?;
+            let n = u64::from(samples[0]) * u64::from(samples[1]);
+            if n > MAX_AREA_SAMPLES {
+                return Err(a.value_error(
+                    "samples",
+                    format!(
+                        "{} x {} = {n} point sources; at most {MAX_AREA_SAMPLES} are allowed",
+                        samples[0], samples[1]
+                    ),
+                ));
+            }
+            Some(Area {
+                u: a.vec3_or("u", DVec3::X)?,
+                v: a.vec3_or("v", DVec3::Z)?,
+                samples,
+            })
+        }
+    };
+    Ok(Light {
+        position: LightPosition::Point(xyz),
+        ambient,
+        diffuse,
+        specular,
+        attenuation,
+        spot_direction: robust_normalize(dir),
+        spot_exponent,
+        spot_cutoff_deg,
+        area,
+    })
+}
+
+fn parse_material(t: &Table) -> Result<Material> {
+    let name = t
+        .str_opt("name")?
+        .ok_or_else(|| {
+            t.cx.error(
+                &t.span,
+                &t.key("name"),
+                "missing required key `name` (a material's unique name)",
+            )
+        })?
+        .to_owned();
+    let shininess = t.scalar_or_vec3("shininess", 0.0)?;
+    if let Some(i) = (0..3).find(|&i| !(0.0..=10000.0).contains(&shininess[i])) {
+        return Err(t.element_error(
+            "shininess",
+            i,
+            format!(
+                "shininess must be in 0 ..= 10000, got {}",
+                fmt_f64(shininess[i])
+            ),
+        ));
+    }
+    Ok(Material {
+        name,
+        ambient: t.vec3_or("ambient", DVec3::splat(0.2))?,
+        diffuse: t.vec3_or("diffuse", DVec3::splat(0.8))?,
+        specular: t.vec3_or("specular", DVec3::ZERO)?,
+        emission: t.vec3_or("emission", DVec3::ZERO)?,
+        shininess,
+        specular_weight: t.choice(
+            "specular_weight",
+            SpecularWeight::Constant,
+            &[
+                ("constant", SpecularWeight::Constant),
+                ("schlick", SpecularWeight::Schlick),
+            ],
+        )?,
+    })
+}
+
+/// A mesh description and the triangles its procedural source makes (0 for OBJ).
+fn parse_mesh(
+    t: &Table,
+    dir: &Path,
+    names: &HashMap<String, (u32, String)>,
+) -> Result<(MeshDesc, u128)> {
+    let mut sources: Vec<(&str, Range<usize>)> = SOURCE_KEYS
+        .iter()
+        .filter_map(|&k| t.key_span(k).map(|s| (k, s)))
+        .collect();
+    sources.sort_by_key(|(_, s)| s.start);
+    let source_key = match sources.as_slice() {
+        [] => {
+            return Err(t.cx.error(
+                &t.span,
+                &t.path,
+                format!(
+                    "no geometry source; expected exactly one of {}",
+                    SOURCE_KEYS.join(", ")
+                ),
+            ));
+        }
+        [(k, _)] => *k,
+        [(a, _), (b, span), ..] => {
+            return Err(t.cx.error(
+                span,
+                &t.key(b),
+                format!(
+                    "more than one geometry source (`{a}` and `{b}`); expected exactly one of {}",
+                    SOURCE_KEYS.join(", ")
+                ),
+            ));
+        }
+    };
+
+    // (source, vertices per copy, triangles per copy)
+    let (source, verts, tris): (MeshSource, u128, u128) = match source_key {
+        "obj" => {
+            let path = t.str_opt("obj")?.unwrap_or_default();
+            if path.is_empty() {
+                return Err(t.value_error("obj", "expected a non-empty path to an OBJ file"));
+            }
+            (MeshSource::Obj(dir.join(path)), 0, 0)
+        }
+        "sphere" => {
+            let s = t.table_required("sphere", &["radius", "segments", "rings"])?;
+            let radius = s.f64_in("radius", 1.0, |r| r > 0.0, "a radius > 0")?;
+            let segments = s.u32_in("segments", 32, 3, i64::from(u32::MAX))?;
+            let rings = s.u32_in("rings", 16, 2, i64::from(u32::MAX))?;
+            let (sg, rg) = (u128::from(segments), u128::from(rings));
+            (
+                MeshSource::Sphere {
+                    radius,
+                    segments,
+                    rings,
+                },
+                (rg + 1) * (sg + 1),
+                sg * (2 * rg - 2),
+            )
+        }
+        "plane" => {
+            let p = t.table_required("plane", &["size", "subdivisions"])?;
+            let size = p.numbers_or("size", [2.0, 2.0])?;
+            if let Some(i) = (0..2).find(|&i| size[i] <= 0.0) {
+                return Err(p.element_error("size", i, "plane sizes must each be > 0"));
+            }
+            let subdivisions = p.u32s_or("subdivisions", [1, 1], 1, u32::MAX)?;
+            let (nx, nz) = (u128::from(subdivisions[0]), u128::from(subdivisions[1]));
+            (
+                MeshSource::Plane { size, subdivisions },
+                (nx + 1) * (nz + 1),
+                2 * nx * nz,
+            )
+        }
+        "torus" => {
+            let s = t.table_required("torus", &["major", "minor", "segments", "sides"])?;
+            let major = s.f64_in("major", 1.0, |r| r > 0.0, "a radius > 0")?;
+            let minor = s.f64_in("minor", 0.25, |r| r > 0.0, "a radius > 0")?;
+            let segments = s.u32_in("segments", 48, 3, i64::from(u32::MAX))?;
+            let sides = s.u32_in("sides", 24, 3, i64::from(u32::MAX))?;
+            let (sg, sd) = (u128::from(segments), u128::from(sides));
+            (
+                MeshSource::Torus {
+                    major,
+                    minor,
+                    segments,
+                    sides,
+                },
+                (sg + 1) * (sd + 1),
+                2 * sg * sd,
+            )
+        }
+        "cube" => {
+            let c = t.table_required("cube", &["size"])?;
+            let size = c.f64_in("size", 1.0, |s| s > 0.0, "an edge length > 0")?;
+            (MeshSource::Cube { size }, 24, 12)
+        }
+        _ => {
+            let p = t.table_required("teapot", &["subdivisions"])?;
+            let subdivisions = p.u32_in("subdivisions", 8, 1, i64::from(u32::MAX))?;
+            let n = u128::from(subdivisions);
+            (
+                MeshSource::Teapot { subdivisions },
+                32 * (n + 1) * (n + 1),
+                64 * n * n,
+            )
+        }
+    };
+
+    let material = match t.str_opt("material")? {
+        None => 0,
+        Some(name) => lookup_material(t, "material", name, names)?,
+    };
+    let back_material = match t.str_opt("back_material")? {
+        None => material,
+        Some(name) => lookup_material(t, "back_material", name, names)?,
+    };
+    let normals = t.choice(
+        "normals",
+        NormalRule::Auto,
+        &[
+            ("auto", NormalRule::Auto),
+            ("average", NormalRule::Average),
+            ("face", NormalRule::Face),
+        ],
+    )?;
+    let translate = t.vec3_or("translate", DVec3::ZERO)?;
+    let rotate_deg = t.vec3_or("rotate_deg", DVec3::ZERO)?;
+    let scale = t.scalar_or_vec3("scale", 1.0)?;
+    if let Some(i) = (0..3).find(|&i| scale[i] == 0.0) {
+        return Err(t.element_error(
+            "scale",
+            i,
+            "a zero scale factor collapses the mesh; scale factors must be nonzero",
+        ));
+    }
+    let (array_count, array_spacing) = match t.table("array", &["count", "spacing"])? {
+        None => ([1, 1, 1], DVec3::ZERO),
+        Some(a) => (
+            a.u32s_or("count", [1, 1, 1], 1, u32::MAX)?,
+            a.vec3_or("spacing", DVec3::ZERO)?,
+        ),
+    };
+
+    let copies: u128 = array_count.iter().map(|&c| u128::from(c)).product();
+    let cap = u128::from(MAX_MESH_ELEMENTS);
+    if copies > cap || verts * copies > cap || tris * copies > cap {
+        let key = if copies > 1 { "array" } else { source_key };
+        return Err(t.value_error(
+            key,
+            format!(
+                "mesh too large: {copies} copies of {verts} vertices and {tris} triangles; \
+                 one [[mesh]] may have at most {MAX_MESH_ELEMENTS} (2^28) vertices, \
+                 triangles and copies"
+            ),
+        ));
+    }
+
+    Ok((
+        MeshDesc {
+            source,
+            normals,
+            translate,
+            rotate_deg,
+            scale,
+            array_count,
+            array_spacing,
+            material,
+            back_material,
+        },
+        tris * copies,
+    ))
+}
+
+fn lookup_material(
+    t: &Table,
+    key: &str,
+    name: &str,
+    names: &HashMap<String, (u32, String)>,
+) -> Result<u32> {
+    match names.get(name) {
+        Some(&(index, _)) => Ok(index),
+        None => {
+            let mut known: Vec<&str> = names.keys().map(String::as_str).collect();
+            known.sort_unstable();
+            let known = if known.is_empty() {
+                String::from("the file defines no [[material]]")
+            } else {
+                format!("known materials: {}", known.join(", "))
+            };
+            Err(t.value_error(key, format!("no material named {name:?}; {known}")))
+        }
+    }
+}
+
+/// `v` scaled to unit length without overflow or underflow on the way (`v` nonzero, finite).
+fn robust_normalize(v: DVec3) -> DVec3 {
+    let len = v.length();
+    if (1e-150..=1e150).contains(&len) {
+        v / len
+    } else {
+        let m = v.abs().max_element();
+        (v / m).normalize()
+    }
+}
+
+/// A float for a message: short, with an exponent where that is shorter.
+fn fmt_f64(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The text, for errors.
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    /// 1-based line and column (in characters) of a byte offset.
+    fn position(&self, offset: usize) -> (usize, usize) {
+        let mut offset = offset.min(self.text.len());
+        while !self.text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        let before = &self.text[..offset];
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let line = before.as_bytes()[..line_start]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1;
+        let column = before[line_start..].chars().count() + 1;
+        (line, column)
+    }
+
+    fn error(&self, span: &Range<usize>, key: &str, message: impl Into<String>) -> Error {
+        let (line, column) = self.position(span.start);
+        Error::Scene {
+            file: self.file.to_path_buf(),
+            line,
+            column,
+            key: key.to_owned(),
+            message: message.into(),
+        }
+    }
+
+    /// The source text of a span, shortened for a message.
+    fn snippet(&self, span: &Range<usize>) -> String {
+        let s = self.text.get(span.clone()).unwrap_or("").trim();
+        let s = s.lines().next().unwrap_or("");
+        if s.chars().count() > 40 {
+            format!("{}...", s.chars().take(40).collect::<String>())
+        } else {
+            s.to_owned()
+        }
+    }
+
+    /// What a value is, for a type error.
+    fn describe(&self, v: &Spanned<DeValue>) -> String {
+        let kind = match v.get_ref() {
+            DeValue::String(_) => "a string",
+            DeValue::Integer(_) => "an integer",
+            DeValue::Float(_) => "a float",
+            DeValue::Boolean(_) => "a boolean",
+            DeValue::Datetime(_) => "a date-time",
+            DeValue::Array(a) => return format!("an array of {} elements", a.len()),
+            DeValue::Table(_) => return String::from("a table"),
+        };
+        format!("{kind} ({})", self.snippet(&v.span()))
+    }
+}
+
+/// A finite number; integers are accepted.
+fn number(cx: &Ctx, key: &str, v: &Spanned<DeValue>) -> Result<f64> {
+    let x = match v.get_ref() {
+        DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+            .map_err(|_| cx.error(&v.span(), key, "integer out of range"))?
+            as f64,
+        DeValue::Float(f) => f
+            .as_str()
+            .parse::<f64>()
+            .map_err(|_| cx.error(&v.span(), key, "not a valid number"))?,
+        _ => {
+            return Err(cx.error(
+                &v.span(),
+                key,
+                format!("expected a number, got {}", cx.describe(v)),
+            ));
+        }
+    };
+    if !x.is_finite() {
+        return Err(cx.error(
+            &v.span(),
+            key,
+            format!(
+                "expected a finite number, got {} (NaN and infinity are not allowed)",
+                cx.snippet(&v.span())
+            ),
+        ));
+    }
+    Ok(x)
+}
+
+/// An integer (floats are not accepted).
+fn integer(cx: &Ctx, key: &str, v: &Spanned<DeValue>) -> Result<i64> {
+    match v.get_ref() {
+        DeValue::Integer(i) => i64::from_str_radix(i.as_str(), i.radix())
+            .map_err(|_| cx.error(&v.span(), key, "integer out of range")),
+        DeValue::Float(_) => Err(cx.error(
+            &v.span(),
+            key,
+            format!(
+                "expected an integer, got a float ({}); write it without a decimal point",
+                cx.snippet(&v.span())
+            ),
+        )),
+        _ => Err(cx.error(
+            &v.span(),
+            key,
+            format!("expected an integer, got {}", cx.describe(v)),
+        )),
+    }
+}
+
+/// An array of exactly `N` elements.
+fn array<'a, 'i, const N: usize>(
+    cx: &Ctx,
+    key: &str,
+    v: &'a Spanned<DeValue<'i>>,
+    what: &str,
+) -> Result<&'a [Spanned<DeValue<'i>>]> {
+    match v.get_ref() {
+        DeValue::Array(a) if a.len() == N => Ok(a),
+        DeValue::Array(a) => Err(cx.error(
+            &v.span(),
+            key,
+            format!("expected an array of {N} {what}, got {} elements", a.len()),
+        )),
+        _ => Err(cx.error(
+            &v.span(),
+            key,
+            format!("expected an array of {N} {what}, got {}", cx.describe(v)),
+        )),
+    }
+}
+
+fn numbers<const N: usize>(cx: &Ctx, key: &str, v: &Spanned<DeValue>) -> Result<[f64; N]> {
+    let a = array::<N>(cx, key, v, "numbers")?;
+    let mut out = [0.0; N];
+    for (o, e) in out.iter_mut().zip(a) {
+        *o = number(cx, key, e)?;
+    }
+    Ok(out)
+}
+
+/// A table being read: its dotted path, where it is, and its entries.
+struct Table<'a, 'i> {
+    cx: &'a Ctx<'a>,
+    /// Dotted key path, e.g. `mesh[0].sphere`; empty for the document.
+    path: String,
+    span: Range<usize>,
+    map: &'a DeTable<'i>,
+}
+
+impl<'a, 'i> Table<'a, 'i> {
+    fn open(
+        cx: &'a Ctx<'a>,
+        path: String,
+        v: &'a Spanned<DeValue<'i>>,
+        allowed: &[&str],
+    ) -> Result<Self> {
+        let DeValue::Table(map) = v.get_ref() else {
+            return Err(cx.error(
+                &v.span(),
+                &path,
+                format!("expected a table, got {}", cx.describe(v)),
+            ));
+        };
+        let t = Table {
+            cx,
+            path,
+            span: v.span(),
+            map,
+        };
+        t.check_keys(allowed)?;
+        Ok(t)
+    }
+
+    /// An unknown key is an error (the first one in the file is reported).
+    fn check_keys(&self, allowed: &[&str]) -> Result<()> {
+        let unknown = self
+            .map
+            .iter()
+            .filter(|(k, _)| !allowed.contains(&k.get_ref().as_ref()))
+            .min_by_key(|(k, _)| k.span().start);
+        match unknown {
+            None => Ok(()),
+            Some((k, _)) => {
+                let where_ = if self.path.is_empty() {
+                    String::from("at the top level")
+                } else {
+                    format!("in {}", self.path)
+                };
+                Err(self.cx.error(
+                    &k.span(),
+                    &self.key(k.get_ref()),
+                    format!(
+                        "unknown key `{}` {where_}; expected one of: {}",
+                        k.get_ref(),
+                        allowed.join(", ")
+                    ),
+                ))
+            }
+        }
+    }
+
+    fn key(&self, k: &str) -> String {
+        if self.path.is_empty() {
+            k.to_owned()
+        } else {
+            format!("{}.{k}", self.path)
+        }
+    }
+
+    fn get(&self, k: &str) -> Option<&'a Spanned<DeValue<'i>>> {
+        self.map.get(k)
+    }
+
+    fn key_span(&self, k: &str) -> Option<Range<usize>> {
+        self.map.get_key_value(k).map(|(k, _)| k.span())
+    }
+
+    /// Where the value of `k` is, or the table itself where `k` is absent.
+    fn value_span(&self, k: &str) -> Range<usize> {
+        self.get(k).map_or_else(|| self.span.clone(), |v| v.span())
+    }
+
+    fn value_error(&self, k: &str, message: impl Into<String>) -> Error {
+        self.cx.error(&self.value_span(k), &self.key(k), message)
+    }
+
+    /// An error at element `i` of the array `k` (or at `k` where it is not an array).
+    fn element_error(&self, k: &str, i: usize, message: impl Into<String>) -> Error {
+        let span = self
+            .get(k)
+            .and_then(|v| v.get_ref().as_array())
+            .and_then(|a| a.get(i))
+            .map_or_else(|| self.value_span(k), |e| e.span());
+        self.cx.error(&span, &self.key(k), message)
+    }
+
+    fn f64_or(&self, k: &str, default: f64) -> Result<f64> {
+        match self.get(k) {
+            None => Ok(default),
+            Some(v) => number(self.cx, &self.key(k), v),
+        }
+    }
+
+    fn f64_in(
+        &self,
+        k: &str,
+        default: f64,
+        ok: impl Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64> {
+        let x = self.f64_or(k, default)?;
+        if ok(x) {
+            Ok(x)
+        } else {
+            Err(self.value_error(
+                k,
+                format!(
+                    "expected {expected}, got {}",
+                    self.cx.snippet(&self.value_span(k))
+                ),
+            ))
+        }
+    }
+
+    fn numbers_or<const N: usize>(&self, k: &str, default: [f64; N]) -> Result<[f64; N]> {
+        match self.get(k) {
+            None => Ok(default),
+            Some(v) => numbers(self.cx, &self.key(k), v),
+        }
+    }
+
+    fn vec3_or(&self, k: &str, default: DVec3) -> Result<DVec3> {
+        self.numbers_or(k, default.to_array()).map(DVec3::from)
+    }
+
+    /// A number copied to all three channels, or an array of 3 numbers.
+    fn scalar_or_vec3(&self, k: &str, default: f64) -> Result<DVec3> {
+        let key = self.key(k);
+        match self.get(k) {
+            None => Ok(DVec3::splat(default)),
+            Some(v) => match v.get_ref() {
+                DeValue::Integer(_) | DeValue::Float(_) => {
+                    number(self.cx, &key, v).map(DVec3::splat)
+                }
+                DeValue::Array(_) => numbers::<3>(self.cx, &key, v).map(DVec3::from),
+                _ => Err(self.cx.error(
+                    &v.span(),
+                    &key,
+                    format!(
+                        "expected a number or an array of 3 numbers, got {}",
+                        self.cx.describe(v)
+                    ),
+                )),
+            },
+        }
+    }
+
+    fn u32_in(&self, k: &str, default: u32, min: i64, max: i64) -> Result<u32> {
+        let Some(v) = self.get(k) else {
+            return Ok(default);
+        };
+        let key = self.key(k);
+        let n = integer(self.cx, &key, v)?;
+        check_int(self.cx, &key, v, n, min, max)
+    }
+
+    fn u32s_or<const N: usize>(
+        &self,
+        k: &str,
+        default: [u32; N],
+        min: u32,
+        max: u32,
+    ) -> Result<[u32; N]> {
+        let Some(v) = self.get(k) else {
+            return Ok(default);
+        };
+        let key = self.key(k);
+        let a = array::<N>(self.cx, &key, v, "integers")?;
+        let mut out = [0; N];
+        for (o, e) in out.iter_mut().zip(a) {
+            let n = integer(self.cx, &key, e)?;
+            *o = check_int(self.cx, &key, e, n, i64::from(min), i64::from(max))?;
+        }
+        Ok(out)
+    }
+
+    fn bool_or(&self, k: &str, default: bool) -> Result<bool> {
+        match self.get(k) {
+            None => Ok(default),
+            Some(v) => match v.get_ref() {
+                DeValue::Boolean(b) => Ok(*b),
+                _ => Err(self.cx.error(
+                    &v.span(),
+                    &self.key(k),
+                    format!("expected true or false, got {}", self.cx.describe(v)),
+                )),
+            },
+        }
+    }
+
+    fn str_opt(&self, k: &str) -> Result<Option<&'a str>> {
+        match self.get(k) {
+            None => Ok(None),
+            Some(v) => match v.get_ref() {
+                DeValue::String(s) => Ok(Some(s.as_ref())),
+                _ => Err(self.cx.error(
+                    &v.span(),
+                    &self.key(k),
+                    format!("expected a string, got {}", self.cx.describe(v)),
+                )),
+            },
+        }
+    }
+
+    fn choice<T: Copy>(&self, k: &str, default: T, options: &[(&str, T)]) -> Result<T> {
+        let Some(s) = self.str_opt(k).map_err(|_| {
+            let v = self.get(k).map(|v| self.cx.describe(v)).unwrap_or_default();
+            self.value_error(k, format!("expected one of {}, got {v}", quoted(options)))
+        })?
+        else {
+            return Ok(default);
+        };
+        options
+            .iter()
+            .find(|(name, _)| *name == s)
+            .map(|&(_, value)| value)
+            .ok_or_else(|| {
+                self.value_error(k, format!("expected one of {}, got {s:?}", quoted(options)))
+            })
+    }
+
+    /// The sub-table `k`, if present.
+    fn table(&self, k: &str, allowed: &[&str]) -> Result<Option<Table<'a, 'i>>> {
+        self.get(k)
+            .map(|v| Table::open(self.cx, self.key(k), v, allowed))
+            .transpose()
+    }
+
+    /// The sub-table `k`, which the caller knows is present.
+    fn table_required(&self, k: &str, allowed: &[&str]) -> Result<Table<'a, 'i>> {
+        self.table(k, allowed)?
+            .ok_or_else(|| self.value_error(k, format!("missing table `{k}`")))
+    }
+
+    /// The sub-table `k`, or `empty` (all defaults) where absent.
+    fn table_or(&self, k: &str, empty: &'a DeTable<'i>, allowed: &[&str]) -> Result<Table<'a, 'i>> {
+        Ok(self.table(k, allowed)?.unwrap_or_else(|| Table {
+            cx: self.cx,
+            path: self.key(k),
+            span: 0..0,
+            map: empty,
+        }))
+    }
+
+    /// The array of tables `k` (`[[k]]`), empty where absent.
+    fn tables(&self, k: &str, allowed: &[&str]) -> Result<Vec<Table<'a, 'i>>> {
+        let Some(v) = self.get(k) else {
+            return Ok(Vec::new());
+        };
+        let key = self.key(k);
+        let DeValue::Array(items) = v.get_ref() else {
+            return Err(self.cx.error(
+                &v.span(),
+                &key,
+                format!(
+                    "expected an array of tables (`[[{k}]]`), got {}",
+                    self.cx.describe(v)
+                ),
+            ));
+        };
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, item)| Table::open(self.cx, format!("{key}[{i}]"), item, allowed))
+            .collect()
+    }
+}
+
+fn check_int(cx: &Ctx, key: &str, v: &Spanned<DeValue>, n: i64, min: i64, max: i64) -> Result<u32> {
+    if n < min || n > max {
+        let expected = if max >= i64::from(u32::MAX) {
+            format!("an integer >= {min}")
+        } else {
+            format!("an integer in {min} ..= {max}")
+        };
+        return Err(cx.error(&v.span(), key, format!("expected {expected}, got {n}")));
+    }
+    u32::try_from(n).map_err(|_| cx.error(&v.span(), key, "integer out of range"))
+}
+
+fn quoted<T>(options: &[(&str, T)]) -> String {
+    options
+        .iter()
+        .map(|(name, _)| format!("{name:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
