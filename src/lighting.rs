@@ -184,13 +184,14 @@ impl Lighting {
                 let ndotl = n.dot(l);
                 bracket += ndotl.max(0.0) * m.diffuse * s.diffuse;
                 if ndotl > 0.0 {
-                    let sdot = match self.specular {
-                        SpecularModel::Blinn => {
-                            let h = l + v;
-                            (h != DVec3::ZERO).then(|| n.dot(h.normalize()))
-                        }
-                        SpecularModel::Phong => Some((2.0 * ndotl * n - l).dot(v)),
-                    };
+                    // The format: where L + V = 0 the specular term is 0, in both models
+                    // (for Blinn H is undefined there; for Phong R.V = 1 - 2(N.L)^2 would
+                    // not be 0).
+                    let h = l + v;
+                    let sdot = (h != DVec3::ZERO).then(|| match self.specular {
+                        SpecularModel::Blinn => n.dot(h.normalize()),
+                        SpecularModel::Phong => (2.0 * ndotl * n - l).dot(v),
+                    });
                     if let Some(sdot) = sdot {
                         let w = match m.specular_weight {
                             SpecularWeight::Constant => m.specular,
