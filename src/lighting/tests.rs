@@ -275,8 +275,11 @@ fn every_term_on_and_off() {
 /// emission and the global ambient are not.
 #[test]
 fn attenuation_at_known_distance() {
-    let mut m = Material::default(); // ambient 0.2, diffuse 0.8
-    m.emission = v3(0.0, 0.0, 0.5);
+    // Default material: ambient 0.2, diffuse 0.8.
+    let m = Material {
+        emission: v3(0.0, 0.0, 0.5),
+        ..Material::default()
+    };
     let mut s = scene();
     s.ambient = DVec3::splat(0.5); // 0.2 * 0.5 = 0.1 unattenuated
     let mut l = point(v3(0.0, 0.0, 3.0));
@@ -698,9 +701,11 @@ fn distributed_light_equals_explicit_point_lights() {
         l.specular = v3(0.0, 0.0, 0.5);
         explicit.lights.push(l);
     }
-    let mut m = Material::default();
-    m.specular = DVec3::ONE;
-    m.shininess = DVec3::splat(10.0);
+    let m = Material {
+        specular: DVec3::ONE,
+        shininess: DVec3::splat(10.0),
+        ..Material::default()
+    };
     let (la, le) = (Lighting::new(&area), Lighting::new(&explicit));
     let points = [
         (DVec3::ZERO, DVec3::Z),
