@@ -8,6 +8,7 @@
 //!
 //! Images leave through [`output`] (PNG, EXR).
 
+pub mod bench;
 pub mod binner;
 pub mod clip;
 pub mod error;

@@ -247,10 +247,11 @@ impl Renderer {
             };
             let bg = scene.output.background;
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
-            let offsets: Vec<(i32, i32)> = sample_offsets(samples as u32)
-                .iter()
-                .map(|&(x, y)| (x * 16, y * 16))
-                .collect();
+            let mut offsets = [(0i32, 0i32); 16];
+            for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
+                *o = (x * 16, y * 16);
+            }
+            let offsets = &offsets[..samples];
             let row_px = TILE * w as usize;
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
@@ -258,7 +259,7 @@ impl Renderer {
                 height: h as usize,
                 tiles_x,
                 samples,
-                offsets: &offsets,
+                offsets,
                 shade: &sparams,
                 resolve_ns: &resolve_ns,
             };

@@ -440,3 +440,124 @@ pub fn shade_requests(tile: &TileRect, reqs: &[Request], p: &ShadeParams, color:
         out(color, c);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The SIMD kernel against the scalar f64 lighting equation, lane by lane, over random
+    //! points, normals and per-lane materials, for every feature of the format.
+    use std::path::Path;
+
+    use glam::DVec3;
+
+    use super::*;
+    use crate::scene::parse::parse_desc;
+
+    const SCENE: &str = r#"
+format = 1
+[render]
+specular = "SPEC"
+local_viewer = LOCAL
+[camera]
+eye = [1.0, 2.0, 6.0]
+[ambient]
+color = [0.1, 0.15, 0.2]
+[[light]]
+position = [2.0, 3.0, 4.0, 1.0]
+ambient = [0.05, 0.02, 0.01]
+diffuse = [0.9, 0.8, 0.7]
+specular = [1.0, 0.9, 0.8]
+attenuation = [0.5, 0.1, 0.02]
+[[light]]
+position = [-1.0, 0.5, 0.3, 0.0]
+diffuse = [0.3, 0.3, 0.4]
+specular = [0.5, 0.5, 0.5]
+[[light]]
+position = [0.0, 4.0, 0.0, 1.0]
+diffuse = [0.7, 0.7, 0.7]
+specular = [0.7, 0.6, 0.5]
+spot_direction = [0.0, -1.0, 0.1]
+spot_exponent = 8.0
+spot_cutoff_deg = 50.0
+[[light]]
+position = [0.0, 2.0, 3.0, 1.0]
+diffuse = [0.6, 0.5, 0.4]
+specular = [0.6, 0.6, 0.6]
+area = { u = [1.0, 0.0, 0.0], v = [0.0, 1.0, 0.0], samples = [3, 2] }
+[[material]]
+name = "plastic"
+diffuse = [0.2, 0.4, 0.9]
+specular = [1.0, 1.0, 1.0]
+shininess = 25.0
+[[material]]
+name = "metal"
+ambient = [0.3, 0.2, 0.1]
+diffuse = [0.5, 0.4, 0.3]
+specular = [0.6, 0.5, 0.4]
+emission = [0.05, 0.0, 0.02]
+shininess = [10.0, 40.0, 160.0]
+specular_weight = "schlick"
+[[material]]
+name = "matte"
+diffuse = [0.7, 0.7, 0.7]
+"#;
+
+    /// A small deterministic generator (xorshift), so failures reproduce.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, a: f64, b: f64) -> f64 {
+            a + (b - a) * self.next()
+        }
+    }
+
+    #[test]
+    fn simd_kernel_matches_scalar_lighting_lane_by_lane() {
+        let mut worst = 0f64;
+        for spec in ["blinn", "phong"] {
+            for local in ["true", "false"] {
+                let text = SCENE.replace("SPEC", spec).replace("LOCAL", local);
+                let desc = parse_desc(&text, Path::new("kernel.toml"), Path::new(".")).expect("test scene parses");
+                let scene = desc.scene;
+                let lighting = Lighting::new(&scene);
+                let mut kernel = LightKernel::default();
+                kernel.update(&lighting);
+                let mats: Vec<MaterialF32> =
+                    scene.materials.iter().map(|m| MaterialF32::new(m, scene.ambient)).collect();
+                let mut rng = Rng(0x9e3779b97f4a7c15);
+                for _ in 0..500 {
+                    let mut ps = [DVec3::ZERO; 8];
+                    let mut ns = [DVec3::ZERO; 8];
+                    let mut ids = [0u32; 8];
+                    for l in 0..8 {
+                        ps[l] = DVec3::new(rng.range(-2.0, 2.0), rng.range(-1.0, 2.0), rng.range(-2.0, 2.0));
+                        ns[l] = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0))
+                            .normalize_or(DVec3::Y);
+                        ids[l] = (rng.next() * mats.len() as f64) as u32 % mats.len() as u32;
+                    }
+                    let v = |f: &dyn Fn(usize) -> f64| f32x8::new(std::array::from_fn(|l| f(l) as f32));
+                    let p = V3 { x: v(&|l| ps[l].x), y: v(&|l| ps[l].y), z: v(&|l| ps[l].z) };
+                    let n = V3 { x: v(&|l| ns[l].x), y: v(&|l| ns[l].y), z: v(&|l| ns[l].z) };
+                    let c = kernel.shade(&MatX8::gather(&mats, &ids), p, n);
+                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                    for l in 0..8 {
+                        let want = lighting.shade(&scene.materials[ids[l] as usize], ps[l], ns[l]);
+                        let got = DVec3::new(r[l].into(), g[l].into(), b[l].into());
+                        let err = (got - want).abs().max_element();
+                        worst = worst.max(err);
+                        assert!(
+                            err < 2e-4,
+                            "{spec} local={local}: lane {l} p={} n={} material {}: simd {got} scalar {want} (err {err:e})",
+                            ps[l], ns[l], ids[l]
+                        );
+                    }
+                }
+            }
+        }
+        eprintln!("worst |simd - scalar| = {worst:e}");
+    }
+}

@@ -1,0 +1,174 @@
+//! Benchmarks: render a scene's frames with the fast renderer after a warm-up frame and
+//! report median and minimum frame times, throughput, and the time of each stage, as a
+//! table or as one JSON object per line.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use crate::framebuffer::Target;
+use crate::render::{Prepared, Renderer, StageTimes};
+use crate::scene::{Scene, Shading};
+use crate::{Error, Result};
+
+/// One scene in one shading mode.
+#[derive(Clone, Debug)]
+pub struct BenchRow {
+    pub scene: String,
+    pub mode: Shading,
+    pub triangles: usize,
+    pub width: u32,
+    pub height: u32,
+    pub samples: u32,
+    pub threads: usize,
+    pub frames: usize,
+    pub median_ms: f64,
+    pub min_ms: f64,
+    /// Median of each stage over the frames.
+    pub vertex_ms: f64,
+    pub setup_bin_ms: f64,
+    pub raster_shade_ms: f64,
+    pub resolve_ms: f64,
+}
+
+impl BenchRow {
+    pub fn mtris_per_s(&self) -> f64 {
+        self.triangles as f64 / (self.median_ms * 1e3)
+    }
+    pub fn mpix_per_s(&self) -> f64 {
+        f64::from(self.width) * f64::from(self.height) / (self.median_ms * 1e3)
+    }
+
+    pub fn mode_name(&self) -> &'static str {
+        mode_name(self.mode)
+    }
+
+    /// One JSON object (one line).
+    pub fn json(&self) -> String {
+        format!(
+            "{{\"scene\":{},\"mode\":\"{}\",\"triangles\":{},\"width\":{},\"height\":{},\"samples\":{},\"threads\":{},\"frames\":{},\"median_ms\":{:.4},\"min_ms\":{:.4},\"mtris_per_s\":{:.3},\"mpix_per_s\":{:.3},\"vertex_ms\":{:.4},\"setup_bin_ms\":{:.4},\"raster_shade_ms\":{:.4},\"resolve_ms\":{:.4}}}",
+            json_string(&self.scene),
+            self.mode_name(),
+            self.triangles,
+            self.width,
+            self.height,
+            self.samples,
+            self.threads,
+            self.frames,
+            self.median_ms,
+            self.min_ms,
+            self.mtris_per_s(),
+            self.mpix_per_s(),
+            self.vertex_ms,
+            self.setup_bin_ms,
+            self.raster_shade_ms,
+            self.resolve_ms,
+        )
+    }
+
+    pub const TABLE_HEADER: &'static str = "scene            mode      triangles   pixels      median ms   min ms   Mtri/s   Mpix/s | vertex  setup+bin  raster+shade  resolve (ms)";
+
+    /// One row of the text table.
+    pub fn table_row(&self) -> String {
+        format!(
+            "{:<16} {:<8} {:>10} {:>10} {:>10.3} {:>9.3} {:>8.1} {:>8.1} | {:>6.3} {:>10.3} {:>13.3} {:>8.3}",
+            self.scene,
+            self.mode_name(),
+            self.triangles,
+            u64::from(self.width) * u64::from(self.height),
+            self.median_ms,
+            self.min_ms,
+            self.mtris_per_s(),
+            self.mpix_per_s(),
+            self.vertex_ms,
+            self.setup_bin_ms,
+            self.raster_shade_ms,
+            self.resolve_ms,
+        )
+    }
+}
+
+pub fn mode_name(m: Shading) -> &'static str {
+    match m {
+        Shading::Flat => "flat",
+        Shading::Gouraud => "gouraud",
+        Shading::Phong => "phong",
+    }
+}
+
+fn json_string(s: &str) -> String {
+    let mut o = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => o.push_str("\\\""),
+            '\\' => o.push_str("\\\\"),
+            c if (c as u32) < 0x20 => o.push_str(&format!("\\u{:04x}", c as u32)),
+            c => o.push(c),
+        }
+    }
+    o.push('"');
+    o
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// Benchmarks `scene` (named `name`) in `mode`: one warm-up frame, then `frames` frames.
+pub fn bench_scene(renderer: &mut Renderer, name: &str, scene: &Scene, mode: Shading, frames: usize) -> Result<BenchRow> {
+    let mut scene = scene.clone();
+    scene.render.shading = mode;
+    let prepared = Prepared::new(&scene)?;
+    let n = scene.output.width as usize * scene.output.height as usize;
+    let mut pixels = Vec::new();
+    pixels.try_reserve_exact(n).map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
+    pixels.resize(n, [0u8; 4]);
+    let enc = scene.output.encoding;
+    renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+    let frames = frames.max(1);
+    let mut total = Vec::with_capacity(frames);
+    let mut stages: [Vec<f64>; 4] = Default::default();
+    for _ in 0..frames {
+        let t = Instant::now();
+        renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+        total.push(ms(t.elapsed()));
+        let StageTimes { vertex, setup_bin, raster_shade, resolve } = renderer.times;
+        for (s, d) in stages.iter_mut().zip([vertex, setup_bin, raster_shade, resolve]) {
+            s.push(ms(d));
+        }
+    }
+    let min_ms = total.iter().copied().fold(f64::INFINITY, f64::min);
+    let [mut a, mut b, mut c, mut d] = stages;
+    Ok(BenchRow {
+        scene: name.to_string(),
+        mode,
+        triangles: scene.triangle_count(),
+        width: scene.output.width,
+        height: scene.output.height,
+        samples: scene.output.samples,
+        threads: renderer.threads(),
+        frames,
+        median_ms: median(&mut total),
+        min_ms,
+        vertex_ms: median(&mut a),
+        setup_bin_ms: median(&mut b),
+        raster_shade_ms: median(&mut c),
+        resolve_ms: median(&mut d),
+    })
+}
+
+/// The name a scene file goes by in a table: its file stem.
+pub fn scene_name(path: &Path) -> String {
+    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+}
