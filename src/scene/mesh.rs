@@ -2,9 +2,13 @@
 //! cube, teapot) and OBJ files, transformed (`T * Rz * Ry * Rx * S`, normals by the
 //! inverse transpose), copied by `array`, with the "auto", "average" and "face" normal rules.
 
-use std::path::PathBuf;
+use std::collections::HashMap;
+use std::f64::consts::{PI, TAU};
+use std::path::{Path, PathBuf};
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
+
+use crate::{Error, Result};
 
 /// A triangle mesh in world space.
 #[derive(Clone, Debug, Default)]
@@ -25,11 +29,27 @@ pub struct Mesh {
 pub enum MeshSource {
     /// A Wavefront OBJ file (path already resolved against the scene's folder).
     Obj(PathBuf),
-    Sphere { radius: f64, segments: u32, rings: u32 },
-    Plane { size: [f64; 2], subdivisions: [u32; 2] },
-    Torus { major: f64, minor: f64, segments: u32, sides: u32 },
-    Cube { size: f64 },
-    Teapot { subdivisions: u32 },
+    Sphere {
+        radius: f64,
+        segments: u32,
+        rings: u32,
+    },
+    Plane {
+        size: [f64; 2],
+        subdivisions: [u32; 2],
+    },
+    Torus {
+        major: f64,
+        minor: f64,
+        segments: u32,
+        sides: u32,
+    },
+    Cube {
+        size: f64,
+    },
+    Teapot {
+        subdivisions: u32,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -77,8 +97,697 @@ impl Mesh {
     }
 }
 
+/// The most vertices, and the most triangles, one built mesh may hold: indices are `u32`
+/// and `u32::MAX` is the renderers' "no triangle" id.
+pub const MAX_ELEMENTS: u64 = u32::MAX as u64 - 1;
+
+/// Object-space geometry of one copy, before the transform.
+#[derive(Debug, Default)]
+struct Geometry {
+    positions: Vec<DVec3>,
+    /// The source's own unit normals (analytic, or the OBJ's per-corner ones), if any.
+    normals: Option<Vec<DVec3>>,
+    triangles: Vec<[u32; 3]>,
+}
+
 /// Builds the world-space mesh a `[[mesh]]` table describes (all its `array` copies).
-pub fn build(desc: &MeshDesc) -> crate::Result<Mesh> {
-    let _ = desc;
-    todo!("mesh builder")
+///
+/// Steps, as `docs/scene-format.md` (Geometry, Normals) has them:
+/// 1. the object-space source: the procedural layouts of the format exactly, the teapot as
+///    [`super::teapot`] documents it, or the OBJ file (see below);
+/// 2. vertex normals by the rule: "auto" keeps the source's normals (analytic; an OBJ's
+///    when every face corner has one, with vertices split by (v, vn) pair in order of first
+///    use), else averages; "average" as [`average_normals`], in object space;
+/// 3. `p' = T * Rz * Ry * Rx * S * p`, `n' = normalize(M^-T n)`, each triangle reversed
+///    where det(S) < 0;
+/// 4. "face": each triangle gets three vertices of its own carrying its world-space face
+///    normal ([`face_normal`]);
+/// 5. the `array` copies at `translate + (i*dx, j*dy, k*dz)`, x fastest, then y, then z,
+///    concatenated (indices offset).
+///
+/// OBJ: `v x y z` (an optional `w` or `r g b` after it is ignored), `vn x y z`, and `f`
+/// with 3 or more corners `v`, `v/vt`, `v//vn`, `v/vt/vn` (negative = relative to the
+/// elements defined so far; positive ones may point forward; `vt` is read as an index but
+/// not used); a polygon becomes the fan `(c0, ci, ci+1)`; every other statement and
+/// anything after `#` is ignored. Vertices are the file's `v` entries in file order (all
+/// of them, used or not). A file without faces gives an empty mesh. Errors name the file and
+/// line: bad or non-finite numbers, index 0 or out of range, faces of fewer than 3 corners,
+/// a zero-length normal that "auto" would use; an unreadable file is [`Error::Io`].
+///
+/// The desc is checked again (sizes > 0 and finite, counts at their minimum, scale not
+/// zero): a violation is [`Error::Invalid`], as is a mesh of more than [`MAX_ELEMENTS`]
+/// vertices or triangles, or a position that the transform takes out of f64's range.
+pub fn build(desc: &MeshDesc) -> Result<Mesh> {
+    check_desc(desc)?;
+    let copies = desc
+        .array_count
+        .iter()
+        .map(|&c| c as u128)
+        .product::<u128>();
+    let face_rule = desc.normals == NormalRule::Face;
+    if let Some((v, t)) = procedural_counts(&desc.source) {
+        let v = if face_rule { 3 * t } else { v };
+        check_counts(v * copies, t * copies)?;
+    }
+    let mut geometry = match &desc.source {
+        MeshSource::Obj(path) => load_obj(path, desc.normals == NormalRule::Auto)?,
+        MeshSource::Sphere {
+            radius,
+            segments,
+            rings,
+        } => sphere(*radius, *segments, *rings)?,
+        MeshSource::Plane { size, subdivisions } => plane(*size, *subdivisions)?,
+        MeshSource::Torus {
+            major,
+            minor,
+            segments,
+            sides,
+        } => torus(*major, *minor, *segments, *sides)?,
+        MeshSource::Cube { size } => cube(*size)?,
+        MeshSource::Teapot { subdivisions } => {
+            let t = super::teapot::tessellate(*subdivisions)?;
+            Geometry {
+                positions: t.positions,
+                normals: Some(t.normals),
+                triangles: t.triangles,
+            }
+        }
+    };
+    let per_copy_vertices = if face_rule {
+        3 * geometry.triangles.len()
+    } else {
+        geometry.positions.len()
+    };
+    check_counts(
+        per_copy_vertices as u128 * copies,
+        geometry.triangles.len() as u128 * copies,
+    )?;
+
+    // Object-space normals by the rule ("face" is done in world space below).
+    let object_normals = match desc.normals {
+        NormalRule::Auto => match geometry.normals.take() {
+            Some(n) => n,
+            None => average_normals(&geometry.positions, &geometry.triangles),
+        },
+        NormalRule::Average => average_normals(&geometry.positions, &geometry.triangles),
+        NormalRule::Face => Vec::new(),
+    };
+
+    // The transform, less the translation (added per copy).
+    let rot = DMat3::from_rotation_z(desc.rotate_deg.z.to_radians())
+        * DMat3::from_rotation_y(desc.rotate_deg.y.to_radians())
+        * DMat3::from_rotation_x(desc.rotate_deg.x.to_radians());
+    let s = desc.scale;
+    let m = rot * DMat3::from_diagonal(s);
+    // M^-T = R * S^-1 (R orthogonal); S^-1 scaled by the smallest |s| (a positive factor,
+    // the direction is the same) keeps every entry in (0, 1].
+    let smin = s.abs().min_element();
+    let normal_matrix = rot * DMat3::from_diagonal(DVec3::splat(smin) / s);
+    let mirrored = (s.x < 0.0) ^ (s.y < 0.0) ^ (s.z < 0.0);
+
+    let mut positions: Vec<DVec3> = geometry.positions.iter().map(|&p| m * p).collect();
+    let normals: Vec<DVec3> = object_normals
+        .iter()
+        .map(|&n| unit(normal_matrix * n).unwrap_or(DVec3::Z))
+        .collect();
+    let mut triangles = geometry.triangles;
+    if mirrored {
+        for t in &mut triangles {
+            t.swap(1, 2);
+        }
+    }
+    if face_rule {
+        positions = triangles
+            .iter()
+            .flat_map(|t| t.map(|i| positions[i as usize]))
+            .collect();
+        triangles = (0..triangles.len() as u32)
+            .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+            .collect();
+    }
+
+    // The array copies, x fastest.
+    let [cx, cy, cz] = desc.array_count;
+    let total_v = positions.len() * copies as usize;
+    let total_t = triangles.len() * copies as usize;
+    let mut mesh = Mesh {
+        material: desc.material,
+        back_material: desc.back_material,
+        ..Mesh::default()
+    };
+    reserve(&mut mesh.positions, total_v, "vertices")?;
+    reserve(&mut mesh.normals, total_v, "normals")?;
+    reserve(&mut mesh.triangles, total_t, "triangles")?;
+    let d = desc.array_spacing;
+    for k in 0..cz {
+        for j in 0..cy {
+            for i in 0..cx {
+                let offset =
+                    desc.translate + DVec3::new(i as f64 * d.x, j as f64 * d.y, k as f64 * d.z);
+                let base = mesh.positions.len() as u32;
+                mesh.positions.extend(positions.iter().map(|&p| p + offset));
+                if face_rule {
+                    let world = &mesh.positions[base as usize..];
+                    for c in world.chunks_exact(3) {
+                        let n = face_normal(c[0], c[1], c[2]);
+                        mesh.normals.extend([n, n, n]);
+                    }
+                } else {
+                    mesh.normals.extend_from_slice(&normals);
+                }
+                mesh.triangles
+                    .extend(triangles.iter().map(|t| t.map(|x| x + base)));
+            }
+        }
+    }
+    if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "mesh: vertex {i} is not finite after the transform (translate, scale or array \
+             spacing too large for the mesh's coordinates)"
+        )));
+    }
+    Ok(mesh)
+}
+
+fn invalid(key: &str, message: String) -> Error {
+    Error::Invalid(format!("mesh.{key}: {message}"))
+}
+
+/// Checks what the parser checks too, so `build` never computes from an impossible desc.
+fn check_desc(desc: &MeshDesc) -> Result<()> {
+    let positive = |key: &str, x: f64| {
+        if x > 0.0 && x.is_finite() {
+            Ok(())
+        } else {
+            Err(invalid(key, format!("must be > 0 and finite, got {x}")))
+        }
+    };
+    let at_least = |key: &str, x: u32, min: u32| {
+        if x >= min {
+            Ok(())
+        } else {
+            Err(invalid(key, format!("must be >= {min}, got {x}")))
+        }
+    };
+    match &desc.source {
+        MeshSource::Obj(_) => {}
+        MeshSource::Sphere {
+            radius,
+            segments,
+            rings,
+        } => {
+            positive("sphere.radius", *radius)?;
+            at_least("sphere.segments", *segments, 3)?;
+            at_least("sphere.rings", *rings, 2)?;
+        }
+        MeshSource::Plane { size, subdivisions } => {
+            positive("plane.size[0]", size[0])?;
+            positive("plane.size[1]", size[1])?;
+            at_least("plane.subdivisions[0]", subdivisions[0], 1)?;
+            at_least("plane.subdivisions[1]", subdivisions[1], 1)?;
+        }
+        MeshSource::Torus {
+            major,
+            minor,
+            segments,
+            sides,
+        } => {
+            positive("torus.major", *major)?;
+            positive("torus.minor", *minor)?;
+            at_least("torus.segments", *segments, 3)?;
+            at_least("torus.sides", *sides, 3)?;
+        }
+        MeshSource::Cube { size } => positive("cube.size", *size)?,
+        MeshSource::Teapot { subdivisions } => {
+            at_least("teapot.subdivisions", *subdivisions, 1)?;
+        }
+    }
+    let finite = |key: &str, v: DVec3| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(invalid(key, format!("must be finite, got {v}")))
+        }
+    };
+    finite("translate", desc.translate)?;
+    finite("rotate_deg", desc.rotate_deg)?;
+    finite("scale", desc.scale)?;
+    finite("array.spacing", desc.array_spacing)?;
+    if desc.scale.to_array().contains(&0.0) {
+        return Err(invalid(
+            "scale",
+            format!("a zero factor is not allowed, got {}", desc.scale),
+        ));
+    }
+    for (axis, &c) in ["x", "y", "z"].iter().zip(&desc.array_count) {
+        at_least(&format!("array.count ({axis})"), c, 1)?;
+    }
+    Ok(())
+}
+
+/// Vertices and triangles of one copy of a procedural source (`None` for OBJ).
+fn procedural_counts(source: &MeshSource) -> Option<(u128, u128)> {
+    let w = |x: u32| x as u128;
+    Some(match *source {
+        MeshSource::Obj(_) => return None,
+        MeshSource::Sphere {
+            segments, rings, ..
+        } => (
+            (w(rings) + 1) * (w(segments) + 1),
+            w(segments) * (2 * w(rings) - 2),
+        ),
+        MeshSource::Plane { subdivisions, .. } => {
+            let [nx, nz] = subdivisions.map(w);
+            ((nx + 1) * (nz + 1), 2 * nx * nz)
+        }
+        MeshSource::Torus {
+            segments, sides, ..
+        } => (
+            (w(segments) + 1) * (w(sides) + 1),
+            2 * w(segments) * w(sides),
+        ),
+        MeshSource::Cube { .. } => (24, 12),
+        MeshSource::Teapot { subdivisions } => {
+            let n = w(subdivisions);
+            (32 * (n + 1) * (n + 1), 64 * n * n)
+        }
+    })
+}
+
+fn check_counts(vertices: u128, triangles: u128) -> Result<()> {
+    let max = MAX_ELEMENTS as u128;
+    if vertices > max || triangles > max {
+        return Err(Error::Invalid(format!(
+            "mesh: {vertices} vertices and {triangles} triangles (with its array copies) are \
+             more than the {max} that u32 indices allow; use fewer subdivisions or copies"
+        )));
+    }
+    Ok(())
+}
+
+fn reserve<T>(v: &mut Vec<T>, n: usize, what: &str) -> Result<()> {
+    v.try_reserve_exact(n)
+        .map_err(|e| Error::Invalid(format!("mesh: cannot allocate {n} {what}: {e}")))
+}
+
+/// `v / |v|`, robust against overflow and underflow of `|v|`; `None` for a zero or
+/// non-finite `v`.
+fn unit(v: DVec3) -> Option<DVec3> {
+    let m = v.abs().max_element();
+    if !(m > 0.0 && m.is_finite()) {
+        return None;
+    }
+    let w = v / m;
+    Some(w / w.length())
+}
+
+/// The unit face normal, or `None` for a degenerate triangle (the same test as
+/// [`face_normal`]).
+fn try_face_normal(p0: DVec3, p1: DVec3, p2: DVec3) -> Option<DVec3> {
+    let c = (p1 - p0).cross(p2 - p0);
+    let len = c.length();
+    (len > 0.0 && len.is_finite()).then(|| c / len)
+}
+
+/// The "average" rule, per vertex index: the normalised sum of the unit normals of the
+/// non-degenerate triangles using the vertex; where that sum is zero (shorter than 1e-12
+/// per contributing triangle, i.e. zero up to rounding), the first such triangle's normal;
+/// a vertex of no such triangle gets (0, 0, 1).
+pub fn average_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut sum = vec![DVec3::ZERO; positions.len()];
+    let mut first: Vec<Option<DVec3>> = vec![None; positions.len()];
+    let mut count = vec![0u32; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let Some(n) = try_face_normal(positions[a], positions[b], positions[c]) else {
+            continue;
+        };
+        // A non-degenerate triangle has three distinct indices.
+        for i in [a, b, c] {
+            sum[i] += n;
+            count[i] += 1;
+            first[i].get_or_insert(n);
+        }
+    }
+    sum.iter()
+        .zip(&first)
+        .zip(&count)
+        .map(|((&s, &f), &k)| match f {
+            None => DVec3::Z,
+            Some(f) if s.length() <= 1e-12 * k as f64 => f,
+            Some(f) => unit(s).unwrap_or(f),
+        })
+        .collect()
+}
+
+/// Empty vectors with room for `v` vertices (positions and normals) and `t` triangles;
+/// counts were checked against [`MAX_ELEMENTS`] before.
+fn with_capacity(v: usize, t: usize) -> Result<(Geometry, Vec<DVec3>)> {
+    let mut g = Geometry::default();
+    let mut normals = Vec::new();
+    reserve(&mut g.positions, v, "vertices")?;
+    reserve(&mut normals, v, "normals")?;
+    reserve(&mut g.triangles, t, "triangles")?;
+    Ok((g, normals))
+}
+
+fn sphere(radius: f64, segments: u32, rings: u32) -> Result<Geometry> {
+    let (s, r) = (segments as usize, rings as usize);
+    let (mut g, mut normals) = with_capacity((r + 1) * (s + 1), s * (2 * r - 2))?;
+    for i in 0..=rings {
+        let theta = PI * i as f64 / rings as f64;
+        for j in 0..=segments {
+            let phi = TAU * j as f64 / segments as f64;
+            let n = DVec3::new(
+                theta.sin() * phi.sin(),
+                theta.cos(),
+                theta.sin() * phi.cos(),
+            );
+            g.positions.push(radius * n);
+            normals.push(n);
+        }
+    }
+    let row = segments + 1;
+    for i in 0..rings {
+        for j in 0..segments {
+            let a = i * row + j;
+            let b = a + row;
+            let c = b + 1;
+            let d = a + 1;
+            if i != rings - 1 {
+                g.triangles.push([a, b, c]);
+            }
+            if i != 0 {
+                g.triangles.push([a, c, d]);
+            }
+        }
+    }
+    g.normals = Some(normals);
+    Ok(g)
+}
+
+fn plane(size: [f64; 2], subdivisions: [u32; 2]) -> Result<Geometry> {
+    let [sx, sz] = size;
+    let [nx, nz] = subdivisions;
+    let (x, z) = (nx as usize, nz as usize);
+    let (mut g, mut normals) = with_capacity((x + 1) * (z + 1), 2 * x * z)?;
+    for iz in 0..=nz {
+        for ix in 0..=nx {
+            g.positions.push(DVec3::new(
+                -sx / 2.0 + sx * ix as f64 / nx as f64,
+                0.0,
+                -sz / 2.0 + sz * iz as f64 / nz as f64,
+            ));
+        }
+    }
+    let row = nx + 1;
+    for iz in 0..nz {
+        for ix in 0..nx {
+            let a = iz * row + ix;
+            let b = a + row;
+            let c = b + 1;
+            let d = a + 1;
+            g.triangles.push([a, b, c]);
+            g.triangles.push([a, c, d]);
+        }
+    }
+    normals.resize(g.positions.len(), DVec3::Y);
+    g.normals = Some(normals);
+    Ok(g)
+}
+
+fn torus(major: f64, minor: f64, segments: u32, sides: u32) -> Result<Geometry> {
+    let (s, k) = (segments as usize, sides as usize);
+    let (mut g, mut normals) = with_capacity((s + 1) * (k + 1), 2 * s * k)?;
+    for j in 0..=segments {
+        let phi = TAU * j as f64 / segments as f64;
+        for k in 0..=sides {
+            let theta = TAU * k as f64 / sides as f64;
+            let (st, ct) = (theta.sin(), theta.cos());
+            let (sp, cp) = (phi.sin(), phi.cos());
+            normals.push(DVec3::new(ct * cp, st, ct * sp));
+            g.positions.push(
+                (major + minor * ct) * DVec3::new(cp, 0.0, sp) + DVec3::new(0.0, minor * st, 0.0),
+            );
+        }
+    }
+    let row = sides + 1;
+    for j in 0..segments {
+        for k in 0..sides {
+            let a = j * row + k;
+            let b = a + 1;
+            let c = b + row;
+            let d = a + row;
+            g.triangles.push([a, b, c]);
+            g.triangles.push([a, c, d]);
+        }
+    }
+    g.normals = Some(normals);
+    Ok(g)
+}
+
+fn cube(size: f64) -> Result<Geometry> {
+    let faces = [
+        (DVec3::X, DVec3::NEG_Z, DVec3::Y),
+        (DVec3::NEG_X, DVec3::Z, DVec3::Y),
+        (DVec3::Y, DVec3::X, DVec3::NEG_Z),
+        (DVec3::NEG_Y, DVec3::X, DVec3::Z),
+        (DVec3::Z, DVec3::X, DVec3::Y),
+        (DVec3::NEG_Z, DVec3::NEG_X, DVec3::Y),
+    ];
+    let (mut g, mut normals) = with_capacity(24, 12)?;
+    for (f, (n, u, v)) in faces.into_iter().enumerate() {
+        for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            g.positions.push(size / 2.0 * (n + su * u + sv * v));
+            normals.push(n);
+        }
+        let b = 4 * f as u32;
+        g.triangles.push([b, b + 1, b + 2]);
+        g.triangles.push([b, b + 2, b + 3]);
+    }
+    g.normals = Some(normals);
+    Ok(g)
+}
+
+/// One face corner: 0-based `v` and `vn` (range checked once the file is read).
+#[derive(Clone, Copy)]
+struct Corner {
+    v: u64,
+    vn: Option<u64>,
+}
+
+/// Reads an OBJ file (see [`build`] for what is read). With `corner_normals` and a normal
+/// on every face corner, vertices are the distinct (v, vn) pairs in order of first use and
+/// carry the normalised `vn`; otherwise they are the `v` entries and carry no normals.
+fn load_obj(path: &Path, corner_normals: bool) -> Result<Geometry> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let err = |line: usize, message: String| Error::Mesh {
+        file: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut positions: Vec<DVec3> = Vec::new();
+    let mut normals: Vec<DVec3> = Vec::new();
+    let mut normal_lines: Vec<usize> = Vec::new();
+    let mut texcoords: u64 = 0;
+    let mut corners: Vec<Corner> = Vec::new();
+    // Per face: its first corner in `corners` and its line.
+    let mut faces: Vec<(usize, usize)> = Vec::new();
+
+    for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        let line = i + 1;
+        let raw = match raw.iter().position(|&b| b == b'#') {
+            Some(k) => &raw[..k],
+            None => raw,
+        };
+        let mut words = raw
+            .split(|b| b.is_ascii_whitespace())
+            .filter(|w| !w.is_empty());
+        let Some(keyword) = words.next() else {
+            continue;
+        };
+        if !matches!(keyword, b"v" | b"vn" | b"f" | b"vt") {
+            continue;
+        }
+        let words = words
+            .map(std::str::from_utf8)
+            .collect::<std::result::Result<Vec<&str>, _>>()
+            .map_err(|_| err(line, "not UTF-8 text".to_string()))?;
+        match keyword {
+            b"v" | b"vn" => {
+                let is_v = keyword == b"v";
+                let name = if is_v { "v" } else { "vn" };
+                let allowed: &[usize] = if is_v { &[3, 4, 6] } else { &[3] };
+                if !allowed.contains(&words.len()) {
+                    let expected = if is_v {
+                        "x y z (optionally followed by w, or by r g b)"
+                    } else {
+                        "x y z"
+                    };
+                    return Err(err(
+                        line,
+                        format!("{name}: expected {expected}, got {} values", words.len()),
+                    ));
+                }
+                let mut xyz = [0.0; 3];
+                for (k, w) in words.iter().enumerate() {
+                    let x: f64 = w
+                        .parse()
+                        .map_err(|_| err(line, format!("{name}: '{w}' is not a number")))?;
+                    if !x.is_finite() {
+                        return Err(err(line, format!("{name}: '{w}' is not finite")));
+                    }
+                    if k < 3 {
+                        xyz[k] = x;
+                    }
+                }
+                if is_v {
+                    positions.push(DVec3::from_array(xyz));
+                } else {
+                    normals.push(DVec3::from_array(xyz));
+                    normal_lines.push(line);
+                }
+            }
+            b"vt" => texcoords += 1,
+            _ => {
+                if words.len() < 3 {
+                    return Err(err(
+                        line,
+                        format!("f: a face needs at least 3 corners, got {}", words.len()),
+                    ));
+                }
+                faces.push((corners.len(), line));
+                for w in &words {
+                    corners.push(
+                        parse_corner(w, positions.len() as u64, texcoords, normals.len() as u64)
+                            .map_err(|m| err(line, format!("f: corner '{w}': {m}")))?,
+                    );
+                }
+            }
+        }
+    }
+
+    // Range checks (positive indices may point forward, so they wait for the whole file).
+    for (f, &(start, line)) in faces.iter().enumerate() {
+        let end = faces.get(f + 1).map_or(corners.len(), |x| x.0);
+        for c in &corners[start..end] {
+            if c.v >= positions.len() as u64 {
+                return Err(err(
+                    line,
+                    format!(
+                        "f: vertex index {} is out of range: the file has {} vertices (v)",
+                        c.v + 1,
+                        positions.len()
+                    ),
+                ));
+            }
+            if let Some(vn) = c.vn.filter(|&vn| vn >= normals.len() as u64) {
+                return Err(err(
+                    line,
+                    format!(
+                        "f: normal index {} is out of range: the file has {} normals (vn)",
+                        vn + 1,
+                        normals.len()
+                    ),
+                ));
+            }
+        }
+    }
+    check_counts(
+        positions.len() as u128,
+        (corners.len() - 2 * faces.len()) as u128,
+    )?;
+
+    let face_ranges = faces.iter().enumerate().map(|(f, &(start, line))| {
+        let end = faces.get(f + 1).map_or(corners.len(), |x| x.0);
+        (start..end, line)
+    });
+    let use_normals = corner_normals && !faces.is_empty() && corners.iter().all(|c| c.vn.is_some());
+    let mut g = Geometry::default();
+    if use_normals {
+        let mut ids: HashMap<(u64, u64), u32> = HashMap::new();
+        let mut vertex_normals = Vec::new();
+        let mut corner_ids = Vec::with_capacity(corners.len());
+        for (range, line) in face_ranges.clone() {
+            for c in &corners[range] {
+                let vn = c.vn.unwrap_or(0);
+                if ids.len() as u64 >= MAX_ELEMENTS {
+                    check_counts(ids.len() as u128 + 1, 0)?;
+                }
+                let next = ids.len() as u32;
+                let id = *ids.entry((c.v, vn)).or_insert(next);
+                if id == next {
+                    let n = unit(normals[vn as usize]).ok_or_else(|| {
+                        err(
+                            normal_lines[vn as usize],
+                            format!(
+                                "vn: normal {} has zero length (used by the face on line \
+                                 {line}); \"auto\" uses the file's normals",
+                                vn + 1
+                            ),
+                        )
+                    })?;
+                    g.positions.push(positions[c.v as usize]);
+                    vertex_normals.push(n);
+                }
+                corner_ids.push(id);
+            }
+        }
+        g.normals = Some(vertex_normals);
+        for (range, _) in face_ranges {
+            fan(&corner_ids[range], &mut g.triangles);
+        }
+    } else {
+        let ids: Vec<u32> = corners.iter().map(|c| c.v as u32).collect();
+        for (range, _) in face_ranges {
+            fan(&ids[range], &mut g.triangles);
+        }
+        g.positions = positions;
+    }
+    Ok(g)
+}
+
+/// The fan `(c0, ci, ci+1)` of a polygon.
+fn fan(ids: &[u32], out: &mut Vec<[u32; 3]>) {
+    for w in ids[1..].windows(2) {
+        out.push([ids[0], w[0], w[1]]);
+    }
+}
+
+/// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn` into 0-based indices, resolving negative ones
+/// against the counts so far.
+fn parse_corner(word: &str, nv: u64, nvt: u64, nvn: u64) -> std::result::Result<Corner, String> {
+    let parts: Vec<&str> = word.split('/').collect();
+    let index = |s: &str, what: &str, count: u64| -> std::result::Result<u64, String> {
+        let k: i64 = s
+            .parse()
+            .map_err(|_| format!("{what} index '{s}' is not an integer"))?;
+        match k {
+            0 => Err(format!(
+                "{what} index 0 is invalid (OBJ indices start at 1)"
+            )),
+            k if k > 0 => Ok(k as u64 - 1),
+            k => count.checked_sub(k.unsigned_abs()).ok_or_else(|| {
+                format!(
+                    "relative {what} index {k} reaches before the first one ({count} defined \
+                     before this line)"
+                )
+            }),
+        }
+    };
+    let (v, vt, vn) = match parts.as_slice() {
+        [v] => (*v, None, None),
+        [v, vt] => (*v, Some(*vt), None),
+        [v, vt, vn] => (*v, (!vt.is_empty()).then_some(*vt), Some(*vn)),
+        _ => return Err("expected v, v/vt, v//vn or v/vt/vn".to_string()),
+    };
+    let v = index(v, "vertex", nv)?;
+    if let Some(vt) = vt {
+        index(vt, "texture coordinate", nvt)?;
+    }
+    let vn = vn.map(|s| index(s, "normal", nvn)).transpose()?;
+    Ok(Corner { v, vn })
 }
