@@ -1,6 +1,11 @@
 //! World-space triangle meshes: the procedural sources of the format (sphere, plane, torus,
 //! cube, teapot) and OBJ files, transformed (`T * Rz * Ry * Rx * S`, normals by the
 //! inverse transpose), copied by `array`, with the "auto", "average" and "face" normal rules.
+//!
+//! OBJ files go through a small reader of this module's own (`v`, `vn`, `f`, see [`build`])
+//! rather than `tobj`, which reads f32, renumbers vertices per `g`/`o`/`usemtl` group (so
+//! "average" could not see across groups), turns `l` lines into triangles and reports no
+//! line numbers; `tests/mesh.rs` checks the two agree on the bunny.
 
 use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
