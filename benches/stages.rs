@@ -13,7 +13,9 @@ use machband::render::{Prepared, Renderer};
 use machband::scene::Shading;
 
 fn load(name: &str) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bench").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenes/bench")
+        .join(name);
     match Scene::load(&path) {
         Ok(s) => s,
         Err(e) => panic!("{e}"),
@@ -21,7 +23,10 @@ fn load(name: &str) -> Scene {
 }
 
 fn frames(c: &mut Criterion) {
-    let threads = std::env::var("MACHBAND_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(0);
+    let threads = std::env::var("MACHBAND_THREADS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(0);
     let mut renderer = Renderer::new(threads).expect("thread pool");
     for name in ["sphere.toml", "bunny.toml"] {
         let base = load(name);
@@ -31,9 +36,17 @@ fn frames(c: &mut Criterion) {
             let prepared = Prepared::new(&scene).expect("prepare");
             let mut px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
             let enc = scene.output.encoding;
-            let id = format!("frame/{}/{}", name.trim_end_matches(".toml"), machband::bench::mode_name(mode));
+            let id = format!(
+                "frame/{}/{}",
+                name.trim_end_matches(".toml"),
+                machband::bench::mode_name(mode)
+            );
             c.bench_function(&id, |b| {
-                b.iter(|| renderer.render_prepared(&prepared, Target::Rgba8(&mut px, enc), None).expect("frame"))
+                b.iter(|| {
+                    renderer
+                        .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                        .expect("frame")
+                })
             });
             // Stage times of the last frame, as the renderer measured them.
             let t = renderer.times;

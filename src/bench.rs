@@ -126,13 +126,21 @@ fn ms(d: Duration) -> f64 {
 }
 
 /// Benchmarks `scene` (named `name`) in `mode`: one warm-up frame, then `frames` frames.
-pub fn bench_scene(renderer: &mut Renderer, name: &str, scene: &Scene, mode: Shading, frames: usize) -> Result<BenchRow> {
+pub fn bench_scene(
+    renderer: &mut Renderer,
+    name: &str,
+    scene: &Scene,
+    mode: Shading,
+    frames: usize,
+) -> Result<BenchRow> {
     let mut scene = scene.clone();
     scene.render.shading = mode;
     let prepared = Prepared::new(&scene)?;
     let n = scene.output.width as usize * scene.output.height as usize;
     let mut pixels = Vec::new();
-    pixels.try_reserve_exact(n).map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
+    pixels
+        .try_reserve_exact(n)
+        .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
     pixels.resize(n, [0u8; 4]);
     let enc = scene.output.encoding;
     renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
@@ -143,8 +151,16 @@ pub fn bench_scene(renderer: &mut Renderer, name: &str, scene: &Scene, mode: Sha
         let t = Instant::now();
         renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
         total.push(ms(t.elapsed()));
-        let StageTimes { vertex, setup_bin, raster_shade, resolve } = renderer.times;
-        for (s, d) in stages.iter_mut().zip([vertex, setup_bin, raster_shade, resolve]) {
+        let StageTimes {
+            vertex,
+            setup_bin,
+            raster_shade,
+            resolve,
+        } = renderer.times;
+        for (s, d) in stages
+            .iter_mut()
+            .zip([vertex, setup_bin, raster_shade, resolve])
+        {
             s.push(ms(d));
         }
     }
@@ -170,5 +186,8 @@ pub fn bench_scene(renderer: &mut Renderer, name: &str, scene: &Scene, mode: Sha
 
 /// The name a scene file goes by in a table: its file stem.
 pub fn scene_name(path: &Path) -> String {
-    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+    path.file_stem().map_or_else(
+        || path.display().to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    )
 }

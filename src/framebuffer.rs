@@ -6,6 +6,7 @@
 use crate::raster::{TILE, TileRect, Visibility};
 use crate::scene::Encoding;
 use crate::shade::Request;
+use crate::simd::{V3, f32x8, i32x8};
 
 /// Where a frame's pixels go.
 pub enum Target<'a> {
@@ -20,78 +21,123 @@ pub enum Target<'a> {
 pub struct TileScratch {
     pub vis: Visibility,
     pub requests: Vec<Request>,
-    /// Accumulated colour (rgb) and covered fraction (a) per tile pixel.
-    pub color: Vec<[f32; 4]>,
-}
-
-impl TileScratch {
-    pub fn clear_color(&mut self) {
-        self.color.clear();
-        self.color.resize(TILE * TILE, [0.0; 4]);
-    }
+    /// One colour per request.
+    pub shaded: Vec<[f32; 3]>,
 }
 
 /// The 8-bit encoding of the format: byte = round(clamp(c, 0, 1) * 255), after the sRGB
-/// curve for "srgb".
+/// curve for "srgb" (NaN gives 0).
 #[inline]
 pub fn encode8(c: f32, encoding: Encoding) -> u8 {
-    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
     let c = match encoding {
         Encoding::Direct => c,
-        Encoding::Srgb => {
-            if c <= 0.003_130_8 {
-                12.92 * c
-            } else {
-                1.055 * c.powf(1.0 / 2.4) - 0.055
-            }
-        }
+        Encoding::Srgb => srgb(c),
     };
-    (c * 255.0).round() as u8
+    // Clamped and non-negative, so truncation after + 0.5 rounds half away from zero; a
+    // NaN casts to 0.
+    (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
 }
 
-/// Writes a shaded tile into its rows: colour + (1 - covered) * background.
-pub fn resolve_linear(
+/// The sRGB transfer curve.
+#[inline]
+pub fn srgb(c: f32) -> f32 {
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.min(1.0).powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// A pixel of a target image, made from linear colour.
+pub trait Pixel: Copy + Send + Sync {
+    fn from_linear(c: [f32; 3], enc: Encoding) -> Self;
+    /// Eight pixels from eight lanes.
+    fn from_lanes(c: V3, enc: Encoding) -> [Self; 8];
+}
+
+impl Pixel for [f32; 4] {
+    #[inline]
+    fn from_linear(c: [f32; 3], _: Encoding) -> Self {
+        [c[0], c[1], c[2], 1.0]
+    }
+    #[inline]
+    fn from_lanes(c: V3, _: Encoding) -> [Self; 8] {
+        let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+        std::array::from_fn(|l| [r[l], g[l], b[l], 1.0])
+    }
+}
+
+impl Pixel for [u8; 4] {
+    #[inline]
+    fn from_linear(c: [f32; 3], enc: Encoding) -> Self {
+        [
+            encode8(c[0], enc),
+            encode8(c[1], enc),
+            encode8(c[2], enc),
+            255,
+        ]
+    }
+    #[inline]
+    fn from_lanes(c: V3, enc: Encoding) -> [Self; 8] {
+        if enc == Encoding::Srgb {
+            let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+            return std::array::from_fn(|l| Self::from_linear([r[l], g[l], b[l]], enc));
+        }
+        // round(clamp(c, 0, 1) * 255) per lane; NaN lanes clamp to 0 (max/min pick the
+        // number), as the scalar rule does.
+        let q = |v: f32x8| {
+            (v.max(f32x8::ZERO).min(f32x8::ONE) * f32x8::splat(255.0) + f32x8::splat(0.5))
+                .trunc_int()
+        };
+        let packed: i32x8 =
+            q(c.x) | (q(c.y) << 8_i32) | (q(c.z) << 16_i32) | i32x8::splat(-16_777_216);
+        packed.to_array().map(|v| v.to_le_bytes())
+    }
+}
+
+/// Walks a tile's pixels in order with its requests (sorted by pixel) and their colours,
+/// handing `store(x, y, colour)` the resolved linear colour: the weighted sum of the
+/// pixel's requests plus the uncovered fraction of the background.
+#[inline]
+pub fn resolve(
     tile: &TileRect,
-    color: &[[f32; 4]],
+    reqs: &[Request],
+    shaded: &[[f32; 3]],
     background: [f32; 3],
-    rows: &mut [[f32; 4]],
-    width: usize,
+    mut store: impl FnMut(usize, usize, [f32; 3]),
 ) {
+    let mut r = 0;
     for y in 0..tile.h as usize {
-        let row = &mut rows[y * width + tile.x as usize..][..tile.w as usize];
-        for (x, px) in row.iter_mut().enumerate() {
-            let c = color[y * TILE + x];
-            let k = 1.0 - c[3];
-            *px = [
-                c[0] + k * background[0],
-                c[1] + k * background[1],
-                c[2] + k * background[2],
-                1.0,
-            ];
+        for x in 0..tile.w as usize {
+            let p = (y * TILE + x) as u16;
+            let mut c = [0f32; 3];
+            let mut covered = 0f32;
+            while r < reqs.len() && reqs[r].pixel == p {
+                let (w, s) = (reqs[r].weight, shaded[r]);
+                if w == 1.0 {
+                    c = s;
+                } else {
+                    c = [c[0] + w * s[0], c[1] + w * s[1], c[2] + w * s[2]];
+                }
+                covered += w;
+                r += 1;
+            }
+            if covered < 1.0 {
+                let k = 1.0 - covered;
+                c = [
+                    c[0] + k * background[0],
+                    c[1] + k * background[1],
+                    c[2] + k * background[2],
+                ];
+            }
+            store(x, y, c);
         }
     }
 }
 
-/// As [`resolve_linear`], encoding to RGBA8.
-pub fn resolve_rgba8(
-    tile: &TileRect,
-    color: &[[f32; 4]],
-    background: [f32; 3],
-    encoding: Encoding,
-    rows: &mut [[u8; 4]],
-    width: usize,
-) {
+/// Fills a tile that no triangle touches with the background.
+pub fn fill<T: Copy>(tile: &TileRect, value: T, rows: &mut [T], width: usize) {
     for y in 0..tile.h as usize {
-        let row = &mut rows[y * width + tile.x as usize..][..tile.w as usize];
-        for (x, px) in row.iter_mut().enumerate() {
-            let c = color[y * TILE + x];
-            let k = 1.0 - c[3];
-            *px = [
-                encode8(c[0] + k * background[0], encoding),
-                encode8(c[1] + k * background[1], encoding),
-                encode8(c[2] + k * background[2], encoding),
-                255,
-            ];
-        }
+        rows[y * width + tile.x as usize..][..tile.w as usize].fill(value);
     }
 }

@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::binner::{self, BinParams, CHUNK_TRIANGLES, SetupChunk};
-use crate::framebuffer::{Target, TileScratch, resolve_linear, resolve_rgba8};
+use crate::framebuffer::{Pixel, Target, TileScratch, fill, resolve};
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE};
 use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
-use crate::scene::{Cull, Scene, Shading};
+use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::setup::{Interp, SetupParams};
 use crate::shade::{self, LightKernel, MaterialF32, ShadeParams};
 use crate::vertex::{self, Geometry, VertexBuffers, VertexParams};
@@ -265,18 +265,16 @@ impl Renderer {
             };
             match &mut target {
                 Target::Linear(px) => {
+                    let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
                     rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
-                        ctx.run(ty, s, out, cov, |tile, color, rows| {
-                            resolve_linear(tile, color, background, rows, w as usize)
-                        })
+                        ctx.run(ty, s, out, cov, bg, Encoding::Direct, background)
                     })
                 }
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
+                    let bg = <[u8; 4]>::from_linear(background, enc);
                     rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
-                        ctx.run(ty, s, out, cov, |tile, color, rows| {
-                            resolve_rgba8(tile, color, background, enc, rows, w as usize)
-                        })
+                        ctx.run(ty, s, out, cov, bg, enc, background)
                     })
                 }
             }
@@ -328,13 +326,16 @@ struct TileJob<'a> {
 
 impl TileJob<'_> {
     /// Rasterizes, shades and resolves the tiles of row `ty`.
-    fn run<T>(
+    #[allow(clippy::too_many_arguments)]
+    fn run<T: Pixel>(
         &self,
         ty: usize,
         scratch: &mut TileScratch,
         out: &mut [T],
         mut cov: Option<&mut [u32]>,
-        resolve: impl Fn(&TileRect, &[[f32; 4]], &mut [T]),
+        background: T,
+        enc: Encoding,
+        linear_background: [f32; 3],
     ) {
         let mut spent = Duration::ZERO;
         for tx in 0..self.tiles_x {
@@ -345,6 +346,16 @@ impl TileJob<'_> {
                 h: (self.height - ty * TILE).min(TILE) as i32,
             };
             let ti = ty * self.tiles_x + tx;
+            if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
+                fill(&tile, background, out, self.width);
+                if let Some(cov) = cov.as_deref_mut() {
+                    for y in 0..tile.h as usize {
+                        let row = (y * self.width + tile.x as usize) * self.samples;
+                        cov[row..row + tile.w as usize * self.samples].fill(NO_TRIANGLE);
+                    }
+                }
+                continue;
+            }
             scratch.vis.clear(self.samples);
             for (c, chunk) in self.shade.chunks.iter().enumerate() {
                 for &i in &chunk.bins[ti] {
@@ -359,11 +370,42 @@ impl TileJob<'_> {
                 }
             }
             shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
-            scratch.clear_color();
-            shade::shade_requests(&tile, &scratch.requests, self.shade, &mut scratch.color);
-            let r0 = Instant::now();
-            resolve(&tile, &scratch.color, out);
-            spent += r0.elapsed();
+            let width = self.width;
+            if self.samples == 1 {
+                // Background first, then each shaded batch straight into its pixels.
+                let r0 = Instant::now();
+                fill(&tile, background, out, width);
+                spent += r0.elapsed();
+                let tx0 = tile.x as usize;
+                shade::shade_requests(&tile, &scratch.requests, self.shade, |batch, c| {
+                    let px = T::from_lanes(c, enc);
+                    for (r, v) in batch.iter().zip(px) {
+                        let p = r.pixel as usize;
+                        out[(p / TILE) * width + tx0 + p % TILE] = v;
+                    }
+                });
+            } else {
+                let shaded = &mut scratch.shaded;
+                shaded.clear();
+                shade::shade_requests(&tile, &scratch.requests, self.shade, |batch, c| {
+                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                    for l in 0..batch.len() {
+                        shaded.push([r[l], g[l], b[l]]);
+                    }
+                });
+                let r0 = Instant::now();
+                let x0 = tile.x as usize;
+                resolve(
+                    &tile,
+                    &scratch.requests,
+                    &scratch.shaded,
+                    linear_background,
+                    |x, y, c| {
+                        out[y * width + x0 + x] = T::from_linear(c, enc);
+                    },
+                );
+                spent += r0.elapsed();
+            }
             if let Some(cov) = cov.as_deref_mut() {
                 write_coverage(
                     &tile,

@@ -333,9 +333,21 @@ pub fn requests(tile: &TileRect, vis: &Visibility, samples: usize, out: &mut Vec
     }
 }
 
-/// Shades `reqs` and accumulates weight * colour (rgb) and weight (a) into `color`.
-pub fn shade_requests(tile: &TileRect, reqs: &[Request], p: &ShadeParams, color: &mut [[f32; 4]]) {
+/// Shades `reqs` in batches of 8 and hands each batch with its colours (lane i is
+/// `batch[i]`; lanes past the batch's end are padding) to `emit`.
+pub fn shade_requests(
+    tile: &TileRect,
+    reqs: &[Request],
+    p: &ShadeParams,
+    mut emit: impl FnMut(&[Request], V3),
+) {
     let stride = p.interp.stride();
+    let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let planes = match p.interp {
+        Interp::Flat => 1,
+        Interp::Gouraud => 4,
+        Interp::Phong => 8,
+    };
     for batch in reqs.chunks(8) {
         let lanes = batch.len();
         let req = |l: usize| &batch[l.min(lanes - 1)];
@@ -344,70 +356,81 @@ pub fn shade_requests(tile: &TileRect, reqs: &[Request], p: &ShadeParams, color:
             let ch = &p.chunks[c];
             (&ch.tris[i], &ch.planes[i * stride..(i + 1) * stride])
         };
-        let out = |color: &mut [[f32; 4]], c: V3| {
-            let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-            for (l, q) in batch.iter().enumerate() {
-                let w = q.weight;
-                let px = &mut color[q.pixel as usize];
-                px[0] += w * r[l];
-                px[1] += w * g[l];
-                px[2] += w * b[l];
-                px[3] += w;
+        // One triangle on 8 consecutive pixels of a row (the common case inside a
+        // triangle): planes are broadcast and x steps by one per lane.
+        let first = batch[0];
+        let uniform = lanes == 8
+            && batch[7].id == first.id
+            && batch[7].pixel == first.pixel + 7
+            && batch.iter().all(|r| r.id == first.id);
+        let mut pl = [[f32x8::ZERO; 3]; 8];
+        let (fx, fy, mats, flip);
+        if uniform {
+            let (t, pls) = get(0);
+            let pix = first.pixel as i32;
+            let (x, y) = (tile.x + pix % TILE as i32, tile.y + pix / TILE as i32);
+            fx = f32x8::splat((x as f32 + 0.5) - t.rx) + iota;
+            fy = f32x8::splat((y as f32 + 0.5) - t.ry);
+            for k in 0..planes {
+                pl[k] = pls[k].map(f32x8::splat);
             }
-        };
-        if p.interp == Interp::Flat {
-            for q in batch {
-                let (c, i) = decode(q.id);
-                let col = p.chunks[c].planes[i * stride];
-                let px = &mut color[q.pixel as usize];
-                for ch in 0..3 {
-                    px[ch] += q.weight * col[ch];
+            mats = [t.material; 8];
+            flip = t.flip.then(|| f32x8::splat(f32::from_bits(u32::MAX)));
+        } else {
+            let mut ax = [0f32; 8];
+            let mut ay = [0f32; 8];
+            let mut g = [[[0f32; 8]; 3]; 8];
+            let mut m = [0u32; 8];
+            let mut fl = [0f32; 8];
+            let mut any_flip = false;
+            for l in 0..8 {
+                let (t, pls) = get(l);
+                let pix = req(l).pixel as i32;
+                let (x, y) = (tile.x + pix % TILE as i32, tile.y + pix / TILE as i32);
+                ax[l] = (x as f32 + 0.5) - t.rx;
+                ay[l] = (y as f32 + 0.5) - t.ry;
+                for k in 0..planes {
+                    for c in 0..3 {
+                        g[k][c][l] = pls[k][c];
+                    }
                 }
-                px[3] += q.weight;
+                m[l] = t.material;
+                if t.flip {
+                    fl[l] = f32::from_bits(u32::MAX);
+                    any_flip = true;
+                }
             }
+            fx = f32x8::new(ax);
+            fy = f32x8::new(ay);
+            for k in 0..planes {
+                pl[k] = g[k].map(f32x8::new);
+            }
+            mats = m;
+            flip = any_flip.then(|| f32x8::new(fl));
+        }
+        if p.interp == Interp::Flat {
+            emit(
+                batch,
+                V3 {
+                    x: pl[0][0],
+                    y: pl[0][1],
+                    z: pl[0][2],
+                },
+            );
             continue;
         }
-        // Pixel centre relative to each lane's triangle reference point.
-        let mut fx = [0f32; 8];
-        let mut fy = [0f32; 8];
-        let mut pl = [[[0f32; 8]; 3]; 8];
-        let mut mats = [0u32; 8];
-        let mut flip = [0f32; 8];
-        let mut face = [[0f32; 8]; 3];
-        let planes = if p.interp == Interp::Gouraud { 4 } else { 7 };
-        for l in 0..8 {
-            let (t, pls) = get(l);
-            let pix = req(l).pixel as i32;
-            let (x, y) = (tile.x + pix % TILE as i32, tile.y + pix / TILE as i32);
-            fx[l] = (x as f32 + 0.5) - t.rx;
-            fy[l] = (y as f32 + 0.5) - t.ry;
-            for k in 0..planes {
-                for c in 0..3 {
-                    pl[k][c][l] = pls[k][c];
-                }
-            }
-            if p.interp == Interp::Phong {
-                mats[l] = t.material;
-                if t.flip {
-                    flip[l] = f32::from_bits(u32::MAX);
-                }
-                for c in 0..3 {
-                    face[c][l] = pls[7][c];
-                }
-            }
-        }
-        let (fx, fy) = (f32x8::new(fx), f32x8::new(fy));
-        let ev =
-            |k: usize| f32x8::new(pl[k][2]) + f32x8::new(pl[k][0]) * fx + f32x8::new(pl[k][1]) * fy;
+        let ev = |k: usize| pl[k][2] + pl[k][0] * fx + pl[k][1] * fy;
         let q = ev(0);
         let inv_q = f32x8::ONE / q;
         if p.interp == Interp::Gouraud {
-            let c = V3 {
-                x: ev(1) * inv_q,
-                y: ev(2) * inv_q,
-                z: ev(3) * inv_q,
-            };
-            out(color, c);
+            emit(
+                batch,
+                V3 {
+                    x: ev(1) * inv_q,
+                    y: ev(2) * inv_q,
+                    z: ev(3) * inv_q,
+                },
+            );
             continue;
         }
         let n = V3 {
@@ -422,22 +445,28 @@ pub fn shade_requests(tile: &TileRect, reqs: &[Request], p: &ShadeParams, color:
         };
         let len = n.length();
         let zero = len.simd_eq(f32x8::ZERO);
-        let face = V3 {
-            x: f32x8::new(face[0]),
-            y: f32x8::new(face[1]),
-            z: f32x8::new(face[2]),
-        };
-        let n = n.scale(f32x8::ONE / len);
-        let flip = f32x8::new(flip);
-        let n = V3::select(flip, n.neg(), n);
+        let mut n = n.scale(f32x8::ONE / len);
+        if let Some(flip) = flip {
+            n = V3::select(flip, n.neg(), n);
+        }
         // A zero interpolated normal takes the face normal (already flipped for back faces).
-        let n = V3::select(zero, face, n);
+        if zero.any() {
+            n = V3::select(
+                zero,
+                V3 {
+                    x: pl[7][0],
+                    y: pl[7][1],
+                    z: pl[7][2],
+                },
+                n,
+            );
+        }
         let m = MatX8::gather(p.materials, &mats);
         let mut c = p.kernel.shade(&m, pos, n);
         if p.clamp {
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }
-        out(color, c);
+        emit(batch, c);
     }
 }
 
@@ -521,27 +550,48 @@ diffuse = [0.7, 0.7, 0.7]
         for spec in ["blinn", "phong"] {
             for local in ["true", "false"] {
                 let text = SCENE.replace("SPEC", spec).replace("LOCAL", local);
-                let desc = parse_desc(&text, Path::new("kernel.toml"), Path::new(".")).expect("test scene parses");
+                let desc = parse_desc(&text, Path::new("kernel.toml"), Path::new("."))
+                    .expect("test scene parses");
                 let scene = desc.scene;
                 let lighting = Lighting::new(&scene);
                 let mut kernel = LightKernel::default();
                 kernel.update(&lighting);
-                let mats: Vec<MaterialF32> =
-                    scene.materials.iter().map(|m| MaterialF32::new(m, scene.ambient)).collect();
+                let mats: Vec<MaterialF32> = scene
+                    .materials
+                    .iter()
+                    .map(|m| MaterialF32::new(m, scene.ambient))
+                    .collect();
                 let mut rng = Rng(0x9e3779b97f4a7c15);
                 for _ in 0..500 {
                     let mut ps = [DVec3::ZERO; 8];
                     let mut ns = [DVec3::ZERO; 8];
                     let mut ids = [0u32; 8];
                     for l in 0..8 {
-                        ps[l] = DVec3::new(rng.range(-2.0, 2.0), rng.range(-1.0, 2.0), rng.range(-2.0, 2.0));
-                        ns[l] = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0))
-                            .normalize_or(DVec3::Y);
+                        ps[l] = DVec3::new(
+                            rng.range(-2.0, 2.0),
+                            rng.range(-1.0, 2.0),
+                            rng.range(-2.0, 2.0),
+                        );
+                        ns[l] = DVec3::new(
+                            rng.range(-1.0, 1.0),
+                            rng.range(-1.0, 1.0),
+                            rng.range(-1.0, 1.0),
+                        )
+                        .normalize_or(DVec3::Y);
                         ids[l] = (rng.next() * mats.len() as f64) as u32 % mats.len() as u32;
                     }
-                    let v = |f: &dyn Fn(usize) -> f64| f32x8::new(std::array::from_fn(|l| f(l) as f32));
-                    let p = V3 { x: v(&|l| ps[l].x), y: v(&|l| ps[l].y), z: v(&|l| ps[l].z) };
-                    let n = V3 { x: v(&|l| ns[l].x), y: v(&|l| ns[l].y), z: v(&|l| ns[l].z) };
+                    let v =
+                        |f: &dyn Fn(usize) -> f64| f32x8::new(std::array::from_fn(|l| f(l) as f32));
+                    let p = V3 {
+                        x: v(&|l| ps[l].x),
+                        y: v(&|l| ps[l].y),
+                        z: v(&|l| ps[l].z),
+                    };
+                    let n = V3 {
+                        x: v(&|l| ns[l].x),
+                        y: v(&|l| ns[l].y),
+                        z: v(&|l| ns[l].z),
+                    };
                     let c = kernel.shade(&MatX8::gather(&mats, &ids), p, n);
                     let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
                     for l in 0..8 {
@@ -552,7 +602,9 @@ diffuse = [0.7, 0.7, 0.7]
                         assert!(
                             err < 2e-4,
                             "{spec} local={local}: lane {l} p={} n={} material {}: simd {got} scalar {want} (err {err:e})",
-                            ps[l], ns[l], ids[l]
+                            ps[l],
+                            ns[l],
+                            ids[l]
                         );
                     }
                 }

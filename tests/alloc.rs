@@ -48,12 +48,16 @@ fn frames_allocate(scene: &Scene, threads: usize) -> usize {
     let mut px = vec![[0u8; 4]; n];
     let enc = scene.output.encoding;
     for _ in 0..2 {
-        renderer.render_prepared(&prepared, Target::Rgba8(&mut px, enc), None).expect("warm-up");
+        renderer
+            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+            .expect("warm-up");
     }
     ALLOCATIONS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     for _ in 0..5 {
-        renderer.render_prepared(&prepared, Target::Rgba8(&mut px, enc), None).expect("frame");
+        renderer
+            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+            .expect("frame");
     }
     COUNTING.store(false, Ordering::SeqCst);
     ALLOCATIONS.load(Ordering::SeqCst)
@@ -77,5 +81,9 @@ fn frames_after_warm_up_allocate_nothing() {
             }
         }
     }
-    assert!(failures.is_empty(), "frames allocated:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "frames allocated:\n{}",
+        failures.join("\n")
+    );
 }

@@ -15,10 +15,10 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use glam::DVec4;
+use machband::Scene;
 use machband::output::NO_TRIANGLE;
 use machband::render::Renderer;
 use machband::scene::Shading;
-use machband::Scene;
 
 const MEAN_ALLOWED: f64 = 0.05;
 
@@ -28,7 +28,9 @@ fn root() -> PathBuf {
 
 /// Which triangles (global submission index) have a vertex outside near or far.
 fn clipped_triangles(scene: &Scene) -> Vec<bool> {
-    let vp = scene.camera.view_projection(scene.output.width, scene.output.height);
+    let vp = scene
+        .camera
+        .view_projection(scene.output.width, scene.output.height);
     let mut out = Vec::new();
     for m in &scene.meshes {
         for t in &m.triangles {
@@ -51,11 +53,15 @@ fn check(name: &str, path: &Path, shading: Option<Shading>, size: Option<(u32, u
         scene.output.height = h;
     }
     let (w, h) = (scene.output.width, scene.output.height);
-    let reference = machband::reference::render(&scene).unwrap_or_else(|e| panic!("{name}: reference: {e}"));
+    let reference =
+        machband::reference::render(&scene).unwrap_or_else(|e| panic!("{name}: reference: {e}"));
     let mut fast = Vec::new();
     for threads in [1, 2, 7] {
         let mut r = Renderer::new(threads).expect("thread pool");
-        fast.push(r.render(&scene).unwrap_or_else(|e| panic!("{name}: fast ({threads} threads): {e}")));
+        fast.push(
+            r.render(&scene)
+                .unwrap_or_else(|e| panic!("{name}: fast ({threads} threads): {e}")),
+        );
     }
     for (k, f) in fast.iter().enumerate().skip(1) {
         let same_pixels = f
@@ -64,7 +70,11 @@ fn check(name: &str, path: &Path, shading: Option<Shading>, size: Option<(u32, u
             .iter()
             .zip(&fast[0].image.pixels)
             .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits));
-        assert!(same_pixels && f.coverage == fast[0].coverage, "{name}: the fast renderer's output at {} threads differs from 1 thread", [1, 2, 7][k]);
+        assert!(
+            same_pixels && f.coverage == fast[0].coverage,
+            "{name}: the fast renderer's output at {} threads differs from 1 thread",
+            [1, 2, 7][k]
+        );
     }
     let f = &fast[0];
     // Coverage.
@@ -82,7 +92,11 @@ fn check(name: &str, path: &Path, shading: Option<Shading>, size: Option<(u32, u
     let enc = scene.output.encoding;
     let expected = common::encode_rgba8(&reference.image, enc);
     let actual = common::encode_rgba8(&f.image, enc);
-    let max_allowed = if scene.render.shading == Shading::Phong { 2 } else { 1 };
+    let max_allowed = if scene.render.shading == Shading::Phong {
+        2
+    } else {
+        1
+    };
     let d = common::compare_rgba8(&expected, &actual, w, h);
     eprintln!(
         "{name}: {w}x{h}, {} samples, {:?}: coverage mismatches {mismatches}, colour max {} mean {:.5} differing pixels {}",
