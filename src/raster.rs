@@ -11,7 +11,7 @@
 //! lanes exact (see [`crate::setup::SMALL_EXTENT`]).
 
 use crate::setup::{BigEdges, TriSetup};
-use crate::simd::{f32x8, i32x8, imask};
+use crate::simd::{cast, f32x8, i32x8, imask};
 
 /// Tile edge in pixels (a power of two). 64: a tile's depth and id buffers (32 KiB at one
 /// sample) stay in L1/L2 while each triangle of its bin is drawn, and bins stay short.
@@ -98,78 +98,84 @@ pub fn draw(
         );
         return;
     }
+    // Groups of 8 pixels aligned to 8 within the tile row (tile rows are TILE wide in
+    // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
+    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+    let gx0 = lx0 & !7;
+    let iota = i32x8::new(IOTA);
+    let iota_f = f32x8::new(IOTA_F);
+    let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
-        // Edge values at (rx0, ry0) and steps; trivially-inside edges become constants.
-        let mut e0 = [0i32; 3];
-        let mut ga = [0i32; 3];
-        let mut gb = [0i32; 3];
+        // Edge values at (group start, ry0) per lane; trivially-inside edges become the
+        // constant 0 (always inside).
+        let mut ev = [i32x8::ZERO; 3];
+        let mut step_x = [0i32; 3];
+        let mut step_y = [0i32; 3];
         let mut skip = false;
+        let x_start = tile.x + gx0;
         for k in 0..3 {
             let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
             let kk = ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
             let e = i64::from(rx0) * a + i64::from(ry0) * b - kk;
             let dx = i64::from(rx1 - rx0) * a;
             let dy = i64::from(ry1 - ry0) * b;
-            let lo = e + dx.min(0) + dy.min(0);
-            let hi = e + dx.max(0) + dy.max(0);
-            if hi < 0 {
+            if e + dx.max(0) + dy.max(0) < 0 {
                 skip = true;
                 break;
             }
-            if lo < 0 {
-                e0[k] = e as i32;
-                ga[k] = t.ga[k];
-                gb[k] = t.gb[k];
+            if e + dx.min(0) + dy.min(0) < 0 {
+                // Crossing: every value within the tile fits i32 (see the module doc).
+                let e_start = e - i64::from(rx0 - x_start) * a;
+                ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
+                step_x[k] = 8 * t.ga[k];
+                step_y[k] = t.gb[k];
             }
         }
         if skip {
             continue;
         }
         let plane = s * TILE * TILE;
-        let fx0 = (rx0 as f32 + 0.5 + ox as f32 / 256.0) - t.rx;
+        let fx0 = (x_start as f32 + 0.5 + ox as f32 / 256.0) - t.rx;
         let fy0 = (ry0 as f32 + 0.5 + oy as f32 / 256.0) - t.ry;
         let (zdx, zdy, z0) = (t.depth[0], t.depth[1], t.depth[2]);
-        let iota = i32x8::new(IOTA);
-        let iota_f = f32x8::new(IOTA_F);
-        let width = rx1 - rx0 + 1;
-        let idv = f32x8::splat(f32::from_bits(id));
+        let zlane = f32x8::splat(zdx) * iota_f;
+        let lo = i32x8::splat(lx0 - 1);
+        let hi = i32x8::splat(lx1 + 1);
+        let sx = [i32x8::splat(step_x[0]), i32x8::splat(step_x[1]), i32x8::splat(step_x[2])];
+        let mut row = ev;
         for y in ry0..=ry1 {
-            let dy = y - ry0;
-            let row = [e0[0] + dy * gb[0], e0[1] + dy * gb[1], e0[2] + dy * gb[2]];
-            let zrow = z0 + zdy * (fy0 + dy as f32);
-            let base = plane + ((y - tile.y) as usize) * TILE + (rx0 - tile.x) as usize;
-            let mut x = 0;
-            while x < width {
-                let lanes = (width - x).min(8);
-                let ex = |k: usize| i32x8::splat(row[k] + x * ga[k]) + iota * i32x8::splat(ga[k]);
-                let inside = (ex(0) | ex(1) | ex(2)).simd_ge(i32x8::ZERO);
-                let mut m = imask(inside);
-                if lanes < 8 {
-                    m &= imask(i32x8::splat(lanes).simd_gt(iota));
-                }
-                if m.any() {
-                    let i = base + x as usize;
-                    let z =
-                        f32x8::splat(zrow + zdx * (fx0 + x as f32)) + f32x8::splat(zdx) * iota_f;
-                    let mut old = [f32::NEG_INFINITY; 8];
-                    old[..lanes as usize].copy_from_slice(&vis.depth[i..i + lanes as usize]);
-                    let old = f32x8::new(old);
-                    let win = m & z.simd_gt(old);
+            let dy = (y - ry0) as f32;
+            let zrow = z0 + zdy * (fy0 + dy);
+            let base = plane + ((y - tile.y) as usize) * TILE;
+            let mut e = row;
+            let mut gx = gx0;
+            while gx <= lx1 {
+                let lane_x = i32x8::splat(gx) + iota;
+                let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
+                    & lane_x.simd_gt(lo)
+                    & hi.simd_gt(lane_x);
+                if inside.any() {
+                    let i = base + gx as usize;
+                    let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
+                    let dslot: &mut [f32; 8] = (&mut vis.depth[i..i + 8]).try_into().expect("8 lanes");
+                    let old = f32x8::new(*dslot);
+                    let win = imask(inside) & z.simd_gt(old);
                     if win.any() {
-                        let nz = win.select(z, old).to_array();
-                        vis.depth[i..i + lanes as usize].copy_from_slice(&nz[..lanes as usize]);
-                        let mut oid = [0f32; 8];
-                        for (l, o) in oid.iter_mut().enumerate().take(lanes as usize) {
-                            *o = f32::from_bits(vis.ids[i + l]);
-                        }
-                        let nid = win.select(idv, f32x8::new(oid)).to_array();
-                        for l in 0..lanes as usize {
-                            vis.ids[i + l] = nid[l].to_bits();
-                        }
+                        *dslot = win.select(z, old).to_array();
+                        let islot: &mut [u32; 8] = (&mut vis.ids[i..i + 8]).try_into().expect("8 lanes");
+                        let oid: i32x8 = cast(*islot);
+                        let nid = cast::<f32x8, i32x8>(win).select(idv, oid);
+                        *islot = cast(nid);
                     }
                 }
-                x += 8;
+                e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
+                gx += 8;
             }
+            row = [
+                row[0] + i32x8::splat(step_y[0]),
+                row[1] + i32x8::splat(step_y[1]),
+                row[2] + i32x8::splat(step_y[2]),
+            ];
         }
     }
 }

@@ -369,22 +369,25 @@ impl TileJob<'_> {
                     );
                 }
             }
-            shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
             let width = self.width;
             if self.samples == 1 {
-                // Background first, then each shaded batch straight into its pixels.
+                let x0 = tile.x as usize;
                 let r0 = Instant::now();
                 fill(&tile, background, out, width);
                 spent += r0.elapsed();
-                let tx0 = tile.x as usize;
-                shade::shade_requests(&tile, &scratch.requests, self.shade, |batch, c| {
+                let tw = tile.w as usize;
+                shade::shade_groups(&tile, &scratch.vis, self.shade, |y, gx, covered, c| {
                     let px = T::from_lanes(c, enc);
-                    for (r, v) in batch.iter().zip(px) {
-                        let p = r.pixel as usize;
-                        out[(p / TILE) * width + tx0 + p % TILE] = v;
+                    let bits = covered.to_bitmask();
+                    let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
+                    for (l, o) in row.iter_mut().enumerate() {
+                        if bits & (1 << l) != 0 {
+                            *o = px[l];
+                        }
                     }
                 });
             } else {
+                shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
                 let shaded = &mut scratch.shaded;
                 shaded.clear();
                 shade::shade_requests(&tile, &scratch.requests, self.shade, |batch, c| {

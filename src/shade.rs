@@ -8,7 +8,7 @@
 
 use crate::lighting::{Lighting, SampleKind};
 use crate::scene::{Material, SpecularModel, SpecularWeight};
-use crate::simd::{V3, f32x8, pow};
+use crate::simd::{V3, cast, f32x8, i32x8, pow, rsqrt};
 
 fn f3(v: glam::DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
@@ -178,10 +178,8 @@ impl LightKernel {
         let zero = f32x8::ZERO;
         let one = f32x8::ONE;
         let v = if self.local_viewer {
-            let to = V3::splat(self.eye).sub(p);
-            let len = to.length();
-            let ok = len.simd_gt(zero);
-            V3::select(ok, to.scale(one / len), V3::splat(self.backward))
+            let (to, ok) = V3::splat(self.eye).sub(p).normalize();
+            V3::select(ok, to, V3::splat(self.backward))
         } else {
             V3::splat(self.backward)
         };
@@ -189,9 +187,10 @@ impl LightKernel {
         for l in &self.lights {
             let (ldir, dist) = if l.point {
                 let to = V3::splat(l.pos).sub(p);
-                let d = to.length();
-                let at = d.simd_eq(zero);
-                (V3::select(at, n, to.scale(one / d)), d)
+                let d2 = to.dot(to);
+                let r = rsqrt(d2);
+                let away = d2.simd_gt(zero);
+                (V3::select(away, to.scale(r), n), d2 * r)
             } else {
                 (V3::splat(l.pos), zero)
             };
@@ -201,10 +200,8 @@ impl LightKernel {
             let lit = ndotl.simd_gt(zero);
             if m.any_specular && l.specular != [0.0; 3] && lit.any() {
                 let s = if self.blinn {
-                    let h = ldir.add(v);
-                    let hl = h.length();
-                    let ok = hl.simd_gt(zero);
-                    ok.select(n.dot(h) / hl, zero)
+                    let (h, ok) = ldir.add(v).normalize();
+                    ok.select(n.dot(h), zero)
                 } else {
                     let r = n.scale(ndotl + ndotl).sub(ldir);
                     r.dot(v)
@@ -220,17 +217,18 @@ impl LightKernel {
                         z: pow(s, m.shininess.z),
                     }
                 };
-                let k5 = {
+                let w = if m.schlick.to_bitmask() == 0 {
+                    m.specular
+                } else {
                     let t = one - ndotl.max(zero);
                     let t2 = t * t;
-                    t2 * t2 * t
+                    let k5 = t2 * t2 * t;
+                    V3::select(
+                        m.schlick,
+                        m.specular.add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
+                        m.specular,
+                    )
                 };
-                let w = V3::select(
-                    m.schlick,
-                    m.specular
-                        .add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
-                    m.specular,
-                );
                 let spec = w.mul(V3::splat(l.specular)).mul(sp);
                 let spec = V3::select(lit, spec, V3::splat([0.0; 3]));
                 bracket = bracket.add(spec);
@@ -467,6 +465,122 @@ pub fn shade_requests(
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }
         emit(batch, c);
+    }
+}
+
+/// One sample per pixel: shades a tile straight from its visibility buffer, 8 pixels of
+/// a row at a time. Within a group, each distinct triangle's planes are evaluated once for
+/// all 8 lanes (broadcast, no gathers) and merged by lane mask; Phong then lights the
+/// merged normals and positions in one kernel call. `emit(y, gx, covered, colour)` gets
+/// each group that has a covered lane (tile-relative row and first column).
+pub fn shade_groups(tile: &TileRect, vis: &Visibility, p: &ShadeParams, mut emit: impl FnMut(usize, usize, f32x8, V3)) {
+    let stride = p.interp.stride();
+    let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let none = i32x8::splat(NONE as i32);
+    let zero = f32x8::ZERO;
+    for y in 0..tile.h as usize {
+        let py = (tile.y as usize + y) as f32 + 0.5;
+        for gx in (0..tile.w as usize).step_by(8) {
+            let i = y * TILE + gx;
+            let ids: i32x8 = cast(<[u32; 8]>::try_from(&vis.ids[i..i + 8]).unwrap_or([NONE; 8]));
+            let covered = ids.simd_ne(none);
+            if covered.to_bitmask() == 0 {
+                continue;
+            }
+            let covered_f: f32x8 = cast(covered);
+            let idv = ids.to_array();
+            let px = f32x8::splat((tile.x as usize + gx) as f32 + 0.5) + iota;
+            let mut remaining = covered.to_bitmask();
+            // Merged per-lane attributes.
+            let mut a = [zero; 7];
+            let mut mats = [0u32; 8];
+            let mut flip = zero;
+            let mut face = V3 { x: zero, y: zero, z: zero };
+            let mut uniform_material = true;
+            let mut first_material = None;
+            while remaining != 0 {
+                let lane = remaining.trailing_zeros() as usize;
+                let id = idv[lane];
+                let m: f32x8 = cast(ids.simd_eq(i32x8::splat(id)));
+                remaining &= !m.to_bitmask();
+                let (c, k) = decode(id as u32);
+                let chunk = &p.chunks[c];
+                let t = &chunk.tris[k];
+                let pl = &chunk.planes[k * stride..(k + 1) * stride];
+                let fx = px - f32x8::splat(t.rx);
+                let fy = f32x8::splat(py - t.ry);
+                let ev = |k: usize| f32x8::splat(pl[k][2]) + f32x8::splat(pl[k][0]) * fx + f32x8::splat(pl[k][1]) * fy;
+                match p.interp {
+                    Interp::Flat => {
+                        for ch in 0..3 {
+                            a[ch] = m.select(f32x8::splat(pl[0][ch]), a[ch]);
+                        }
+                    }
+                    Interp::Gouraud => {
+                        let inv_q = f32x8::ONE / ev(0);
+                        for ch in 0..3 {
+                            a[ch] = m.select(ev(ch + 1) * inv_q, a[ch]);
+                        }
+                    }
+                    Interp::Phong => {
+                        let inv_q = f32x8::ONE / ev(0);
+                        for ch in 0..3 {
+                            a[ch] = m.select(ev(ch + 1), a[ch]);
+                            a[ch + 3] = m.select(ev(ch + 4) * inv_q, a[ch + 3]);
+                        }
+                        face = V3::select(m, V3::splat(pl[7]), face);
+                        if t.flip {
+                            flip = m.select(f32x8::splat(f32::from_bits(u32::MAX)), flip);
+                        }
+                        match first_material {
+                            None => first_material = Some(t.material),
+                            Some(fm) => uniform_material &= fm == t.material,
+                        }
+                        let bits = m.to_bitmask();
+                        for (l, mat) in mats.iter_mut().enumerate() {
+                            if bits & (1 << l) != 0 {
+                                *mat = t.material;
+                            }
+                        }
+                    }
+                }
+            }
+            let colour = if p.interp != Interp::Phong {
+                V3 { x: a[0], y: a[1], z: a[2] }
+            } else {
+                let n = V3 { x: a[0], y: a[1], z: a[2] };
+                let pos = V3 { x: a[3], y: a[4], z: a[5] };
+                let len = n.length();
+                let degenerate = len.simd_eq(zero);
+                let mut n = n.scale(f32x8::ONE / len);
+                if flip.to_bitmask() != 0 {
+                    n = V3::select(flip, n.neg(), n);
+                }
+                // A zero interpolated normal takes the face normal (flipped for back faces).
+                if degenerate.to_bitmask() != 0 {
+                    n = V3::select(degenerate, face, n);
+                }
+                // Background lanes get a harmless normal.
+                n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
+                let fm = first_material.unwrap_or(0);
+                let mat = if uniform_material {
+                    MatX8::splat(&p.materials[fm as usize])
+                } else {
+                    for (l, m) in mats.iter_mut().enumerate() {
+                        if (covered.to_bitmask() >> l) & 1 == 0 {
+                            *m = fm;
+                        }
+                    }
+                    MatX8::gather(p.materials, &mats)
+                };
+                let mut c = p.kernel.shade(&mat, pos, n);
+                if p.clamp {
+                    c = c.max(zero).min(f32x8::ONE);
+                }
+                c
+            };
+            emit(y, gx, covered_f, colour);
+        }
     }
 }
 

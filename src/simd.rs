@@ -1,6 +1,7 @@
 //! The one place that names `wide`: 8-lane types and the few vector helpers the fast
 //! stages share (3-vectors as structures of arrays, masks, a pow for lighting).
 
+pub use wide::bytemuck::cast;
 pub use wide::{f32x8, f64x4, i32x8};
 
 /// Lanes per batch everywhere in the fast path.
@@ -97,6 +98,21 @@ impl V3 {
     pub fn length(self) -> f32x8 {
         self.dot(self).sqrt()
     }
+    /// The unit vector and the mask of lanes where the length is not 0 (other lanes are
+    /// garbage). One approximate reciprocal square root refined by a Newton step:
+    /// relative error about 2e-7, without a divide or a square root.
+    #[inline(always)]
+    pub fn normalize(self) -> (V3, f32x8) {
+        let d = self.dot(self);
+        (self.scale(rsqrt(d)), d.simd_gt(f32x8::ZERO))
+    }
+}
+
+/// 1/sqrt(x) per lane: the hardware estimate (12 bits) and one Newton step.
+#[inline(always)]
+pub fn rsqrt(x: f32x8) -> f32x8 {
+    let r = x.recip_sqrt();
+    r * (f32x8::splat(1.5) - f32x8::splat(0.5) * x * r * r)
 }
 
 /// Lanes where `m` is set, as a bit mask (lane i is bit i).
@@ -111,9 +127,78 @@ pub fn imask(m: i32x8) -> f32x8 {
     wide::bytemuck::cast(m)
 }
 
-/// `x^n` for x >= 0, n >= 0 per lane, with 0^0 = 1 and 0^n = 0 for n > 0; relative error
-/// about 1e-6 (wide's powf), enough for 8-bit and for HDR output.
+/// `x^n` for x >= 0 and n >= 0 per lane, with 0^0 = 1 and 0^n = 0 for n > 0, as
+/// exp2(n log2 x): log2 through atanh on a mantissa reduced to [sqrt(1/2), sqrt(2))
+/// (relative error about 1e-8, so x near 1 stays exact enough for n up to 10^4) and exp2 by
+/// a degree-6 least-squares polynomial (relative error about 5e-9 before f32 rounding). About 30 operations, no branches;
+/// wide's general `powf_simd` is about three times as many.
 #[inline(always)]
 pub fn pow(x: f32x8, n: f32x8) -> f32x8 {
-    x.powf_simd(n)
+    let bits: i32x8 = cast(x);
+    // x = 2^e * m, m in [sqrt(1/2), sqrt(2)).
+    let mut e = (bits >> 23_i32) - i32x8::splat(127);
+    let mut mbits = (bits & i32x8::splat(0x007f_ffff)) | i32x8::splat(0x3f80_0000);
+    let m0: f32x8 = cast(mbits);
+    let big: i32x8 = cast(m0.simd_gt(f32x8::splat(std::f32::consts::SQRT_2)));
+    e -= big; // big lanes are -1: e + 1
+    mbits -= big & i32x8::splat(0x0080_0000); // halve m
+    let m: f32x8 = cast(mbits);
+    let s = (m - f32x8::ONE) / (m + f32x8::ONE);
+    let s2 = s * s;
+    let poly = f32x8::splat(1.0 / 7.0)
+        .mul_add(s2, f32x8::splat(1.0 / 5.0))
+        .mul_add(s2, f32x8::splat(1.0 / 3.0))
+        .mul_add(s2, f32x8::ONE);
+    let log2x = f32x8::from_i32x8(e) + s * poly * f32x8::splat(2.0 * std::f32::consts::LOG2_E);
+    // exp2(y), y <= about 0 here (x <= 1 in lighting; larger x still works up to 2^127).
+    let y = (n * log2x).max(f32x8::splat(-127.0));
+    let yi = y.floor();
+    let f = y - yi;
+    let p = f32x8::splat(2.154_067e-4)
+        .mul_add(f, f32x8::splat(1.248_284e-3))
+        .mul_add(f, f32x8::splat(9.674_55e-3))
+        .mul_add(f, f32x8::splat(5.548_532e-2))
+        .mul_add(f, f32x8::splat(2.402_294e-1))
+        .mul_add(f, f32x8::splat(6.931_470_3e-1))
+        .mul_add(f, f32x8::ONE);
+    let scale: f32x8 = cast((yi.round_int() + i32x8::splat(127)) << 23_i32);
+    let r = p * scale;
+    let r = y.simd_le(f32x8::splat(-127.0)).select(f32x8::ZERO, r);
+    // x = 0 (and denormals): 0^0 = 1, 0^n = 0.
+    let zero_x = x.simd_le(f32x8::splat(f32::MIN_POSITIVE));
+    let zero_n = n.simd_eq(f32x8::ZERO);
+    let r = zero_x.select(zero_n.select(f32x8::ONE, f32x8::ZERO), r);
+    zero_n.select(f32x8::ONE, r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pow_matches_f64_powf_over_the_lighting_range() {
+        let mut worst_rel = 0f64;
+        let mut worst_abs = 0f64;
+        let ns = [0.0f32, 1e-3, 0.5, 1.0, 2.5, 25.0, 128.0, 1000.0, 10000.0];
+        for &n in &ns {
+            for i in 0..=4096 {
+                let t = i as f32 / 4096.0;
+                // Dense near 1, where large exponents are most sensitive.
+                let xs = [t, 1.0 - t * t * 1e-3, t * t];
+                let got = pow(f32x8::new([xs[0], xs[1], xs[2], 0.0, 1.0, t, t, t]), f32x8::splat(n)).to_array();
+                for (l, &x) in [xs[0], xs[1], xs[2], 0.0, 1.0].iter().enumerate() {
+                    let want = f64::from(x).powf(f64::from(n));
+                    let err = (f64::from(got[l]) - want).abs();
+                    worst_abs = worst_abs.max(err);
+                    if want > 1e-30 {
+                        worst_rel = worst_rel.max(err / want);
+                    }
+                    assert!(err <= 2e-6 * want.max(1e-3), "{x}^{n}: {} vs {want}", got[l]);
+                }
+            }
+        }
+        assert_eq!(pow(f32x8::splat(0.0), f32x8::splat(0.0)).to_array(), [1.0; 8]);
+        assert_eq!(pow(f32x8::splat(0.0), f32x8::splat(3.0)).to_array(), [0.0; 8]);
+        eprintln!("pow: worst relative error {worst_rel:e}, absolute {worst_abs:e}");
+    }
 }
