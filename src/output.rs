@@ -1,5 +1,22 @@
 //! Images out: the linear-light [`Image`] both renderers produce, and its encodings
 //! (PNG RGBA8 "direct" or "srgb", EXR linear f32), written atomically.
+//!
+//! Takes an [`Image`] (and the scene's [`Encoding`]); gives RGBA8 bytes
+//! ([`Image::to_rgba8`]) and files ([`write_image`]: `.png` or `.exr`, chosen by the
+//! extension). Every file is written to a temporary file in the target's folder and renamed
+//! over the target only once it is complete ([`write_atomically`]), so a failed write never
+//! leaves a broken file behind nor replaces a good one. [`read_png`] and [`read_exr`] read
+//! images back (for golden-image tests).
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use image::{ExtendedColorType, ImageFormat};
+
+use crate::scene::Encoding;
+use crate::{Error, Result};
 
 /// A linear-light RGBA image, row 0 at the top, f32 per channel.
 #[derive(Clone, Debug, PartialEq)]
@@ -24,3 +41,244 @@ pub struct Frame {
 
 /// Coverage value of a sample that no triangle covers.
 pub const NO_TRIANGLE: u32 = u32::MAX;
+
+impl Frame {
+    /// The owner of sample `s` of pixel (x, y) (row 0 at the top), or [`NO_TRIANGLE`].
+    pub fn coverage_at(&self, x: u32, y: u32, s: u32) -> u32 {
+        let i = (y as usize * self.image.width as usize + x as usize) * self.samples as usize
+            + s as usize;
+        self.coverage[i]
+    }
+}
+
+/// The sRGB transfer curve (IEC 61966-2-1), linear in [0, 1] to encoded in [0, 1].
+pub fn srgb_encode(c: f64) -> f64 {
+    if c <= 0.0031308 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// One channel value to a byte: round(clamp(c, 0, 1) * 255), NaN to 0.
+fn to_byte(c: f64) -> u8 {
+    if c > 0.0 {
+        (c.min(1.0) * 255.0).round() as u8
+    } else {
+        0
+    }
+}
+
+impl Image {
+    /// An image of one colour.
+    pub fn filled(width: u32, height: u32, colour: [f32; 4]) -> Image {
+        Image {
+            width,
+            height,
+            pixels: vec![colour; width as usize * height as usize],
+        }
+    }
+
+    /// The pixel at (x, y), row 0 at the top.
+    pub fn pixel(&self, x: u32, y: u32) -> [f32; 4] {
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// RGBA8 bytes, row-major. RGB: `Direct` is round(clamp(c, 0, 1) * 255); `Srgb` applies
+    /// the sRGB transfer curve to the clamped value first. Alpha is always direct.
+    pub fn to_rgba8(&self, encoding: Encoding) -> Vec<u8> {
+        let mut bytes = Vec::with_capacity(self.pixels.len() * 4);
+        for p in &self.pixels {
+            for &c in &p[..3] {
+                let c = f64::from(c);
+                bytes.push(match encoding {
+                    Encoding::Direct => to_byte(c),
+                    Encoding::Srgb => to_byte(srgb_encode(c.clamp(0.0, 1.0))),
+                });
+            }
+            bytes.push(to_byte(f64::from(p[3])));
+        }
+        bytes
+    }
+
+    /// The image of RGBA8 bytes read as direct values (byte / 255), the inverse of
+    /// `to_rgba8(Encoding::Direct)`.
+    pub fn from_rgba8(width: u32, height: u32, bytes: &[u8]) -> Result<Image> {
+        let n = width as usize * height as usize;
+        if bytes.len() != n * 4 {
+            return Err(Error::Invalid(format!(
+                "Image::from_rgba8: {width}x{height} needs {} bytes, got {}",
+                n * 4,
+                bytes.len()
+            )));
+        }
+        let pixels = bytes
+            .chunks_exact(4)
+            .map(|p| [p[0], p[1], p[2], p[3]].map(|b| f32::from(b) / 255.0))
+            .collect();
+        Ok(Image {
+            width,
+            height,
+            pixels,
+        })
+    }
+
+    fn check_size(&self, path: &Path) -> Result<()> {
+        if self.pixels.len() != self.width as usize * self.height as usize {
+            return Err(Error::Encode {
+                file: path.to_path_buf(),
+                message: format!(
+                    "{}x{} image has {} pixels",
+                    self.width,
+                    self.height,
+                    self.pixels.len()
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The image formats [`write_image`] knows, by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FileKind {
+    Png,
+    Exr,
+}
+
+fn file_kind(path: &Path) -> Result<FileKind> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("png") => Ok(FileKind::Png),
+        Some("exr") => Ok(FileKind::Exr),
+        _ => Err(Error::Encode {
+            file: path.to_path_buf(),
+            message: String::from(
+                "unsupported image file extension; supported: .png (RGBA8), .exr (linear f32 RGBA)",
+            ),
+        }),
+    }
+}
+
+/// Writes `image` to `path`: `.png` as RGBA8 in `encoding`, `.exr` as linear f32 RGBA with
+/// the values as they are (unclamped HDR kept; `encoding` does not apply). Atomic: see
+/// [`write_atomically`].
+pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()> {
+    let kind = file_kind(path)?;
+    image.check_size(path)?;
+    let encode_err = |e: image::ImageError| Error::Encode {
+        file: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    write_atomically(path, |w| match kind {
+        FileKind::Png => {
+            let bytes = image.to_rgba8(encoding);
+            image::write_buffer_with_format(
+                w,
+                &bytes,
+                image.width,
+                image.height,
+                ExtendedColorType::Rgba8,
+                ImageFormat::Png,
+            )
+            .map_err(encode_err)
+        }
+        FileKind::Exr => {
+            let floats: Vec<f32> = image.pixels.iter().flatten().copied().collect();
+            let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
+            image::write_buffer_with_format(
+                w,
+                &bytes,
+                image.width,
+                image.height,
+                ExtendedColorType::Rgba32F,
+                ImageFormat::OpenExr,
+            )
+            .map_err(encode_err)
+        }
+    })
+}
+
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes a file atomically: `write` fills a temporary file in `path`'s folder, which is
+/// flushed, synced and then renamed over `path`. When `write` or any step fails the
+/// temporary file is removed and `path` is left as it was (absent, or the previous file).
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
+) -> Result<()> {
+    let io_err = |file: &Path| {
+        let file = file.to_path_buf();
+        move |source| Error::Io { file, source }
+    };
+    let name = path.file_name().ok_or_else(|| Error::Encode {
+        file: path.to_path_buf(),
+        message: String::from("not a file name"),
+    })?;
+    let mut temp_name = std::ffi::OsString::from(".");
+    temp_name.push(name);
+    temp_name.push(format!(
+        ".{}-{}.tmp",
+        std::process::id(),
+        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let temp: PathBuf = path.with_file_name(temp_name);
+    let file = File::create_new(&temp).map_err(io_err(path))?;
+    let result = (|| {
+        let mut w = BufWriter::new(file);
+        write(&mut w)?;
+        w.flush().map_err(io_err(path))?;
+        let file = w.into_inner().map_err(|e| Error::Io {
+            file: path.to_path_buf(),
+            source: e.into_error(),
+        })?;
+        file.sync_all().map_err(io_err(path))?;
+        drop(file);
+        std::fs::rename(&temp, path).map_err(io_err(path))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result
+}
+
+fn decode(path: &Path, format: ImageFormat) -> Result<image::DynamicImage> {
+    let file = File::open(path).map_err(|source| Error::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    image::ImageReader::with_format(BufReader::new(file), format)
+        .decode()
+        .map_err(|e| Error::Encode {
+            file: path.to_path_buf(),
+            message: format!("cannot decode: {e}"),
+        })
+}
+
+/// Reads a PNG as direct values (byte / 255 per channel), so that an image written with
+/// `Encoding::Direct` and read back holds the bytes it was written as.
+pub fn read_png(path: &Path) -> Result<Image> {
+    let img = decode(path, ImageFormat::Png)?.to_rgba8();
+    let (width, height) = img.dimensions();
+    Image::from_rgba8(width, height, img.as_raw())
+}
+
+/// Reads an EXR as linear f32 RGBA (alpha 1 where the file has none).
+pub fn read_exr(path: &Path) -> Result<Image> {
+    let img = decode(path, ImageFormat::OpenExr)?.to_rgba32f();
+    let (width, height) = img.dimensions();
+    let pixels = img
+        .as_raw()
+        .chunks_exact(4)
+        .map(|p| [p[0], p[1], p[2], p[3]])
+        .collect();
+    Ok(Image {
+        width,
+        height,
+        pixels,
+    })
+}

@@ -1,10 +1,676 @@
-//! The reference renderer: the textbook scan-line form in f64.
+//! The reference renderer: the textbook scan-line form in f64, single-threaded, written to
+//! be read. It takes a [`Scene`] and gives a [`Frame`]: the linear-light image and, per
+//! sample, the triangle that owns it. It is the oracle the fast renderer is checked against,
+//! so every rule of `docs/scene-format.md` is followed literally:
+//!
+//! 1. **Vertices**: each triangle (global id = meshes in order, triangles in order) goes from
+//!    world to clip space with `camera.view_projection(width, height)`.
+//! 2. **Clipping** ([`clip`]): a triangle entirely outside one plane of the view volume is
+//!    dropped; otherwise it is clipped against near (z >= -w) and far (z <= w) only where a
+//!    vertex lies beyond them, then against the guard band ([`clip::GUARD_BAND`]) only where
+//!    a vertex lies beyond that. The polygon becomes a fan from its first vertex; every
+//!    piece keeps the triangle's id.
+//! 3. **Window and snap** ([`scanline`]): x = (x/w + 1)/2 * width, y = (1 - y/w)/2 * height,
+//!    then round(256 c), ties to even, as i64.
+//! 4. **Facing** (per piece, from its snapped area, exact in i128): counter-clockwise on the
+//!    screen is front. Zero area is dropped; `cull` removes back or front pieces.
+//! 5. **Coverage** ([`scanline`]): samples at 256 x + 128 + 16 ox, 256 y + 128 + 16 oy for
+//!    the standard offsets (ox, oy) ([`sample_offsets`]); spans from exact ceiling divisions,
+//!    left and top edges inclusive (the top-left rule, row 0 at the top).
+//! 6. **Depth**: nearness 1/w (perspective, larger is nearer) or -z_eye (orthographic,
+//!    smaller is nearer), linear in the window from the snapped vertices, evaluated at each
+//!    sample, rounded to f32; a fragment wins only when strictly nearer, so among equal
+//!    values the first submitted stays.
+//! 7. **Shading**, once per pixel at its centre (extrapolated when the centre is outside the
+//!    triangle): flat (face normal at the centroid), gouraud (lit per vertex, colours
+//!    interpolate) or phong (normal and position interpolate, renormalised). Attributes
+//!    interpolate in the incremental form: down the window a row at a time by dI/dy, along
+//!    the span a pixel at a time by dI/dx, from the snapped positions; with
+//!    `perspective_correct`, a/w and 1/w interpolate and divide. Two-sided: back faces are
+//!    lit with -N and the back material. Shadows ([`shadow`]): brute force over all
+//!    triangles.
+//! 8. **Resolve**: each pixel is the mean of its samples in linear colour; alpha 1.
+//!
+//! Two corner cases the format leaves open, decided here: a triangle with a non-finite clip
+//! coordinate (world coordinates so large that the transform overflows) is dropped; and
+//! where perspective-correct extrapolation at a pixel centre outside a sliver triangle gives
+//! 1/w <= 0 (no valid perspective divide), that pixel is shaded at its first covered sample
+//! instead.
 
-use crate::output::Frame;
-use crate::{Result, Scene};
+pub mod clip;
+pub mod scanline;
+pub mod shadow;
+
+use glam::{DMat4, DVec3, DVec4};
+
+use crate::lighting::{Lighting, SampleKind};
+use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::scene::{Cull, Material, Mesh, Shading};
+use crate::{Error, Result, Scene};
+
+use clip::ClipVertex;
+use scanline::{ScanTriangle, Snapped};
+use shadow::Occluders;
+
+/// Direct3D / Vulkan standard sample positions, in 1/16 pixel from the pixel centre
+/// (x right, y down).
+pub const SAMPLES_4: [(i32, i32); 4] = [(-2, -6), (6, -2), (-6, 2), (2, 6)];
+pub const SAMPLES_8: [(i32, i32); 8] = [
+    (1, -3),
+    (-1, 3),
+    (5, 1),
+    (-3, -5),
+    (-5, 5),
+    (-7, -1),
+    (3, 7),
+    (7, -7),
+];
+pub const SAMPLES_16: [(i32, i32); 16] = [
+    (1, 1),
+    (-1, -3),
+    (-3, 2),
+    (4, -1),
+    (-5, -2),
+    (2, 5),
+    (5, 3),
+    (3, -5),
+    (-2, 6),
+    (0, -7),
+    (-4, -6),
+    (-6, 4),
+    (-8, 0),
+    (7, -4),
+    (6, 7),
+    (-7, -8),
+];
+
+/// The sample offsets for `samples` per pixel (1, 4, 8, 16), in 1/16 pixel from the centre.
+pub fn sample_offsets(samples: u32) -> Option<&'static [(i32, i32)]> {
+    match samples {
+        1 => Some(&[(0, 0)]),
+        4 => Some(&SAMPLES_4),
+        8 => Some(&SAMPLES_8),
+        16 => Some(&SAMPLES_16),
+        _ => None,
+    }
+}
+
+/// The largest window side the guard band is sized for (the format's limit).
+pub const MAX_SIDE: u32 = 32768;
+
+/// Bound on snapped coordinates (1/256 px). After the guard band they lie within about
+/// 2^47; only a vertex made by clipping an edge between two vertices of astronomical size
+/// (clip coordinates beyond ~1e20, whose rounding alone exceeds the guard band) can land
+/// further out, and is clamped here so that every edge product stays exact in i128.
+const SNAP_LIMIT: i64 = 1 << 52;
+
+/// Number of interpolated values: 1/w (or 1), then up to six attributes times it.
+const NV: usize = 7;
+type Varyings = [f64; NV];
 
 /// Renders `scene` with the reference renderer.
 pub fn render(scene: &Scene) -> Result<Frame> {
-    let _ = scene;
-    todo!("reference renderer")
+    validate(scene)?;
+    let ctx = Context::new(scene)?;
+    let mut fb = Framebuffer::new(&ctx, scene.output.background)?;
+    let mut id: u32 = 0;
+    for mesh in &scene.meshes {
+        for t in 0..mesh.triangles.len() {
+            draw_triangle(&ctx, &mut fb, mesh, t, id);
+            id += 1;
+        }
+    }
+    Ok(fb.resolve())
+}
+
+fn invalid(message: String) -> Error {
+    Error::Invalid(format!("reference renderer: {message}"))
+}
+
+/// Checks what the renderer relies on, so that nothing below can panic on a hand-built
+/// scene.
+fn validate(scene: &Scene) -> Result<()> {
+    let o = &scene.output;
+    for (key, v) in [("output.width", o.width), ("output.height", o.height)] {
+        if !(1..=MAX_SIDE).contains(&v) {
+            return Err(invalid(format!("{key} = {v}, expected 1 ..= {MAX_SIDE}")));
+        }
+    }
+    if sample_offsets(o.samples).is_none() {
+        return Err(invalid(format!(
+            "output.samples = {}, expected 1, 4, 8 or 16",
+            o.samples
+        )));
+    }
+    if scene.triangle_count() >= NO_TRIANGLE as usize {
+        return Err(invalid(format!(
+            "{} triangles, at most {} supported",
+            scene.triangle_count(),
+            NO_TRIANGLE - 1
+        )));
+    }
+    let nm = scene.materials.len();
+    for (i, m) in scene.meshes.iter().enumerate() {
+        if m.normals.len() != m.positions.len() {
+            return Err(invalid(format!(
+                "mesh[{i}]: {} normals for {} positions",
+                m.normals.len(),
+                m.positions.len()
+            )));
+        }
+        for (key, mat) in [("material", m.material), ("back_material", m.back_material)] {
+            if mat as usize >= nm {
+                return Err(invalid(format!(
+                    "mesh[{i}].{key} = {mat}, but the scene has {nm} materials"
+                )));
+            }
+        }
+        if let Some((t, tri)) = m
+            .triangles
+            .iter()
+            .enumerate()
+            .find(|(_, tri)| tri.iter().any(|&v| v as usize >= m.positions.len()))
+        {
+            return Err(invalid(format!(
+                "mesh[{i}].triangles[{t}] = {tri:?}, but the mesh has {} positions",
+                m.positions.len()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Everything fixed for the whole frame.
+struct Context<'a> {
+    scene: &'a Scene,
+    lighting: Lighting,
+    occluders: Option<Occluders>,
+    view_proj: DMat4,
+    view: DMat4,
+    ortho: bool,
+    width: u32,
+    height: u32,
+    /// Sample positions inside a pixel, in 1/256 px from its top-left corner.
+    offsets: Vec<(i64, i64)>,
+}
+
+impl<'a> Context<'a> {
+    fn new(scene: &'a Scene) -> Result<Context<'a>> {
+        let (width, height) = (scene.output.width, scene.output.height);
+        let view_proj = scene.camera.view_projection(width, height);
+        let view = scene.camera.view();
+        if !view_proj.is_finite() || !view.is_finite() {
+            return Err(invalid(format!(
+                "the camera gives a non-finite view or projection: {:?}",
+                scene.camera
+            )));
+        }
+        let offsets = sample_offsets(scene.output.samples)
+            .unwrap_or(&[(0, 0)])
+            .iter()
+            .map(|&(x, y)| (128 + 16 * i64::from(x), 128 + 16 * i64::from(y)))
+            .collect();
+        Ok(Context {
+            scene,
+            lighting: Lighting::new(scene),
+            occluders: scene.render.shadows.then(|| Occluders::new(scene)),
+            view_proj,
+            view,
+            ortho: scene.camera.is_orthographic(),
+            width,
+            height,
+            offsets,
+        })
+    }
+
+    /// The lit colour at `p` with unit normal `n` (already turned for the side), unclamped.
+    fn light(&self, m: &Material, p: DVec3, n: DVec3) -> DVec3 {
+        match &self.occluders {
+            None => self.lighting.shade(m, p, n),
+            Some(occ) => self.lighting.shade_with(m, p, n, |s, p| {
+                // A light facing away adds only its ambient term either way, so only rays
+                // that could matter are traced.
+                let towards = match s.kind {
+                    SampleKind::Point(lp) => lp - p,
+                    SampleKind::Directional(l) => l,
+                };
+                n.dot(towards) > 0.0 && occ.occluded(s, p)
+            }),
+        }
+    }
+
+    fn clamp(&self, c: DVec3) -> DVec3 {
+        if self.scene.render.clamp {
+            c.clamp(DVec3::ZERO, DVec3::ONE)
+        } else {
+            c
+        }
+    }
+}
+
+/// The per-sample buffers.
+struct Framebuffer {
+    width: u32,
+    height: u32,
+    samples: usize,
+    colour: Vec<[f32; 3]>,
+    /// Depth key, smaller is nearer: -(1/w) (perspective) or -z_eye (orthographic), as f32.
+    depth: Vec<f32>,
+    owner: Vec<u32>,
+}
+
+fn alloc<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n)
+        .map_err(|_| invalid(format!("cannot allocate {n} samples of {what}")))?;
+    v.resize(n, value);
+    Ok(v)
+}
+
+impl Framebuffer {
+    fn new(ctx: &Context, background: DVec3) -> Result<Framebuffer> {
+        let samples = ctx.offsets.len();
+        let n = (ctx.width as usize)
+            .checked_mul(ctx.height as usize)
+            .and_then(|n| n.checked_mul(samples))
+            .ok_or_else(|| invalid(String::from("frame too large")))?;
+        let bg = background.as_vec3().to_array();
+        Ok(Framebuffer {
+            width: ctx.width,
+            height: ctx.height,
+            samples,
+            colour: alloc(n, bg, "colour")?,
+            depth: alloc(n, f32::INFINITY, "depth")?,
+            owner: alloc(n, NO_TRIANGLE, "coverage")?,
+        })
+    }
+
+    fn resolve(self) -> Frame {
+        let s = self.samples;
+        let pixels = self
+            .colour
+            .chunks_exact(s)
+            .map(|px| {
+                let mut sum = DVec3::ZERO;
+                for c in px {
+                    sum += DVec3::from(c.map(f64::from));
+                }
+                let mean = (sum / s as f64).as_vec3();
+                [mean.x, mean.y, mean.z, 1.0]
+            })
+            .collect();
+        Frame {
+            image: Image {
+                width: self.width,
+                height: self.height,
+                pixels,
+            },
+            samples: s as u32,
+            coverage: self.owner,
+        }
+    }
+}
+
+/// Which side of a triangle faces the viewer, and so which normal and material light it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Front = 0,
+    Back = 1,
+}
+
+/// One submitted triangle: its original vertices and lazily computed colours per side.
+struct Triangle<'a> {
+    id: u32,
+    world: [DVec3; 3],
+    normals: [DVec3; 3],
+    /// -z_eye at each vertex (orthographic depth).
+    neg_z_eye: [f64; 3],
+    face_normal: DVec3,
+    materials: [&'a Material; 2],
+    flat: [Option<DVec3>; 2],
+    gouraud: [Option<[DVec3; 3]>; 2],
+}
+
+impl<'a> Triangle<'a> {
+    fn new(ctx: &Context<'a>, mesh: &Mesh, t: usize, id: u32) -> Triangle<'a> {
+        let idx = mesh.triangles[t].map(|i| i as usize);
+        let world = idx.map(|i| mesh.positions[i]);
+        let materials = &ctx.scene.materials;
+        Triangle {
+            id,
+            world,
+            normals: idx.map(|i| mesh.normals[i]),
+            neg_z_eye: world.map(|p| -(ctx.view * p.extend(1.0)).z),
+            face_normal: mesh.face_normal(t),
+            materials: [
+                &materials[mesh.material as usize],
+                &materials[mesh.back_material as usize],
+            ],
+            flat: [None; 2],
+            gouraud: [None; 2],
+        }
+    }
+
+    fn material(&self, side: Side) -> &'a Material {
+        self.materials[side as usize]
+    }
+
+    /// N turned to the side being lit.
+    fn turn(side: Side, n: DVec3) -> DVec3 {
+        match side {
+            Side::Front => n,
+            Side::Back => -n,
+        }
+    }
+
+    /// Flat: the face normal lit at the centroid, clamped per triangle.
+    fn flat_colour(&mut self, ctx: &Context, side: Side) -> DVec3 {
+        if let Some(c) = self.flat[side as usize] {
+            return c;
+        }
+        let centroid = (self.world[0] + self.world[1] + self.world[2]) / 3.0;
+        let n = Self::turn(side, self.face_normal);
+        let c = ctx.clamp(ctx.light(self.material(side), centroid, n));
+        self.flat[side as usize] = Some(c);
+        c
+    }
+
+    /// Gouraud: each vertex lit with its normal, clamped per vertex.
+    fn vertex_colours(&mut self, ctx: &Context, side: Side) -> [DVec3; 3] {
+        if let Some(c) = self.gouraud[side as usize] {
+            return c;
+        }
+        let m = self.material(side);
+        let c = [0, 1, 2].map(|i| {
+            let n = Self::turn(side, self.normals[i]);
+            ctx.clamp(ctx.light(m, self.world[i], n))
+        });
+        self.gouraud[side as usize] = Some(c);
+        c
+    }
+}
+
+/// Barycentric combination of three values; zero weights are skipped, so an unclipped
+/// vertex takes its own value exactly (even an infinite HDR colour, without 0 * inf).
+fn mix(b: DVec3, v: [DVec3; 3]) -> DVec3 {
+    let mut sum = DVec3::ZERO;
+    for (w, v) in b.to_array().into_iter().zip(v) {
+        if w != 0.0 {
+            sum += w * v;
+        }
+    }
+    sum
+}
+
+/// A piece vertex after the window transform.
+#[derive(Clone, Copy, Debug)]
+struct WindowVertex {
+    snapped: Snapped,
+    inv_w: f64,
+    bary: DVec3,
+}
+
+/// Planes of the view volume; a polygon entirely outside one of them covers no sample.
+const VIEW_VOLUME: [clip::Plane; 6] = [
+    clip::NEAR,
+    clip::FAR,
+    DVec4::new(-1.0, 0.0, 0.0, 1.0),
+    DVec4::new(1.0, 0.0, 0.0, 1.0),
+    DVec4::new(0.0, -1.0, 0.0, 1.0),
+    DVec4::new(0.0, 1.0, 0.0, 1.0),
+];
+
+fn draw_triangle(ctx: &Context, fb: &mut Framebuffer, mesh: &Mesh, t: usize, id: u32) {
+    let corners = mesh.triangles[t].map(|i| mesh.positions[i as usize]);
+    let clip_pos = corners.map(|p| ctx.view_proj * p.extend(1.0));
+    if clip_pos.iter().any(|c| !c.is_finite()) {
+        return;
+    }
+    let mut poly: Vec<ClipVertex> = [DVec3::X, DVec3::Y, DVec3::Z]
+        .iter()
+        .zip(clip_pos)
+        .map(|(&bary, clip)| ClipVertex { clip, bary })
+        .collect();
+    if VIEW_VOLUME.iter().any(|&p| clip::all_outside(p, &poly)) {
+        return;
+    }
+    poly = clip::clip_where_needed(&[clip::NEAR, clip::FAR], poly);
+    if poly.len() >= 3 && clip::beyond_guard_band(&poly) {
+        poly = clip::clip_where_needed(&clip::guard_planes(), poly);
+    }
+    if poly.len() < 3 {
+        return;
+    }
+    let verts: Vec<WindowVertex> = poly
+        .iter()
+        .map(|v| {
+            let w = v.clip.w;
+            let (x, y) = scanline::ndc_to_window(v.clip.x / w, v.clip.y / w, ctx.width, ctx.height);
+            WindowVertex {
+                snapped: Snapped {
+                    x: scanline::snap(x).clamp(-SNAP_LIMIT, SNAP_LIMIT),
+                    y: scanline::snap(y).clamp(-SNAP_LIMIT, SNAP_LIMIT),
+                },
+                inv_w: 1.0 / w,
+                bary: v.bary,
+            }
+        })
+        .collect();
+    let mut tri = Triangle::new(ctx, mesh, t, id);
+    for k in 1..verts.len() - 1 {
+        draw_piece(ctx, fb, &mut tri, [verts[0], verts[k], verts[k + 1]]);
+    }
+}
+
+/// Facing, culling and shading set-up of one piece, then its scan conversion.
+fn draw_piece(ctx: &Context, fb: &mut Framebuffer, tri: &mut Triangle, v: [WindowVertex; 3]) {
+    let snapped = v.map(|p| p.snapped);
+    let area = scanline::area2_y_down(&snapped);
+    if area == 0 {
+        return;
+    }
+    // Counter-clockwise on the screen (y up) is a negative area with y down.
+    let front = area < 0;
+    let culled = match ctx.scene.render.cull {
+        Cull::Back => !front,
+        Cull::Front => front,
+        Cull::None => false,
+    };
+    if culled {
+        return;
+    }
+    let side = if front || !ctx.scene.render.two_sided {
+        Side::Front
+    } else {
+        Side::Back
+    };
+
+    // The values interpolated over the piece: [q, a1 q, a2 q, ...] with q = 1/w
+    // (perspective-correct) or 1.
+    let shading = ctx.scene.render.shading;
+    let gouraud = (shading == Shading::Gouraud).then(|| tri.vertex_colours(ctx, side));
+    let flat = (shading == Shading::Flat).then(|| tri.flat_colour(ctx, side));
+    let varyings: [Varyings; 3] = v.map(|p| {
+        let q = if ctx.scene.render.perspective_correct {
+            p.inv_w
+        } else {
+            1.0
+        };
+        let mut a = [0.0; NV];
+        a[0] = q;
+        match shading {
+            Shading::Flat => {}
+            Shading::Gouraud => {
+                let c = mix(p.bary, gouraud.unwrap_or_default()) * q;
+                a[1..4].copy_from_slice(&c.to_array());
+            }
+            Shading::Phong => {
+                let w = mix(p.bary, tri.world) * q;
+                let n = mix(p.bary, tri.normals) * q;
+                a[1..4].copy_from_slice(&w.to_array());
+                a[4..7].copy_from_slice(&n.to_array());
+            }
+        }
+        a
+    });
+    let depth = v.map(|p| {
+        if ctx.ortho {
+            p.bary.dot(DVec3::from(tri.neg_z_eye))
+        } else {
+            p.inv_w
+        }
+    });
+    let piece = Piece {
+        scan: ScanTriangle::new(&snapped),
+        origin: snapped[0],
+        depth0: depth[0],
+        depth_grad: scanline::gradient(&snapped, depth),
+        varyings0: varyings[0],
+        varying_grad: std::array::from_fn(|k| {
+            scanline::gradient(&snapped, [varyings[0][k], varyings[1][k], varyings[2][k]])
+        }),
+        side,
+        flat: flat.unwrap_or_default(),
+    };
+    scan_piece(ctx, fb, tri, &piece);
+}
+
+/// A piece ready for scan conversion: its edges and its planes (gradients per 1/256 px).
+struct Piece {
+    scan: ScanTriangle,
+    origin: Snapped,
+    depth0: f64,
+    depth_grad: (f64, f64),
+    varyings0: Varyings,
+    varying_grad: [(f64, f64); NV],
+    side: Side,
+    flat: DVec3,
+}
+
+impl Piece {
+    /// The depth key at a sample (1/256 px): linear in the window, rounded to f32; smaller
+    /// is nearer.
+    fn depth_key(&self, ortho: bool, x: i64, y: i64) -> f32 {
+        let d = self.depth0
+            + self.depth_grad.0 * (x - self.origin.x) as f64
+            + self.depth_grad.1 * (y - self.origin.y) as f64;
+        if ortho { d as f32 } else { -(d as f32) }
+    }
+
+    /// The varyings at the centre of pixel (column, row), from the plane equations.
+    fn varyings_at_centre(&self, column: i64, row: i64) -> Varyings {
+        self.varyings_at(256 * column + 128, 256 * row + 128)
+    }
+
+    /// The varyings at a point (1/256 px) from the plane equations.
+    fn varyings_at(&self, x: i64, y: i64) -> Varyings {
+        let (dx, dy) = ((x - self.origin.x) as f64, (y - self.origin.y) as f64);
+        std::array::from_fn(|k| {
+            self.varyings0[k] + self.varying_grad[k].0 * dx + self.varying_grad[k].1 * dy
+        })
+    }
+}
+
+/// Scan conversion of one piece: row by row, the spans of each sample position, depth per
+/// sample, colour once per pixel where some sample wins.
+fn scan_piece(ctx: &Context, fb: &mut Framebuffer, tri: &Triangle, piece: &Piece) {
+    let scan = &piece.scan;
+    let first_row = scan.y_min.div_euclid(256).max(0);
+    let last_row = (scan.y_max - 1)
+        .div_euclid(256)
+        .min(i64::from(ctx.height) - 1);
+    if first_row > last_row {
+        return;
+    }
+    let width = i64::from(ctx.width);
+    let ns = ctx.offsets.len();
+    // Per-pixel steps of the varyings, and their value at the centre of column 0 of the
+    // first row; then I(y + 1) = I(y) + dI/dy, I(x + 1) = I(x) + dI/dx.
+    let step_x: Varyings = std::array::from_fn(|k| piece.varying_grad[k].0 * 256.0);
+    let step_y: Varyings = std::array::from_fn(|k| piece.varying_grad[k].1 * 256.0);
+    let mut row_start = piece.varyings_at_centre(0, first_row);
+    let mut spans = vec![(0i64, 0i64); ns];
+    for row in first_row..=last_row {
+        let mut lo = width;
+        let mut hi = 0;
+        for (s, &(cx, cy)) in ctx.offsets.iter().enumerate() {
+            let yc = 256 * row + cy;
+            spans[s] = (0, 0);
+            if yc < scan.y_min || yc >= scan.y_max {
+                continue;
+            }
+            if let Some((a, b)) = scan.span(yc, cx) {
+                let a = a.clamp(0, i128::from(width)) as i64;
+                let b = b.clamp(0, i128::from(width)) as i64;
+                if a < b {
+                    spans[s] = (a, b);
+                    lo = lo.min(a);
+                    hi = hi.max(b);
+                }
+            }
+        }
+        if lo < hi {
+            let mut at: Varyings = std::array::from_fn(|k| row_start[k] + step_x[k] * lo as f64);
+            for x in lo..hi {
+                let pixel = (row * width + x) as usize * ns;
+                let mut won = [0usize; 16];
+                let mut n_won = 0;
+                for (s, &(cx, cy)) in ctx.offsets.iter().enumerate() {
+                    let (a, b) = spans[s];
+                    if x < a || x >= b {
+                        continue;
+                    }
+                    let key = piece.depth_key(ctx.ortho, 256 * x + cx, 256 * row + cy);
+                    if key < fb.depth[pixel + s] {
+                        fb.depth[pixel + s] = key;
+                        fb.owner[pixel + s] = tri.id;
+                        won[n_won] = s;
+                        n_won += 1;
+                    }
+                }
+                if n_won > 0 {
+                    let colour = if at[0] > 0.0 && at[0].is_finite() {
+                        shade(ctx, tri, piece, &at)
+                    } else {
+                        let (cx, cy) = ctx.offsets[won[0]];
+                        let fallback = piece.varyings_at(256 * x + cx, 256 * row + cy);
+                        shade(ctx, tri, piece, &fallback)
+                    };
+                    let c = colour.as_vec3().to_array();
+                    for &s in &won[..n_won] {
+                        fb.colour[pixel + s] = c;
+                    }
+                }
+                for k in 0..NV {
+                    at[k] += step_x[k];
+                }
+            }
+        }
+        for k in 0..NV {
+            row_start[k] += step_y[k];
+        }
+    }
+}
+
+/// The colour of a pixel from its interpolated values.
+fn shade(ctx: &Context, tri: &Triangle, piece: &Piece, at: &Varyings) -> DVec3 {
+    let q = at[0];
+    let attr = |k: usize| DVec3::new(at[k], at[k + 1], at[k + 2]) / q;
+    match ctx.scene.render.shading {
+        Shading::Flat => piece.flat,
+        // Interpolated clamped colours stay in [0, 1] but for extrapolation and rounding.
+        Shading::Gouraud => ctx.clamp(attr(1)),
+        Shading::Phong => {
+            let p = attr(1);
+            let n = attr(4);
+            let len = n.length();
+            let n = if len > 0.0 && len.is_finite() {
+                n / len
+            } else {
+                tri.face_normal
+            };
+            let n = Triangle::turn(piece.side, n);
+            ctx.clamp(ctx.light(tri.material(piece.side), p, n))
+        }
+    }
 }

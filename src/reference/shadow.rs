@@ -1,0 +1,103 @@
+//! Shadow rays by brute force: takes every triangle of the scene in world space, gives
+//! whether a triangle lies between a point and a light sample (f64, Moller-Trumbore, every
+//! triangle tested, no acceleration structure).
+//!
+//! - A point source (or a sample of a distributed one) at S: the segment P + t (S - P) is
+//!   blocked by a hit with `EPSILON < t < 1 - EPSILON`.
+//! - A directional source along unit L: the ray P + t R L, with R = 2 (|P - c| + r) + 1
+//!   longer than any distance to the scene (c, r: centre and half-diagonal of the scene's
+//!   bounding box), is blocked by a hit with `t > EPSILON`.
+//!
+//! `EPSILON` (1e-9) is relative to the segment's length; it keeps a point from shadowing
+//! itself on its own triangle (whose hit lies at t ~ 1e-16 / cos(angle)) and from being
+//! shadowed by a light that sits on a surface. A hit on a triangle's edge or vertex counts
+//! (u, v >= 0, u + v <= 1), so rays through shared edges are not let through; a
+//! degenerate triangle never blocks.
+
+use glam::DVec3;
+
+use crate::lighting::{LightSample, SampleKind};
+use crate::scene::Scene;
+
+/// The relative epsilon along a shadow segment.
+pub const EPSILON: f64 = 1e-9;
+
+#[derive(Clone, Copy, Debug)]
+struct Occluder {
+    p0: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+}
+
+/// All triangles of a scene, ready for shadow rays.
+#[derive(Clone, Debug)]
+pub struct Occluders {
+    triangles: Vec<Occluder>,
+    centre: DVec3,
+    radius: f64,
+}
+
+impl Occluders {
+    pub fn new(scene: &Scene) -> Occluders {
+        let mut triangles = Vec::with_capacity(scene.triangle_count());
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
+        for mesh in &scene.meshes {
+            for t in &mesh.triangles {
+                let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+                lo = lo.min(a).min(b).min(c);
+                hi = hi.max(a).max(b).max(c);
+                triangles.push(Occluder {
+                    p0: a,
+                    e1: b - a,
+                    e2: c - a,
+                });
+            }
+        }
+        let (centre, radius) = if triangles.is_empty() {
+            (DVec3::ZERO, 0.0)
+        } else {
+            ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
+        };
+        Occluders {
+            triangles,
+            centre,
+            radius,
+        }
+    }
+
+    /// Whether `sample` is shadowed at `p`.
+    pub fn occluded(&self, sample: &LightSample, p: DVec3) -> bool {
+        match sample.kind {
+            SampleKind::Point(s) => self.blocked(p, s - p, 1.0 - EPSILON),
+            SampleKind::Directional(l) => {
+                let reach = 2.0 * ((p - self.centre).length() + self.radius) + 1.0;
+                self.blocked(p, l * reach, f64::INFINITY)
+            }
+        }
+    }
+
+    /// Whether some triangle meets o + t d for EPSILON < t < t_max.
+    fn blocked(&self, o: DVec3, d: DVec3, t_max: f64) -> bool {
+        self.triangles.iter().any(|tri| {
+            let pvec = d.cross(tri.e2);
+            let det = tri.e1.dot(pvec);
+            if det == 0.0 || !det.is_finite() {
+                return false;
+            }
+            let inv = 1.0 / det;
+            let tvec = o - tri.p0;
+            let u = tvec.dot(pvec) * inv;
+            if !(0.0..=1.0).contains(&u) {
+                return false;
+            }
+            let qvec = tvec.cross(tri.e1);
+            let v = d.dot(qvec) * inv;
+            if v < 0.0 || u + v > 1.0 {
+                return false;
+            }
+            let t = tri.e2.dot(qvec) * inv;
+            t > EPSILON && t < t_max
+        })
+    }
+}
