@@ -1,1 +1,241 @@
-fn main() {}
+//! The `machband` command line. It takes `machband render [SCENE.toml] [options]`, loads the
+//! scene (or the built-in default scene), applies the size, shading and sample overrides,
+//! renders it, writes the image (PNG or EXR, by extension) and prints one summary line on
+//! stdout. Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
+//! exit code 1. Argument parsing and printing only: the work is in the library.
+
+use std::error::Error as StdError;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::error::ErrorKind;
+use clap::{Parser, Subcommand, ValueEnum};
+use machband::scene::Shading;
+use machband::{Frame, Scene};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "machband",
+    version,
+    about = "A CPU software rasterizer for lit triangle meshes"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a scene file (or the built-in default scene) to a PNG or EXR image.
+    Render(RenderArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct RenderArgs {
+    /// Scene file (format 1, docs/scene-format.md); without it, the built-in default scene.
+    scene: Option<PathBuf>,
+    /// Output image; the extension picks the format: .png or .exr.
+    #[arg(short, long, value_name = "FILE", default_value = "out.png")]
+    output: PathBuf,
+    /// Which renderer draws the image.
+    #[arg(long, value_enum, default_value_t)]
+    renderer: Renderer,
+    /// Override the scene's output width in pixels (1..=32768).
+    #[arg(long, value_name = "W", value_parser = clap::value_parser!(u32).range(1..=32768))]
+    width: Option<u32>,
+    /// Override the scene's output height in pixels (1..=32768).
+    #[arg(long, value_name = "H", value_parser = clap::value_parser!(u32).range(1..=32768))]
+    height: Option<u32>,
+    /// Override the scene's shading mode.
+    #[arg(long, value_enum)]
+    shading: Option<ShadingArg>,
+    /// Override the scene's samples per pixel: 1, 4, 8 or 16.
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    samples: Option<u32>,
+}
+
+/// The renderers the CLI offers; a new one is a variant here and an arm in `render`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+enum Renderer {
+    /// The textbook scan-line renderer in f64 (the oracle).
+    #[default]
+    Reference,
+}
+
+impl Renderer {
+    fn render(self, scene: &Scene) -> machband::Result<Frame> {
+        match self {
+            Renderer::Reference => machband::reference::render(scene),
+        }
+    }
+
+    fn name(self) -> String {
+        self.to_possible_value()
+            .map(|v| v.get_name().to_owned())
+            .unwrap_or_default()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ShadingArg {
+    Flat,
+    Gouraud,
+    Phong,
+}
+
+impl From<ShadingArg> for Shading {
+    fn from(s: ShadingArg) -> Shading {
+        match s {
+            ShadingArg::Flat => Shading::Flat,
+            ShadingArg::Gouraud => Shading::Gouraud,
+            ShadingArg::Phong => Shading::Phong,
+        }
+    }
+}
+
+fn parse_samples(text: &str) -> Result<u32, String> {
+    match text.parse::<u32>() {
+        Ok(n @ (1 | 4 | 8 | 16)) => Ok(n),
+        _ => Err(String::from("expected 1, 4, 8 or 16")),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // --help and --version: clap's own text, success.
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            return fail("no command given (try 'machband render' or 'machband --help')");
+        }
+        Err(e) => return fail(&clap_message(&e.to_string())),
+    };
+    match cli.command {
+        Command::Render(args) => match render(&args) {
+            Ok(summary) => {
+                let _ = writeln!(std::io::stdout(), "{summary}");
+                ExitCode::SUCCESS
+            }
+            Err(message) => fail(&message),
+        },
+    }
+}
+
+/// Loads, overrides, renders, writes; returns the summary line or the error line.
+fn render(args: &RenderArgs) -> Result<String, String> {
+    check_extension(&args.output)?;
+
+    let start = Instant::now();
+    let loaded = match &args.scene {
+        Some(path) => Scene::load(path),
+        None => Scene::default_scene(),
+    };
+    let mut scene = loaded.map_err(|e| error_line("cannot load scene", &e))?;
+    let load_time = start.elapsed();
+
+    if let Some(w) = args.width {
+        scene.output.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.output.height = h;
+    }
+    if let Some(s) = args.shading {
+        scene.render.shading = s.into();
+    }
+    if let Some(n) = args.samples {
+        scene.output.samples = n;
+    }
+
+    let start = Instant::now();
+    let frame = args
+        .renderer
+        .render(&scene)
+        .map_err(|e| error_line("cannot render", &e))?;
+    let render_time = start.elapsed();
+
+    machband::output::write_image(&frame.image, &args.output, scene.output.encoding)
+        .map_err(|e| error_line("cannot write image", &e))?;
+
+    Ok(format!(
+        "{}: {}x{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
+        args.output.display(),
+        scene.output.width,
+        scene.output.height,
+        scene.output.samples,
+        if scene.output.samples == 1 { "" } else { "s" },
+        scene.triangle_count(),
+        args.renderer.name(),
+        seconds(load_time),
+        seconds(render_time),
+    ))
+}
+
+/// The output's extension must name an encoding, checked before the (long) render.
+fn check_extension(path: &Path) -> Result<(), String> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("png" | "exr") => Ok(()),
+        _ => Err(format!(
+            "{}: cannot tell the image format: the extension must be .png or .exr",
+            path.display()
+        )),
+    }
+}
+
+/// `context: error: cause: cause`, on one line. A cause whose text the line already ends
+/// with (an error that prints its source itself) is not repeated.
+fn error_line(context: &str, err: &dyn StdError) -> String {
+    let mut line = format!("{context}: {err}");
+    let mut cause = err.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !line.ends_with(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+        cause = c.source();
+    }
+    one_line(&line)
+}
+
+/// Joins the non-blank lines of `text` with spaces.
+fn one_line(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// clap's message on one line: its first paragraph and any `tip:`, without usage.
+fn clap_message(text: &str) -> String {
+    let mut paragraphs = text.split("\n\n").map(one_line).filter(|p| !p.is_empty());
+    let first = paragraphs.next().unwrap_or_default();
+    let mut line = first.trim_start_matches("error: ").to_owned();
+    for tip in paragraphs.filter(|p| p.starts_with("tip: ")) {
+        line.push_str(&format!(" ({tip})"));
+    }
+    line
+}
+
+fn fail(message: &str) -> ExitCode {
+    let _ = writeln!(std::io::stderr(), "machband: error: {message}");
+    ExitCode::from(1)
+}
+
+fn seconds(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 1.0 {
+        format!("{:.1} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
