@@ -141,7 +141,11 @@ pub fn draw(
         let zlane = f32x8::splat(zdx) * iota_f;
         let lo = i32x8::splat(lx0 - 1);
         let hi = i32x8::splat(lx1 + 1);
-        let sx = [i32x8::splat(step_x[0]), i32x8::splat(step_x[1]), i32x8::splat(step_x[2])];
+        let sx = [
+            i32x8::splat(step_x[0]),
+            i32x8::splat(step_x[1]),
+            i32x8::splat(step_x[2]),
+        ];
         let mut row = ev;
         for y in ry0..=ry1 {
             let dy = (y - ry0) as f32;
@@ -157,12 +161,14 @@ pub fn draw(
                 if inside.any() {
                     let i = base + gx as usize;
                     let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
-                    let dslot: &mut [f32; 8] = (&mut vis.depth[i..i + 8]).try_into().expect("8 lanes");
+                    let dslot: &mut [f32; 8] =
+                        (&mut vis.depth[i..i + 8]).try_into().expect("8 lanes");
                     let old = f32x8::new(*dslot);
                     let win = imask(inside) & z.simd_gt(old);
                     if win.any() {
                         *dslot = win.select(z, old).to_array();
-                        let islot: &mut [u32; 8] = (&mut vis.ids[i..i + 8]).try_into().expect("8 lanes");
+                        let islot: &mut [u32; 8] =
+                            (&mut vis.ids[i..i + 8]).try_into().expect("8 lanes");
                         let oid: i32x8 = cast(*islot);
                         let nid = cast::<f32x8, i32x8>(win).select(idv, oid);
                         *islot = cast(nid);

@@ -244,6 +244,13 @@ impl Renderer {
                 materials: &p.materials,
                 clamp: scene.render.clamp,
                 samples,
+                offsets: std::array::from_fn(|k| {
+                    let o = sample_offsets(samples as u32)
+                        .get(k)
+                        .copied()
+                        .unwrap_or((0, 0));
+                    (o.0 as f32 / 16.0, o.1 as f32 / 16.0)
+                }),
             };
             let bg = scene.output.background;
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];

@@ -225,7 +225,8 @@ impl LightKernel {
                     let k5 = t2 * t2 * t;
                     V3::select(
                         m.schlick,
-                        m.specular.add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
+                        m.specular
+                            .add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
                         m.specular,
                     )
                 };
@@ -275,6 +276,8 @@ use crate::setup::Interp;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Request {
     pub pixel: u16,
+    /// The first of the pixel's samples that this triangle covers.
+    pub sample: u8,
     pub id: u32,
     pub weight: f32,
 }
@@ -287,6 +290,8 @@ pub struct ShadeParams<'a> {
     pub materials: &'a [MaterialF32],
     pub clamp: bool,
     pub samples: usize,
+    /// Sample offsets from the pixel centre, in pixels.
+    pub offsets: [(f32, f32); 16],
 }
 
 /// Collects the visible (pixel, triangle) pairs of a tile.
@@ -301,6 +306,7 @@ pub fn requests(tile: &TileRect, vis: &Visibility, samples: usize, out: &mut Vec
                 if id != NONE {
                     out.push(Request {
                         pixel: p as u16,
+                        sample: 0,
                         id,
                         weight: 1.0,
                     });
@@ -318,6 +324,7 @@ pub fn requests(tile: &TileRect, vis: &Visibility, samples: usize, out: &mut Vec
                     Some(r) => r.weight += 1.0,
                     None => out.push(Request {
                         pixel: p as u16,
+                        sample: s as u8,
                         id,
                         weight: 1.0,
                     }),
@@ -360,6 +367,7 @@ pub fn shade_requests(
         let uniform = lanes == 8
             && batch[7].id == first.id
             && batch[7].pixel == first.pixel + 7
+            && (first.pixel as usize % TILE) + 7 < TILE
             && batch.iter().all(|r| r.id == first.id);
         let mut pl = [[f32x8::ZERO; 3]; 8];
         let (fx, fy, mats, flip);
@@ -417,18 +425,30 @@ pub fn shade_requests(
             );
             continue;
         }
+        let (mut fx, mut fy) = (fx, fy);
+        let mut q = pl[0][2] + pl[0][0] * fx + pl[0][1] * fy;
+        let behind = q.simd_le(f32x8::ZERO);
+        if behind.to_bitmask() != 0 {
+            // The pixel centre, extrapolated outside a sliver, lies behind the eye
+            // (1/w <= 0): shade at the triangle's first covered sample instead.
+            let o: [(f32, f32); 8] = std::array::from_fn(|l| p.offsets[req(l).sample as usize]);
+            fx = behind.select(fx + f32x8::new(o.map(|v| v.0)), fx);
+            fy = behind.select(fy + f32x8::new(o.map(|v| v.1)), fy);
+            q = pl[0][2] + pl[0][0] * fx + pl[0][1] * fy;
+        }
         let ev = |k: usize| pl[k][2] + pl[k][0] * fx + pl[k][1] * fy;
-        let q = ev(0);
         let inv_q = f32x8::ONE / q;
         if p.interp == Interp::Gouraud {
-            emit(
-                batch,
-                V3 {
-                    x: ev(1) * inv_q,
-                    y: ev(2) * inv_q,
-                    z: ev(3) * inv_q,
-                },
-            );
+            let mut c = V3 {
+                x: ev(1) * inv_q,
+                y: ev(2) * inv_q,
+                z: ev(3) * inv_q,
+            };
+            if p.clamp {
+                // Extrapolation past the vertices must not leave the clamped range.
+                c = c.max(f32x8::ZERO).min(f32x8::ONE);
+            }
+            emit(batch, c);
             continue;
         }
         let n = V3 {
@@ -473,7 +493,12 @@ pub fn shade_requests(
 /// all 8 lanes (broadcast, no gathers) and merged by lane mask; Phong then lights the
 /// merged normals and positions in one kernel call. `emit(y, gx, covered, colour)` gets
 /// each group that has a covered lane (tile-relative row and first column).
-pub fn shade_groups(tile: &TileRect, vis: &Visibility, p: &ShadeParams, mut emit: impl FnMut(usize, usize, f32x8, V3)) {
+pub fn shade_groups(
+    tile: &TileRect,
+    vis: &Visibility,
+    p: &ShadeParams,
+    mut emit: impl FnMut(usize, usize, f32x8, V3),
+) {
     let stride = p.interp.stride();
     let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let none = i32x8::splat(NONE as i32);
@@ -495,7 +520,11 @@ pub fn shade_groups(tile: &TileRect, vis: &Visibility, p: &ShadeParams, mut emit
             let mut a = [zero; 7];
             let mut mats = [0u32; 8];
             let mut flip = zero;
-            let mut face = V3 { x: zero, y: zero, z: zero };
+            let mut face = V3 {
+                x: zero,
+                y: zero,
+                z: zero,
+            };
             let mut uniform_material = true;
             let mut first_material = None;
             while remaining != 0 {
@@ -509,7 +538,11 @@ pub fn shade_groups(tile: &TileRect, vis: &Visibility, p: &ShadeParams, mut emit
                 let pl = &chunk.planes[k * stride..(k + 1) * stride];
                 let fx = px - f32x8::splat(t.rx);
                 let fy = f32x8::splat(py - t.ry);
-                let ev = |k: usize| f32x8::splat(pl[k][2]) + f32x8::splat(pl[k][0]) * fx + f32x8::splat(pl[k][1]) * fy;
+                let ev = |k: usize| {
+                    f32x8::splat(pl[k][2])
+                        + f32x8::splat(pl[k][0]) * fx
+                        + f32x8::splat(pl[k][1]) * fy
+                };
                 match p.interp {
                     Interp::Flat => {
                         for ch in 0..3 {
@@ -546,10 +579,27 @@ pub fn shade_groups(tile: &TileRect, vis: &Visibility, p: &ShadeParams, mut emit
                 }
             }
             let colour = if p.interp != Interp::Phong {
-                V3 { x: a[0], y: a[1], z: a[2] }
+                let c = V3 {
+                    x: a[0],
+                    y: a[1],
+                    z: a[2],
+                };
+                if p.clamp && p.interp == Interp::Gouraud {
+                    c.max(zero).min(f32x8::ONE)
+                } else {
+                    c
+                }
             } else {
-                let n = V3 { x: a[0], y: a[1], z: a[2] };
-                let pos = V3 { x: a[3], y: a[4], z: a[5] };
+                let n = V3 {
+                    x: a[0],
+                    y: a[1],
+                    z: a[2],
+                };
+                let pos = V3 {
+                    x: a[3],
+                    y: a[4],
+                    z: a[5],
+                };
                 let len = n.length();
                 let degenerate = len.simd_eq(zero);
                 let mut n = n.scale(f32x8::ONE / len);

@@ -185,7 +185,11 @@ mod tests {
                 let t = i as f32 / 4096.0;
                 // Dense near 1, where large exponents are most sensitive.
                 let xs = [t, 1.0 - t * t * 1e-3, t * t];
-                let got = pow(f32x8::new([xs[0], xs[1], xs[2], 0.0, 1.0, t, t, t]), f32x8::splat(n)).to_array();
+                let got = pow(
+                    f32x8::new([xs[0], xs[1], xs[2], 0.0, 1.0, t, t, t]),
+                    f32x8::splat(n),
+                )
+                .to_array();
                 for (l, &x) in [xs[0], xs[1], xs[2], 0.0, 1.0].iter().enumerate() {
                     let want = f64::from(x).powf(f64::from(n));
                     let err = (f64::from(got[l]) - want).abs();
@@ -193,12 +197,22 @@ mod tests {
                     if want > 1e-30 {
                         worst_rel = worst_rel.max(err / want);
                     }
-                    assert!(err <= 2e-6 * want.max(1e-3), "{x}^{n}: {} vs {want}", got[l]);
+                    assert!(
+                        err <= 2e-6 * want.max(1e-3),
+                        "{x}^{n}: {} vs {want}",
+                        got[l]
+                    );
                 }
             }
         }
-        assert_eq!(pow(f32x8::splat(0.0), f32x8::splat(0.0)).to_array(), [1.0; 8]);
-        assert_eq!(pow(f32x8::splat(0.0), f32x8::splat(3.0)).to_array(), [0.0; 8]);
+        assert_eq!(
+            pow(f32x8::splat(0.0), f32x8::splat(0.0)).to_array(),
+            [1.0; 8]
+        );
+        assert_eq!(
+            pow(f32x8::splat(0.0), f32x8::splat(3.0)).to_array(),
+            [0.0; 8]
+        );
         eprintln!("pow: worst relative error {worst_rel:e}, absolute {worst_abs:e}");
     }
 }

@@ -259,5 +259,6 @@ fn light(
             }
             i += 8;
         }
+        i = stop;
     }
 }
