@@ -1,7 +1,7 @@
-//! The `machband` command line. It takes `machband render [SCENE.toml] [options]`, loads the
+//! The `machband` command line. `machband render [SCENE.toml] [options]` loads the
 //! scene (or the built-in default scene), applies the size, shading and sample overrides,
 //! renders it, writes the image (PNG or EXR, by extension) and prints one summary line on
-//! stdout. Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
+//! stdout. `machband bench [SCENES...]` times the fast renderer frame by frame. Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
 //! exit code 1. Argument parsing and printing only: the work is in the library.
 
 use std::error::Error as StdError;
@@ -30,6 +30,27 @@ struct Cli {
 enum Command {
     /// Render a scene file (or the built-in default scene) to a PNG or EXR image.
     Render(RenderArgs),
+    /// Time the fast renderer on scenes (default: assets/scenes/bench/*.toml) in flat,
+    /// Gouraud and Phong shading, after a warm-up frame.
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct BenchArgs {
+    /// Scene files; without any, every scene in assets/scenes/bench/.
+    scenes: Vec<PathBuf>,
+    /// Frames to time per scene and mode (after one warm-up frame).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    frames: u32,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Time only this shading mode.
+    #[arg(long, value_enum)]
+    shading: Option<ShadingArg>,
+    /// One JSON object per line per scene and mode instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -54,19 +75,25 @@ struct RenderArgs {
     /// Override the scene's samples per pixel: 1, 4, 8 or 16.
     #[arg(long, value_name = "N", value_parser = parse_samples)]
     samples: Option<u32>,
+    /// Worker threads of the fast renderer (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
 /// The renderers the CLI offers; a new one is a variant here and an arm in `render`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 enum Renderer {
-    /// The textbook scan-line renderer in f64 (the oracle).
+    /// The tiled, 8-wide SIMD, multi-threaded renderer.
     #[default]
+    Fast,
+    /// The textbook scan-line renderer in f64 (the oracle).
     Reference,
 }
 
 impl Renderer {
-    fn render(self, scene: &Scene) -> machband::Result<Frame> {
+    fn render(self, scene: &Scene, threads: usize) -> machband::Result<Frame> {
         match self {
+            Renderer::Fast => machband::render::Renderer::new(threads)?.render(scene),
             Renderer::Reference => machband::reference::render(scene),
         }
     }
@@ -123,7 +150,64 @@ fn main() -> ExitCode {
             }
             Err(message) => fail(&message),
         },
+        Command::Bench(args) => match bench(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(message) => fail(&message),
+        },
     }
+}
+
+/// Runs the benchmark and prints a row (or a JSON line) per scene and mode as it goes.
+fn bench(args: &BenchArgs) -> Result<(), String> {
+    let scenes = if args.scenes.is_empty() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bench");
+        let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        found.sort();
+        found
+    } else {
+        args.scenes.clone()
+    };
+    let mut renderer = machband::render::Renderer::new(args.threads)
+        .map_err(|e| error_line("cannot start", &e))?;
+    let modes = match args.shading {
+        Some(m) => vec![m.into()],
+        None => vec![Shading::Flat, Shading::Gouraud, Shading::Phong],
+    };
+    let mut out = std::io::stdout();
+    if !args.json {
+        let _ = writeln!(
+            out,
+            "machband bench: {} threads, {} frames after 1 warm-up frame, RGBA8 output",
+            renderer.threads(),
+            args.frames
+        );
+        let _ = writeln!(out, "{}", machband::bench::BenchRow::TABLE_HEADER);
+    }
+    for path in &scenes {
+        let scene = Scene::load(path).map_err(|e| error_line("cannot load scene", &e))?;
+        let name = machband::bench::scene_name(path);
+        for &mode in &modes {
+            let row = machband::bench::bench_scene(
+                &mut renderer,
+                &name,
+                &scene,
+                mode,
+                args.frames as usize,
+            )
+            .map_err(|e| error_line(&format!("{name}: cannot render"), &e))?;
+            let line = if args.json {
+                row.json()
+            } else {
+                row.table_row()
+            };
+            let _ = writeln!(out, "{line}");
+        }
+    }
+    Ok(())
 }
 
 /// Loads, overrides, renders, writes; returns the summary line or the error line.
@@ -154,7 +238,7 @@ fn render(args: &RenderArgs) -> Result<String, String> {
     let start = Instant::now();
     let frame = args
         .renderer
-        .render(&scene)
+        .render(&scene, args.threads)
         .map_err(|e| error_line("cannot render", &e))?;
     let render_time = start.elapsed();
 
