@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use crate::clip::{ClipVertex, Clipper, outcode};
 use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, setup};
 use crate::shade::{LightKernel, MatX8, MaterialF32};
+use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8};
 use crate::vertex::{Geometry, VertexBuffers, VertexOut};
 
@@ -36,6 +37,7 @@ pub struct BinParams<'a> {
     /// Flat shading: lights the per-triangle colour after setup.
     pub flat: Option<(&'a LightKernel, bool)>,
     pub materials: &'a [MaterialF32],
+    pub shadows: Option<&'a Shadows>,
 }
 
 /// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count).
@@ -141,7 +143,7 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
             }
         }
         if let Some((kernel, clamp)) = p.flat {
-            light_flat(chunk, kernel, p.materials, clamp);
+            light_flat(chunk, kernel, p.materials, clamp, p.shadows);
         }
     });
 }
@@ -173,6 +175,7 @@ fn light_flat(
     kernel: &LightKernel,
     materials: &[MaterialF32],
     clamp: bool,
+    shadows: Option<&Shadows>,
 ) {
     let n = chunk.tris.len();
     let mut i = 0;
@@ -195,7 +198,7 @@ fn light_flat(
             z: f32x8::new(a[2]),
         };
         let m = MatX8::gather(materials, &ids);
-        let mut c = kernel.shade(&m, v3(p), v3(nn));
+        let mut c = kernel.shade_with(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1);
         if clamp {
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }

@@ -21,6 +21,7 @@ pub mod render;
 pub mod scene;
 pub mod setup;
 pub mod shade;
+pub mod shadow;
 pub mod simd;
 pub mod vertex;
 

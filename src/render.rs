@@ -15,6 +15,7 @@ use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
 use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::setup::{Interp, SetupParams};
 use crate::shade::{self, LightKernel, MaterialF32, ShadeParams};
+use crate::shadow::Shadows;
 use crate::vertex::{self, Geometry, VertexBuffers, VertexParams};
 use crate::{Error, Result};
 
@@ -65,6 +66,8 @@ pub struct Prepared<'a> {
     pub geometry: Geometry,
     pub lighting: Lighting,
     pub materials: Vec<MaterialF32>,
+    /// The shadow-ray BVH, when the scene asks for shadows.
+    pub shadows: Option<Shadows>,
 }
 
 impl<'a> Prepared<'a> {
@@ -85,6 +88,8 @@ impl<'a> Prepared<'a> {
                 .iter()
                 .map(|m| MaterialF32::new(m, scene.ambient))
                 .collect(),
+            shadows: (scene.render.shadows && !scene.lights.is_empty())
+                .then(|| Shadows::new(scene)),
         })
     }
 }
@@ -209,6 +214,7 @@ impl Renderer {
                 two_sided: scene.render.two_sided,
                 clamp: scene.render.clamp,
                 materials: &p.materials,
+                shadows: p.shadows.as_ref(),
             };
             vertex::run(&p.geometry, &vparams, vb);
             let t1 = Instant::now();
@@ -232,6 +238,7 @@ impl Renderer {
                 height: h,
                 flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
                 materials: &p.materials,
+                shadows: p.shadows.as_ref(),
             };
             binner::run(&p.geometry, vb, &bparams, chunks);
             let t2 = Instant::now();
@@ -242,6 +249,7 @@ impl Renderer {
                 interp,
                 kernel,
                 materials: &p.materials,
+                shadows: p.shadows.as_ref(),
                 clamp: scene.render.clamp,
                 samples,
                 offsets: std::array::from_fn(|k| {

@@ -8,7 +8,9 @@
 
 use crate::lighting::{Lighting, SampleKind};
 use crate::scene::{Material, SpecularModel, SpecularWeight};
+use crate::shadow::Shadows;
 use crate::simd::{V3, cast, f32x8, i32x8, pow, rsqrt};
+use std::ops::{Add, Mul, Sub};
 
 fn f3(v: glam::DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
@@ -172,9 +174,23 @@ impl LightKernel {
         self.backward = f3(lighting.backward);
     }
 
-    /// The lit colour at 8 points `p` with unit normals `n` (unclamped).
+    /// The lit colour at 8 points `p` with unit normals `n` (unclamped), no shadows.
     #[inline]
     pub fn shade(&self, m: &MatX8, p: V3, n: V3) -> V3 {
+        self.shade_with(m, p, n, None, 0)
+    }
+
+    /// The lit colour at 8 points; with `shadows`, each light sample's diffuse and specular
+    /// terms are dropped on the lanes of `active` (a lane bit mask) where it is blocked.
+    #[inline]
+    pub fn shade_with(
+        &self,
+        m: &MatX8,
+        p: V3,
+        n: V3,
+        shadows: Option<&Shadows>,
+        active: u32,
+    ) -> V3 {
         let zero = f32x8::ZERO;
         let one = f32x8::ONE;
         let v = if self.local_viewer {
@@ -195,10 +211,9 @@ impl LightKernel {
                 (V3::splat(l.pos), zero)
             };
             let ndotl = n.dot(ldir);
-            let mut bracket = m.ambient.mul(V3::splat(l.ambient));
-            bracket = bracket.add(m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero)));
             let lit = ndotl.simd_gt(zero);
-            if m.any_specular && l.specular != [0.0; 3] && lit.any() {
+            let mut direct = m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero));
+            if m.any_specular && l.specular != [0.0; 3] && lit.to_bitmask() != 0 {
                 let s = if self.blinn {
                     let (h, ok) = ldir.add(v).normalize();
                     ok.select(n.dot(h), zero)
@@ -231,10 +246,22 @@ impl LightKernel {
                     )
                 };
                 let spec = w.mul(V3::splat(l.specular)).mul(sp);
-                let spec = V3::select(lit, spec, V3::splat([0.0; 3]));
-                bracket = bracket.add(spec);
+                direct = direct.add(V3::select(lit, spec, V3::splat([0.0; 3])));
             }
-            let mut term = bracket;
+            if let Some(sh) = shadows {
+                let blocked = occlusion(sh, l, p, lit.to_bitmask() & active);
+                if blocked != 0 {
+                    let keep: f32x8 = cast(i32x8::new(std::array::from_fn(|k| {
+                        if blocked >> k & 1 == 0 { -1 } else { 0 }
+                    })));
+                    direct = V3::select(keep, direct, V3::splat([0.0; 3]));
+                }
+            }
+            let mut term = if l.ambient == [0.0; 3] {
+                direct
+            } else {
+                m.ambient.mul(V3::splat(l.ambient)).add(direct)
+            };
             if let Some((dir, exp, cos_cutoff)) = l.spot {
                 let cos = -ldir.dot(V3::splat(dir));
                 let inside = cos.simd_ge(f32x8::splat(cos_cutoff));
@@ -244,24 +271,52 @@ impl LightKernel {
             if let Some(k) = l.att {
                 let den =
                     f32x8::splat(k[0]) + dist * (f32x8::splat(k[1]) + dist * f32x8::splat(k[2]));
-                let inf = den.simd_le(zero);
                 let att = one / den;
-                let fix = |t: f32x8| {
-                    inf.select(
-                        t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
-                        t * att,
-                    )
-                };
-                term = V3 {
-                    x: fix(term.x),
-                    y: fix(term.y),
-                    z: fix(term.z),
-                };
+                if k[0] > 0.0 {
+                    // The denominator is at least kc: never 0.
+                    term = term.scale(att);
+                } else {
+                    // The format: +infinity where the bracket is positive, 0 where it is 0.
+                    let inf = den.simd_le(zero);
+                    let fix = |t: f32x8| {
+                        inf.select(
+                            t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
+                            t * att,
+                        )
+                    };
+                    term = V3 {
+                        x: fix(term.x),
+                        y: fix(term.y),
+                        z: fix(term.z),
+                    };
+                }
             }
             c = c.add(term);
         }
         c
     }
+}
+
+/// Lanes (of `lanes`) where light `l` is blocked at `p`.
+#[inline(never)]
+fn occlusion(sh: &Shadows, l: &LightF32, p: V3, mut lanes: u32) -> u32 {
+    let (x, y, z) = (p.x.to_array(), p.y.to_array(), p.z.to_array());
+    let lp = glam::Vec3A::from_array(l.pos);
+    let mut blocked = 0;
+    while lanes != 0 {
+        let k = lanes.trailing_zeros() as usize;
+        lanes &= lanes - 1;
+        let q = glam::Vec3A::new(x[k], y[k], z[k]);
+        let b = if l.point {
+            sh.point_blocked(q, lp)
+        } else {
+            sh.directional_blocked(q, lp)
+        };
+        if b {
+            blocked |= 1 << k;
+        }
+    }
+    blocked
 }
 
 // ---------------------------------------------------------------------------------------
@@ -289,6 +344,7 @@ pub struct ShadeParams<'a> {
     pub kernel: &'a LightKernel,
     pub materials: &'a [MaterialF32],
     pub clamp: bool,
+    pub shadows: Option<&'a Shadows>,
     pub samples: usize,
     /// Sample offsets from the pixel centre, in pixels.
     pub offsets: [(f32, f32); 16],
@@ -465,7 +521,7 @@ pub fn shade_requests(
         let zero = len.simd_eq(f32x8::ZERO);
         let mut n = n.scale(f32x8::ONE / len);
         if let Some(flip) = flip {
-            n = V3::select(flip, n.neg(), n);
+            n = V3::select(flip, -n, n);
         }
         // A zero interpolated normal takes the face normal (already flipped for back faces).
         if zero.any() {
@@ -480,7 +536,9 @@ pub fn shade_requests(
             );
         }
         let m = MatX8::gather(p.materials, &mats);
-        let mut c = p.kernel.shade(&m, pos, n);
+        let mut c = p
+            .kernel
+            .shade_with(&m, pos, n, p.shadows, (1u32 << lanes) - 1);
         if p.clamp {
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }
@@ -551,8 +609,8 @@ pub fn shade_groups(
                     }
                     Interp::Gouraud => {
                         let inv_q = f32x8::ONE / ev(0);
-                        for ch in 0..3 {
-                            a[ch] = m.select(ev(ch + 1) * inv_q, a[ch]);
+                        for (ch, a) in a.iter_mut().enumerate().take(3) {
+                            *a = m.select(ev(ch + 1) * inv_q, *a);
                         }
                     }
                     Interp::Phong => {
@@ -604,7 +662,7 @@ pub fn shade_groups(
                 let degenerate = len.simd_eq(zero);
                 let mut n = n.scale(f32x8::ONE / len);
                 if flip.to_bitmask() != 0 {
-                    n = V3::select(flip, n.neg(), n);
+                    n = V3::select(flip, -n, n);
                 }
                 // A zero interpolated normal takes the face normal (flipped for back faces).
                 if degenerate.to_bitmask() != 0 {
@@ -623,7 +681,9 @@ pub fn shade_groups(
                     }
                     MatX8::gather(p.materials, &mats)
                 };
-                let mut c = p.kernel.shade(&mat, pos, n);
+                let mut c = p
+                    .kernel
+                    .shade_with(&mat, pos, n, p.shadows, covered.to_bitmask());
                 if p.clamp {
                     c = c.max(zero).min(f32x8::ONE);
                 }

@@ -29,43 +29,11 @@ impl V3 {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
     #[inline(always)]
-    pub fn add(self, o: V3) -> V3 {
-        V3 {
-            x: self.x + o.x,
-            y: self.y + o.y,
-            z: self.z + o.z,
-        }
-    }
-    #[inline(always)]
-    pub fn sub(self, o: V3) -> V3 {
-        V3 {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            z: self.z - o.z,
-        }
-    }
-    #[inline(always)]
     pub fn scale(self, k: f32x8) -> V3 {
         V3 {
             x: self.x * k,
             y: self.y * k,
             z: self.z * k,
-        }
-    }
-    #[inline(always)]
-    pub fn mul(self, o: V3) -> V3 {
-        V3 {
-            x: self.x * o.x,
-            y: self.y * o.y,
-            z: self.z * o.z,
-        }
-    }
-    #[inline(always)]
-    pub fn neg(self) -> V3 {
-        V3 {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
         }
     }
     /// Per lane `mask ? a : b`.
@@ -115,6 +83,33 @@ pub fn rsqrt(x: f32x8) -> f32x8 {
     r * (f32x8::splat(1.5) - f32x8::splat(0.5) * x * r * r)
 }
 
+macro_rules! v3_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl std::ops::$tr for V3 {
+            type Output = V3;
+            #[inline(always)]
+            fn $f(self, o: V3) -> V3 {
+                V3 { x: self.x $op o.x, y: self.y $op o.y, z: self.z $op o.z }
+            }
+        }
+    };
+}
+v3_op!(Add, add, +);
+v3_op!(Sub, sub, -);
+v3_op!(Mul, mul, *);
+
+impl std::ops::Neg for V3 {
+    type Output = V3;
+    #[inline(always)]
+    fn neg(self) -> V3 {
+        V3 {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
 /// Lanes where `m` is set, as a bit mask (lane i is bit i).
 #[inline(always)]
 pub fn bits(m: f32x8) -> u32 {
@@ -133,6 +128,7 @@ pub fn imask(m: i32x8) -> f32x8 {
 /// a degree-6 least-squares polynomial (relative error about 5e-9 before f32 rounding). About 30 operations, no branches;
 /// wide's general `powf_simd` is about three times as many.
 #[inline(always)]
+#[allow(clippy::approx_constant)] // fitted coefficients, one of them close to ln 2
 pub fn pow(x: f32x8, n: f32x8) -> f32x8 {
     let bits: i32x8 = cast(x);
     // x = 2^e * m, m in [sqrt(1/2), sqrt(2)).
@@ -159,7 +155,7 @@ pub fn pow(x: f32x8, n: f32x8) -> f32x8 {
         .mul_add(f, f32x8::splat(9.674_55e-3))
         .mul_add(f, f32x8::splat(5.548_532e-2))
         .mul_add(f, f32x8::splat(2.402_294e-1))
-        .mul_add(f, f32x8::splat(6.931_470_3e-1))
+        .mul_add(f, f32x8::splat(6.931_47e-1))
         .mul_add(f, f32x8::ONE);
     let scale: f32x8 = cast((yi.round_int() + i32x8::splat(127)) << 23_i32);
     let r = p * scale;

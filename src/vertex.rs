@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use crate::scene::Scene;
 use crate::shade::{LightKernel, MatX8, MaterialF32};
+use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8, f64x4};
 
 /// Vertices per parallel job.
@@ -127,6 +128,7 @@ pub struct VertexParams<'a> {
     pub two_sided: bool,
     pub clamp: bool,
     pub materials: &'a [MaterialF32],
+    pub shadows: Option<&'a Shadows>,
 }
 
 /// Runs the vertex stage over all vertices.
@@ -247,9 +249,10 @@ fn light(
                 z: ld(&geo.nz),
             };
             if back {
-                n = n.neg();
+                n = -n;
             }
-            let mut c = kernel.shade(&mat, pos, n);
+            let active = (1u32 << (stop - i).min(8)) - 1;
+            let mut c = kernel.shade_with(&mat, pos, n, p.shadows, active);
             if p.clamp {
                 c = c.max(f32x8::ZERO).min(f32x8::ONE);
             }

@@ -136,8 +136,8 @@ fn renders_a_tiny_scene_to_an_image_of_the_right_size() {
         "summary lacks the resolution: {summary}"
     );
     assert!(
-        summary.contains("reference"),
-        "summary lacks the renderer: {summary}"
+        summary.contains("fast renderer"),
+        "summary lacks the (default, fast) renderer: {summary}"
     );
     let png = std::fs::read(dir.join("out.png")).expect("read out.png");
     assert!(
@@ -217,4 +217,41 @@ fn help_succeeds_and_lists_the_options() {
     ] {
         assert!(help.contains(option), "help lacks {option}:\n{help}");
     }
+}
+
+#[test]
+fn bench_prints_one_json_object_per_scene_and_mode() {
+    let dir = scratch("bench");
+    std::fs::write(dir.join("tiny.toml"), TINY_SCENE).expect("write the scene");
+    let out = machband(&dir, &["bench", "tiny.toml", "--frames", "2", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}", stderr(&out));
+    let text = stdout(&out);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "one line per mode expected:\n{text}");
+    for (line, mode) in lines.iter().zip(["flat", "gouraud", "phong"]) {
+        for key in [
+            "\"scene\":\"tiny\"",
+            "\"triangles\":48",
+            "\"width\":24",
+            "\"height\":16",
+            "\"frames\":2",
+            "\"median_ms\":",
+            "\"min_ms\":",
+        ] {
+            assert!(line.contains(key), "{key} missing from {line}");
+        }
+        assert!(line.contains(&format!("\"mode\":\"{mode}\"")), "{line}");
+        assert!(line.starts_with('{') && line.ends_with('}'), "{line}");
+    }
+    let out = machband(
+        &dir,
+        &["bench", "tiny.toml", "--frames", "1", "--shading", "phong"],
+    );
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}", stderr(&out));
+    let text = stdout(&out);
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("tiny")).count(),
+        1,
+        "--shading limits the modes:\n{text}"
+    );
 }

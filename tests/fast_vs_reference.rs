@@ -152,4 +152,7 @@ cases! {
     multisample_4: "tests/scenes/msaa4.toml", None, None;
     multisample_16: "tests/scenes/msaa16.toml", None, None;
     cull_front_two_sided: "tests/scenes/cull-front.toml", None, None;
+    shadows_flat: "tests/scenes/shadows.toml", Some(Flat), None;
+    shadows_gouraud: "tests/scenes/shadows.toml", Some(Gouraud), None;
+    shadows_phong: "tests/scenes/shadows.toml", Some(Phong), None;
 }
