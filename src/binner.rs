@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 
 use crate::clip::{ClipVertex, Clipper, outcode};
-use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, setup};
+use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, rejects, setup};
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8};
@@ -70,7 +70,13 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                 continue;
             }
             let needs_clip = (codes[0] | codes[1] | codes[2]) != 0;
-            if !needs_clip && outside_xy(&v) {
+            if !needs_clip
+                && (outside_xy(&v)
+                    || rejects(
+                        &p.setup,
+                        [(v[0].sx, v[0].sy), (v[1].sx, v[1].sy), (v[2].sx, v[2].sy)],
+                    ))
+            {
                 continue;
             }
             let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);

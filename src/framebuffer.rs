@@ -6,7 +6,7 @@
 use crate::raster::{TILE, TileRect, Visibility};
 use crate::scene::Encoding;
 use crate::shade::Request;
-use crate::simd::{V3, f32x8, i32x8};
+use crate::simd::{V3, cast, f32x8, i32x8};
 
 /// Where a frame's pixels go.
 pub enum Target<'a> {
@@ -53,6 +53,23 @@ pub trait Pixel: Copy + Send + Sync {
     fn from_linear(c: [f32; 3], enc: Encoding) -> Self;
     /// Eight pixels from eight lanes.
     fn from_lanes(c: V3, enc: Encoding) -> [Self; 8];
+    /// Stores up to 8 lanes into `dst`: the colour where `covered`, else `background`.
+    #[inline]
+    fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
+        let bits = covered.to_bitmask();
+        if bits == 0 {
+            dst.fill(background);
+            return;
+        }
+        let px = Self::from_lanes(c, enc);
+        for (l, o) in dst.iter_mut().enumerate() {
+            *o = if bits & (1 << l) != 0 {
+                px[l]
+            } else {
+                background
+            };
+        }
+    }
 }
 
 impl Pixel for [f32; 4] {
@@ -68,6 +85,37 @@ impl Pixel for [f32; 4] {
 }
 
 impl Pixel for [u8; 4] {
+    #[inline]
+    fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
+        let bits = covered.to_bitmask();
+        if bits == 0 {
+            dst.fill(background);
+            return;
+        }
+        if enc == Encoding::Srgb {
+            let px = Self::from_lanes(c, enc);
+            for (l, o) in dst.iter_mut().enumerate() {
+                *o = if bits & (1 << l) != 0 {
+                    px[l]
+                } else {
+                    background
+                };
+            }
+            return;
+        }
+        let q = |v: f32x8| {
+            (v.max(f32x8::ZERO).min(f32x8::ONE) * f32x8::splat(255.0) + f32x8::splat(0.5))
+                .trunc_int()
+        };
+        let packed: i32x8 =
+            q(c.x) | (q(c.y) << 8_i32) | (q(c.z) << 16_i32) | i32x8::splat(-16_777_216);
+        let bg = i32x8::splat(i32::from_le_bytes(background));
+        let covered: i32x8 = cast(covered);
+        let lanes: [[u8; 4]; 8] = cast(covered.select(packed, bg));
+        let n = dst.len();
+        dst.copy_from_slice(&lanes[..n]);
+    }
+
     #[inline]
     fn from_linear(c: [f32; 3], enc: Encoding) -> Self {
         [

@@ -241,6 +241,19 @@ impl Renderer {
                 shadows: p.shadows.as_ref(),
             };
             binner::run(&p.geometry, vb, &bparams, chunks);
+            if std::env::var("MB_DEBUG").is_ok() {
+                let entries: usize = chunks
+                    .iter()
+                    .map(|c| c.bins.iter().map(|b| b.len()).sum::<usize>())
+                    .sum();
+                let tris: usize = chunks.iter().map(|c| c.tris.len()).sum();
+                let area: i64 = chunks
+                    .iter()
+                    .flat_map(|c| c.tris.iter())
+                    .map(|t| i64::from(t.x1 - t.x0 + 1) * i64::from(t.y1 - t.y0 + 1))
+                    .sum();
+                eprintln!("setups {tris}, bin entries {entries}, bbox pixels {area}");
+            }
             let t2 = Instant::now();
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(tiles_y, TileScratch::default);
@@ -387,19 +400,10 @@ impl TileJob<'_> {
             let width = self.width;
             if self.samples == 1 {
                 let x0 = tile.x as usize;
-                let r0 = Instant::now();
-                fill(&tile, background, out, width);
-                spent += r0.elapsed();
                 let tw = tile.w as usize;
                 shade::shade_groups(&tile, &scratch.vis, self.shade, |y, gx, covered, c| {
-                    let px = T::from_lanes(c, enc);
-                    let bits = covered.to_bitmask();
                     let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
-                    for (l, o) in row.iter_mut().enumerate() {
-                        if bits & (1 << l) != 0 {
-                            *o = px[l];
-                        }
-                    }
+                    T::store_lanes(row, c, covered, background, enc);
                 });
             } else {
                 shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);

@@ -127,6 +127,36 @@ fn plane(x1: f64, y1: f64, x2: f64, y2: f64, inv_det: f64, f: [f64; 3]) -> [f32;
     ]
 }
 
+/// Whether a triangle with these snapped positions would be dropped by [`setup`] (zero
+/// area, culled, or no sample in the window), decided cheaply before its attributes are
+/// gathered. Conservative: `false` means "set it up", and setup decides exactly.
+#[inline]
+pub fn rejects(p: &SetupParams, s: [(f64, f64); 3]) -> bool {
+    let [(x0, y0), (x1, y1), (x2, y2)] = s;
+    // Within 2^29 units the products below are below 2^61: exact in i64.
+    let lim = f64::from(1u32 << 29);
+    if !(x0.abs() < lim
+        && y0.abs() < lim
+        && x1.abs() < lim
+        && y1.abs() < lim
+        && x2.abs() < lim
+        && y2.abs() < lim)
+    {
+        return false;
+    }
+    let (ix0, iy0, ix1, iy1, ix2, iy2) = (
+        x0 as i64, y0 as i64, x1 as i64, y1 as i64, x2 as i64, y2 as i64,
+    );
+    let area = (ix1 - ix0) * (iy2 - iy0) - (iy1 - iy0) * (ix2 - ix0);
+    if area == 0 || (area < 0 && p.cull_front) || (area > 0 && p.cull_back) {
+        return true;
+    }
+    let margin = if p.msaa { 128.0 } else { 0.0 };
+    let (px0, px1) = pixel_range(x0.min(x1).min(x2), x0.max(x1).max(x2), margin, p.width);
+    let (py0, py1) = pixel_range(y0.min(y1).min(y2), y0.max(y1).max(y2), margin, p.height);
+    px0 > px1 || py0 > py1
+}
+
 /// Sets up one triangle (vertices in submission order); appends it and bins it, or drops
 /// it (culled, zero area, off screen). Returns whether it was kept.
 pub fn setup(

@@ -68,6 +68,9 @@ pub struct MatX8 {
     pub schlick: f32x8,
     /// Every lane has one shininess in all three channels (one pow instead of three).
     pub grey_shininess: bool,
+    /// Every lane has this one small integer shininess in all channels: the specular
+    /// power is then a short chain of multiplications instead of exp2(n log2 x).
+    pub int_shininess: Option<u32>,
     /// Some lane has a nonzero specular coefficient.
     pub any_specular: bool,
 }
@@ -86,6 +89,7 @@ impl MatX8 {
                 f32x8::ZERO
             },
             grey_shininess: m.shininess[0] == m.shininess[1] && m.shininess[1] == m.shininess[2],
+            int_shininess: integer_power(m.shininess),
             any_specular: m.specular != [0.0; 3] || m.schlick,
         }
     }
@@ -130,9 +134,34 @@ impl MatX8 {
             shininess: g(&|m| m.shininess),
             schlick: f32x8::new(schlick),
             grey_shininess: grey,
+            int_shininess: None,
             any_specular,
         }
     }
+}
+
+/// A shininess that [`powi`] takes: the same small integer in all three channels.
+fn integer_power(n: [f32; 3]) -> Option<u32> {
+    let e = n[0];
+    (n[1] == e && n[2] == e && e >= 0.0 && e <= 1024.0 && e.fract() == 0.0).then_some(e as u32)
+}
+
+/// x^e by binary exponentiation (x >= 0; 0^0 = 1): at most 2 log2(e) multiplications,
+/// exact to a few ulps, no branch per lane (the exponent is uniform over the batch).
+#[inline(always)]
+pub fn powi(x: f32x8, mut e: u32) -> f32x8 {
+    let mut result = f32x8::ONE;
+    let mut base = x;
+    while e != 0 {
+        if e & 1 != 0 {
+            result *= base;
+        }
+        e >>= 1;
+        if e != 0 {
+            base *= base;
+        }
+    }
+    result
 }
 
 /// The lighting environment in f32, ready for 8-lane evaluation.
@@ -222,7 +251,10 @@ impl LightKernel {
                     r.dot(v)
                 };
                 let s = s.max(zero);
-                let sp = if m.grey_shininess {
+                let sp = if let Some(e) = m.int_shininess {
+                    let k = powi(s, e);
+                    V3 { x: k, y: k, z: k }
+                } else if m.grey_shininess {
                     let k = pow(s, m.shininess.x);
                     V3 { x: k, y: k, z: k }
                 } else {
@@ -550,7 +582,7 @@ pub fn shade_requests(
 /// a row at a time. Within a group, each distinct triangle's planes are evaluated once for
 /// all 8 lanes (broadcast, no gathers) and merged by lane mask; Phong then lights the
 /// merged normals and positions in one kernel call. `emit(y, gx, covered, colour)` gets
-/// each group that has a covered lane (tile-relative row and first column).
+/// every group (tile-relative row and first column); uncovered lanes hold no colour.
 pub fn shade_groups(
     tile: &TileRect,
     vis: &Visibility,
@@ -567,10 +599,11 @@ pub fn shade_groups(
             let i = y * TILE + gx;
             let ids: i32x8 = cast(<[u32; 8]>::try_from(&vis.ids[i..i + 8]).unwrap_or([NONE; 8]));
             let covered = ids.simd_ne(none);
+            let covered_f: f32x8 = cast(covered);
             if covered.to_bitmask() == 0 {
+                emit(y, gx, covered_f, V3::splat([0.0; 3]));
                 continue;
             }
-            let covered_f: f32x8 = cast(covered);
             let idv = ids.to_array();
             let px = f32x8::splat((tile.x as usize + gx) as f32 + 0.5) + iota;
             let mut remaining = covered.to_bitmask();
@@ -803,6 +836,11 @@ diffuse = [0.7, 0.7, 0.7]
                         )
                         .normalize_or(DVec3::Y);
                         ids[l] = (rng.next() * mats.len() as f64) as u32 % mats.len() as u32;
+                    }
+                    // Every other batch is one material (the broadcast path, with the
+                    // integer-power chain where the shininess allows it).
+                    if rng.next() < 0.5 {
+                        ids = [ids[0]; 8];
                     }
                     let v =
                         |f: &dyn Fn(usize) -> f64| f32x8::new(std::array::from_fn(|l| f(l) as f32));
