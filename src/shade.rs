@@ -143,7 +143,7 @@ impl MatX8 {
 /// A shininess that [`powi`] takes: the same small integer in all three channels.
 fn integer_power(n: [f32; 3]) -> Option<u32> {
     let e = n[0];
-    (n[1] == e && n[2] == e && e >= 0.0 && e <= 1024.0 && e.fract() == 0.0).then_some(e as u32)
+    (n[1] == e && n[2] == e && (0.0..=1024.0).contains(&e) && e.fract() == 0.0).then_some(e as u32)
 }
 
 /// x^e by binary exponentiation (x >= 0; 0^0 = 1): at most 2 log2(e) multiplications,
