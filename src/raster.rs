@@ -11,7 +11,7 @@
 //! lanes exact (see [`crate::setup::SMALL_EXTENT`]).
 
 use crate::setup::{BigEdges, TriSetup};
-use crate::simd::{cast, f32x8, i32x8, imask};
+use crate::simd::{cast, f32x8, i32x8, i64x4, imask};
 
 /// Tile edge in pixels (a power of two). 64: a tile's depth and id buffers (32 KiB at one
 /// sample) stay in L1/L2 while each triangle of its bin is drawn, and bins stay short.
@@ -186,8 +186,11 @@ pub fn draw(
     }
 }
 
-/// The exact 128-bit path for triangles larger than [`crate::setup::SMALL_EXTENT`]: one
-/// sample at a time.
+/// The path for triangles larger than [`crate::setup::SMALL_EXTENT`] (rare, but a clipped
+/// wall seen from inside can cover the whole window): each edge is classified on the
+/// triangle's box within the tile in i128; an edge that crosses the box then has values
+/// below 64 (|ga| + |gb|) < 2^62 there, so the 8-pixel groups run on two i64x4 halves,
+/// exactly, as the small path runs on one i32x8.
 fn draw_big(
     tile: &TileRect,
     t: &TriSetup,
@@ -197,32 +200,87 @@ fn draw_big(
     (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
     vis: &mut Visibility,
 ) {
+    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+    let gx0 = lx0 & !7;
+    let x_start = tile.x + gx0;
+    let iota_f = f32x8::new(IOTA_F);
+    let lane_bits = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
+    let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
-        let kk: [i128; 3] = std::array::from_fn(|k| {
-            ceil_div_256_wide(
-                e.base[k]
-                    - i128::from(ox) * i128::from(e.ga[k])
-                    - i128::from(oy) * i128::from(e.gb[k]),
-            )
-        });
+        let mut start = [(i64x4::ZERO, i64x4::ZERO); 3];
+        let mut step_x = [0i64; 3];
+        let mut step_y = [0i64; 3];
+        let mut skip = false;
+        for k in 0..3 {
+            let (a, b) = (i128::from(e.ga[k]), i128::from(e.gb[k]));
+            let kk = ceil_div_256_wide(e.base[k] - i128::from(ox) * a - i128::from(oy) * b);
+            let v = i128::from(rx0) * a + i128::from(ry0) * b - kk;
+            let dx = i128::from(rx1 - rx0) * a;
+            let dy = i128::from(ry1 - ry0) * b;
+            if v + dx.max(0) + dy.max(0) < 0 {
+                skip = true;
+                break;
+            }
+            if v + dx.min(0) + dy.min(0) < 0 {
+                let v0 = (v - i128::from(rx0 - x_start) * a) as i64;
+                let (a, b) = (e.ga[k], e.gb[k]);
+                start[k] = (
+                    i64x4::new([v0, v0 + a, v0 + 2 * a, v0 + 3 * a]),
+                    i64x4::new([v0 + 4 * a, v0 + 5 * a, v0 + 6 * a, v0 + 7 * a]),
+                );
+                step_x[k] = 8 * a;
+                step_y[k] = b;
+            }
+        }
+        if skip {
+            continue;
+        }
         let plane = s * TILE * TILE;
+        let fx0 = (x_start as f32 + 0.5 + ox as f32 / 256.0) - t.rx;
+        let fy0 = (ry0 as f32 + 0.5 + oy as f32 / 256.0) - t.ry;
+        let (zdx, zdy, z0) = (t.depth[0], t.depth[1], t.depth[2]);
+        let zlane = f32x8::splat(zdx) * iota_f;
+        let mut row = start;
         for y in ry0..=ry1 {
-            let fy = (y as f32 + 0.5 + oy as f32 / 256.0) - t.ry;
-            for x in rx0..=rx1 {
-                let inside = (0..3).all(|k| {
-                    i128::from(x) * i128::from(e.ga[k]) + i128::from(y) * i128::from(e.gb[k])
-                        >= kk[k]
-                });
-                if !inside {
-                    continue;
+            let zrow = z0 + zdy * (fy0 + (y - ry0) as f32);
+            let base = plane + ((y - tile.y) as usize) * TILE;
+            let mut ev = row;
+            let mut gx = gx0;
+            while gx <= lx1 {
+                let lo = ev[0].0 | ev[1].0 | ev[2].0;
+                let hi = ev[0].1 | ev[1].1 | ev[2].1;
+                // Sign bits of the OR: set where some edge is negative.
+                let outside = lo.to_bitmask() | (hi.to_bitmask() << 4);
+                let mut bits = !outside & 0xff;
+                let first = (lx0 - gx).max(0);
+                let last = (lx1 - gx).min(7);
+                bits &= (0xffu32 << first) & (0xffu32 >> (7 - last));
+                if bits != 0 {
+                    let inside: f32x8 =
+                        cast((i32x8::splat(bits as i32) & lane_bits).simd_ne(i32x8::ZERO));
+                    let i = base + gx as usize;
+                    let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
+                    let dslot: &mut [f32; 8] =
+                        (&mut vis.depth[i..i + 8]).try_into().expect("8 lanes");
+                    let old = f32x8::new(*dslot);
+                    let win = inside & z.simd_gt(old);
+                    if win.any() {
+                        *dslot = win.select(z, old).to_array();
+                        let islot: &mut [u32; 8] =
+                            (&mut vis.ids[i..i + 8]).try_into().expect("8 lanes");
+                        let oid: i32x8 = cast(*islot);
+                        *islot = cast(cast::<f32x8, i32x8>(win).select(idv, oid));
+                    }
                 }
-                let fx = (x as f32 + 0.5 + ox as f32 / 256.0) - t.rx;
-                let z = t.depth[2] + t.depth[1] * fy + t.depth[0] * fx;
-                let i = plane + ((y - tile.y) as usize) * TILE + (x - tile.x) as usize;
-                if z > vis.depth[i] {
-                    vis.depth[i] = z;
-                    vis.ids[i] = id;
+                for k in 0..3 {
+                    let sx = i64x4::splat(step_x[k]);
+                    ev[k] = (ev[k].0 + sx, ev[k].1 + sx);
                 }
+                gx += 8;
+            }
+            for k in 0..3 {
+                let sy = i64x4::splat(step_y[k]);
+                row[k] = (row[k].0 + sy, row[k].1 + sy);
             }
         }
     }

@@ -241,19 +241,6 @@ impl Renderer {
                 shadows: p.shadows.as_ref(),
             };
             binner::run(&p.geometry, vb, &bparams, chunks);
-            if std::env::var("MB_DEBUG").is_ok() {
-                let entries: usize = chunks
-                    .iter()
-                    .map(|c| c.bins.iter().map(|b| b.len()).sum::<usize>())
-                    .sum();
-                let tris: usize = chunks.iter().map(|c| c.tris.len()).sum();
-                let area: i64 = chunks
-                    .iter()
-                    .flat_map(|c| c.tris.iter())
-                    .map(|t| i64::from(t.x1 - t.x0 + 1) * i64::from(t.y1 - t.y0 + 1))
-                    .sum();
-                eprintln!("setups {tris}, bin entries {entries}, bbox pixels {area}");
-            }
             let t2 = Instant::now();
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(tiles_y, TileScratch::default);

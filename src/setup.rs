@@ -173,7 +173,9 @@ pub fn setup(
     let (x0, y0) = (vs[0].sx, vs[0].sy);
     let (x1, y1) = (vs[1].sx, vs[1].sy);
     let (x2, y2) = (vs[2].sx, vs[2].sy);
-    let lim = 2f64.powi(62);
+    // Within 2^52 (as the reference renderer clamps) every difference and edge step below
+    // stays exact in i64.
+    let lim = 2f64.powi(52);
     if !(x0.abs() < lim
         && y0.abs() < lim
         && x1.abs() < lim

@@ -2,7 +2,7 @@
 //! stages share (3-vectors as structures of arrays, masks, a pow for lighting).
 
 pub use wide::bytemuck::cast;
-pub use wide::{f32x8, f64x4, i32x8};
+pub use wide::{f32x8, f64x4, i32x8, i64x4};
 
 /// Lanes per batch everywhere in the fast path.
 pub const LANES: usize = 8;

@@ -153,6 +153,8 @@ cases! {
     multisample_16: "tests/scenes/msaa16.toml", None, None;
     cull_front_two_sided: "tests/scenes/cull-front.toml", None, None;
     shadows_flat: "tests/scenes/shadows.toml", Some(Flat), None;
+    giant_triangles: "tests/scenes/giant.toml", None, None;
+    fill_clipped_walls: "assets/scenes/bench/fill.toml", Some(Phong), Some((320, 180));
     shadows_gouraud: "tests/scenes/shadows.toml", Some(Gouraud), None;
     shadows_phong: "tests/scenes/shadows.toml", Some(Phong), None;
 }

@@ -1354,7 +1354,10 @@ fn bench_scenes_parse() {
         }
     }
     names.sort();
-    assert_eq!(names, ["bunny.toml", "fill.toml", "sphere.toml", "stress.toml"]);
+    assert_eq!(
+        names,
+        ["bunny.toml", "fill.toml", "sphere.toml", "stress.toml"]
+    );
 
     let text = std::fs::read_to_string(dir.join("stress.toml")).expect("stress.toml");
     let d = parse_desc(&text, &dir.join("stress.toml"), &dir).expect("stress parses");
