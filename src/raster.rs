@@ -37,6 +37,45 @@ pub struct Visibility {
 
 pub const NONE: u32 = u32::MAX;
 
+/// Where rasterized fragments go: 8 consecutive samples of a tile row at buffer index
+/// `i` (multiple of 8), the lanes inside the triangle, their depth keys and the id.
+pub trait Fragments {
+    fn fragments(&mut self, i: usize, inside: f32x8, z: f32x8, id: i32x8);
+}
+
+impl Fragments for Visibility {
+    /// The depth test: a lane wins where it is inside and strictly nearer.
+    #[inline(always)]
+    fn fragments(&mut self, i: usize, inside: f32x8, z: f32x8, id: i32x8) {
+        let dslot: &mut [f32; 8] = (&mut self.depth[i..i + 8]).try_into().expect("8 lanes");
+        let old = f32x8::new(*dslot);
+        let win = inside & z.simd_gt(old);
+        if win.any() {
+            *dslot = win.select(z, old).to_array();
+            let islot: &mut [u32; 8] = (&mut self.ids[i..i + 8]).try_into().expect("8 lanes");
+            let oid: i32x8 = cast(*islot);
+            *islot = cast(cast::<f32x8, i32x8>(win).select(id, oid));
+        }
+    }
+}
+
+/// A debug sink: how many triangles cover each sample (after culling, before any depth
+/// test), same layout as [`Visibility`]. A watertight mesh covers each sample once.
+#[derive(Clone, Debug, Default)]
+pub struct CoverageCount {
+    pub counts: Vec<u32>,
+}
+
+impl Fragments for CoverageCount {
+    #[inline]
+    fn fragments(&mut self, i: usize, inside: f32x8, _z: f32x8, _id: i32x8) {
+        let bits = inside.to_bitmask();
+        for (l, c) in self.counts[i..i + 8].iter_mut().enumerate() {
+            *c += (bits >> l) & 1;
+        }
+    }
+}
+
 /// Encodes (chunk, index within chunk) into one id.
 #[inline]
 pub fn encode(chunk: usize, index: u32) -> u32 {
@@ -77,7 +116,7 @@ pub fn draw(
     big: &[BigEdges],
     id: u32,
     offsets: &[(i32, i32)],
-    vis: &mut Visibility,
+    vis: &mut impl Fragments,
 ) {
     let rx0 = t.x0.max(tile.x);
     let rx1 = t.x1.min(tile.x + tile.w - 1);
@@ -159,20 +198,8 @@ pub fn draw(
                     & lane_x.simd_gt(lo)
                     & hi.simd_gt(lane_x);
                 if inside.any() {
-                    let i = base + gx as usize;
                     let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
-                    let dslot: &mut [f32; 8] =
-                        (&mut vis.depth[i..i + 8]).try_into().expect("8 lanes");
-                    let old = f32x8::new(*dslot);
-                    let win = imask(inside) & z.simd_gt(old);
-                    if win.any() {
-                        *dslot = win.select(z, old).to_array();
-                        let islot: &mut [u32; 8] =
-                            (&mut vis.ids[i..i + 8]).try_into().expect("8 lanes");
-                        let oid: i32x8 = cast(*islot);
-                        let nid = cast::<f32x8, i32x8>(win).select(idv, oid);
-                        *islot = cast(nid);
-                    }
+                    vis.fragments(base + gx as usize, imask(inside), z, idv);
                 }
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
                 gx += 8;
@@ -198,7 +225,7 @@ fn draw_big(
     id: u32,
     offsets: &[(i32, i32)],
     (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
-    vis: &mut Visibility,
+    vis: &mut impl Fragments,
 ) {
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
@@ -258,19 +285,8 @@ fn draw_big(
                 if bits != 0 {
                     let inside: f32x8 =
                         cast((i32x8::splat(bits as i32) & lane_bits).simd_ne(i32x8::ZERO));
-                    let i = base + gx as usize;
                     let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
-                    let dslot: &mut [f32; 8] =
-                        (&mut vis.depth[i..i + 8]).try_into().expect("8 lanes");
-                    let old = f32x8::new(*dslot);
-                    let win = inside & z.simd_gt(old);
-                    if win.any() {
-                        *dslot = win.select(z, old).to_array();
-                        let islot: &mut [u32; 8] =
-                            (&mut vis.ids[i..i + 8]).try_into().expect("8 lanes");
-                        let oid: i32x8 = cast(*islot);
-                        *islot = cast(cast::<f32x8, i32x8>(win).select(idv, oid));
-                    }
+                    vis.fragments(base + gx as usize, inside, z, idv);
                 }
                 for k in 0..3 {
                     let sx = i64x4::splat(step_x[k]);

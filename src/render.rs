@@ -180,20 +180,11 @@ impl Renderer {
                 "target buffers do not match the scene's {w}x{h} x {samples} samples"
             )));
         }
-        let interp = match scene.render.shading {
-            Shading::Flat => Interp::Flat,
-            Shading::Gouraud => Interp::Gouraud,
-            Shading::Phong => Interp::Phong,
-        };
-        self.kernel.update(&p.lighting);
-        let cam = &scene.camera;
-        let ortho = cam.is_orthographic();
-        let tiles_x = (w as usize).div_ceil(TILE);
-        let tiles_y = (h as usize).div_ceil(TILE);
+        let interp = interp_of(scene.render.shading);
+        let (tiles_x, tiles_y) = self.run_front(p, interp);
         let Renderer {
             pool,
             kernel,
-            vb,
             chunks,
             rows,
             times,
@@ -202,45 +193,6 @@ impl Renderer {
         } = self;
         let kernel = &*kernel;
         pool.install(|| {
-            // Vertex stage.
-            let t0 = Instant::now();
-            let vparams = VertexParams {
-                view_projection: cam.view_projection(w, h),
-                view: cam.view(),
-                width: w,
-                height: h,
-                orthographic: ortho,
-                light: (interp == Interp::Gouraud).then_some(kernel),
-                two_sided: scene.render.two_sided,
-                clamp: scene.render.clamp,
-                materials: &p.materials,
-                shadows: p.shadows.as_ref(),
-            };
-            vertex::run(&p.geometry, &vparams, vb);
-            let t1 = Instant::now();
-            // Clip, set up, bin.
-            let bparams = BinParams {
-                setup: SetupParams {
-                    width: w as i32,
-                    height: h as i32,
-                    cull_back: scene.render.cull == Cull::Back,
-                    cull_front: scene.render.cull == Cull::Front,
-                    two_sided: scene.render.two_sided,
-                    interp,
-                    msaa: samples > 1,
-                    tile_shift: TILE_SHIFT,
-                    tiles_x: tiles_x as i32,
-                },
-                tiles: tiles_x * tiles_y,
-                perspective_correct: scene.render.perspective_correct,
-                orthographic: ortho,
-                width: w,
-                height: h,
-                flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
-                materials: &p.materials,
-                shadows: p.shadows.as_ref(),
-            };
-            binner::run(&p.geometry, vb, &bparams, chunks);
             let t2 = Instant::now();
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(tiles_y, TileScratch::default);
@@ -293,13 +245,134 @@ impl Renderer {
                     })
                 }
             }
-            let t3 = Instant::now();
-            times.vertex = t1 - t0;
-            times.setup_bin = t2 - t1;
-            times.raster_shade = t3 - t2;
+            times.raster_shade = t2.elapsed();
             times.resolve = Duration::from_nanos(resolve_ns.into_inner() / *threads as u64);
         });
         Ok(())
+    }
+
+    /// The stages before the tiles: vertex, then clip, setup and binning.
+    fn run_front(&mut self, p: &Prepared, interp: Interp) -> (usize, usize) {
+        let scene = p.scene;
+        let (w, h) = (scene.output.width, scene.output.height);
+        let samples = scene.output.samples as usize;
+        self.kernel.update(&p.lighting);
+        let cam = &scene.camera;
+        let ortho = cam.is_orthographic();
+        let tiles_x = (w as usize).div_ceil(TILE);
+        let tiles_y = (h as usize).div_ceil(TILE);
+        let Renderer {
+            pool,
+            kernel,
+            vb,
+            chunks,
+            times,
+            ..
+        } = self;
+        let kernel = &*kernel;
+        pool.install(|| {
+            // Vertex stage.
+            let t0 = Instant::now();
+            let vparams = VertexParams {
+                view_projection: cam.view_projection(w, h),
+                view: cam.view(),
+                width: w,
+                height: h,
+                orthographic: ortho,
+                light: (interp == Interp::Gouraud).then_some(kernel),
+                two_sided: scene.render.two_sided,
+                clamp: scene.render.clamp,
+                materials: &p.materials,
+                shadows: p.shadows.as_ref(),
+            };
+            vertex::run(&p.geometry, &vparams, vb);
+            let t1 = Instant::now();
+            // Clip, set up, bin.
+            let bparams = BinParams {
+                setup: SetupParams {
+                    width: w as i32,
+                    height: h as i32,
+                    cull_back: scene.render.cull == Cull::Back,
+                    cull_front: scene.render.cull == Cull::Front,
+                    two_sided: scene.render.two_sided,
+                    interp,
+                    msaa: samples > 1,
+                    tile_shift: TILE_SHIFT,
+                    tiles_x: tiles_x as i32,
+                },
+                tiles: tiles_x * tiles_y,
+                perspective_correct: scene.render.perspective_correct,
+                orthographic: ortho,
+                width: w,
+                height: h,
+                flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
+                materials: &p.materials,
+                shadows: p.shadows.as_ref(),
+            };
+            binner::run(&p.geometry, vb, &bparams, chunks);
+            let t2 = Instant::now();
+            times.vertex = t1 - t0;
+            times.setup_bin = t2 - t1;
+        });
+        (tiles_x, tiles_y)
+    }
+
+    /// Debug output: how many triangles cover each sample (pixel-major, `samples` per
+    /// pixel), after culling and before any depth test. A watertight mesh covers each
+    /// sample of its interior exactly once.
+    pub fn coverage_counts(&mut self, scene: &Scene) -> Result<Vec<u32>> {
+        let p = Prepared::new(scene)?;
+        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
+        let samples = scene.output.samples as usize;
+        let mut out = alloc(w * h * samples, 0u32)?;
+        let (tiles_x, tiles_y) = self.run_front(&p, interp_of(scene.render.shading));
+        let mut offsets = [(0i32, 0i32); 16];
+        for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
+            *o = (x * 16, y * 16);
+        }
+        let mut sink = raster::CoverageCount::default();
+        for ty in 0..tiles_y {
+            for tx in 0..tiles_x {
+                let tile = TileRect {
+                    x: (tx * TILE) as i32,
+                    y: (ty * TILE) as i32,
+                    w: (w - tx * TILE).min(TILE) as i32,
+                    h: (h - ty * TILE).min(TILE) as i32,
+                };
+                sink.counts.clear();
+                sink.counts.resize(TILE * TILE * samples, 0);
+                for (c, chunk) in self.chunks.iter().enumerate() {
+                    for &i in &chunk.bins[ty * tiles_x + tx] {
+                        let t = &chunk.tris[i as usize];
+                        raster::draw(
+                            &tile,
+                            t,
+                            &chunk.big,
+                            raster::encode(c, i),
+                            &offsets[..samples],
+                            &mut sink,
+                        );
+                    }
+                }
+                for y in 0..tile.h as usize {
+                    for x in 0..tile.w as usize {
+                        for s in 0..samples {
+                            out[((tile.y as usize + y) * w + tile.x as usize + x) * samples + s] =
+                                sink.counts[(s * TILE + y) * TILE + x];
+                        }
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+fn interp_of(s: Shading) -> Interp {
+    match s {
+        Shading::Flat => Interp::Flat,
+        Shading::Gouraud => Interp::Gouraud,
+        Shading::Phong => Interp::Phong,
     }
 }
 
