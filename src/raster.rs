@@ -33,6 +33,8 @@ pub struct Visibility {
     pub depth: Vec<f32>,
     /// Encoded setup index ([`encode`]) or [`NONE`].
     pub ids: Vec<u32>,
+    /// Tile rows [lo, hi) drawn into since the last clear.
+    rows: (u32, u32),
 }
 
 pub const NONE: u32 = u32::MAX;
@@ -41,9 +43,18 @@ pub const NONE: u32 = u32::MAX;
 /// `i` (multiple of 8), the lanes inside the triangle, their depth keys and the id.
 pub trait Fragments {
     fn fragments(&mut self, i: usize, inside: f32x8, z: f32x8, id: i32x8);
+    /// A triangle will draw into tile rows y0..=y1.
+    #[inline(always)]
+    fn touch_rows(&mut self, _y0: usize, _y1: usize) {}
 }
 
 impl Fragments for Visibility {
+    #[inline(always)]
+    fn touch_rows(&mut self, y0: usize, y1: usize) {
+        self.rows.0 = self.rows.0.min(y0 as u32);
+        self.rows.1 = self.rows.1.max(y1 as u32 + 1);
+    }
+
     /// The depth test: a lane wins where it is inside and strictly nearer.
     #[inline(always)]
     fn fragments(&mut self, i: usize, inside: f32x8, z: f32x8, id: i32x8) {
@@ -88,12 +99,30 @@ pub fn decode(id: u32) -> (usize, usize) {
 }
 
 impl Visibility {
+    /// Makes every sample empty again. Only the rows the last tile drew into are reset
+    /// (the buffer stays clean outside them), so a tile that a few small triangles touch
+    /// costs little.
     pub fn clear(&mut self, samples: usize) {
         let n = TILE * TILE * samples;
-        self.depth.clear();
-        self.depth.resize(n, f32::NEG_INFINITY);
-        self.ids.clear();
-        self.ids.resize(n, NONE);
+        if self.depth.len() != n {
+            self.depth.clear();
+            self.depth.resize(n, f32::NEG_INFINITY);
+            self.ids.clear();
+            self.ids.resize(n, NONE);
+        } else if self.rows.0 < self.rows.1 {
+            let (lo, hi) = (self.rows.0 as usize * TILE, self.rows.1 as usize * TILE);
+            for s in 0..samples {
+                let plane = s * TILE * TILE;
+                self.depth[plane + lo..plane + hi].fill(f32::NEG_INFINITY);
+                self.ids[plane + lo..plane + hi].fill(NONE);
+            }
+        }
+        self.rows = (TILE as u32, 0);
+    }
+
+    /// The tile rows that may hold fragments: [lo, hi).
+    pub fn dirty_rows(&self) -> (usize, usize) {
+        (self.rows.0 as usize, self.rows.1 as usize)
     }
 }
 
@@ -125,6 +154,7 @@ pub fn draw(
     if rx0 > rx1 || ry0 > ry1 {
         return;
     }
+    vis.touch_rows((ry0 - tile.y) as usize, (ry1 - tile.y) as usize);
     if t.big != u32::MAX {
         draw_big(
             tile,

@@ -124,6 +124,9 @@ impl Renderer {
             .thread_name(|i| format!("machband-{i}"))
             .build()
             .map_err(|e| Error::Invalid(format!("cannot start {threads} render threads: {e}")))?;
+        // Start every worker now (threads start lazily), so that no frame pays for it
+        // and frames after the first allocate nothing.
+        pool.broadcast(|_| ());
         Ok(Renderer {
             threads: pool.current_num_threads(),
             pool,
@@ -181,10 +184,11 @@ impl Renderer {
             )));
         }
         let interp = interp_of(scene.render.shading);
-        let (tiles_x, tiles_y) = self.run_front(p, interp);
+        self.kernel.update(&p.lighting);
         let Renderer {
             pool,
             kernel,
+            vb,
             chunks,
             rows,
             times,
@@ -192,7 +196,9 @@ impl Renderer {
             ..
         } = self;
         let kernel = &*kernel;
+        // One job into the pool per frame (rayon's injector allocates a block per 63).
         pool.install(|| {
+            let (tiles_x, tiles_y) = front(kernel, vb, chunks, times, p, interp);
             let t2 = Instant::now();
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(tiles_y, TileScratch::default);
@@ -251,72 +257,6 @@ impl Renderer {
         Ok(())
     }
 
-    /// The stages before the tiles: vertex, then clip, setup and binning.
-    fn run_front(&mut self, p: &Prepared, interp: Interp) -> (usize, usize) {
-        let scene = p.scene;
-        let (w, h) = (scene.output.width, scene.output.height);
-        let samples = scene.output.samples as usize;
-        self.kernel.update(&p.lighting);
-        let cam = &scene.camera;
-        let ortho = cam.is_orthographic();
-        let tiles_x = (w as usize).div_ceil(TILE);
-        let tiles_y = (h as usize).div_ceil(TILE);
-        let Renderer {
-            pool,
-            kernel,
-            vb,
-            chunks,
-            times,
-            ..
-        } = self;
-        let kernel = &*kernel;
-        pool.install(|| {
-            // Vertex stage.
-            let t0 = Instant::now();
-            let vparams = VertexParams {
-                view_projection: cam.view_projection(w, h),
-                view: cam.view(),
-                width: w,
-                height: h,
-                orthographic: ortho,
-                light: (interp == Interp::Gouraud).then_some(kernel),
-                two_sided: scene.render.two_sided,
-                clamp: scene.render.clamp,
-                materials: &p.materials,
-                shadows: p.shadows.as_ref(),
-            };
-            vertex::run(&p.geometry, &vparams, vb);
-            let t1 = Instant::now();
-            // Clip, set up, bin.
-            let bparams = BinParams {
-                setup: SetupParams {
-                    width: w as i32,
-                    height: h as i32,
-                    cull_back: scene.render.cull == Cull::Back,
-                    cull_front: scene.render.cull == Cull::Front,
-                    two_sided: scene.render.two_sided,
-                    interp,
-                    msaa: samples > 1,
-                    tile_shift: TILE_SHIFT,
-                    tiles_x: tiles_x as i32,
-                },
-                tiles: tiles_x * tiles_y,
-                perspective_correct: scene.render.perspective_correct,
-                orthographic: ortho,
-                width: w,
-                height: h,
-                flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
-                materials: &p.materials,
-                shadows: p.shadows.as_ref(),
-            };
-            binner::run(&p.geometry, vb, &bparams, chunks);
-            let t2 = Instant::now();
-            times.vertex = t1 - t0;
-            times.setup_bin = t2 - t1;
-        });
-        (tiles_x, tiles_y)
-    }
-
     /// Debug output: how many triangles cover each sample (pixel-major, `samples` per
     /// pixel), after culling and before any depth test. A watertight mesh covers each
     /// sample of its interior exactly once.
@@ -325,7 +265,25 @@ impl Renderer {
         let (w, h) = (scene.output.width as usize, scene.output.height as usize);
         let samples = scene.output.samples as usize;
         let mut out = alloc(w * h * samples, 0u32)?;
-        let (tiles_x, tiles_y) = self.run_front(&p, interp_of(scene.render.shading));
+        self.kernel.update(&p.lighting);
+        let Renderer {
+            pool,
+            kernel,
+            vb,
+            chunks,
+            times,
+            ..
+        } = self;
+        let (tiles_x, tiles_y) = pool.install(|| {
+            front(
+                kernel,
+                vb,
+                chunks,
+                times,
+                &p,
+                interp_of(scene.render.shading),
+            )
+        });
         let mut offsets = [(0i32, 0i32); 16];
         for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
             *o = (x * 16, y * 16);
@@ -341,7 +299,7 @@ impl Renderer {
                 };
                 sink.counts.clear();
                 sink.counts.resize(TILE * TILE * samples, 0);
-                for (c, chunk) in self.chunks.iter().enumerate() {
+                for (c, chunk) in chunks.iter().enumerate() {
                     for &i in &chunk.bins[ty * tiles_x + tx] {
                         let t = &chunk.tris[i as usize];
                         raster::draw(
@@ -366,6 +324,70 @@ impl Renderer {
         }
         Ok(out)
     }
+}
+
+/// The stages before the tiles (vertex, then clip, setup and binning), on the calling
+/// pool thread; returns the tile grid.
+fn front(
+    kernel: &LightKernel,
+    vb: &mut VertexBuffers,
+    chunks: &mut Vec<SetupChunk>,
+    times: &mut StageTimes,
+    p: &Prepared,
+    interp: Interp,
+) -> (usize, usize) {
+    let scene = p.scene;
+    let (w, h) = (scene.output.width, scene.output.height);
+    let samples = scene.output.samples as usize;
+    let cam = &scene.camera;
+    let ortho = cam.is_orthographic();
+    let tiles_x = (w as usize).div_ceil(TILE);
+    let tiles_y = (h as usize).div_ceil(TILE);
+    {
+        // Vertex stage.
+        let t0 = Instant::now();
+        let vparams = VertexParams {
+            view_projection: cam.view_projection(w, h),
+            view: cam.view(),
+            width: w,
+            height: h,
+            orthographic: ortho,
+            light: (interp == Interp::Gouraud).then_some(kernel),
+            two_sided: scene.render.two_sided,
+            clamp: scene.render.clamp,
+            materials: &p.materials,
+            shadows: p.shadows.as_ref(),
+        };
+        vertex::run(&p.geometry, &vparams, vb);
+        let t1 = Instant::now();
+        // Clip, set up, bin.
+        let bparams = BinParams {
+            setup: SetupParams {
+                width: w as i32,
+                height: h as i32,
+                cull_back: scene.render.cull == Cull::Back,
+                cull_front: scene.render.cull == Cull::Front,
+                two_sided: scene.render.two_sided,
+                interp,
+                msaa: samples > 1,
+                tile_shift: TILE_SHIFT,
+                tiles_x: tiles_x as i32,
+            },
+            tiles: tiles_x * tiles_y,
+            perspective_correct: scene.render.perspective_correct,
+            orthographic: ortho,
+            width: w,
+            height: h,
+            flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
+            materials: &p.materials,
+            shadows: p.shadows.as_ref(),
+        };
+        binner::run(&p.geometry, vb, &bparams, chunks);
+        let t2 = Instant::now();
+        times.vertex = t1 - t0;
+        times.setup_bin = t2 - t1;
+    }
+    (tiles_x, tiles_y)
 }
 
 fn interp_of(s: Shading) -> Interp {

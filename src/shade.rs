@@ -593,7 +593,15 @@ pub fn shade_groups(
     let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let none = i32x8::splat(NONE as i32);
     let zero = f32x8::ZERO;
+    let (lo, hi) = vis.dirty_rows();
     for y in 0..tile.h as usize {
+        if y < lo || y >= hi {
+            // No triangle reached this row.
+            for gx in (0..tile.w as usize).step_by(8) {
+                emit(y, gx, zero, V3::splat([0.0; 3]));
+            }
+            continue;
+        }
         let py = (tile.y as usize + y) as f32 + 0.5;
         for gx in (0..tile.w as usize).step_by(8) {
             let i = y * TILE + gx;
