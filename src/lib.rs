@@ -18,6 +18,7 @@ pub mod output;
 pub mod raster;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod setup;
 pub mod shade;

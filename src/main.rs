@@ -1,7 +1,8 @@
 //! The `machband` command line. `machband render [SCENE.toml] [options]` loads the
 //! scene (or the built-in default scene), applies the size, shading and sample overrides,
 //! renders it, writes the image (PNG or EXR, by extension) and prints one summary line on
-//! stdout. `machband bench [SCENES...]` times the fast renderer frame by frame. Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
+//! stdout. `machband bench [SCENES...]` times the fast renderer frame by frame;
+//! `machband report [SCENES...]` sweeps error against run time (`machband::report`). Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
 //! exit code 1. Argument parsing and printing only: the work is in the library.
 
 use std::error::Error as StdError;
@@ -33,6 +34,31 @@ enum Command {
     /// Time the fast renderer on scenes (default: assets/scenes/bench/*.toml) in flat,
     /// Gouraud and Phong shading, after a warm-up frame.
     Bench(BenchArgs),
+    /// Error against run time: sweep shading, tessellation and samples per pixel over
+    /// scenes (default: assets/scenes/report/*.toml) and write report.csv, report.md,
+    /// report.png and sheet.png.
+    Report(ReportArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct ReportArgs {
+    /// Scene files; without any, every scene in assets/scenes/report/.
+    scenes: Vec<PathBuf>,
+    /// Folder for the outputs (created if needed); the ground truth is cached in DIR/cache.
+    #[arg(long, value_name = "DIR", default_value = "report")]
+    out: PathBuf,
+    /// A small sweep for tests and CI: 64x48, tessellation 8 and 16, 1 sample, 2 frames.
+    #[arg(long)]
+    quick: bool,
+    /// Timed frames of the fast renderer per configuration (after one warm-up frame).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    frames: Option<u32>,
+    /// Worker threads of the fast renderer (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Render the ground truth again even when it is cached.
+    #[arg(long)]
+    fresh: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -154,7 +180,57 @@ fn main() -> ExitCode {
             Ok(()) => ExitCode::SUCCESS,
             Err(message) => fail(&message),
         },
+        Command::Report(args) => match report(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(message) => fail(&message),
+        },
     }
+}
+
+/// Runs the report sweep, printing progress and then the files it wrote.
+fn report(args: &ReportArgs) -> Result<(), String> {
+    let scenes = if args.scenes.is_empty() {
+        toml_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/report"))?
+    } else {
+        args.scenes.clone()
+    };
+    let mut sweep = if args.quick {
+        machband::report::Sweep::quick()
+    } else {
+        machband::report::Sweep::standard()
+    };
+    if let Some(n) = args.frames {
+        sweep.frames = n as usize;
+    }
+    sweep.threads = args.threads;
+    sweep.fresh = args.fresh;
+    let mut out = std::io::stdout();
+    let done = machband::report::run(&scenes, &args.out, &sweep, &mut |line| {
+        let _ = writeln!(std::io::stdout(), "{line}");
+    })
+    .map_err(|e| error_line("report failed", &e))?;
+    let _ = writeln!(
+        out,
+        "machband report: {} configurations in {:.1} s: {}, {}, {}, {}",
+        done.rows.len(),
+        done.seconds,
+        done.csv.display(),
+        done.markdown.display(),
+        done.chart.display(),
+        done.sheet.display()
+    );
+    Ok(())
+}
+
+/// The `.toml` files of a folder, sorted.
+fn toml_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    found.sort();
+    Ok(found)
 }
 
 /// Runs the benchmark and prints a row (or a JSON line) per scene and mode as it goes.
