@@ -24,16 +24,13 @@ pub fn outcode(clip: &[f64; 4]) -> u8 {
     u8::from(z < -w) | (u8::from(z > w) << 1)
 }
 
-fn lerp3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
-    [
-        a[0] + (b[0] - a[0]) * t,
-        a[1] + (b[1] - a[1]) * t,
-        a[2] + (b[2] - a[2]) * t,
-    ]
+/// In f64 with the f64 clip parameter: a parameter of 1 - 1e-9 (a far vertex clipped
+/// just off its end) rounded to f32 would be 1 and give the outside vertex's attributes.
+fn lerp3(a: [f32; 3], b: [f32; 3], t: f64) -> [f32; 3] {
+    std::array::from_fn(|k| (f64::from(a[k]) + (f64::from(b[k]) - f64::from(a[k])) * t) as f32)
 }
 
 fn lerp(a: &ClipVertex, b: &ClipVertex, t: f64) -> ClipVertex {
-    let tf = t as f32;
     let mut clip = [0.0; 4];
     for (k, c) in clip.iter_mut().enumerate() {
         *c = a.clip[k] + (b.clip[k] - a.clip[k]) * t;
@@ -41,10 +38,10 @@ fn lerp(a: &ClipVertex, b: &ClipVertex, t: f64) -> ClipVertex {
     ClipVertex {
         clip,
         key: a.key + (b.key - a.key) * t,
-        pos: lerp3(a.pos, b.pos, tf),
-        normal: lerp3(a.normal, b.normal, tf),
-        front: lerp3(a.front, b.front, tf),
-        back: lerp3(a.back, b.back, tf),
+        pos: lerp3(a.pos, b.pos, t),
+        normal: lerp3(a.normal, b.normal, t),
+        front: lerp3(a.front, b.front, t),
+        back: lerp3(a.back, b.back, t),
     }
 }
 

@@ -701,3 +701,185 @@ fn coverage_matches_the_oracle_on_random_triangles() {
         })
         .unwrap_or_else(|e| panic!("{e}"));
 }
+
+// ---------------------------------------------------------------------------------------
+// Extreme cases: both renderers, finite output, stated bounds
+// ---------------------------------------------------------------------------------------
+
+/// A scratch folder for OBJ files of this test binary.
+fn scratch() -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("machband-stability-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// Parses scene text (OBJ files named in it resolve against [`scratch`]).
+fn parse(text: &str) -> machband::Result<Scene> {
+    Scene::from_str(text, Path::new("case.toml"), &scratch())
+}
+
+fn write_obj(name: &str, text: &str) {
+    std::fs::write(scratch().join(name), text).expect("write obj");
+}
+
+/// How the fast renderer's frame compares with the reference renderer's.
+#[derive(Debug)]
+struct Cmp {
+    /// Non-finite channel values (fast, reference).
+    non_finite: (usize, usize),
+    /// Samples owned by a different triangle.
+    coverage: usize,
+    /// Largest and mean absolute colour difference (linear, clamped to [0, 1]) in 8-bit
+    /// levels, over pixels where both frames have the same owners.
+    max: f64,
+    mean: f64,
+    /// Where the largest difference is: pixel, fast value, reference value.
+    worst: (usize, usize, [f32; 4], [f32; 4]),
+}
+
+fn non_finite(f: &machband::Frame) -> usize {
+    f.image
+        .pixels
+        .iter()
+        .flatten()
+        .filter(|c| !c.is_finite())
+        .count()
+}
+
+/// Renders with both renderers and compares; panics (with the figures) only on a render
+/// error. `clamp01`: compare values clamped to [0, 1] (else relative to max(1, |ref|)).
+fn both(name: &str, scene: &Scene) -> Cmp {
+    let fast = Renderer::new(2)
+        .expect("pool")
+        .render(scene)
+        .unwrap_or_else(|e| panic!("{name}: fast: {e}"));
+    let reference =
+        machband::reference::render(scene).unwrap_or_else(|e| panic!("{name}: reference: {e}"));
+    let s = scene.output.samples as usize;
+    let mut coverage = 0;
+    let (mut max, mut sum, mut n) = (0f64, 0f64, 0usize);
+    let mut worst = (0, 0, [0f32; 4], [0f32; 4]);
+    for (i, (a, b)) in fast
+        .image
+        .pixels
+        .iter()
+        .zip(&reference.image.pixels)
+        .enumerate()
+    {
+        let ca = &fast.coverage[i * s..(i + 1) * s];
+        let cb = &reference.coverage[i * s..(i + 1) * s];
+        let differ = ca.iter().zip(cb).filter(|(x, y)| x != y).count();
+        coverage += differ;
+        if differ == 0 {
+            for c in 0..3 {
+                let (x, y) = (f64::from(a[c]), f64::from(b[c]));
+                let d = if scene.render.clamp {
+                    (x.clamp(0.0, 1.0) - y.clamp(0.0, 1.0)).abs() * 255.0
+                } else {
+                    (x - y).abs() / y.abs().max(1.0) * 255.0
+                };
+                let d = if d.is_nan() { f64::INFINITY } else { d };
+                if d > max {
+                    let w = scene.output.width as usize;
+                    worst = (i % w, i / w, *a, *b);
+                }
+                max = max.max(d);
+                sum += d;
+                n += 1;
+            }
+        }
+    }
+    let c = Cmp {
+        non_finite: (non_finite(&fast), non_finite(&reference)),
+        coverage,
+        max,
+        mean: sum / n.max(1) as f64,
+        worst,
+    };
+    eprintln!("{name}: {c:?}");
+    c
+}
+
+/// Asserts finite output in both renderers, at most `coverage` samples owned differently,
+/// and the colour within `max` levels (mean within 0.05).
+fn assert_both(name: &str, scene: &Scene, coverage: usize, max: f64) -> Cmp {
+    let c = both(name, scene);
+    assert!(
+        c.non_finite == (0, 0) && c.coverage <= coverage && c.max <= max && c.mean <= 0.05,
+        "{name}: {c:?}; allowed: all finite, coverage <= {coverage}, max <= {max}, mean <= 0.05"
+    );
+    c
+}
+
+const LIT: &str = "[[light]]\nposition = [1.0, 2.0, 3.0, 1.0]\nspecular = [1.0, 1.0, 1.0]\n\
+[[material]]\nname = \"m\"\ndiffuse = [0.7, 0.5, 0.3]\nspecular = [0.8, 0.8, 0.8]\nshininess = 30.0\n";
+
+fn header(w: u32, h: u32, shading: &str) -> String {
+    format!(
+        "format = 1\n[output]\nwidth = {w}\nheight = {h}\n[render]\nshading = \"{shading}\"\ncull = \"none\"\n"
+    )
+}
+
+/// A scene of one triangle seen from (0, 0, 5) looking down -z (fovy 60, far 1000, Phong),
+/// two vertices near the axis and one given as an OBJ `v` line.
+fn far_vertex_scene(file: &str, v: &str) -> Scene {
+    write_obj(file, &format!("v -1 -1 0\nv 1 -1 0\n{v}\nf 1 2 3\n"));
+    let text = format!(
+        "{}[camera]\nfovy_deg = 60.0\nfar = 1e3\n{LIT}[[mesh]]\nobj = \"{file}\"\nmaterial = \"m\"\n",
+        header(64, 64, "phong")
+    );
+    parse(&text).expect("scene")
+}
+
+/// Checks one far-vertex case: both renderers finite and within 2 levels, at most 64
+/// samples owned differently (clipped pieces snap differently), and the triangle visible.
+fn far_vertex_case(file: &str, v: &str) {
+    let scene = far_vertex_scene(file, v);
+    let name = format!("far vertex {v}");
+    let c = assert_both(&name, &scene, 64, 2.0);
+    let covered = Renderer::new(1)
+        .expect("pool")
+        .coverage_counts(&scene)
+        .expect("counts")
+        .iter()
+        .filter(|&&c| c > 0)
+        .count();
+    assert!(
+        covered > 100,
+        "{name}: only {covered} samples covered ({c:?})"
+    );
+}
+
+/// Vertices at 1e6, 1e12 and 1e30 world units along the view axis (clipped by the far
+/// plane) and at 1e6 and 1e12 off to the side (window coordinates up to ~1e13 pixels).
+#[test]
+fn extreme_far_vertices_1e6_1e12_1e30() {
+    for (k, far) in [1e6, 1e12, 1e30].into_iter().enumerate() {
+        far_vertex_case(&format!("axis{k}.obj"), &format!("v 0.5 0.5 {:e}", -far));
+    }
+    for (k, far) in [1e6, 1e12].into_iter().enumerate() {
+        far_vertex_case(&format!("side{k}.obj"), &format!("v {far:e} {far:e} 0"));
+    }
+}
+
+/// Regression (src/clip.rs `lerp`): the clip parameter of an edge from a vertex at
+/// z = -1e12 to one near the eye, clipped at far = 1000, is 1 - 1e-9; rounded to f32 it
+/// was 1, so the clipped vertex took the inside vertex's world position and normal and
+/// Phong lit the far end of the triangle as if it were near (109 levels off the
+/// reference at the image centre).
+#[test]
+fn far_clip_parameter_rounded_to_f32_lost_the_clipped_position() {
+    let scene = far_vertex_scene("clip-f32.obj", "v 0.5 0.5 -1e12");
+    assert_both("far clip of a vertex at -1e12", &scene, 0, 2.0);
+}
+
+/// Bug (open): a triangle with a vertex whose window coordinate lies beyond 2^44 pixels
+/// (src/setup.rs `setup`: snapped values past 2^52 units) is dropped by the fast
+/// renderer, whereas the reference renderer clips it to its guard band and draws it; the
+/// fast path has no guard-band clipping (src/clip.rs clips near/far only). Here
+/// vertex (1e30, 1e30, 0): 736 of 4096 samples lose their triangle.
+#[test]
+#[ignore = "bug: the fast renderer drops a visible triangle whose vertex projects beyond 2^44 px (no guard-band clip)"]
+fn bug_fast_renderer_drops_triangles_beyond_the_guard_band() {
+    far_vertex_case("side-1e30.obj", "v 1e30 1e30 0");
+}
