@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::clip::{ClipVertex, Clipper, outcode};
+use crate::clip::{ClipVertex, Clipper, FAR, NEAR, outcode};
 use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, rejects, setup};
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
@@ -66,16 +66,21 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                 outcode(&v[1].clip),
                 outcode(&v[2].clip),
             ];
-            if codes[0] & codes[1] & codes[2] != 0 {
+            if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
                 continue;
             }
-            let needs_clip = (codes[0] | codes[1] | codes[2]) != 0;
+            let any = codes[0] | codes[1] | codes[2];
+            let needs_clip = any != 0;
+            // With no vertex beyond near or far, w > 0 everywhere and the side planes
+            // reject exactly.
+            if any & (NEAR | FAR) == 0 && outside_xy(&v) {
+                continue;
+            }
             if !needs_clip
-                && (outside_xy(&v)
-                    || rejects(
-                        &p.setup,
-                        [(v[0].sx, v[0].sy), (v[1].sx, v[1].sy), (v[2].sx, v[2].sy)],
-                    ))
+                && rejects(
+                    &p.setup,
+                    [(v[0].sx, v[0].sy), (v[1].sx, v[1].sy), (v[2].sx, v[2].sy)],
+                )
             {
                 continue;
             }
@@ -110,7 +115,7 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                     &mut sink,
                 );
             } else {
-                let poly = chunk.clipper.clip(orig);
+                let poly = chunk.clipper.clip(orig, any);
                 let mut fan = [SetupVertex::default(); 8];
                 let count = poly.len().min(8);
                 for (k, pv) in poly.iter().take(count).enumerate() {

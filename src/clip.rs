@@ -2,8 +2,9 @@
 //! (Sutherland-Hodgman against z >= -w and z <= w), with every attribute interpolated
 //! linearly at the clip parameter; the polygon becomes a fan from its first vertex.
 //! Triangles inside both planes never come here (the common case costs one test per
-//! vertex), and the screen sides are never clipped: the setup stage's guard band covers
-//! them.
+//! vertex). The screen sides are not clipped: setup rasterizes exactly anything within a
+//! guard band of |x|, |y| <= [`GUARD_BAND`] w (window coordinates below about 2^39
+//! pixels); only a triangle with a vertex beyond it is clipped against the band too.
 
 /// A vertex with everything the later stages interpolate.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -17,11 +18,21 @@ pub struct ClipVertex {
     pub back: [f32; 3],
 }
 
-/// Where a vertex lies against the near and far planes.
+/// Half-width of the guard band in NDC units (2^24, as the reference renderer uses).
+pub const GUARD_BAND: f64 = 16_777_216.0;
+
+/// Outcode bits: behind the near plane, beyond the far plane, outside the guard band.
+pub const NEAR: u8 = 1;
+pub const FAR: u8 = 2;
+pub const GUARD: u8 = 4;
+
+/// Where a vertex lies against the near and far planes and the guard band.
 #[inline]
 pub fn outcode(clip: &[f64; 4]) -> u8 {
-    let (z, w) = (clip[2], clip[3]);
-    u8::from(z < -w) | (u8::from(z > w) << 1)
+    let (x, y, z, w) = (clip[0], clip[1], clip[2], clip[3]);
+    let g = GUARD_BAND * w;
+    let far_out = !(x.abs() <= g && y.abs() <= g);
+    u8::from(z < -w) | (u8::from(z > w) << 1) | (u8::from(far_out) << 2)
 }
 
 /// In f64 with the f64 clip parameter: a parameter of 1 - 1e-9 (a far vertex clipped
@@ -45,8 +56,15 @@ fn lerp(a: &ClipVertex, b: &ClipVertex, t: f64) -> ClipVertex {
     }
 }
 
-/// Clips one polygon against one plane, `dist(v) >= 0` inside.
-fn clip_plane(input: &[ClipVertex], out: &mut Vec<ClipVertex>, dist: impl Fn(&[f64; 4]) -> f64) {
+/// Clips one polygon against one plane, `dist(v) >= 0` inside. A new vertex is
+/// interpolated from the inside end towards the outside end, then `on_plane` puts its
+/// constrained coordinate exactly on the plane (precision where both ends are huge).
+fn clip_plane(
+    input: &[ClipVertex],
+    out: &mut Vec<ClipVertex>,
+    dist: impl Fn(&[f64; 4]) -> f64,
+    on_plane: impl Fn(&mut [f64; 4]),
+) {
     out.clear();
     for i in 0..input.len() {
         let a = &input[i];
@@ -56,7 +74,13 @@ fn clip_plane(input: &[ClipVertex], out: &mut Vec<ClipVertex>, dist: impl Fn(&[f
             out.push(*a);
         }
         if (da >= 0.0) != (db >= 0.0) {
-            out.push(lerp(a, b, da / (da - db)));
+            let mut v = if da >= 0.0 {
+                lerp(a, b, da / (da - db))
+            } else {
+                lerp(b, a, db / (db - da))
+            };
+            on_plane(&mut v.clip);
+            out.push(v);
         }
     }
 }
@@ -69,13 +93,47 @@ pub struct Clipper {
 }
 
 impl Clipper {
-    /// Clips triangle `tri` against near and far; returns the polygon (fan from its
-    /// first vertex), empty when nothing is left.
-    pub fn clip(&mut self, tri: [ClipVertex; 3]) -> &[ClipVertex] {
+    /// Clips triangle `tri` against the planes its vertices' `outcode`s name (near and
+    /// far, and with [`GUARD`] the guard band); returns the polygon (fan from its first
+    /// vertex), empty when nothing is left.
+    pub fn clip(&mut self, tri: [ClipVertex; 3], codes: u8) -> &[ClipVertex] {
         self.a.clear();
         self.a.extend_from_slice(&tri);
-        clip_plane(&self.a, &mut self.b, |c| c[2] + c[3]);
-        clip_plane(&self.b, &mut self.a, |c| c[3] - c[2]);
+        let g = GUARD_BAND;
+        if codes & NEAR != 0 {
+            clip_plane(&self.a, &mut self.b, |c| c[2] + c[3], |c| c[2] = -c[3]);
+            std::mem::swap(&mut self.a, &mut self.b);
+        }
+        if codes & FAR != 0 {
+            clip_plane(&self.a, &mut self.b, |c| c[3] - c[2], |c| c[2] = c[3]);
+            std::mem::swap(&mut self.a, &mut self.b);
+        }
+        if codes & GUARD != 0 {
+            clip_plane(
+                &self.a,
+                &mut self.b,
+                |c| g * c[3] - c[0],
+                |c| c[0] = g * c[3],
+            );
+            clip_plane(
+                &self.b,
+                &mut self.a,
+                |c| g * c[3] + c[0],
+                |c| c[0] = -g * c[3],
+            );
+            clip_plane(
+                &self.a,
+                &mut self.b,
+                |c| g * c[3] - c[1],
+                |c| c[1] = g * c[3],
+            );
+            clip_plane(
+                &self.b,
+                &mut self.a,
+                |c| g * c[3] + c[1],
+                |c| c[1] = -g * c[3],
+            );
+        }
         if self.a.len() < 3 {
             self.a.clear();
         }
@@ -94,10 +152,18 @@ mod tests {
         }
     }
 
+    impl Clipper {
+        fn clip_all(&mut self, tri: [ClipVertex; 3]) -> &[ClipVertex] {
+            self.clip(tri, NEAR | FAR)
+        }
+    }
+
     #[test]
     fn a_triangle_through_the_near_plane_becomes_a_quad_on_it() {
         let mut c = Clipper::default();
-        let poly = c.clip([v(-3.0, 1.0), v(0.0, 1.0), v(0.5, 1.0)]).to_vec();
+        let poly = c
+            .clip_all([v(-3.0, 1.0), v(0.0, 1.0), v(0.5, 1.0)])
+            .to_vec();
         assert_eq!(poly.len(), 4, "{poly:?}");
         for p in &poly {
             assert!(p.clip[2] >= -p.clip[3] - 1e-12, "{p:?}");
@@ -108,12 +174,15 @@ mod tests {
     #[test]
     fn inside_stays_outside_goes() {
         let mut c = Clipper::default();
-        assert_eq!(c.clip([v(0.0, 1.0), v(0.1, 1.0), v(0.2, 1.0)]).len(), 3);
+        assert_eq!(c.clip_all([v(0.0, 1.0), v(0.1, 1.0), v(0.2, 1.0)]).len(), 3);
         assert!(
-            c.clip([v(-2.0, 1.0), v(-3.0, 1.0), v(-4.0, 1.0)])
+            c.clip_all([v(-2.0, 1.0), v(-3.0, 1.0), v(-4.0, 1.0)])
                 .is_empty()
         );
-        assert!(c.clip([v(2.0, 1.0), v(3.0, 1.0), v(4.0, 1.0)]).is_empty());
+        assert!(
+            c.clip_all([v(2.0, 1.0), v(3.0, 1.0), v(4.0, 1.0)])
+                .is_empty()
+        );
         assert_eq!(outcode(&[0.0, 0.0, -2.0, 1.0]), 1);
         assert_eq!(outcode(&[0.0, 0.0, 2.0, 1.0]), 2);
         assert_eq!(outcode(&[0.0, 0.0, 1.0, 1.0]), 0);

@@ -29,6 +29,10 @@ struct LightF32 {
     att: Option<[f32; 3]>,
     /// (unit direction, exponent, cos cutoff)
     spot: Option<([f32; 3], f32, f32)>,
+    /// Normalise L with a true square root and a scaled vector: for spot lights (a cone
+    /// edge at cutoff 0 needs -L.D exactly 1 on the axis) and far lights (|L|^2 would
+    /// overflow f32 beyond about 1e19).
+    exact: bool,
 }
 
 /// A material in f32, with its light-independent part folded.
@@ -185,7 +189,9 @@ impl LightKernel {
             };
             let att = (point && s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
                 .then(|| f3(s.attenuation));
+            let far = pos.iter().any(|c| c.abs() > 1e15);
             LightF32 {
+                exact: point && (s.spot.is_some() || far),
                 point,
                 pos,
                 ambient: f3(s.ambient),
@@ -230,7 +236,14 @@ impl LightKernel {
         };
         let mut c = m.base;
         for l in &self.lights {
-            let (ldir, dist) = if l.point {
+            let (ldir, dist) = if l.point && l.exact {
+                let to = V3::splat(l.pos).sub(p);
+                let m = to.x.abs().max(to.y.abs()).max(to.z.abs());
+                let away = m.simd_gt(zero);
+                let u = to.scale(one / m);
+                let len = u.length();
+                (V3::select(away, u.scale(one / len), n), m * len)
+            } else if l.point {
                 let to = V3::splat(l.pos).sub(p);
                 let d2 = to.dot(to);
                 let r = rsqrt(d2);

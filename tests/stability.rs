@@ -874,14 +874,14 @@ fn far_clip_parameter_rounded_to_f32_lost_the_clipped_position() {
     assert_both("far clip of a vertex at -1e12", &scene, 0, 2.0);
 }
 
-/// Bug (open): a triangle with a vertex whose window coordinate lies beyond 2^44 pixels
+/// Regression (fixed: guard-band clipping in src/clip.rs): a triangle with a vertex whose
+/// window coordinate lies beyond 2^44 pixels
 /// (src/setup.rs `setup`: snapped values past 2^52 units) is dropped by the fast
 /// renderer, whereas the reference renderer clips it to its guard band and draws it; the
 /// fast path has no guard-band clipping (src/clip.rs clips near/far only). Here
 /// vertex (1e30, 1e30, 0): 736 of 4096 samples lose their triangle.
 #[test]
-#[ignore = "bug: the fast renderer drops a visible triangle whose vertex projects beyond 2^44 px (no guard-band clip)"]
-fn bug_fast_renderer_drops_triangles_beyond_the_guard_band() {
+fn fast_renderer_dropped_triangles_beyond_the_guard_band() {
     far_vertex_case("side-1e30.obj", "v 1e30 1e30 0");
 }
 
@@ -1158,14 +1158,13 @@ fn bad_input_is_a_clear_error() {
     eprintln!("empty mesh: {c:?}");
 }
 
-/// Bug (open, f32 against exact): a spot light with cutoff 0 lights only points exactly on
+/// Regression (fixed: spot lights normalise L exactly in src/shade.rs): a spot light with cutoff 0 lights only points exactly on
 /// its axis. The sphere's vertex (0, 0, 1) lies exactly on the axis of a spot at (0, 0, 3)
 /// pointing down -z: the reference lights it (-L.D = 1 exactly), the fast kernel's
 /// f32 reciprocal square root gives -L.D = 0.99999994 < cos 0 = 1 and leaves it unlit, so
 /// in Gouraud the pixels around it differ by up to 211 levels (0.04 against 0.867).
 #[test]
-#[ignore = "bug: spot cutoff 0: the fast renderer (f32 rsqrt) misses a vertex exactly on the spot axis"]
-fn bug_spot_cutoff_0_misses_the_vertex_on_the_axis() {
+fn spot_cutoff_0_missed_the_vertex_on_the_axis() {
     let scene = lit_scene(
         "gouraud",
         "[[light]]\nposition = [0.0, 0.0, 3.0, 1.0]\nspot_cutoff_deg = 0.0\nspot_exponent = 2.0\n",
@@ -1175,14 +1174,13 @@ fn bug_spot_cutoff_0_misses_the_vertex_on_the_axis() {
     assert_both("spot cutoff 0, gouraud", &scene, 0, 2.0);
 }
 
-/// Bug (open, src/shade.rs light kernel): a point light at 1e20 world units: the fast
+/// Regression (fixed: far point lights normalise a scaled L in src/shade.rs, src/shade.rs light kernel): a point light at 1e20 world units: the fast
 /// renderer forms |light - P|^2 = 3e40 in f32, which overflows to infinity, so L becomes
 /// 0 and N.L = 0: the sphere gets only its ambient term (0.04) where the reference lights
 /// it (up to 1.0, 245 levels). Directions to far lights need scaling (or f64) before the
 /// square.
 #[test]
-#[ignore = "bug: a point light at 1e20 overflows |L|^2 in f32: the fast renderer leaves the scene unlit"]
-fn bug_point_light_at_1e20_overflows_in_f32() {
+fn point_light_at_1e20_overflowed_in_f32() {
     for shading in ["flat", "gouraud", "phong"] {
         let scene = lit_scene(
             shading,
