@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::clip::{ClipVertex, Clipper, FAR, NEAR, outcode};
+use crate::clip::{ClipVertex, Clipper, FAR, NEAR};
 use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, rejects, setup};
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
@@ -61,11 +61,7 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
             }
             let idx = geo.triangles[t];
             let v = idx.map(|i| &vb.verts[i as usize]);
-            let codes = [
-                outcode(&v[0].clip),
-                outcode(&v[1].clip),
-                outcode(&v[2].clip),
-            ];
+            let codes = [v[0].code, v[1].code, v[2].code];
             if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
                 continue;
             }

@@ -29,9 +29,8 @@ struct LightF32 {
     att: Option<[f32; 3]>,
     /// (unit direction, exponent, cos cutoff)
     spot: Option<([f32; 3], f32, f32)>,
-    /// Normalise L with a true square root and a scaled vector: for spot lights (a cone
-    /// edge at cutoff 0 needs -L.D exactly 1 on the axis) and far lights (|L|^2 would
-    /// overflow f32 beyond about 1e19).
+    /// Far light: normalise L through a vector scaled by its largest component (|L|^2
+    /// would overflow f32 beyond about 1e19).
     exact: bool,
 }
 
@@ -191,7 +190,7 @@ impl LightKernel {
                 .then(|| f3(s.attenuation));
             let far = pos.iter().any(|c| c.abs() > 1e15);
             LightF32 {
-                exact: point && (s.spot.is_some() || far),
+                exact: point && far,
                 point,
                 pos,
                 ambient: f3(s.ambient),
@@ -217,7 +216,7 @@ impl LightKernel {
 
     /// The lit colour at 8 points; with `shadows`, each light sample's diffuse and specular
     /// terms are dropped on the lanes of `active` (a lane bit mask) where it is blocked.
-    #[inline]
+    #[inline(always)]
     pub fn shade_with(
         &self,
         m: &MatX8,
@@ -236,6 +235,9 @@ impl LightKernel {
         };
         let mut c = m.base;
         for l in &self.lights {
+            // For the spot cone test: the unnormalised P -> light vector and its squared
+            // length (point lights that are not far).
+            let (mut to_light, mut d2) = (V3::splat([0.0; 3]), zero);
             let (ldir, dist) = if l.point && l.exact {
                 let to = V3::splat(l.pos).sub(p);
                 let m = to.x.abs().max(to.y.abs()).max(to.z.abs());
@@ -245,7 +247,7 @@ impl LightKernel {
                 (V3::select(away, u.scale(one / len), n), m * len)
             } else if l.point {
                 let to = V3::splat(l.pos).sub(p);
-                let d2 = to.dot(to);
+                (to_light, d2) = (to, to.dot(to));
                 let r = rsqrt(d2);
                 let away = d2.simd_gt(zero);
                 (V3::select(away, to.scale(r), n), d2 * r)
@@ -309,7 +311,16 @@ impl LightKernel {
             };
             if let Some((dir, exp, cos_cutoff)) = l.spot {
                 let cos = -ldir.dot(V3::splat(dir));
-                let inside = cos.simd_ge(f32x8::splat(cos_cutoff));
+                let c = f32x8::splat(cos_cutoff);
+                let inside = if l.point && !l.exact {
+                    // -L.D >= cos(cutoff) without the rounding of normalising L (cutoff 0
+                    // must light the point exactly on the axis): (-to.D)^2 >= c^2 |to|^2.
+                    let t = -to_light.dot(V3::splat(dir));
+                    let exact = t.simd_ge(zero) & (t * t).simd_ge(c * c * d2);
+                    d2.simd_gt(zero).select(exact, cos.simd_ge(c))
+                } else {
+                    cos.simd_ge(c)
+                };
                 let f = inside.select(pow(cos.max(zero), f32x8::splat(exp)), zero);
                 term = term.scale(f);
             }

@@ -105,6 +105,8 @@ pub struct VertexOut {
     pub sy: f64,
     /// Depth key, larger is nearer: 1/w (perspective) or z_eye (orthographic).
     pub key: f64,
+    /// [`crate::clip::outcode`] of `clip`.
+    pub code: u8,
 }
 
 /// Per-frame vertex stage output, reused across frames.
@@ -208,6 +210,7 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
                 sx: sx[l],
                 sy: sy[l],
                 key: key[l],
+                code: crate::clip::outcode(&[cx[l], cy[l], cz[l], cw[l]]),
             };
         }
     }
