@@ -109,7 +109,8 @@ fn json_string(s: &str) -> String {
     o
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// The median (mean of the middle two for an even count; 0 for none).
+pub fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n == 0 {
@@ -125,6 +126,53 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
+/// Frames of one scene, timed: per frame the wall time and the renderer's stage times
+/// (ms), after one warm-up frame; and the last frame's RGBA8 pixels.
+pub struct Timed {
+    pub total_ms: Vec<f64>,
+    /// vertex, setup+bin, raster+shade, resolve, per frame.
+    pub stages_ms: [Vec<f64>; 4],
+    pub pixels: Vec<[u8; 4]>,
+}
+
+/// Renders `frames` (at least 1) RGBA8 frames of `scene` after a warm-up frame.
+pub fn time_frames(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<Timed> {
+    let prepared = Prepared::new(scene)?;
+    let n = scene.output.width as usize * scene.output.height as usize;
+    let mut pixels = Vec::new();
+    pixels
+        .try_reserve_exact(n)
+        .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
+    pixels.resize(n, [0u8; 4]);
+    let enc = scene.output.encoding;
+    renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+    let frames = frames.max(1);
+    let mut total_ms = Vec::with_capacity(frames);
+    let mut stages_ms: [Vec<f64>; 4] = Default::default();
+    for _ in 0..frames {
+        let t = Instant::now();
+        renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+        total_ms.push(ms(t.elapsed()));
+        let StageTimes {
+            vertex,
+            setup_bin,
+            raster_shade,
+            resolve,
+        } = renderer.times;
+        for (s, d) in stages_ms
+            .iter_mut()
+            .zip([vertex, setup_bin, raster_shade, resolve])
+        {
+            s.push(ms(d));
+        }
+    }
+    Ok(Timed {
+        total_ms,
+        stages_ms,
+        pixels,
+    })
+}
+
 /// Benchmarks `scene` (named `name`) in `mode`: one warm-up frame, then `frames` frames.
 pub fn bench_scene(
     renderer: &mut Renderer,
@@ -135,37 +183,13 @@ pub fn bench_scene(
 ) -> Result<BenchRow> {
     let mut scene = scene.clone();
     scene.render.shading = mode;
-    let prepared = Prepared::new(&scene)?;
-    let n = scene.output.width as usize * scene.output.height as usize;
-    let mut pixels = Vec::new();
-    pixels
-        .try_reserve_exact(n)
-        .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
-    pixels.resize(n, [0u8; 4]);
-    let enc = scene.output.encoding;
-    renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
-    let frames = frames.max(1);
-    let mut total = Vec::with_capacity(frames);
-    let mut stages: [Vec<f64>; 4] = Default::default();
-    for _ in 0..frames {
-        let t = Instant::now();
-        renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
-        total.push(ms(t.elapsed()));
-        let StageTimes {
-            vertex,
-            setup_bin,
-            raster_shade,
-            resolve,
-        } = renderer.times;
-        for (s, d) in stages
-            .iter_mut()
-            .zip([vertex, setup_bin, raster_shade, resolve])
-        {
-            s.push(ms(d));
-        }
-    }
-    let min_ms = total.iter().copied().fold(f64::INFINITY, f64::min);
-    let [mut a, mut b, mut c, mut d] = stages;
+    let Timed {
+        mut total_ms,
+        stages_ms,
+        ..
+    } = time_frames(renderer, &scene, frames)?;
+    let min_ms = total_ms.iter().copied().fold(f64::INFINITY, f64::min);
+    let [mut a, mut b, mut c, mut d] = stages_ms;
     Ok(BenchRow {
         scene: name.to_string(),
         mode,
@@ -174,8 +198,8 @@ pub fn bench_scene(
         height: scene.output.height,
         samples: scene.output.samples,
         threads: renderer.threads(),
-        frames,
-        median_ms: median(&mut total),
+        frames: total_ms.len(),
+        median_ms: median(&mut total_ms),
         min_ms,
         vertex_ms: median(&mut a),
         setup_bin_ms: median(&mut b),

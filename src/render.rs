@@ -19,45 +19,20 @@ use crate::shadow::Shadows;
 use crate::vertex::{self, Geometry, VertexBuffers, VertexParams};
 use crate::{Error, Result};
 
-/// Sample offsets from the pixel centre, 1/16 pixel units, as Direct3D and Vulkan define
-/// the standard multisample patterns.
-pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
-    const S1: [(i32, i32); 1] = [(0, 0)];
-    const S4: [(i32, i32); 4] = [(-2, -6), (6, -2), (-6, 2), (2, 6)];
-    const S8: [(i32, i32); 8] = [
-        (1, -3),
-        (-1, 3),
-        (5, 1),
-        (-3, -5),
-        (-5, 5),
-        (-7, -1),
-        (3, 7),
-        (7, -7),
-    ];
-    const S16: [(i32, i32); 16] = [
-        (1, 1),
-        (-1, -3),
-        (-3, 2),
-        (4, -1),
-        (-5, -2),
-        (2, 5),
-        (5, 3),
-        (3, -5),
-        (-2, 6),
-        (0, -7),
-        (-4, -6),
-        (-6, 4),
-        (-8, 0),
-        (7, -4),
-        (6, 7),
-        (-7, -8),
-    ];
-    match samples {
-        4 => &S4,
-        8 => &S8,
-        16 => &S16,
-        _ => &S1,
+/// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
+/// entries used; a fixed array, so a frame allocates nothing.
+fn subpixel_offsets(samples: usize) -> [(i32, i32); 16] {
+    let mut offsets = [(0i32, 0i32); 16];
+    for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
+        *o = (x * 16, y * 16);
     }
+    offsets
+}
+
+/// Sample offsets from the pixel centre in 1/16 pixel (the standard patterns; 1 sample:
+/// the centre).
+pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
+    crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)])
 }
 
 /// A scene in the fast path's layout, built once and reused for every frame.
@@ -220,10 +195,7 @@ impl Renderer {
             };
             let bg = scene.output.background;
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
-            let mut offsets = [(0i32, 0i32); 16];
-            for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
-                *o = (x * 16, y * 16);
-            }
+            let offsets = subpixel_offsets(samples);
             let offsets = &offsets[..samples];
             let row_px = TILE * w as usize;
             let resolve_ns = AtomicU64::new(0);
@@ -284,10 +256,7 @@ impl Renderer {
                 interp_of(scene.render.shading),
             )
         });
-        let mut offsets = [(0i32, 0i32); 16];
-        for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
-            *o = (x * 16, y * 16);
-        }
+        let offsets = subpixel_offsets(samples);
         let mut sink = raster::CoverageCount::default();
         for ty in 0..tiles_y {
             for tx in 0..tiles_x {

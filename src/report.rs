@@ -26,9 +26,8 @@ use std::time::Instant;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::framebuffer::Target;
 use crate::output::{Image, write_atomically};
-use crate::render::{Prepared, Renderer};
+use crate::render::Renderer;
 use crate::scene::mesh::{self, MeshSource};
 use crate::scene::parse::parse_desc;
 use crate::scene::{Encoding, Scene, Shading};
@@ -511,31 +510,11 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// Median ms per frame of the fast renderer over `frames` RGBA8 frames after a warm-up
 /// frame, and the last frame's bytes.
 fn time_fast(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<(f64, Vec<u8>)> {
-    let prepared = Prepared::new(scene)?;
-    let n = scene.output.width as usize * scene.output.height as usize;
-    let mut pixels = Vec::new();
-    pixels
-        .try_reserve_exact(n)
-        .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
-    pixels.resize(n, [0u8; 4]);
-    let enc = scene.output.encoding;
-    renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
-    let mut times = Vec::with_capacity(frames.max(1));
-    for _ in 0..frames.max(1) {
-        let t = Instant::now();
-        renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    Ok((median(&mut times), pixels.into_flattened()))
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => 0.0,
-        n if !n.is_multiple_of(2) => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
+    let mut t = crate::bench::time_frames(renderer, scene, frames)?;
+    Ok((
+        crate::bench::median(&mut t.total_ms),
+        t.pixels.into_flattened(),
+    ))
 }
 
 /// Marks the rows (one scene) on the fast renderer's Pareto front: sorted by time, each

@@ -52,48 +52,8 @@ use clip::ClipVertex;
 use scanline::{ScanTriangle, Snapped};
 use shadow::Occluders;
 
-/// Direct3D / Vulkan standard sample positions, in 1/16 pixel from the pixel centre
-/// (x right, y down).
-pub const SAMPLES_4: [(i32, i32); 4] = [(-2, -6), (6, -2), (-6, 2), (2, 6)];
-pub const SAMPLES_8: [(i32, i32); 8] = [
-    (1, -3),
-    (-1, 3),
-    (5, 1),
-    (-3, -5),
-    (-5, 5),
-    (-7, -1),
-    (3, 7),
-    (7, -7),
-];
-pub const SAMPLES_16: [(i32, i32); 16] = [
-    (1, 1),
-    (-1, -3),
-    (-3, 2),
-    (4, -1),
-    (-5, -2),
-    (2, 5),
-    (5, 3),
-    (3, -5),
-    (-2, 6),
-    (0, -7),
-    (-4, -6),
-    (-6, 4),
-    (-8, 0),
-    (7, -4),
-    (6, 7),
-    (-7, -8),
-];
-
-/// The sample offsets for `samples` per pixel (1, 4, 8, 16), in 1/16 pixel from the centre.
-pub fn sample_offsets(samples: u32) -> Option<&'static [(i32, i32)]> {
-    match samples {
-        1 => Some(&[(0, 0)]),
-        4 => Some(&SAMPLES_4),
-        8 => Some(&SAMPLES_8),
-        16 => Some(&SAMPLES_16),
-        _ => None,
-    }
-}
+/// The standard sample offsets (the scene format's Multisampling section).
+pub use crate::scene::sample_offsets;
 
 /// The largest window side the guard band is sized for (the format's limit).
 pub const MAX_SIDE: u32 = 32768;
