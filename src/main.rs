@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand, ValueEnum};
 use machband::scene::Shading;
-use machband::{Frame, Scene};
+use machband::{Image, Scene};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -117,10 +117,10 @@ enum Renderer {
 }
 
 impl Renderer {
-    fn render(self, scene: &Scene, threads: usize) -> machband::Result<Frame> {
+    fn render(self, scene: &Scene, threads: usize) -> machband::Result<Image> {
         match self {
-            Renderer::Fast => machband::render::Renderer::new(threads)?.render(scene),
-            Renderer::Reference => machband::reference::render(scene),
+            Renderer::Fast => machband::render::Renderer::new(threads)?.render_image(scene),
+            Renderer::Reference => machband::reference::render(scene).map(|f| f.image),
         }
     }
 
@@ -312,13 +312,13 @@ fn render(args: &RenderArgs) -> Result<String, String> {
     }
 
     let start = Instant::now();
-    let frame = args
+    let image = args
         .renderer
         .render(&scene, args.threads)
         .map_err(|e| error_line("cannot render", &e))?;
     let render_time = start.elapsed();
 
-    machband::output::write_image(&frame.image, &args.output, scene.output.encoding)
+    machband::output::write_image(&image, &args.output, scene.output.encoding)
         .map_err(|e| error_line("cannot write image", &e))?;
 
     Ok(format!(

@@ -75,8 +75,10 @@ pub struct StageTimes {
     pub vertex: Duration,
     pub setup_bin: Duration,
     pub raster_shade: Duration,
-    /// Part of `raster_shade` spent resolving tiles into the image, summed over threads
-    /// and divided by the thread count.
+    /// Part of `raster_shade` spent resolving into the image apart from shading: empty
+    /// tiles filled with the background and, with multisampling, the per-pixel resolve
+    /// (summed over threads, divided by the thread count). At one sample a shaded group is
+    /// encoded and stored by the shading loop itself, which is not counted here.
     pub resolve: Duration,
 }
 
@@ -134,6 +136,21 @@ impl Renderer {
             },
             samples: samples as u32,
             coverage,
+        })
+    }
+
+    /// Renders a scene to a linear image, without the per-sample coverage (what an
+    /// offline render wants: at 16384 x 16384 x 16 samples the coverage alone would be
+    /// 16 GiB).
+    pub fn render_image(&mut self, scene: &Scene) -> Result<Image> {
+        let prepared = Prepared::new(scene)?;
+        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
+        let mut pixels = alloc(w * h, [0f32; 4])?;
+        self.render_prepared(&prepared, Target::Linear(&mut pixels), None)?;
+        Ok(Image {
+            width: w as u32,
+            height: h as u32,
+            pixels,
         })
     }
 
@@ -426,7 +443,9 @@ impl TileJob<'_> {
             };
             let ti = ty * self.tiles_x + tx;
             if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
+                let r0 = Instant::now();
                 fill(&tile, background, out, self.width);
+                spent += r0.elapsed();
                 if let Some(cov) = cov.as_deref_mut() {
                     for y in 0..tile.h as usize {
                         let row = (y * self.width + tile.x as usize) * self.samples;

@@ -158,3 +158,21 @@ cases! {
     shadows_gouraud: "tests/scenes/shadows.toml", Some(Gouraud), None;
     shadows_phong: "tests/scenes/shadows.toml", Some(Phong), None;
 }
+
+/// `render_image` (no coverage, what the CLI uses) gives the same pixels as `render`.
+#[test]
+fn render_image_equals_the_frame_image() {
+    let scene = Scene::load(&root().join("tests/scenes/msaa4.toml")).expect("scene");
+    let frame = Renderer::new(2)
+        .expect("pool")
+        .render(&scene)
+        .expect("frame");
+    let image = Renderer::new(2)
+        .expect("pool")
+        .render_image(&scene)
+        .expect("image");
+    assert!(
+        image == frame.image,
+        "render_image differs from render().image"
+    );
+}
