@@ -6,7 +6,9 @@
 use rayon::prelude::*;
 
 use crate::clip::{ClipVertex, Clipper, FAR, NEAR};
-use crate::setup::{BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, rejects, setup};
+use crate::setup::{
+    BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, rejects, setup, to_fixed,
+};
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8};
@@ -75,7 +77,7 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
             if !needs_clip
                 && rejects(
                     &p.setup,
-                    [(v[0].sx, v[0].sy), (v[1].sx, v[1].sy), (v[2].sx, v[2].sy)],
+                    [(v[0].ix, v[0].iy), (v[1].ix, v[1].iy), (v[2].ix, v[2].iy)],
                 )
             {
                 continue;
@@ -92,13 +94,16 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                 let sv = |k: usize| SetupVertex {
                     sx: v[k].sx,
                     sy: v[k].sy,
+                    ix: v[k].ix,
+                    iy: v[k].iy,
                     key: v[k].key,
+                    // The perspective key is 1/w already.
                     q: if p.perspective_correct && !p.orthographic {
-                        1.0 / v[k].clip[3]
+                        v[k].key
                     } else {
                         1.0
                     },
-                    v: orig[k],
+                    v: &orig[k],
                 };
                 let s = [sv(0), sv(1), sv(2)];
                 setup(
@@ -112,17 +117,26 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                 );
             } else {
                 let poly = chunk.clipper.clip(orig, any);
-                let mut fan = [SetupVertex::default(); 8];
                 let count = poly.len().min(8);
-                for (k, pv) in poly.iter().take(count).enumerate() {
+                if count < 3 {
+                    continue;
+                }
+                let fan: [SetupVertex; 8] = std::array::from_fn(|k| {
+                    let pv = &poly[k.min(count - 1)];
                     let (wx, wy) = crate::scene::Camera::window(
                         glam::DVec4::from_array(pv.clip),
                         p.width,
                         p.height,
                     );
-                    fan[k] = SetupVertex {
-                        sx: crate::scene::Camera::snap(wx),
-                        sy: crate::scene::Camera::snap(wy),
+                    let (sx, sy) = (
+                        crate::scene::Camera::snap(wx),
+                        crate::scene::Camera::snap(wy),
+                    );
+                    SetupVertex {
+                        sx,
+                        sy,
+                        ix: to_fixed(sx),
+                        iy: to_fixed(sy),
                         key: if p.orthographic {
                             pv.key
                         } else {
@@ -133,9 +147,9 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                         } else {
                             1.0
                         },
-                        v: *pv,
-                    };
-                }
+                        v: pv,
+                    }
+                });
                 for k in 1..count.saturating_sub(1) {
                     setup(
                         &p.setup,

@@ -73,15 +73,18 @@ impl Interp {
     }
 }
 
-/// A vertex ready for setup.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct SetupVertex {
+/// A vertex ready for setup (its attributes borrowed, not copied).
+#[derive(Clone, Copy, Debug)]
+pub struct SetupVertex<'a> {
     pub sx: f64,
     pub sy: f64,
+    /// The same, as integers ([`to_fixed`]).
+    pub ix: i64,
+    pub iy: i64,
     pub key: f64,
     /// 1/w for perspective-correct interpolation, 1 otherwise.
     pub q: f64,
-    pub v: ClipVertex,
+    pub v: &'a ClipVertex,
 }
 
 /// Frame-wide setup parameters.
@@ -108,12 +111,21 @@ pub struct SetupSink<'a> {
 }
 
 /// Pixel range whose samples can lie in [lo, hi] (1/256 units), inclusive.
-fn pixel_range(lo: f64, hi: f64, margin: f64, size: i32) -> (i32, i32) {
-    let a = ((lo - 128.0 - margin) / 256.0).ceil().max(0.0);
-    let b = ((hi - 128.0 + margin) / 256.0)
-        .floor()
-        .min(f64::from(size - 1));
-    (a as i32, b as i32)
+fn pixel_range(lo: i64, hi: i64, margin: i64, size: i32) -> (i32, i32) {
+    // Pixel p samples at 256 p + 128 + o, |o| <= margin: the first p with a sample at or
+    // right of lo, the last with one at or left of hi.
+    let a = (lo - 128 - margin + 255).div_euclid(256).max(0);
+    let b = (hi - 128 + margin).div_euclid(256).min(i64::from(size - 1));
+    // Both are now within [-2^44, 2^44] or clamped to the window: i32 after clamping.
+    (a.min(i64::from(i32::MAX)) as i32, b.max(-1) as i32)
+}
+
+/// A snapped window coordinate (integer-valued f64, 1/256 pixel) as an integer, clamped to
+/// +-2^52 (setup drops anything that far; the guard band keeps real geometry within 2^47).
+#[inline]
+pub fn to_fixed(v: f64) -> i64 {
+    const LIM: f64 = 4_503_599_627_370_496.0; // 2^52
+    v.clamp(-LIM, LIM) as i64
 }
 
 /// The plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as (d/dx, d/dy, f0).
@@ -131,10 +143,10 @@ fn plane(x1: f64, y1: f64, x2: f64, y2: f64, inv_det: f64, f: [f64; 3]) -> [f32;
 /// area, culled, or no sample in the window), decided cheaply before its attributes are
 /// gathered. Conservative: `false` means "set it up", and setup decides exactly.
 #[inline]
-pub fn rejects(p: &SetupParams, s: [(f64, f64); 3]) -> bool {
+pub fn rejects(p: &SetupParams, s: [(i64, i64); 3]) -> bool {
     let [(x0, y0), (x1, y1), (x2, y2)] = s;
     // Within 2^29 units the products below are below 2^61: exact in i64.
-    let lim = f64::from(1u32 << 29);
+    let lim = 1i64 << 29;
     if !(x0.abs() < lim
         && y0.abs() < lim
         && x1.abs() < lim
@@ -144,14 +156,11 @@ pub fn rejects(p: &SetupParams, s: [(f64, f64); 3]) -> bool {
     {
         return false;
     }
-    let (ix0, iy0, ix1, iy1, ix2, iy2) = (
-        x0 as i64, y0 as i64, x1 as i64, y1 as i64, x2 as i64, y2 as i64,
-    );
-    let area = (ix1 - ix0) * (iy2 - iy0) - (iy1 - iy0) * (ix2 - ix0);
+    let area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0);
     if area == 0 || (area < 0 && p.cull_front) || (area > 0 && p.cull_back) {
         return true;
     }
-    let margin = if p.msaa { 128.0 } else { 0.0 };
+    let margin = if p.msaa { 128 } else { 0 };
     let (px0, px1) = pixel_range(x0.min(x1).min(x2), x0.max(x1).max(x2), margin, p.width);
     let (py0, py1) = pixel_range(y0.min(y1).min(y2), y0.max(y1).max(y2), margin, p.height);
     px0 > px1 || py0 > py1
@@ -173,21 +182,20 @@ pub fn setup(
     let (x0, y0) = (vs[0].sx, vs[0].sy);
     let (x1, y1) = (vs[1].sx, vs[1].sy);
     let (x2, y2) = (vs[2].sx, vs[2].sy);
+    let (ix0, iy0, ix1, iy1, ix2, iy2) =
+        (vs[0].ix, vs[0].iy, vs[1].ix, vs[1].iy, vs[2].ix, vs[2].iy);
     // Within 2^52 (as the reference renderer clamps) every difference and edge step below
     // stays exact in i64.
-    let lim = 2f64.powi(52);
-    if !(x0.abs() < lim
-        && y0.abs() < lim
-        && x1.abs() < lim
-        && y1.abs() < lim
-        && x2.abs() < lim
-        && y2.abs() < lim)
+    let lim = 1i64 << 52;
+    if !(ix0.abs() < lim
+        && iy0.abs() < lim
+        && ix1.abs() < lim
+        && iy1.abs() < lim
+        && ix2.abs() < lim
+        && iy2.abs() < lim)
     {
         return false;
     }
-    let (ix0, iy0, ix1, iy1, ix2, iy2) = (
-        x0 as i64, y0 as i64, x1 as i64, y1 as i64, x2 as i64, y2 as i64,
-    );
     let area = i128::from(ix1 - ix0) * i128::from(iy2 - iy0)
         - i128::from(iy1 - iy0) * i128::from(ix2 - ix0);
     if area == 0 {
@@ -197,9 +205,19 @@ pub fn setup(
     if (front && p.cull_front) || (!front && p.cull_back) {
         return false;
     }
-    let margin = if p.msaa { 128.0 } else { 0.0 };
-    let (px0, px1) = pixel_range(x0.min(x1).min(x2), x0.max(x1).max(x2), margin, p.width);
-    let (py0, py1) = pixel_range(y0.min(y1).min(y2), y0.max(y1).max(y2), margin, p.height);
+    let margin = if p.msaa { 128 } else { 0 };
+    let (px0, px1) = pixel_range(
+        ix0.min(ix1).min(ix2),
+        ix0.max(ix1).max(ix2),
+        margin,
+        p.width,
+    );
+    let (py0, py1) = pixel_range(
+        iy0.min(iy1).min(iy2),
+        iy0.max(iy1).max(iy2),
+        margin,
+        p.height,
+    );
     if px0 > px1 || py0 > py1 {
         return false;
     }

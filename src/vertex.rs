@@ -103,6 +103,10 @@ pub struct VertexOut {
     /// Window position snapped to 1/256 pixel, in 1/256 pixel units (integer-valued).
     pub sx: f64,
     pub sy: f64,
+    /// `sx`, `sy` as integers (clamped to +-2^52; converted once per vertex, not per
+    /// triangle).
+    pub ix: i64,
+    pub iy: i64,
     /// Depth key, larger is nearer: 1/w (perspective) or z_eye (orthographic).
     pub key: f64,
     /// [`crate::clip::outcode`] of `clip`.
@@ -209,6 +213,8 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
                 clip: [cx[l], cy[l], cz[l], cw[l]],
                 sx: sx[l],
                 sy: sy[l],
+                ix: crate::setup::to_fixed(sx[l]),
+                iy: crate::setup::to_fixed(sy[l]),
                 key: key[l],
                 code: crate::clip::outcode(&[cx[l], cy[l], cz[l], cw[l]]),
             };
