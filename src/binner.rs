@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::clip::{ClipVertex, Clipper, FAR, NEAR};
 use crate::setup::{
-    BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, rejects, setup, to_fixed,
+    BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, classify, setup, to_fixed,
 };
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
@@ -75,10 +75,12 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                 continue;
             }
             if !needs_clip
-                && rejects(
+                && classify(
                     &p.setup,
-                    [(v[0].ix, v[0].iy), (v[1].ix, v[1].iy), (v[2].ix, v[2].iy)],
+                    [v[0].ix, v[1].ix, v[2].ix],
+                    [v[0].iy, v[1].iy, v[2].iy],
                 )
+                .is_none()
             {
                 continue;
             }

@@ -139,31 +139,39 @@ fn plane(x1: f64, y1: f64, x2: f64, y2: f64, inv_det: f64, f: [f64; 3]) -> [f32;
     ]
 }
 
-/// Whether a triangle with these snapped positions would be dropped by [`setup`] (zero
-/// area, culled, or no sample in the window), decided cheaply before its attributes are
-/// gathered. Conservative: `false` means "set it up", and setup decides exactly.
+/// Facing and pixel box of a triangle from its snapped positions, or `None` when setup
+/// drops it: beyond +-2^52 units, zero area, culled, or no sample in the window. The binner
+/// asks this before gathering a triangle's attributes; [`setup`] asks it again.
 #[inline]
-pub fn rejects(p: &SetupParams, s: [(i64, i64); 3]) -> bool {
-    let [(x0, y0), (x1, y1), (x2, y2)] = s;
-    // Within 2^29 units the products below are below 2^61: exact in i64.
-    let lim = 1i64 << 29;
-    if !(x0.abs() < lim
-        && y0.abs() < lim
-        && x1.abs() < lim
-        && y1.abs() < lim
-        && x2.abs() < lim
-        && y2.abs() < lim)
-    {
-        return false;
+pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<(bool, [i32; 4])> {
+    // Within 2^52 (as the reference renderer clamps) every difference and edge step
+    // stays exact in i64.
+    let lim = 1i64 << 52;
+    if xs.iter().chain(&ys).any(|c| c.abs() >= lim) {
+        return None;
     }
-    let area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0);
-    if area == 0 || (area < 0 && p.cull_front) || (area > 0 && p.cull_back) {
-        return true;
+    // Signed doubled area, row 0 at the top; negative = counter-clockwise on screen =
+    // front-facing.
+    let area = i128::from(xs[1] - xs[0]) * i128::from(ys[2] - ys[0])
+        - i128::from(ys[1] - ys[0]) * i128::from(xs[2] - xs[0]);
+    let front = area < 0;
+    if area == 0 || (front && p.cull_front) || (!front && p.cull_back) {
+        return None;
     }
     let margin = if p.msaa { 128 } else { 0 };
-    let (px0, px1) = pixel_range(x0.min(x1).min(x2), x0.max(x1).max(x2), margin, p.width);
-    let (py0, py1) = pixel_range(y0.min(y1).min(y2), y0.max(y1).max(y2), margin, p.height);
-    px0 > px1 || py0 > py1
+    let (px0, px1) = pixel_range(
+        xs[0].min(xs[1]).min(xs[2]),
+        xs[0].max(xs[1]).max(xs[2]),
+        margin,
+        p.width,
+    );
+    let (py0, py1) = pixel_range(
+        ys[0].min(ys[1]).min(ys[2]),
+        ys[0].max(ys[1]).max(ys[2]),
+        margin,
+        p.height,
+    );
+    (px0 <= px1 && py0 <= py1).then_some((front, [px0, py0, px1, py1]))
 }
 
 /// Sets up one triangle (vertices in submission order); appends it and bins it, or drops
@@ -177,50 +185,14 @@ pub fn setup(
     orig: [&ClipVertex; 3],
     out: &mut SetupSink,
 ) -> bool {
-    // Signed doubled area in 1/256 units, row 0 at the top; negative = counter-clockwise
-    // on screen = front-facing.
     let (x0, y0) = (vs[0].sx, vs[0].sy);
     let (x1, y1) = (vs[1].sx, vs[1].sy);
     let (x2, y2) = (vs[2].sx, vs[2].sy);
     let (ix0, iy0, ix1, iy1, ix2, iy2) =
         (vs[0].ix, vs[0].iy, vs[1].ix, vs[1].iy, vs[2].ix, vs[2].iy);
-    // Within 2^52 (as the reference renderer clamps) every difference and edge step below
-    // stays exact in i64.
-    let lim = 1i64 << 52;
-    if !(ix0.abs() < lim
-        && iy0.abs() < lim
-        && ix1.abs() < lim
-        && iy1.abs() < lim
-        && ix2.abs() < lim
-        && iy2.abs() < lim)
-    {
+    let Some((front, [px0, py0, px1, py1])) = classify(p, [ix0, ix1, ix2], [iy0, iy1, iy2]) else {
         return false;
-    }
-    let area = i128::from(ix1 - ix0) * i128::from(iy2 - iy0)
-        - i128::from(iy1 - iy0) * i128::from(ix2 - ix0);
-    if area == 0 {
-        return false;
-    }
-    let front = area < 0;
-    if (front && p.cull_front) || (!front && p.cull_back) {
-        return false;
-    }
-    let margin = if p.msaa { 128 } else { 0 };
-    let (px0, px1) = pixel_range(
-        ix0.min(ix1).min(ix2),
-        ix0.max(ix1).max(ix2),
-        margin,
-        p.width,
-    );
-    let (py0, py1) = pixel_range(
-        iy0.min(iy1).min(iy2),
-        iy0.max(iy1).max(iy2),
-        margin,
-        p.height,
-    );
-    if px0 > px1 || py0 > py1 {
-        return false;
-    }
+    };
     // Positive orientation for the edge functions: swap 1 and 2 of a front face.
     let order = if front { [0, 2, 1] } else { [0, 1, 2] };
     let xs = [ix0, ix1, ix2];
