@@ -38,7 +38,18 @@ pub fn outcode(clip: &[f64; 4]) -> u8 {
 /// In f64 with the f64 clip parameter: a parameter of 1 - 1e-9 (a far vertex clipped
 /// just off its end) rounded to f32 would be 1 and give the outside vertex's attributes.
 fn lerp3(a: [f32; 3], b: [f32; 3], t: f64) -> [f32; 3] {
-    std::array::from_fn(|k| (f64::from(a[k]) + (f64::from(b[k]) - f64::from(a[k])) * t) as f32)
+    // (1 - t) a + t b rather than a + (b - a) t: an infinite colour (infinite attenuation,
+    // `clamp = false`) stays infinite instead of becoming inf - inf = NaN.
+    std::array::from_fn(|k| {
+        let (a, b) = (f64::from(a[k]), f64::from(b[k]));
+        if a == b || t == 0.0 {
+            a as f32
+        } else if t == 1.0 {
+            b as f32
+        } else {
+            ((1.0 - t) * a + t * b) as f32
+        }
+    })
 }
 
 fn lerp(a: &ClipVertex, b: &ClipVertex, t: f64) -> ClipVertex {

@@ -128,6 +128,18 @@ pub fn to_fixed(v: f64) -> i64 {
     v.clamp(-LIM, LIM) as i64
 }
 
+/// A colour plane. A lit colour can be infinite (infinite attenuation with
+/// `clamp = false`); a plane through it would be inf - inf = NaN everywhere, while the
+/// interpolated colour is that infinity wherever the vertex has weight, so such a channel
+/// becomes the constant infinity (0 when +inf and -inf meet).
+fn colour_plane(f: [f64; 3], pl: &impl Fn([f64; 3]) -> [f32; 3]) -> [f32; 3] {
+    if f.iter().all(|v| v.is_finite()) {
+        return pl(f);
+    }
+    let s = f.iter().filter(|v| !v.is_finite()).sum::<f64>();
+    [0.0, 0.0, if s.is_nan() { 0.0 } else { s as f32 }]
+}
+
 /// The plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as (d/dx, d/dy, f0).
 #[inline]
 fn plane(x1: f64, y1: f64, x2: f64, y2: f64, inv_det: f64, f: [f64; 3]) -> [f32; 3] {
@@ -267,7 +279,8 @@ pub fn setup(
                 let col = |v: &SetupVertex| {
                     f64::from(if t.flip { v.v.back[ch] } else { v.v.front[ch] }) * v.q
                 };
-                out.planes.push(pl([col(vs[0]), col(vs[1]), col(vs[2])]));
+                out.planes
+                    .push(colour_plane([col(vs[0]), col(vs[1]), col(vs[2])], &pl));
             }
         }
         Interp::Phong => {

@@ -1205,3 +1205,45 @@ fn point_light_at_1e20_overflowed_in_f32() {
         );
     }
 }
+
+/// Regression (found by the `render_small` fuzz target, fixed in src/setup.rs and
+/// src/clip.rs): with attenuation [0, 0, 0] every lit colour is +infinity, and with
+/// `clamp = false` the Gouraud colour planes through infinite vertex colours were
+/// inf - inf = NaN. Now an infinite channel interpolates as that infinity: in every mode,
+/// with 1 and 4 samples and a near-clipped mesh, no output value of either renderer is
+/// NaN, and the lit interior is +infinity in both.
+#[test]
+fn infinite_gouraud_colours_interpolated_to_nan() {
+    for shading in ["flat", "gouraud", "phong"] {
+        for samples in [1, 4] {
+            let text = format!(
+                "format = 1\n[output]\nwidth = 32\nheight = 24\nsamples = {samples}\n[render]\nshading = \"{shading}\"\nclamp = false\ncull = \"none\"\n\
+                 [camera]\neye = [0.0, 1.0, 1.5]\ntarget = [0.0, 0.0, -1.0]\nnear = 0.5\n\
+                 [[light]]\nposition = [0.0, 2.0, 0.0, 1.0]\nattenuation = [0.0, 0.0, 0.0]\n\
+                 [[mesh]]\nplane = {{ size = [6.0, 6.0], subdivisions = [3, 3] }}\n"
+            );
+            let scene = parse(&text).unwrap_or_else(|e| panic!("{e}"));
+            let fast = Renderer::new(1)
+                .expect("pool")
+                .render(&scene)
+                .expect("fast");
+            let reference = machband::reference::render(&scene).expect("reference");
+            for (who, image) in [("fast", &fast.image), ("reference", &reference.image)] {
+                let nan = image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
+                assert_eq!(
+                    nan, 0,
+                    "{shading}, {samples} samples: {who} has {nan} NaN values"
+                );
+            }
+            // The pixel at the centre sees the lit plane: +infinity in red, both renderers.
+            let centre = ((12 * 32) + 16) as usize;
+            for (who, image) in [("fast", &fast.image), ("reference", &reference.image)] {
+                let c = image.pixels[centre][0];
+                assert!(
+                    c == f32::INFINITY,
+                    "{shading}, {samples} samples: {who} centre red is {c}, expected +inf"
+                );
+            }
+        }
+    }
+}

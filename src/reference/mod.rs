@@ -485,9 +485,25 @@ fn draw_piece(ctx: &Context, fb: &mut Framebuffer, tri: &mut Triangle, v: [Windo
         origin: snapped[0],
         depth0: depth[0],
         depth_grad: scanline::gradient(&snapped, depth),
-        varyings0: varyings[0],
+        // A channel with an infinite vertex value (infinite attenuation, clamp = false) is
+        // that infinity wherever the vertex has weight: a constant, not a plane through
+        // inf - inf = NaN (0 where +inf and -inf meet).
+        varyings0: std::array::from_fn(|k| {
+            let f = [varyings[0][k], varyings[1][k], varyings[2][k]];
+            if f.iter().all(|v| v.is_finite()) {
+                f[0]
+            } else {
+                let s: f64 = f.iter().filter(|v| !v.is_finite()).sum();
+                if s.is_nan() { 0.0 } else { s }
+            }
+        }),
         varying_grad: std::array::from_fn(|k| {
-            scanline::gradient(&snapped, [varyings[0][k], varyings[1][k], varyings[2][k]])
+            let f = [varyings[0][k], varyings[1][k], varyings[2][k]];
+            if f.iter().all(|v| v.is_finite()) {
+                scanline::gradient(&snapped, f)
+            } else {
+                (0.0, 0.0)
+            }
         }),
         side,
         flat: flat.unwrap_or_default(),
