@@ -238,19 +238,27 @@ impl LightKernel {
             // For the spot cone test: the unnormalised P -> light vector and its squared
             // length (point lights that are not far).
             let (mut to_light, mut d2) = (V3::splat([0.0; 3]), zero);
-            let (ldir, dist) = if l.point && l.exact {
-                let to = V3::splat(l.pos).sub(p);
+            // P -> light normalised through a vector scaled by its largest component, for
+            // distances whose square overflows f32 (a far light, or a far point).
+            let scaled = |to: V3| {
                 let m = to.x.abs().max(to.y.abs()).max(to.z.abs());
                 let away = m.simd_gt(zero);
                 let u = to.scale(one / m);
                 let len = u.length();
                 (V3::select(away, u.scale(one / len), n), m * len)
+            };
+            let (ldir, dist) = if l.point && l.exact {
+                scaled(V3::splat(l.pos).sub(p))
             } else if l.point {
                 let to = V3::splat(l.pos).sub(p);
                 (to_light, d2) = (to, to.dot(to));
-                let r = rsqrt(d2);
-                let away = d2.simd_gt(zero);
-                (V3::select(away, to.scale(r), n), d2 * r)
+                if d2.is_finite().to_bitmask() == 0xff {
+                    let r = rsqrt(d2);
+                    let away = d2.simd_gt(zero);
+                    (V3::select(away, to.scale(r), n), d2 * r)
+                } else {
+                    scaled(to)
+                }
             } else {
                 (V3::splat(l.pos), zero)
             };

@@ -1247,3 +1247,41 @@ fn infinite_gouraud_colours_interpolated_to_nan() {
         }
     }
 }
+
+/// Regression (found by the `render_small` fuzz target; fixed in src/shade.rs): a
+/// triangle with a vertex at 1e30 has its flat shading point near 3e29, where |light - P|^2
+/// overflows f32; the distance became inf * 0 = NaN and so did the (infinitely attenuated)
+/// colour. Distances whose square overflows now go through the scaled normalisation. No
+/// output value of either renderer may be NaN.
+#[test]
+fn far_shading_point_overflowed_the_light_distance() {
+    write_obj(
+        "far-point.obj",
+        "v -2.624125 0.0 1e30\nv -1e12 -1.906375 -0.8815\nv -0.75375 -0.608625 -1.888125\n\
+         vn -3.15975 0.0 0.0\nvn -3.031875 -1e12 0.0\nvn 0.0 -3.136125 1.236875\nf 2//2 3//3 1//1\n",
+    );
+    for shading in ["flat", "gouraud", "phong"] {
+        for samples in [1, 16] {
+            let text = format!(
+                "format = 1\n[output]\nwidth = 4\nheight = 16\nsamples = {samples}\n[render]\nshading = \"{shading}\"\n\
+                 two_sided = true\nclamp = false\nperspective_correct = false\n[camera]\neye = [-4.0, -4.0, 1.0]\nnear = 0.1\n\
+                 [[light]]\nposition = [-4.0, -4.0, -4.0, 1.0]\nattenuation = [0.0, 0.0, 0.0]\n\
+                 [[material]]\nname = \"m\"\nspecular = [1.0, 1.0, 1.0]\nshininess = 0.0\n\
+                 [[mesh]]\nobj = \"far-point.obj\"\nmaterial = \"m\"\n"
+            );
+            let scene = parse(&text).unwrap_or_else(|e| panic!("{e}"));
+            let fast = Renderer::new(1)
+                .expect("pool")
+                .render(&scene)
+                .expect("fast");
+            let reference = machband::reference::render(&scene).expect("reference");
+            for (who, image) in [("fast", &fast.image), ("reference", &reference.image)] {
+                let nan = image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
+                assert_eq!(
+                    nan, 0,
+                    "{shading}, {samples} samples: {who} has {nan} NaN values"
+                );
+            }
+        }
+    }
+}
