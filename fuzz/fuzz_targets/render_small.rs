@@ -83,8 +83,14 @@ fuzz_target!(|data: &[u8]| {
     let Ok(scene) = machband::Scene::from_str(&text, Path::new("fuzz.toml"), &d) else {
         return;
     };
-    let frame = Renderer::new(1)
-        .expect("pool")
+    // One renderer (and thread pool) for the whole run: a pool per input is slow, and
+    // rayon ends a dropped pool's threads asynchronously, which LeakSanitizer reports as
+    // leaked thread handles.
+    static RENDERER: std::sync::OnceLock<std::sync::Mutex<Renderer>> = std::sync::OnceLock::new();
+    let frame = RENDERER
+        .get_or_init(|| std::sync::Mutex::new(Renderer::new(1).expect("pool")))
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
         .render(&scene)
         .expect("a parsed small scene renders");
     for px in &frame.image.pixels {
