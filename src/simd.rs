@@ -110,12 +110,6 @@ impl std::ops::Neg for V3 {
     }
 }
 
-/// Lanes where `m` is set, as a bit mask (lane i is bit i).
-#[inline(always)]
-pub fn bits(m: f32x8) -> u32 {
-    m.to_bitmask()
-}
-
 /// An i32 lane mask as an f32 lane mask (same bits).
 #[inline(always)]
 pub fn imask(m: i32x8) -> f32x8 {
