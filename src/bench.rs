@@ -215,3 +215,117 @@ pub fn scene_name(path: &Path) -> String {
         |s| s.to_string_lossy().into_owned(),
     )
 }
+
+/// One way to run a scene's frames, for ablation: a change to its plan.
+#[derive(Clone, Copy)]
+pub struct Variant {
+    pub name: &'static str,
+    pub apply: fn(&mut crate::plan::Plan),
+}
+
+/// The variants `machband bench --ablate` compares with the scene's own plan (first).
+pub fn ablation_variants() -> Vec<Variant> {
+    vec![
+        Variant {
+            name: "plan",
+            apply: |_| {},
+        },
+        Variant {
+            name: "general kernel",
+            apply: |p| p.features = p.general_features,
+        },
+    ]
+}
+
+/// A scene in one mode under every variant, timed in one run.
+#[derive(Clone, Debug)]
+pub struct AblationRow {
+    pub scene: String,
+    pub mode: Shading,
+    /// The plan's kernel.
+    pub kernel: String,
+    /// Median frame time per variant.
+    pub median_ms: Vec<f64>,
+    /// Whether each variant's image equals the plan's, byte for byte.
+    pub identical: Vec<bool>,
+}
+
+impl AblationRow {
+    pub fn header(variants: &[Variant]) -> String {
+        let mut s = format!("{:<18} {:<8} {:<38}", "scene", "mode", "plan kernel");
+        for v in variants {
+            s += &format!(" {:>16}", format!("{} ms", v.name));
+        }
+        for v in &variants[1..] {
+            s += &format!(" {:>22}", format!("{} / plan", v.name));
+        }
+        s
+    }
+
+    pub fn table_row(&self) -> String {
+        let mut s = format!(
+            "{:<18} {:<8} {:<38}",
+            self.scene,
+            mode_name(self.mode),
+            self.kernel
+        );
+        for m in &self.median_ms {
+            s += &format!(" {m:>16.3}");
+        }
+        for (m, same) in self.median_ms[1..].iter().zip(&self.identical[1..]) {
+            let r = format!(
+                "{:.2}x{}",
+                m / self.median_ms[0],
+                if *same { " same" } else { " DIFFERS" }
+            );
+            s += &format!(" {r:>22}");
+        }
+        s
+    }
+}
+
+/// Times `scene` in `mode` under each variant, frames interleaved (frame 1 of every
+/// variant, then frame 2, ...) so that the machine's drift hits them alike, after one
+/// warm-up frame each; compares every image with the first variant's.
+pub fn ablate(
+    renderer: &mut Renderer,
+    name: &str,
+    scene: &Scene,
+    mode: Shading,
+    frames: usize,
+    variants: &[Variant],
+) -> Result<AblationRow> {
+    let mut scene = scene.clone();
+    scene.render.shading = mode;
+    let mut prepared = Prepared::new(&scene)?;
+    let base = prepared.plan.clone();
+    let n = scene.output.width as usize * scene.output.height as usize;
+    let enc = scene.output.encoding;
+    let mut images = Vec::with_capacity(variants.len());
+    for _ in variants {
+        let mut px = Vec::new();
+        px.try_reserve_exact(n)
+            .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
+        px.resize(n, [0u8; 4]);
+        images.push(px);
+    }
+    let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(frames); variants.len()];
+    for round in 0..=frames.max(1) {
+        for (k, v) in variants.iter().enumerate() {
+            prepared.plan = base.clone();
+            (v.apply)(&mut prepared.plan);
+            let t = Instant::now();
+            renderer.render_prepared(&prepared, Target::Rgba8(&mut images[k], enc), None)?;
+            if round > 0 {
+                times[k].push(ms(t.elapsed()));
+            }
+        }
+    }
+    Ok(AblationRow {
+        scene: name.to_string(),
+        mode,
+        kernel: crate::shade::features::name(base.features),
+        median_ms: times.iter_mut().map(|t| median(t)).collect(),
+        identical: images.iter().map(|px| *px == images[0]).collect(),
+    })
+}

@@ -40,6 +40,8 @@ pub struct BinParams<'a> {
     pub flat: Option<(&'a LightKernel, bool)>,
     pub materials: &'a [MaterialF32],
     pub shadows: Option<&'a Shadows>,
+    /// The lighting kernel's feature set ([`crate::shade::features`]).
+    pub features: u32,
 }
 
 /// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count).
@@ -166,7 +168,7 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
             }
         }
         if let Some((kernel, clamp)) = p.flat {
-            light_flat(chunk, kernel, p.materials, clamp, p.shadows);
+            crate::with_kernel!(p.features, F => light_flat::<F>(chunk, kernel, p.materials, clamp, p.shadows));
         }
     });
 }
@@ -193,7 +195,7 @@ fn clip_vertex(geo: &Geometry, vb: &VertexBuffers, i: usize, v: &VertexOut) -> C
 }
 
 /// Flat: replaces each setup's [centroid, face normal] by [colour, -], 8 triangles per batch.
-fn light_flat(
+fn light_flat<const F: u32>(
     chunk: &mut SetupChunk,
     kernel: &LightKernel,
     materials: &[MaterialF32],
@@ -221,7 +223,7 @@ fn light_flat(
             z: f32x8::new(a[2]),
         };
         let m = MatX8::gather(materials, &ids);
-        let mut c = kernel.shade_with(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1);
+        let mut c = kernel.shade_with::<F>(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1);
         if clamp {
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }

@@ -15,6 +15,7 @@ pub mod error;
 pub mod framebuffer;
 pub mod lighting;
 pub mod output;
+pub mod plan;
 pub mod raster;
 pub mod reference;
 pub mod render;

@@ -77,6 +77,13 @@ struct BenchArgs {
     /// One JSON object per line per scene and mode instead of the table.
     #[arg(long)]
     json: bool,
+    /// Print each scene's plan (what it needs and what is left out) before its rows.
+    #[arg(long)]
+    explain: bool,
+    /// Ablation: time each scene with its plan and with the general kernel (every term,
+    /// same image) in one run, frames interleaved, and print the ratios.
+    #[arg(long)]
+    ablate: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -104,6 +111,10 @@ struct RenderArgs {
     /// Worker threads of the fast renderer (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Print the fast renderer's plan for the scene (what it needs, what is left out and
+    /// why), one line per decision, before rendering.
+    #[arg(long)]
+    explain: bool,
 }
 
 /// The renderers the CLI offers; a new one is a variant here and an arm in `render`.
@@ -236,14 +247,7 @@ fn toml_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
 /// Runs the benchmark and prints a row (or a JSON line) per scene and mode as it goes.
 fn bench(args: &BenchArgs) -> Result<(), String> {
     let scenes = if args.scenes.is_empty() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bench");
-        let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .map_err(|e| format!("{}: {e}", dir.display()))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        found.sort();
-        found
+        toml_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bench"))?
     } else {
         args.scenes.clone()
     };
@@ -254,19 +258,55 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
         None => vec![Shading::Flat, Shading::Gouraud, Shading::Phong],
     };
     let mut out = std::io::stdout();
+    let variants = machband::bench::ablation_variants();
     if !args.json {
         let _ = writeln!(
             out,
-            "machband bench: {} threads, {} frames after 1 warm-up frame, RGBA8 output",
+            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output",
             renderer.threads(),
-            args.frames
+            args.frames,
+            if args.ablate {
+                " per variant, variants interleaved"
+            } else {
+                ""
+            }
         );
-        let _ = writeln!(out, "{}", machband::bench::BenchRow::TABLE_HEADER);
+        let header = if args.ablate {
+            machband::bench::AblationRow::header(&variants)
+        } else {
+            machband::bench::BenchRow::TABLE_HEADER.to_string()
+        };
+        let _ = writeln!(out, "{header}");
     }
     for path in &scenes {
         let scene = Scene::load(path).map_err(|e| error_line("cannot load scene", &e))?;
         let name = machband::bench::scene_name(path);
         for &mode in &modes {
+            if args.explain {
+                let mut s = scene.clone();
+                s.render.shading = mode;
+                let p = machband::render::Prepared::new(&s)
+                    .map_err(|e| error_line(&format!("{name}: cannot prepare"), &e))?;
+                let _ = write!(
+                    out,
+                    "plan for {name} ({}):\n{}",
+                    machband::bench::mode_name(mode),
+                    p.plan.explain()
+                );
+            }
+            if args.ablate {
+                let row = machband::bench::ablate(
+                    &mut renderer,
+                    &name,
+                    &scene,
+                    mode,
+                    args.frames as usize,
+                    &variants,
+                )
+                .map_err(|e| error_line(&format!("{name}: cannot render"), &e))?;
+                let _ = writeln!(out, "{}", row.table_row());
+                continue;
+            }
             let row = machband::bench::bench_scene(
                 &mut renderer,
                 &name,
@@ -309,6 +349,23 @@ fn render(args: &RenderArgs) -> Result<String, String> {
     }
     if let Some(n) = args.samples {
         scene.output.samples = n;
+    }
+
+    if args.explain {
+        let p = machband::render::Prepared::new(&scene)
+            .map_err(|e| error_line("cannot prepare scene", &e))?;
+        let mut out = std::io::stdout();
+        let _ = write!(
+            out,
+            "plan ({} renderer{}):\n{}",
+            args.renderer.name(),
+            if args.renderer == Renderer::Fast {
+                ""
+            } else {
+                ": the reference renderer evaluates every term; this is the fast renderer's plan"
+            },
+            p.plan.explain()
+        );
     }
 
     let start = Instant::now();

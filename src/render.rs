@@ -11,6 +11,7 @@ use crate::binner::{self, BinParams, CHUNK_TRIANGLES, SetupChunk};
 use crate::framebuffer::{Pixel, Target, TileScratch, fill, resolve};
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::plan::Plan;
 use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
 use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::setup::{Interp, SetupParams};
@@ -43,6 +44,8 @@ pub struct Prepared<'a> {
     pub materials: Vec<MaterialF32>,
     /// The shadow-ray BVH, when the scene asks for shadows.
     pub shadows: Option<Shadows>,
+    /// What the frames run (kernel, interpolation steps); see [`crate::plan`].
+    pub plan: Plan,
 }
 
 impl<'a> Prepared<'a> {
@@ -54,15 +57,19 @@ impl<'a> Prepared<'a> {
                 (0xffff - 1) * CHUNK_TRIANGLES
             )));
         }
+        let lighting = Lighting::new(scene);
+        let ambient = scene.ambient + shade::folded_ambient(&lighting);
+        let materials: Vec<MaterialF32> = scene
+            .materials
+            .iter()
+            .map(|m| MaterialF32::new(m, ambient))
+            .collect();
         Ok(Prepared {
             scene,
             geometry: Geometry::new(scene),
-            lighting: Lighting::new(scene),
-            materials: scene
-                .materials
-                .iter()
-                .map(|m| MaterialF32::new(m, scene.ambient))
-                .collect(),
+            plan: Plan::new(scene, &lighting, &materials),
+            lighting,
+            materials,
             shadows: (scene.render.shadows && !scene.lights.is_empty())
                 .then(|| Shadows::new(scene)),
         })
@@ -201,6 +208,7 @@ impl Renderer {
                 materials: &p.materials,
                 shadows: p.shadows.as_ref(),
                 clamp: scene.render.clamp,
+                linear: p.plan.linear,
                 samples,
                 offsets: std::array::from_fn(|k| {
                     let o = sample_offsets(samples as u32)
@@ -223,6 +231,7 @@ impl Renderer {
                 samples,
                 offsets,
                 shade: &sparams,
+                features: p.plan.features,
                 resolve_ns: &resolve_ns,
             };
             match &mut target {
@@ -343,6 +352,7 @@ fn front(
             clamp: scene.render.clamp,
             materials: &p.materials,
             shadows: p.shadows.as_ref(),
+            features: p.plan.features,
         };
         vertex::run(&p.geometry, &vparams, vb);
         let t1 = Instant::now();
@@ -367,6 +377,7 @@ fn front(
             flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
             materials: &p.materials,
             shadows: p.shadows.as_ref(),
+            features: p.plan.features,
         };
         binner::run(&p.geometry, vb, &bparams, chunks);
         let t2 = Instant::now();
@@ -417,6 +428,8 @@ struct TileJob<'a> {
     samples: usize,
     offsets: &'a [(i32, i32)],
     shade: &'a ShadeParams<'a>,
+    /// The plan's lighting kernel.
+    features: u32,
     resolve_ns: &'a AtomicU64,
 }
 
@@ -471,20 +484,30 @@ impl TileJob<'_> {
             if self.samples == 1 {
                 let x0 = tile.x as usize;
                 let tw = tile.w as usize;
-                shade::shade_groups(&tile, &scratch.vis, self.shade, |y, gx, covered, c| {
-                    let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
-                    T::store_lanes(row, c, covered, background, enc);
-                });
+                crate::with_kernel!(self.features, F => shade::shade_groups::<F>(
+                    &tile,
+                    &scratch.vis,
+                    self.shade,
+                    |y, gx, covered, c| {
+                        let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
+                        T::store_lanes(row, c, covered, background, enc);
+                    }
+                ));
             } else {
                 shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
                 let shaded = &mut scratch.shaded;
                 shaded.clear();
-                shade::shade_requests(&tile, &scratch.requests, self.shade, |batch, c| {
-                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-                    for l in 0..batch.len() {
-                        shaded.push([r[l], g[l], b[l]]);
+                crate::with_kernel!(self.features, F => shade::shade_requests::<F>(
+                    &tile,
+                    &scratch.requests,
+                    self.shade,
+                    |batch, c| {
+                        let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                        for l in 0..batch.len() {
+                            shaded.push([r[l], g[l], b[l]]);
+                        }
                     }
-                });
+                ));
                 let r0 = Instant::now();
                 let x0 = tile.x as usize;
                 resolve(

@@ -3,10 +3,18 @@
 //!
 //! [`LightKernel`] is the SIMD twin of the scalar [`crate::lighting::Lighting`] (f64); tests
 //! check them lane by lane. Lights are expanded (area lights into their point samples)
-//! once per frame; decisions that depend only on a light (point or directional, spot,
-//! attenuation) are taken once per light per batch, never per lane.
+//! once per frame and sorted into three lists: directional lights, plain point lights
+//! (no spot, no attenuation) and the rest; a light's ambient term is folded into the
+//! material base wherever nothing scales it (no spot, no attenuation).
+//!
+//! The kernel is generic over a set of feature flags ([`features`]): each combination the
+//! scene plan ([`crate::plan`]) can choose compiles to straight-line code without the
+//! terms the scene does not have. [`features::GENERAL`] is the kernel without a plan:
+//! every term of every light evaluated, with neutral values where the scene has none
+//! (attenuation [1, 0, 0], a spot of exponent 0 that admits every direction, a specular
+//! coefficient of 0); it gives the same bytes as every specialised kernel.
 
-use crate::lighting::{Lighting, SampleKind};
+use crate::lighting::{LightSample, Lighting, SampleKind};
 use crate::scene::{Material, SpecularModel, SpecularWeight};
 use crate::shadow::Shadows;
 use crate::simd::{V3, cast, f32x8, i32x8, pow, rsqrt};
@@ -16,12 +24,123 @@ fn f3(v: glam::DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// One light sample in f32.
+/// The feature flags of a lighting kernel. A kernel with a flag off has no code for it;
+/// the plan only picks a kernel whose missing features the scene does not use.
+pub mod features {
+    /// Specular terms (some material and some light have one).
+    pub const SPECULAR: u32 = 1;
+    /// Blinn (N.H) instead of Phong (R.V); only with `SPECULAR`.
+    pub const BLINN: u32 = 2;
+    /// Local viewer; only with `SPECULAR` (V is used nowhere else).
+    pub const LOCAL_VIEWER: u32 = 4;
+    /// Plain point lights (no spot, no attenuation).
+    pub const POINTS: u32 = 8;
+    /// Point lights with a spot cone, attenuation or an ambient term that these scale.
+    pub const EXTRAS: u32 = 16;
+    /// Shadow rays.
+    pub const SHADOWS: u32 = 32;
+    /// No plan: every term of every light, neutral values where the scene has none.
+    pub const GENERAL: u32 = 64;
+
+    /// Directional lights, diffuse only.
+    pub const DIRECTIONAL_DIFFUSE: u32 = 0;
+    /// Any lights, diffuse only.
+    pub const DIFFUSE: u32 = POINTS | EXTRAS;
+    /// Any lights, specular in the scene's model and viewer, no shadows.
+    pub const LIT: u32 = POINTS | EXTRAS | SPECULAR;
+    /// Everything.
+    pub const ALL: u32 = POINTS | EXTRAS | SPECULAR | SHADOWS | GENERAL;
+
+    /// Whether a kernel reads the shading point's position (skipped otherwise: a
+    /// directional-only, infinite-viewer scene without shadows never interpolates it).
+    pub const fn needs_positions(f: u32) -> bool {
+        f & (POINTS | EXTRAS | LOCAL_VIEWER | SHADOWS) != 0
+    }
+
+    /// A short name of a kernel, for `--explain`.
+    pub fn name(f: u32) -> String {
+        let tier = match f & !(BLINN | LOCAL_VIEWER) {
+            DIRECTIONAL_DIFFUSE => "directional-diffuse",
+            DIFFUSE => "diffuse",
+            LIT => "lit",
+            ALL => "general",
+            _ => "custom",
+        };
+        let mut s = tier.to_string();
+        if f & SPECULAR != 0 {
+            s += if f & BLINN != 0 { "+blinn" } else { "+phong" };
+            s += if f & LOCAL_VIEWER != 0 {
+                "+local-viewer"
+            } else {
+                "+infinite-viewer"
+            };
+        }
+        s
+    }
+}
+
+/// Calls `$body` with `$F` bound to the const feature set `$flags` (one of the kernels
+/// the plan chooses from; any other value runs the general kernel with the same model
+/// and viewer). The match runs once per frame stage or tile, never per pixel.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! with_kernel {
+    ($flags:expr, $F:ident => $body:expr) => {{
+        use $crate::shade::features as kf;
+        match $flags {
+            kf::DIRECTIONAL_DIFFUSE => {
+                const $F: u32 = kf::DIRECTIONAL_DIFFUSE;
+                $body
+            }
+            kf::DIFFUSE => {
+                const $F: u32 = kf::DIFFUSE;
+                $body
+            }
+            f if f == kf::LIT => {
+                const $F: u32 = kf::LIT;
+                $body
+            }
+            f if f == kf::LIT | kf::BLINN => {
+                const $F: u32 = kf::LIT | kf::BLINN;
+                $body
+            }
+            f if f == kf::LIT | kf::LOCAL_VIEWER => {
+                const $F: u32 = kf::LIT | kf::LOCAL_VIEWER;
+                $body
+            }
+            f if f == kf::LIT | kf::BLINN | kf::LOCAL_VIEWER => {
+                const $F: u32 = kf::LIT | kf::BLINN | kf::LOCAL_VIEWER;
+                $body
+            }
+            f => match f & (kf::BLINN | kf::LOCAL_VIEWER) {
+                0 => {
+                    const $F: u32 = kf::ALL;
+                    $body
+                }
+                kf::BLINN => {
+                    const $F: u32 = kf::ALL | kf::BLINN;
+                    $body
+                }
+                kf::LOCAL_VIEWER => {
+                    const $F: u32 = kf::ALL | kf::LOCAL_VIEWER;
+                    $body
+                }
+                _ => {
+                    const $F: u32 = kf::ALL | kf::BLINN | kf::LOCAL_VIEWER;
+                    $body
+                }
+            },
+        }
+    }};
+}
+
+use features::*;
+
+/// A point light sample in f32.
 #[derive(Clone, Copy, Debug)]
-struct LightF32 {
-    point: bool,
-    /// Position (point) or unit direction towards the light (directional).
+struct PointF32 {
     pos: [f32; 3],
+    /// Zero where folded into the material base.
     ambient: [f32; 3],
     diffuse: [f32; 3],
     specular: [f32; 3],
@@ -34,28 +153,66 @@ struct LightF32 {
     exact: bool,
 }
 
+/// A directional light sample in f32, with what depends only on it and the (infinite)
+/// viewer hoisted out of the pixel loop. Its ambient term is always folded.
+#[derive(Clone, Copy, Debug)]
+struct DirF32 {
+    /// Unit direction towards the light.
+    dir: [f32; 3],
+    diffuse: [f32; 3],
+    specular: [f32; 3],
+    /// Blinn, infinite viewer: H = normalize(L + V), and whether L + V is nonzero.
+    half: [f32; 3],
+    half_ok: bool,
+    /// Phong, infinite viewer: L.V (R.V = 2 (N.L) (N.V) - L.V).
+    ldotv: f32,
+}
+
+/// Whether a light sample's ambient term can be folded into the material base: nothing
+/// scales it per point (no spot cone, no attenuation).
+pub fn folds_ambient(s: &LightSample) -> bool {
+    s.spot.is_none() && s.attenuation == glam::DVec3::new(1.0, 0.0, 0.0)
+}
+
+/// The sum of the folded light ambient terms (see [`folds_ambient`]).
+pub fn folded_ambient(lighting: &Lighting) -> glam::DVec3 {
+    lighting
+        .samples
+        .iter()
+        .filter(|s| folds_ambient(s))
+        .map(|s| s.ambient)
+        .sum()
+}
+
 /// A material in f32, with its light-independent part folded.
 #[derive(Clone, Copy, Debug)]
 pub struct MaterialF32 {
     pub ambient: [f32; 3],
     pub diffuse: [f32; 3],
     pub specular: [f32; 3],
-    /// emission + ambient * global ambient
+    /// emission + ambient * (global ambient + the folded light ambients)
     pub base: [f32; 3],
     pub shininess: [f32; 3],
     pub schlick: bool,
 }
 
 impl MaterialF32 {
-    pub fn new(m: &Material, global_ambient: glam::DVec3) -> MaterialF32 {
+    /// `ambient`: the global ambient plus [`folded_ambient`] of the lighting it is used
+    /// with.
+    pub fn new(m: &Material, ambient: glam::DVec3) -> MaterialF32 {
         MaterialF32 {
             ambient: f3(m.ambient),
             diffuse: f3(m.diffuse),
             specular: f3(m.specular),
-            base: f3(m.emission + m.ambient * global_ambient),
+            base: f3(m.emission + m.ambient * ambient),
             shininess: f3(m.shininess),
             schlick: m.specular_weight == SpecularWeight::Schlick,
         }
+    }
+
+    /// Whether the material has a specular term (Schlick weights one even at ks = 0).
+    pub fn has_specular(&self) -> bool {
+        self.specular != [0.0; 3] || self.schlick
     }
 }
 
@@ -170,7 +327,11 @@ pub fn powi(x: f32x8, mut e: u32) -> f32x8 {
 /// The lighting environment in f32, ready for 8-lane evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct LightKernel {
-    lights: Vec<LightF32>,
+    dirs: Vec<DirF32>,
+    /// Point lights without spot and attenuation (ambient folded).
+    points: Vec<PointF32>,
+    /// Point lights with a spot cone or attenuation.
+    extras: Vec<PointF32>,
     blinn: bool,
     local_viewer: bool,
     eye: [f32; 3],
@@ -178,46 +339,81 @@ pub struct LightKernel {
 }
 
 impl LightKernel {
-    /// Refills from `lighting` (reusing the allocation).
+    /// Refills from `lighting` (reusing the allocations).
     pub fn update(&mut self, lighting: &Lighting) {
-        self.lights.clear();
-        self.lights.extend(lighting.samples.iter().map(|s| {
-            let (point, pos) = match s.kind {
-                SampleKind::Point(p) => (true, f3(p)),
-                SampleKind::Directional(d) => (false, f3(d)),
-            };
-            let att = (point && s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
-                .then(|| f3(s.attenuation));
-            let far = pos.iter().any(|c| c.abs() > 1e15);
-            LightF32 {
-                exact: point && far,
-                point,
-                pos,
-                ambient: f3(s.ambient),
-                diffuse: f3(s.diffuse),
-                specular: f3(s.specular),
-                att,
-                spot: s
-                    .spot
-                    .map(|sp| (f3(sp.direction), sp.exponent as f32, sp.cos_cutoff as f32)),
+        self.dirs.clear();
+        self.points.clear();
+        self.extras.clear();
+        let v = lighting.backward;
+        for s in &lighting.samples {
+            match s.kind {
+                SampleKind::Directional(d) => {
+                    let h = d + v;
+                    self.dirs.push(DirF32 {
+                        dir: f3(d),
+                        diffuse: f3(s.diffuse),
+                        specular: f3(s.specular),
+                        half: f3(h.normalize_or_zero()),
+                        half_ok: h.length_squared() > 0.0,
+                        ldotv: d.dot(v) as f32,
+                    });
+                }
+                SampleKind::Point(p) => {
+                    let pos = f3(p);
+                    let fold = folds_ambient(s);
+                    let light = PointF32 {
+                        exact: pos.iter().any(|c| c.abs() > 1e15),
+                        pos,
+                        ambient: if fold { [0.0; 3] } else { f3(s.ambient) },
+                        diffuse: f3(s.diffuse),
+                        specular: f3(s.specular),
+                        att: (s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
+                            .then(|| f3(s.attenuation)),
+                        spot: s
+                            .spot
+                            .map(|sp| (f3(sp.direction), sp.exponent as f32, sp.cos_cutoff as f32)),
+                    };
+                    if fold {
+                        self.points.push(light);
+                    } else {
+                        self.extras.push(light);
+                    }
+                }
             }
-        }));
+        }
         self.blinn = lighting.specular == SpecularModel::Blinn;
         self.local_viewer = lighting.local_viewer;
         self.eye = f3(lighting.eye);
         self.backward = f3(lighting.backward);
     }
 
-    /// The lit colour at 8 points `p` with unit normals `n` (unclamped), no shadows.
-    #[inline]
-    pub fn shade(&self, m: &MatX8, p: V3, n: V3) -> V3 {
-        self.shade_with(m, p, n, None, 0)
+    /// The general kernel's flags for this lighting's model and viewer.
+    pub fn general_flags(&self) -> u32 {
+        ALL | self.mode_flags()
     }
 
-    /// The lit colour at 8 points; with `shadows`, each light sample's diffuse and specular
-    /// terms are dropped on the lanes of `active` (a lane bit mask) where it is blocked.
+    /// BLINN and LOCAL_VIEWER as the lighting has them.
+    pub fn mode_flags(&self) -> u32 {
+        (if self.blinn { BLINN } else { 0 }) | (if self.local_viewer { LOCAL_VIEWER } else { 0 })
+    }
+
+    /// (directional, plain point, other point) light samples.
+    pub fn counts(&self) -> (usize, usize, usize) {
+        (self.dirs.len(), self.points.len(), self.extras.len())
+    }
+
+    /// The lit colour at 8 points `p` with unit normals `n` (unclamped), no shadows, by
+    /// the general kernel.
+    pub fn shade(&self, m: &MatX8, p: V3, n: V3) -> V3 {
+        crate::with_kernel!(self.general_flags(), F => self.shade_with::<F>(m, p, n, None, 0))
+    }
+
+    /// The lit colour at 8 points by kernel `F`; with `shadows` (and `F` has SHADOWS),
+    /// each light sample's diffuse and specular terms are dropped on the lanes of
+    /// `active` (a lane bit mask) where it is blocked. `p` is read only where
+    /// [`needs_positions`]`(F)`.
     #[inline(always)]
-    pub fn shade_with(
+    pub fn shade_with<const F: u32>(
         &self,
         m: &MatX8,
         p: V3,
@@ -225,153 +421,255 @@ impl LightKernel {
         shadows: Option<&Shadows>,
         active: u32,
     ) -> V3 {
+        let spec = F & SPECULAR != 0;
+        let general = F & GENERAL != 0;
         let zero = f32x8::ZERO;
-        let one = f32x8::ONE;
-        let v = if self.local_viewer {
+        let shadows = if F & SHADOWS != 0 { shadows } else { None };
+        let v = if spec && F & LOCAL_VIEWER != 0 {
             let (to, ok) = V3::splat(self.eye).sub(p).normalize();
             V3::select(ok, to, V3::splat(self.backward))
         } else {
             V3::splat(self.backward)
         };
+        // Phong with an infinite viewer: N.V once for all directional lights.
+        let ndotv = if spec && F & (BLINN | LOCAL_VIEWER) == 0 {
+            n.dot(v)
+        } else {
+            zero
+        };
         let mut c = m.base;
-        for l in &self.lights {
-            // For the spot cone test: the unnormalised P -> light vector and its squared
-            // length (point lights that are not far).
-            let (mut to_light, mut d2) = (V3::splat([0.0; 3]), zero);
-            // P -> light normalised through a vector scaled by its largest component, for
-            // distances whose square overflows f32 (a far light, or a far point).
-            let scaled = |to: V3| {
-                let m = to.x.abs().max(to.y.abs()).max(to.z.abs());
-                let away = m.simd_gt(zero);
-                let u = to.scale(one / m);
-                let len = u.length();
-                (V3::select(away, u.scale(one / len), n), m * len)
-            };
-            let (ldir, dist) = if l.point && l.exact {
-                scaled(V3::splat(l.pos).sub(p))
-            } else if l.point {
-                let to = V3::splat(l.pos).sub(p);
-                (to_light, d2) = (to, to.dot(to));
-                if d2.is_finite().to_bitmask() == 0xff {
-                    let r = rsqrt(d2);
-                    let away = d2.simd_gt(zero);
-                    (V3::select(away, to.scale(r), n), d2 * r)
-                } else {
-                    scaled(to)
-                }
-            } else {
-                (V3::splat(l.pos), zero)
-            };
+        for l in &self.dirs {
+            let ldir = V3::splat(l.dir);
             let ndotl = n.dot(ldir);
             let lit = ndotl.simd_gt(zero);
             let mut direct = m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero));
-            if m.any_specular && l.specular != [0.0; 3] && lit.to_bitmask() != 0 {
-                let s = if self.blinn {
-                    let (h, ok) = ldir.add(v).normalize();
-                    ok.select(n.dot(h), zero)
-                } else {
-                    let r = n.scale(ndotl + ndotl).sub(ldir);
-                    r.dot(v)
-                };
-                let s = s.max(zero);
-                let sp = if let Some(e) = m.int_shininess {
-                    let k = powi(s, e);
-                    V3 { x: k, y: k, z: k }
-                } else if m.grey_shininess {
-                    let k = pow(s, m.shininess.x);
-                    V3 { x: k, y: k, z: k }
-                } else {
-                    V3 {
-                        x: pow(s, m.shininess.x),
-                        y: pow(s, m.shininess.y),
-                        z: pow(s, m.shininess.z),
+            if spec
+                && (general || (m.any_specular && l.specular != [0.0; 3]))
+                && lit.to_bitmask() != 0
+            {
+                let s = if F & BLINN != 0 {
+                    if F & LOCAL_VIEWER != 0 {
+                        let (h, ok) = ldir.add(v).normalize();
+                        ok.select(n.dot(h), zero)
+                    } else if l.half_ok {
+                        n.dot(V3::splat(l.half))
+                    } else {
+                        zero
                     }
-                };
-                let w = if m.schlick.to_bitmask() == 0 {
-                    m.specular
+                } else if F & LOCAL_VIEWER != 0 {
+                    n.scale(ndotl + ndotl).sub(ldir).dot(v)
                 } else {
-                    let t = one - ndotl.max(zero);
-                    let t2 = t * t;
-                    let k5 = t2 * t2 * t;
-                    V3::select(
-                        m.schlick,
-                        m.specular
-                            .add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
-                        m.specular,
-                    )
+                    (ndotl + ndotl) * ndotv - f32x8::splat(l.ldotv)
                 };
-                let spec = w.mul(V3::splat(l.specular)).mul(sp);
-                direct = direct.add(V3::select(lit, spec, V3::splat([0.0; 3])));
+                direct = direct.add(specular::<F>(m, s, ndotl, l.specular, lit));
             }
             if let Some(sh) = shadows {
-                let blocked = occlusion(sh, l, p, lit.to_bitmask() & active);
-                if blocked != 0 {
-                    let keep: f32x8 = cast(i32x8::new(std::array::from_fn(|k| {
-                        if blocked >> k & 1 == 0 { -1 } else { 0 }
-                    })));
-                    direct = V3::select(keep, direct, V3::splat([0.0; 3]));
-                }
+                direct = shadowed(direct, sh, false, l.dir, p, lit.to_bitmask() & active);
             }
-            let mut term = if l.ambient == [0.0; 3] {
-                direct
+            if general {
+                // Neutral ambient (folded: 0), spot (admits everything) and attenuation.
+                let term = m.ambient.mul(V3::splat([0.0; 3])).add(direct);
+                let cos = -ldir.dot(V3::splat([0.0, 0.0, -1.0]));
+                let f = cos
+                    .simd_ge(f32x8::splat(f32::NEG_INFINITY))
+                    .select(pow(cos.max(zero), zero), zero);
+                let att = f32x8::ONE / (f32x8::ONE + zero * (zero + zero * zero));
+                c = c.add(term.scale(f).scale(att));
             } else {
-                m.ambient.mul(V3::splat(l.ambient)).add(direct)
-            };
-            if let Some((dir, exp, cos_cutoff)) = l.spot {
-                let cos = -ldir.dot(V3::splat(dir));
-                let c = f32x8::splat(cos_cutoff);
-                let inside = if l.point && !l.exact {
-                    // -L.D >= cos(cutoff) without the rounding of normalising L (cutoff 0
-                    // must light the point exactly on the axis): (-to.D)^2 >= c^2 |to|^2.
-                    let t = -to_light.dot(V3::splat(dir));
-                    let exact = t.simd_ge(zero) & (t * t).simd_ge(c * c * d2);
-                    d2.simd_gt(zero).select(exact, cos.simd_ge(c))
-                } else {
-                    cos.simd_ge(c)
-                };
-                let f = inside.select(pow(cos.max(zero), f32x8::splat(exp)), zero);
-                term = term.scale(f);
+                c = c.add(direct);
             }
-            if let Some(k) = l.att {
-                let den =
-                    f32x8::splat(k[0]) + dist * (f32x8::splat(k[1]) + dist * f32x8::splat(k[2]));
-                let att = one / den;
-                if k[0] > 0.0 {
-                    // The denominator is at least kc: never 0.
-                    term = term.scale(att);
-                } else {
-                    // The format: +infinity where the bracket is positive, 0 where it is 0.
-                    let inf = den.simd_le(zero);
-                    let fix = |t: f32x8| {
-                        inf.select(
-                            t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
-                            t * att,
-                        )
-                    };
-                    term = V3 {
-                        x: fix(term.x),
-                        y: fix(term.y),
-                        z: fix(term.z),
-                    };
-                }
+        }
+        if F & (POINTS | EXTRAS) != 0 {
+            for l in &self.points {
+                c = c.add(self.point_term::<F>(l, m, p, n, v, shadows, active));
             }
-            c = c.add(term);
+        }
+        if F & EXTRAS != 0 {
+            for l in &self.extras {
+                c = c.add(self.point_term::<F>(l, m, p, n, v, shadows, active));
+            }
         }
         c
     }
+
+    /// One point light's term.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn point_term<const F: u32>(
+        &self,
+        l: &PointF32,
+        m: &MatX8,
+        p: V3,
+        n: V3,
+        v: V3,
+        shadows: Option<&Shadows>,
+        active: u32,
+    ) -> V3 {
+        let spec = F & SPECULAR != 0;
+        let general = F & GENERAL != 0;
+        let zero = f32x8::ZERO;
+        let one = f32x8::ONE;
+        // For the spot cone test: the unnormalised P -> light vector and its squared
+        // length (point lights that are not far).
+        let (mut to_light, mut d2) = (V3::splat([0.0; 3]), zero);
+        // P -> light normalised through a vector scaled by its largest component, for
+        // distances whose square overflows f32 (a far light, or a far point).
+        let scaled = |to: V3| {
+            let m = to.x.abs().max(to.y.abs()).max(to.z.abs());
+            let away = m.simd_gt(zero);
+            let u = to.scale(one / m);
+            let len = u.length();
+            (V3::select(away, u.scale(one / len), n), m * len)
+        };
+        let (ldir, dist) = if l.exact {
+            scaled(V3::splat(l.pos).sub(p))
+        } else {
+            let to = V3::splat(l.pos).sub(p);
+            (to_light, d2) = (to, to.dot(to));
+            if d2.is_finite().to_bitmask() == 0xff {
+                let r = rsqrt(d2);
+                let away = d2.simd_gt(zero);
+                (V3::select(away, to.scale(r), n), d2 * r)
+            } else {
+                scaled(to)
+            }
+        };
+        let ndotl = n.dot(ldir);
+        let lit = ndotl.simd_gt(zero);
+        let mut direct = m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero));
+        if spec && (general || (m.any_specular && l.specular != [0.0; 3])) && lit.to_bitmask() != 0
+        {
+            let s = if F & BLINN != 0 {
+                let (h, ok) = ldir.add(v).normalize();
+                ok.select(n.dot(h), zero)
+            } else {
+                n.scale(ndotl + ndotl).sub(ldir).dot(v)
+            };
+            direct = direct.add(specular::<F>(m, s, ndotl, l.specular, lit));
+        }
+        if let Some(sh) = shadows {
+            direct = shadowed(direct, sh, true, l.pos, p, lit.to_bitmask() & active);
+        }
+        if !general && l.ambient == [0.0; 3] && l.spot.is_none() && l.att.is_none() {
+            return direct;
+        }
+        let mut term = if !general && l.ambient == [0.0; 3] {
+            direct
+        } else {
+            m.ambient.mul(V3::splat(l.ambient)).add(direct)
+        };
+        // The general kernel's neutral spot: exponent 0, admitting every direction.
+        let spot = match l.spot {
+            Some(s) => Some(s),
+            None if general => Some(([0.0, 0.0, -1.0], 0.0, f32::NEG_INFINITY)),
+            None => None,
+        };
+        if let Some((dir, exp, cos_cutoff)) = spot {
+            let cos = -ldir.dot(V3::splat(dir));
+            let c = f32x8::splat(cos_cutoff);
+            let inside = if l.spot.is_some() && !l.exact {
+                // -L.D >= cos(cutoff) without the rounding of normalising L (cutoff 0
+                // must light the point exactly on the axis): (-to.D)^2 >= c^2 |to|^2.
+                let t = -to_light.dot(V3::splat(dir));
+                let exact = t.simd_ge(zero) & (t * t).simd_ge(c * c * d2);
+                d2.simd_gt(zero).select(exact, cos.simd_ge(c))
+            } else {
+                cos.simd_ge(c)
+            };
+            let f = inside.select(pow(cos.max(zero), f32x8::splat(exp)), zero);
+            term = term.scale(f);
+        }
+        let att = match l.att {
+            Some(k) => Some(k),
+            None if general => Some([1.0, 0.0, 0.0]),
+            None => None,
+        };
+        if let Some(k) = att {
+            let den = f32x8::splat(k[0]) + dist * (f32x8::splat(k[1]) + dist * f32x8::splat(k[2]));
+            let att = one / den;
+            if k[0] > 0.0 {
+                // The denominator is at least kc: never 0.
+                term = term.scale(att);
+            } else {
+                // The format: +infinity where the bracket is positive, 0 where it is 0.
+                let inf = den.simd_le(zero);
+                let fix = |t: f32x8| {
+                    inf.select(
+                        t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
+                        t * att,
+                    )
+                };
+                term = V3 {
+                    x: fix(term.x),
+                    y: fix(term.y),
+                    z: fix(term.z),
+                };
+            }
+        }
+        term
+    }
 }
 
-/// Lanes (of `lanes`) where light `l` is blocked at `p`.
+/// The specular term W * l.specular * max(s, 0)^n on the `lit` lanes.
+#[inline(always)]
+fn specular<const F: u32>(m: &MatX8, s: f32x8, ndotl: f32x8, ls: [f32; 3], lit: f32x8) -> V3 {
+    let zero = f32x8::ZERO;
+    let s = s.max(zero);
+    let sp = if let Some(e) = m.int_shininess {
+        let k = powi(s, e);
+        V3 { x: k, y: k, z: k }
+    } else if m.grey_shininess {
+        let k = pow(s, m.shininess.x);
+        V3 { x: k, y: k, z: k }
+    } else {
+        V3 {
+            x: pow(s, m.shininess.x),
+            y: pow(s, m.shininess.y),
+            z: pow(s, m.shininess.z),
+        }
+    };
+    let w = if F & GENERAL == 0 && m.schlick.to_bitmask() == 0 {
+        m.specular
+    } else {
+        let t = f32x8::ONE - ndotl.max(zero);
+        let t2 = t * t;
+        let k5 = t2 * t2 * t;
+        V3::select(
+            m.schlick,
+            m.specular
+                .add(V3::splat([1.0; 3]).sub(m.specular).scale(k5)),
+            m.specular,
+        )
+    };
+    let spec = w.mul(V3::splat(ls)).mul(sp);
+    V3::select(lit, spec, V3::splat([0.0; 3]))
+}
+
+/// `direct` with the lanes of `lanes` where the light (a point at `pos`, or directional
+/// towards `pos`) is blocked at `p` set to 0.
+#[inline(always)]
+fn shadowed(direct: V3, sh: &Shadows, point: bool, pos: [f32; 3], p: V3, lanes: u32) -> V3 {
+    let blocked = occlusion(sh, point, pos, p, lanes);
+    if blocked == 0 {
+        return direct;
+    }
+    let keep: f32x8 = cast(i32x8::new(std::array::from_fn(|k| {
+        if blocked >> k & 1 == 0 { -1 } else { 0 }
+    })));
+    V3::select(keep, direct, V3::splat([0.0; 3]))
+}
+
+/// Lanes (of `lanes`) where the light is blocked at `p`.
 #[inline(never)]
-fn occlusion(sh: &Shadows, l: &LightF32, p: V3, mut lanes: u32) -> u32 {
+fn occlusion(sh: &Shadows, point: bool, pos: [f32; 3], p: V3, mut lanes: u32) -> u32 {
     let (x, y, z) = (p.x.to_array(), p.y.to_array(), p.z.to_array());
-    let lp = glam::Vec3A::from_array(l.pos);
+    let lp = glam::Vec3A::from_array(pos);
     let mut blocked = 0;
     while lanes != 0 {
         let k = lanes.trailing_zeros() as usize;
         lanes &= lanes - 1;
         let q = glam::Vec3A::new(x[k], y[k], z[k]);
-        let b = if l.point {
+        let b = if point {
             sh.point_blocked(q, lp)
         } else {
             sh.directional_blocked(q, lp)
@@ -409,6 +707,8 @@ pub struct ShadeParams<'a> {
     pub materials: &'a [MaterialF32],
     pub clamp: bool,
     pub shadows: Option<&'a Shadows>,
+    /// q = 1 everywhere (orthographic or `perspective_correct = false`): no divide.
+    pub linear: bool,
     pub samples: usize,
     /// Sample offsets from the pixel centre, in pixels.
     pub offsets: [(f32, f32); 16],
@@ -460,7 +760,7 @@ pub fn requests(tile: &TileRect, vis: &Visibility, samples: usize, out: &mut Vec
 
 /// Shades `reqs` in batches of 8 and hands each batch with its colours (lane i is
 /// `batch[i]`; lanes past the batch's end are padding) to `emit`.
-pub fn shade_requests(
+pub fn shade_requests<const F: u32>(
     tile: &TileRect,
     reqs: &[Request],
     p: &ShadeParams,
@@ -557,7 +857,7 @@ pub fn shade_requests(
             q = pl[0][2] + pl[0][0] * fx + pl[0][1] * fy;
         }
         let ev = |k: usize| pl[k][2] + pl[k][0] * fx + pl[k][1] * fy;
-        let inv_q = f32x8::ONE / q;
+        let inv_q = if p.linear { f32x8::ONE } else { f32x8::ONE / q };
         if p.interp == Interp::Gouraud {
             let mut c = V3 {
                 x: ev(1) * inv_q,
@@ -576,10 +876,14 @@ pub fn shade_requests(
             y: ev(2),
             z: ev(3),
         };
-        let pos = V3 {
-            x: ev(4) * inv_q,
-            y: ev(5) * inv_q,
-            z: ev(6) * inv_q,
+        let pos = if needs_positions(F) {
+            V3 {
+                x: ev(4) * inv_q,
+                y: ev(5) * inv_q,
+                z: ev(6) * inv_q,
+            }
+        } else {
+            V3::splat([0.0; 3])
         };
         let len = n.length();
         let zero = len.simd_eq(f32x8::ZERO);
@@ -602,7 +906,7 @@ pub fn shade_requests(
         let m = MatX8::gather(p.materials, &mats);
         let mut c = p
             .kernel
-            .shade_with(&m, pos, n, p.shadows, (1u32 << lanes) - 1);
+            .shade_with::<F>(&m, pos, n, p.shadows, (1u32 << lanes) - 1);
         if p.clamp {
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }
@@ -615,7 +919,7 @@ pub fn shade_requests(
 /// all 8 lanes (broadcast, no gathers) and merged by lane mask; Phong then lights the
 /// merged normals and positions in one kernel call. `emit(y, gx, covered, colour)` gets
 /// every group (tile-relative row and first column); uncovered lanes hold no colour.
-pub fn shade_groups(
+pub fn shade_groups<const F: u32>(
     tile: &TileRect,
     vis: &Visibility,
     p: &ShadeParams,
@@ -681,16 +985,28 @@ pub fn shade_groups(
                         }
                     }
                     Interp::Gouraud => {
-                        let inv_q = f32x8::ONE / ev(0);
+                        let inv_q = if p.linear {
+                            f32x8::ONE
+                        } else {
+                            f32x8::ONE / ev(0)
+                        };
                         for (ch, a) in a.iter_mut().enumerate().take(3) {
                             *a = m.select(ev(ch + 1) * inv_q, *a);
                         }
                     }
                     Interp::Phong => {
-                        let inv_q = f32x8::ONE / ev(0);
-                        for ch in 0..3 {
-                            a[ch] = m.select(ev(ch + 1), a[ch]);
-                            a[ch + 3] = m.select(ev(ch + 4) * inv_q, a[ch + 3]);
+                        for (ch, a) in a.iter_mut().enumerate().take(3) {
+                            *a = m.select(ev(ch + 1), *a);
+                        }
+                        if needs_positions(F) {
+                            let inv_q = if p.linear {
+                                f32x8::ONE
+                            } else {
+                                f32x8::ONE / ev(0)
+                            };
+                            for ch in 0..3 {
+                                a[ch + 3] = m.select(ev(ch + 4) * inv_q, a[ch + 3]);
+                            }
                         }
                         face = V3::select(m, V3::splat(pl[7]), face);
                         if t.flip {
@@ -756,7 +1072,7 @@ pub fn shade_groups(
                 };
                 let mut c = p
                     .kernel
-                    .shade_with(&mat, pos, n, p.shadows, covered.to_bitmask());
+                    .shade_with::<F>(&mat, pos, n, p.shadows, covered.to_bitmask());
                 if p.clamp {
                     c = c.max(zero).min(f32x8::ONE);
                 }
@@ -853,10 +1169,11 @@ diffuse = [0.7, 0.7, 0.7]
                 let lighting = Lighting::new(&scene);
                 let mut kernel = LightKernel::default();
                 kernel.update(&lighting);
+                let ambient = scene.ambient + folded_ambient(&lighting);
                 let mats: Vec<MaterialF32> = scene
                     .materials
                     .iter()
-                    .map(|m| MaterialF32::new(m, scene.ambient))
+                    .map(|m| MaterialF32::new(m, ambient))
                     .collect();
                 let mut rng = Rng(0x9e3779b97f4a7c15);
                 for _ in 0..500 {

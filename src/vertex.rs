@@ -135,6 +135,8 @@ pub struct VertexParams<'a> {
     pub clamp: bool,
     pub materials: &'a [MaterialF32],
     pub shadows: Option<&'a Shadows>,
+    /// The lighting kernel's feature set ([`crate::shade::features`]).
+    pub features: u32,
 }
 
 /// Runs the vertex stage over all vertices.
@@ -156,14 +158,18 @@ pub fn run(geo: &Geometry, params: &VertexParams, out: &mut VertexBuffers) {
                 .zip(sides.par_chunks_mut(CHUNK))
                 .enumerate()
                 .for_each(|(c, (f, b))| {
-                    light(geo, params, kernel, c * CHUNK, f, false);
-                    light(geo, params, kernel, c * CHUNK, b, true);
+                    crate::with_kernel!(params.features, F => {
+                        light::<F>(geo, params, kernel, c * CHUNK, f, false);
+                        light::<F>(geo, params, kernel, c * CHUNK, b, true);
+                    })
                 });
         } else {
             out.front
                 .par_chunks_mut(CHUNK)
                 .enumerate()
-                .for_each(|(c, f)| light(geo, params, kernel, c * CHUNK, f, false));
+                .for_each(|(c, f)| {
+                    crate::with_kernel!(params.features, F => light::<F>(geo, params, kernel, c * CHUNK, f, false))
+                });
         }
     }
 }
@@ -224,7 +230,7 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
 
 /// Lights vertices `start .. start + dst.len()` eight at a time, per mesh (one material
 /// per batch).
-fn light(
+fn light<const F: u32>(
     geo: &Geometry,
     p: &VertexParams,
     kernel: &LightKernel,
@@ -261,7 +267,7 @@ fn light(
                 n = -n;
             }
             let active = (1u32 << (stop - i).min(8)) - 1;
-            let mut c = kernel.shade_with(&mat, pos, n, p.shadows, active);
+            let mut c = kernel.shade_with::<F>(&mat, pos, n, p.shadows, active);
             if p.clamp {
                 c = c.max(f32x8::ZERO).min(f32x8::ONE);
             }

@@ -157,6 +157,10 @@ cases! {
     fill_clipped_walls: "assets/scenes/bench/fill.toml", Some(Phong), Some((320, 180));
     shadows_gouraud: "tests/scenes/shadows.toml", Some(Gouraud), None;
     shadows_phong: "tests/scenes/shadows.toml", Some(Phong), None;
+    diffuse_points: "tests/scenes/diffuse-points.toml", None, None;
+    diffuse_points_gouraud: "tests/scenes/diffuse-points.toml", Some(Gouraud), None;
+    phong_local_viewer: "tests/scenes/phong-local.toml", None, None;
+    directional_diffuse: "assets/scenes/bench/directional-diffuse.toml", Some(Phong), Some((320, 180));
 }
 
 /// `render_image` (no coverage, what the CLI uses) gives the same pixels as `render`.

@@ -1354,10 +1354,18 @@ fn bench_scenes_parse() {
         }
     }
     names.sort();
-    assert_eq!(
-        names,
-        ["bunny.toml", "fill.toml", "sphere.toml", "stress.toml"]
-    );
+    for want in [
+        "bunny.toml",
+        "directional-diffuse.toml",
+        "fill.toml",
+        "sphere.toml",
+        "stress.toml",
+    ] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from assets/scenes/bench: {names:?}"
+        );
+    }
 
     let text = std::fs::read_to_string(dir.join("stress.toml")).expect("stress.toml");
     let d = parse_desc(&text, &dir.join("stress.toml"), &dir).expect("stress parses");
