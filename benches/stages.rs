@@ -7,7 +7,10 @@
 //! (`Renderer::times`), so what is measured is exactly what `machband bench` reports, with
 //! no copy of the pipeline here.
 //!
-//! `cargo bench --bench stages` (about a minute and a half on 2 cores); filter with
+//! The `ablate` group times whole Phong frames under each ablation variant (the scene's
+//! plan against the general kernel, see `machband bench --ablate`).
+//!
+//! `cargo bench --bench stages` (about two minutes on 2 cores); filter with
 //! `-- vertex/` or `-- frame/sphere`. Threads: `MACHBAND_THREADS` (default 0 = all cores).
 
 use std::path::Path;
@@ -88,6 +91,36 @@ fn stages(c: &mut Criterion) {
     group(c, "setup_bin", Some(|t| t.setup_bin));
     group(c, "raster_shade", Some(|t| t.raster_shade));
     group(c, "frame", None);
+    ablation(c);
+}
+
+/// Whole Phong frames of each bench scene under each `machband bench --ablate` variant
+/// (the scene's plan, the general kernel, ...), side by side: `ablate/SCENE/VARIANT`.
+fn ablation(c: &mut Criterion) {
+    let mut renderer = Renderer::new(threads()).expect("thread pool");
+    let mut g: BenchmarkGroup<WallTime> = c.benchmark_group("ablate");
+    for name in ["directional-diffuse", "sphere", "bunny"] {
+        let scene = scene(name, Shading::Phong);
+        let mut prepared = Prepared::new(&scene).expect("prepare");
+        let base = prepared.plan.clone();
+        let mut px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
+        let enc = scene.output.encoding;
+        g.sample_size(20)
+            .measurement_time(Duration::from_millis(1500))
+            .warm_up_time(Duration::from_millis(300));
+        for v in machband::bench::ablation_variants() {
+            prepared.plan = base.clone();
+            (v.apply)(&mut prepared.plan);
+            g.bench_function(format!("{name}/{}", v.name.replace(' ', "-")), |b| {
+                b.iter(|| {
+                    renderer
+                        .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                        .expect("frame")
+                })
+            });
+        }
+    }
+    g.finish();
 }
 
 criterion_group!(benches, stages);
