@@ -192,18 +192,31 @@ impl Pixel for [u8; 4] {
 }
 
 /// Eight colours as packed RGBA8 (alpha 255), by [`encode8`]'s rule.
-#[inline]
+#[inline(always)]
 fn pack(c: V3, enc: Encoding) -> i32x8 {
-    let q = match enc {
-        // round(clamp(c, 0, 1) * 255) per lane; NaN lanes clamp to 0 (max/min pick the
-        // number), as the scalar rule does.
-        Encoding::Direct => |v: f32x8| {
-            (v.max(f32x8::ZERO).min(f32x8::ONE) * f32x8::splat(255.0) + f32x8::splat(0.5))
-                .trunc_int()
-        },
-        Encoding::Srgb => srgb8x8,
-    };
-    q(c.x) | (q(c.y) << 8_i32) | (q(c.z) << 16_i32) | i32x8::splat(-16_777_216)
+    match enc {
+        Encoding::Direct => {
+            direct8x8(c.x)
+                | (direct8x8(c.y) << 8_i32)
+                | (direct8x8(c.z) << 16_i32)
+                | i32x8::splat(-16_777_216)
+        }
+        Encoding::Srgb => pack_srgb(c),
+    }
+}
+
+/// The sRGB arm of [`pack`], out of line so that the direct path stays small enough to
+/// inline into the shading loop.
+#[inline(never)]
+fn pack_srgb(c: V3) -> i32x8 {
+    srgb8x8(c.x) | (srgb8x8(c.y) << 8_i32) | (srgb8x8(c.z) << 16_i32) | i32x8::splat(-16_777_216)
+}
+
+/// round(clamp(c, 0, 1) * 255) per lane; NaN lanes clamp to 0 (max/min pick the number),
+/// as the scalar rule does.
+#[inline(always)]
+fn direct8x8(v: f32x8) -> i32x8 {
+    (v.max(f32x8::ZERO).min(f32x8::ONE) * f32x8::splat(255.0) + f32x8::splat(0.5)).trunc_int()
 }
 
 /// [`srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.

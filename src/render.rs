@@ -484,30 +484,42 @@ impl TileJob<'_> {
             if self.samples == 1 {
                 let x0 = tile.x as usize;
                 let tw = tile.w as usize;
-                crate::with_kernel!(self.features, F => shade::shade_groups::<F>(
-                    &tile,
-                    &scratch.vis,
-                    self.shade,
-                    |y, gx, covered, c| {
-                        let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
-                        T::store_lanes(row, c, covered, background, enc);
+                let emit = |y: usize, gx: usize, covered, c| {
+                    let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
+                    T::store_lanes(row, c, covered, background, enc);
+                };
+                let (vis, sp) = (&scratch.vis, self.shade);
+                match sp.interp {
+                    Interp::Flat => shade::shade_groups::<0, { shade::FLAT }>(&tile, vis, sp, emit),
+                    Interp::Gouraud => {
+                        shade::shade_groups::<0, { shade::GOURAUD }>(&tile, vis, sp, emit)
                     }
-                ));
+                    Interp::Phong => crate::with_kernel!(self.features, F => {
+                        shade::shade_groups::<F, { shade::PHONG }>(&tile, vis, sp, emit)
+                    }),
+                }
             } else {
                 shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
                 let shaded = &mut scratch.shaded;
                 shaded.clear();
-                crate::with_kernel!(self.features, F => shade::shade_requests::<F>(
-                    &tile,
-                    &scratch.requests,
-                    self.shade,
-                    |batch, c| {
-                        let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-                        for l in 0..batch.len() {
-                            shaded.push([r[l], g[l], b[l]]);
-                        }
+                let emit = |batch: &[shade::Request], c: crate::simd::V3| {
+                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                    for l in 0..batch.len() {
+                        shaded.push([r[l], g[l], b[l]]);
                     }
-                ));
+                };
+                let (reqs, sp) = (&scratch.requests, self.shade);
+                match sp.interp {
+                    Interp::Flat => {
+                        shade::shade_requests::<0, { shade::FLAT }>(&tile, reqs, sp, emit)
+                    }
+                    Interp::Gouraud => {
+                        shade::shade_requests::<0, { shade::GOURAUD }>(&tile, reqs, sp, emit)
+                    }
+                    Interp::Phong => crate::with_kernel!(self.features, F => {
+                        shade::shade_requests::<F, { shade::PHONG }>(&tile, reqs, sp, emit)
+                    }),
+                }
                 let r0 = Instant::now();
                 let x0 = tile.x as usize;
                 resolve(

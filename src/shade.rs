@@ -688,6 +688,20 @@ use crate::binner::SetupChunk;
 use crate::raster::{NONE, TILE, TileRect, Visibility, decode};
 use crate::setup::Interp;
 
+/// The shading mode as a const parameter of the tile shaders (`I`), so that each mode
+/// compiles to its own loop.
+pub const FLAT: u8 = 0;
+pub const GOURAUD: u8 = 1;
+pub const PHONG: u8 = 2;
+
+const fn interp_of<const I: u8>() -> Interp {
+    match I {
+        FLAT => Interp::Flat,
+        GOURAUD => Interp::Gouraud,
+        _ => Interp::Phong,
+    }
+}
+
 /// One shading request: a tile pixel, a visible triangle there, and the fraction of the
 /// pixel's samples it owns.
 #[derive(Clone, Copy, Debug, Default)]
@@ -760,15 +774,16 @@ pub fn requests(tile: &TileRect, vis: &Visibility, samples: usize, out: &mut Vec
 
 /// Shades `reqs` in batches of 8 and hands each batch with its colours (lane i is
 /// `batch[i]`; lanes past the batch's end are padding) to `emit`.
-pub fn shade_requests<const F: u32>(
+pub fn shade_requests<const F: u32, const I: u8>(
     tile: &TileRect,
     reqs: &[Request],
     p: &ShadeParams,
     mut emit: impl FnMut(&[Request], V3),
 ) {
-    let stride = p.interp.stride();
+    let interp = interp_of::<I>();
+    let stride = interp.stride();
     let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-    let planes = match p.interp {
+    let planes = match interp {
         Interp::Flat => 1,
         Interp::Gouraud => 4,
         Interp::Phong => 8,
@@ -834,7 +849,7 @@ pub fn shade_requests<const F: u32>(
             mats = m;
             flip = any_flip.then(|| f32x8::new(fl));
         }
-        if p.interp == Interp::Flat {
+        if interp == Interp::Flat {
             emit(
                 batch,
                 V3 {
@@ -858,7 +873,7 @@ pub fn shade_requests<const F: u32>(
         }
         let ev = |k: usize| pl[k][2] + pl[k][0] * fx + pl[k][1] * fy;
         let inv_q = if p.linear { f32x8::ONE } else { f32x8::ONE / q };
-        if p.interp == Interp::Gouraud {
+        if interp == Interp::Gouraud {
             let mut c = V3 {
                 x: ev(1) * inv_q,
                 y: ev(2) * inv_q,
@@ -919,13 +934,14 @@ pub fn shade_requests<const F: u32>(
 /// all 8 lanes (broadcast, no gathers) and merged by lane mask; Phong then lights the
 /// merged normals and positions in one kernel call. `emit(y, gx, covered, colour)` gets
 /// every group (tile-relative row and first column); uncovered lanes hold no colour.
-pub fn shade_groups<const F: u32>(
+pub fn shade_groups<const F: u32, const I: u8>(
     tile: &TileRect,
     vis: &Visibility,
     p: &ShadeParams,
     mut emit: impl FnMut(usize, usize, f32x8, V3),
 ) {
-    let stride = p.interp.stride();
+    let interp = interp_of::<I>();
+    let stride = interp.stride();
     let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let none = i32x8::splat(NONE as i32);
     let zero = f32x8::ZERO;
@@ -978,7 +994,7 @@ pub fn shade_groups<const F: u32>(
                         + f32x8::splat(pl[k][0]) * fx
                         + f32x8::splat(pl[k][1]) * fy
                 };
-                match p.interp {
+                match interp {
                     Interp::Flat => {
                         for ch in 0..3 {
                             a[ch] = m.select(f32x8::splat(pl[0][ch]), a[ch]);
@@ -1025,13 +1041,13 @@ pub fn shade_groups<const F: u32>(
                     }
                 }
             }
-            let colour = if p.interp != Interp::Phong {
+            let colour = if interp != Interp::Phong {
                 let c = V3 {
                     x: a[0],
                     y: a[1],
                     z: a[2],
                 };
-                if p.clamp && p.interp == Interp::Gouraud {
+                if p.clamp && interp == Interp::Gouraud {
                     c.max(zero).min(f32x8::ONE)
                 } else {
                     c
