@@ -100,6 +100,8 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                     sy: v[k].sy,
                     ix: v[k].ix,
                     iy: v[k].iy,
+                    ux: v[k].ux,
+                    uy: v[k].uy,
                     key: v[k].key,
                     // The perspective key is 1/w already.
                     q: if p.perspective_correct && !p.orthographic {
@@ -141,6 +143,8 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
                         sy,
                         ix: to_fixed(sx),
                         iy: to_fixed(sy),
+                        ux: wx * 256.0,
+                        uy: wy * 256.0,
                         key: if p.orthographic {
                             pv.key
                         } else {

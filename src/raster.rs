@@ -11,7 +11,7 @@
 //! lanes exact (see [`crate::setup::SMALL_EXTENT`]).
 
 use crate::setup::{BigEdges, TriSetup};
-use crate::simd::{cast, f32x8, i32x8, i64x4, imask};
+use crate::simd::{cast, f32x8, f64x4, i32x8, i64x4, imask};
 
 /// Tile edge in pixels (a power of two). 64: a tile's depth and id buffers (32 KiB at one
 /// sample) stay in L1/L2 while each triangle of its bin is drawn, and bins stay short.
@@ -135,7 +135,66 @@ fn ceil_div_256_wide(v: i128) -> i128 {
 }
 
 const IOTA: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
-const IOTA_F: [f32; 8] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+/// A triangle's depth key plane at one sample offset, evaluated in f64 and rounded to f32
+/// once per sample: coplanar triangles (whose f64 planes agree to rounding) get equal keys,
+/// which an f32 evaluation (a few roundings, each from its own reference point) would not
+/// give.
+struct Keys {
+    zdx: f64,
+    zdy: f64,
+    /// The key at lane 0 of the first group of the first row.
+    z0: f64,
+    /// zdx * lane, lanes 0..3 and 4..7.
+    lanes: [f64x4; 2],
+}
+
+impl Keys {
+    /// For groups starting at pixel column `x_start`, rows from `y_start`, sample offset
+    /// (ox, oy) from the pixel centre in 1/256 pixel.
+    #[inline(always)]
+    fn new(t: &TriSetup, x_start: i32, y_start: i32, ox: i32, oy: i32) -> Keys {
+        let [zdx, zdy, corner] = t.depth;
+        let fx = f64::from(x_start - t.x0) + f64::from(128 + ox) / 256.0;
+        let fy = f64::from(y_start - t.y0) + f64::from(128 + oy) / 256.0;
+        let dx = f64x4::splat(zdx);
+        Keys {
+            zdx,
+            zdy,
+            z0: corner + zdx * fx + zdy * fy,
+            lanes: [
+                f64x4::new([0.0, 1.0, 2.0, 3.0]) * dx,
+                f64x4::new([4.0, 5.0, 6.0, 7.0]) * dx,
+            ],
+        }
+    }
+
+    /// The key at lane 0 of row `y_start + dy`.
+    #[inline(always)]
+    fn row(&self, dy: i32) -> f64 {
+        self.z0 + self.zdy * f64::from(dy)
+    }
+
+    /// The keys of the group `dx` pixels right of the first, on the row of key `zrow`.
+    #[inline(always)]
+    fn at(&self, zrow: f64, dx: i32) -> f32x8 {
+        let z = f64x4::splat(zrow + self.zdx * f64::from(dx));
+        let (a, b) = (
+            (z + self.lanes[0]).to_array(),
+            (z + self.lanes[1]).to_array(),
+        );
+        f32x8::new([
+            a[0] as f32,
+            a[1] as f32,
+            a[2] as f32,
+            a[3] as f32,
+            b[0] as f32,
+            b[1] as f32,
+            b[2] as f32,
+            b[3] as f32,
+        ])
+    }
+}
 
 /// Draws triangle `t` (encoded id `id`) into the tile's visibility buffer. `offsets` are
 /// the sample offsets from the pixel centre in 1/256 pixel.
@@ -172,7 +231,6 @@ pub fn draw(
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
     let iota = i32x8::new(IOTA);
-    let iota_f = f32x8::new(IOTA_F);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
         // Edge values at (group start, ry0) per lane; trivially-inside edges become the
@@ -204,10 +262,7 @@ pub fn draw(
             continue;
         }
         let plane = s * TILE * TILE;
-        let fx0 = (x_start as f32 + 0.5 + ox as f32 / 256.0) - t.rx;
-        let fy0 = (ry0 as f32 + 0.5 + oy as f32 / 256.0) - t.ry;
-        let (zdx, zdy, z0) = (t.depth[0], t.depth[1], t.depth[2]);
-        let zlane = f32x8::splat(zdx) * iota_f;
+        let keys = Keys::new(t, x_start, ry0, ox, oy);
         let lo = i32x8::splat(lx0 - 1);
         let hi = i32x8::splat(lx1 + 1);
         let sx = [
@@ -217,8 +272,7 @@ pub fn draw(
         ];
         let mut row = ev;
         for y in ry0..=ry1 {
-            let dy = (y - ry0) as f32;
-            let zrow = z0 + zdy * (fy0 + dy);
+            let zrow = keys.row(y - ry0);
             let base = plane + ((y - tile.y) as usize) * TILE;
             let mut e = row;
             let mut gx = gx0;
@@ -228,7 +282,7 @@ pub fn draw(
                     & lane_x.simd_gt(lo)
                     & hi.simd_gt(lane_x);
                 if inside.any() {
-                    let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
+                    let z = keys.at(zrow, gx - gx0);
                     vis.fragments(base + gx as usize, imask(inside), z, idv);
                 }
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
@@ -260,7 +314,6 @@ fn draw_big(
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
     let x_start = tile.x + gx0;
-    let iota_f = f32x8::new(IOTA_F);
     let lane_bits = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
@@ -293,13 +346,10 @@ fn draw_big(
             continue;
         }
         let plane = s * TILE * TILE;
-        let fx0 = (x_start as f32 + 0.5 + ox as f32 / 256.0) - t.rx;
-        let fy0 = (ry0 as f32 + 0.5 + oy as f32 / 256.0) - t.ry;
-        let (zdx, zdy, z0) = (t.depth[0], t.depth[1], t.depth[2]);
-        let zlane = f32x8::splat(zdx) * iota_f;
+        let keys = Keys::new(t, x_start, ry0, ox, oy);
         let mut row = start;
         for y in ry0..=ry1 {
-            let zrow = z0 + zdy * (fy0 + (y - ry0) as f32);
+            let zrow = keys.row(y - ry0);
             let base = plane + ((y - tile.y) as usize) * TILE;
             let mut ev = row;
             let mut gx = gx0;
@@ -315,7 +365,7 @@ fn draw_big(
                 if bits != 0 {
                     let inside: f32x8 =
                         cast((i32x8::splat(bits as i32) & lane_bits).simd_ne(i32x8::ZERO));
-                    let z = f32x8::splat(zrow + zdx * (fx0 + (gx - gx0) as f32)) + zlane;
+                    let z = keys.at(zrow, gx - gx0);
                     vis.fragments(base + gx as usize, inside, z, idv);
                 }
                 for k in 0..3 {

@@ -1,6 +1,8 @@
 //! Setup: a snapped triangle becomes exact fixed-point edge functions (top-left rule),
-//! a pixel bounding box, and f32 plane equations for depth and attributes, relative to the
-//! triangle's first vertex so they keep their precision anywhere on a large window.
+//! a pixel bounding box, f32 plane equations for the attributes, relative to the
+//! triangle's first vertex so they keep their precision anywhere on a large window, and
+//! the f64 depth key plane through the unsnapped positions
+//! ([`crate::scene::camera::key_plane`]), relative to the corner of the pixel box.
 //!
 //! Edge functions. For an edge a -> b of a triangle with positive area (row 0 at the top),
 //! E(P) = (Xb - Xa)(Py - Ya) - (Yb - Ya)(Px - Xa) in 1/256 pixel units, inside where
@@ -48,8 +50,9 @@ pub struct TriSetup {
     /// Reference point of the planes: first vertex, in pixels.
     pub rx: f32,
     pub ry: f32,
-    /// Depth key plane (d/dx, d/dy, value at the reference point); larger is nearer.
-    pub depth: [f32; 3],
+    /// Depth key plane (d/dx, d/dy per pixel, value at the top-left corner of pixel
+    /// (x0, y0)), in f64 ([`crate::scene::camera::key_plane`]); larger is nearer.
+    pub depth: [f64; 3],
 }
 
 /// The interpolation the frame needs, which fixes the planes per triangle.
@@ -81,6 +84,9 @@ pub struct SetupVertex<'a> {
     /// The same, as integers ([`to_fixed`]).
     pub ix: i64,
     pub iy: i64,
+    /// The unsnapped window position (1/256 pixel), for the depth plane.
+    pub ux: f64,
+    pub uy: f64,
     pub key: f64,
     /// 1/w for perspective-correct interpolation, 1 otherwise.
     pub q: f64,
@@ -260,7 +266,19 @@ pub fn setup(
     let (dx2, dy2) = ((x2 - x0) / 256.0, (y2 - y0) / 256.0);
     let inv_det = 1.0 / (dx1 * dy2 - dx2 * dy1);
     let pl = |f: [f64; 3]| plane(dx1, dy1, dx2, dy2, inv_det, f);
-    t.depth = pl([vs[0].key, vs[1].key, vs[2].key]);
+    // The value at the top-left corner of the pixel box (the raster evaluates near it),
+    // gradients per pixel (an exact power-of-two scaling of the per-unit ones).
+    let [gx, gy, corner] = crate::scene::camera::key_plane(
+        [(x0, y0), (x1, y1), (x2, y2)],
+        [
+            (vs[0].ux, vs[0].uy),
+            (vs[1].ux, vs[1].uy),
+            (vs[2].ux, vs[2].uy),
+        ],
+        [vs[0].key, vs[1].key, vs[2].key],
+        (f64::from(px0) * 256.0, f64::from(py0) * 256.0),
+    );
+    t.depth = [gx * 256.0, gy * 256.0, corner];
     let q = [vs[0].q, vs[1].q, vs[2].q];
     match p.interp {
         Interp::Flat => {

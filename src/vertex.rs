@@ -107,6 +107,10 @@ pub struct VertexOut {
     /// triangle).
     pub ix: i64,
     pub iy: i64,
+    /// The window position before snapping, in 1/256 pixel units (the depth plane's,
+    /// [`crate::scene::camera::key_plane`]).
+    pub ux: f64,
+    pub uy: f64,
     /// Depth key, larger is nearer: 1/w (perspective) or z_eye (orthographic).
     pub key: f64,
     /// [`crate::clip::outcode`] of `clip`.
@@ -204,8 +208,8 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
         let (cx, cy, cz, cw) = (tr(&rows[0]), tr(&rows[1]), tr(&rows[2]), tr(&rows[3]));
         let wx = (cx / cw + one) * half * w;
         let wy = (one - cy / cw) * half * h;
-        let sx = (wx * sub).round_ties_even();
-        let sy = (wy * sub).round_ties_even();
+        let (ux, uy) = (wx * sub, wy * sub);
+        let (sx, sy) = (ux.round_ties_even(), uy.round_ties_even());
         let key = if p.orthographic {
             ((f64x4::splat(vz.x) * x + f64x4::splat(vz.y) * y) + f64x4::splat(vz.z) * z)
                 + f64x4::splat(vz.w)
@@ -214,6 +218,7 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
         };
         let (cx, cy, cz, cw) = (cx.to_array(), cy.to_array(), cz.to_array(), cw.to_array());
         let (sx, sy, key) = (sx.to_array(), sy.to_array(), key.to_array());
+        let (ux, uy) = (ux.to_array(), uy.to_array());
         for (l, o) in out.iter_mut().enumerate() {
             *o = VertexOut {
                 clip: [cx[l], cy[l], cz[l], cw[l]],
@@ -221,6 +226,8 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
                 sy: sy[l],
                 ix: crate::setup::to_fixed(sx[l]),
                 iy: crate::setup::to_fixed(sy[l]),
+                ux: ux[l],
+                uy: uy[l],
                 key: key[l],
                 code: crate::clip::outcode(&[cx[l], cy[l], cz[l], cw[l]]),
             };

@@ -1285,3 +1285,570 @@ fn far_shading_point_overflowed_the_light_distance() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Coplanar surfaces of different triangulations
+// ---------------------------------------------------------------------------------------
+
+/// A plane through `origin` spanned by `u`, `v`: a 2-triangle quad over [-2, 2]^2 and an
+/// `n` x `n` grid (2 n^2 triangles) over [-1.2, 1.2]^2 turned by 17 degrees within the
+/// plane, every grid vertex computed in f64 from the plane's parametrisation (so on the
+/// plane to the rounding of its coordinates). The grid lies strictly inside the quad.
+fn coplanar_meshes(origin: DVec3, u: DVec3, v: DVec3, n: u32) -> (Mesh, Mesh) {
+    let normal = u.cross(v).normalize();
+    let at = |a: f64, b: f64| origin + u * a + v * b;
+    let quad = Mesh {
+        positions: vec![at(-2.0, -2.0), at(2.0, -2.0), at(2.0, 2.0), at(-2.0, 2.0)],
+        normals: vec![normal; 4],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        material: 0,
+        back_material: 0,
+    };
+    let (s, c) = 17f64.to_radians().sin_cos();
+    let mut positions = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let a = -1.2 + 2.4 * f64::from(i) / f64::from(n);
+            let b = -1.2 + 2.4 * f64::from(j) / f64::from(n);
+            positions.push(at(c * a - s * b, s * a + c * b));
+        }
+    }
+    let id = |i: u32, j: u32| j * (n + 1) + i;
+    let mut triangles = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    let grid = Mesh {
+        normals: vec![normal; positions.len()],
+        positions,
+        triangles,
+        material: 0,
+        back_material: 0,
+    };
+    (quad, grid)
+}
+
+/// What a coplanar case found: samples where both meshes cover, and how many of them the
+/// later-submitted mesh took, per renderer (fast, reference).
+#[derive(Debug, Default, Clone, Copy)]
+struct Coplanar {
+    shared: usize,
+    stolen: (usize, usize),
+    /// Samples whose owner differs between the renderers.
+    coverage_differs: usize,
+}
+
+/// Renders the two meshes alone and together (in `first_quad` order) with both renderers
+/// and counts, over the samples both cover, those not owned by the first-submitted mesh.
+fn coplanar_case(scene: &Scene, quad: &Mesh, grid: &Mesh, first_quad: bool) -> Coplanar {
+    let alone = |m: &Mesh| {
+        let mut s = scene.clone();
+        s.meshes = vec![m.clone()];
+        machband::reference::render(&s).expect("reference").coverage
+    };
+    let (cq, cg) = (alone(quad), alone(grid));
+    let mut s = scene.clone();
+    s.meshes = if first_quad {
+        vec![quad.clone(), grid.clone()]
+    } else {
+        vec![grid.clone(), quad.clone()]
+    };
+    let first_count = s.meshes[0].triangles.len() as u32;
+    let fast = Renderer::new(2).expect("pool").render(&s).expect("fast");
+    let reference = machband::reference::render(&s).expect("reference");
+    let mut c = Coplanar::default();
+    for i in 0..cq.len() {
+        if cq[i] == machband::output::NO_TRIANGLE || cg[i] == machband::output::NO_TRIANGLE {
+            continue;
+        }
+        c.shared += 1;
+        if fast.coverage[i] >= first_count {
+            c.stolen.0 += 1;
+        }
+        if reference.coverage[i] >= first_count {
+            c.stolen.1 += 1;
+        }
+    }
+    c.coverage_differs = fast
+        .coverage
+        .iter()
+        .zip(&reference.coverage)
+        .filter(|(a, b)| a != b)
+        .count();
+    c
+}
+
+/// Coplanar overlapping surfaces of different triangulations: one big quad and a fine
+/// grid over the same plane, at random rotations in perspective (and orthographic), 1 and
+/// 4 samples: wherever both cover a sample, the mesh submitted first owns it, in both
+/// renderers and both orders.
+#[test]
+fn coplanar_different_triangulations_first_submitted_wins() {
+    let mut rng = rng_for(40);
+    let mut total = Coplanar::default();
+    for k in 0..12 {
+        let (w, h) = [(256, 256), (200, 150), (320, 240)][k % 3];
+        let samples = if k % 4 == 3 { 4 } else { 1 };
+        let mut scene = ortho_scene(w, h, samples, Vec::new());
+        if k % 6 != 5 {
+            scene.camera.projection = Projection::Perspective { fovy_deg: 50.0 };
+        } else {
+            scene.camera.projection = Projection::Orthographic { height: 6.0 };
+        }
+        // A random plane through a point near the origin, facing the camera by at least
+        // about 25 degrees from edge-on.
+        let (u, v) = loop {
+            let r = |rng: &mut TestRng| {
+                DVec3::new(rng.uni(-1.0..1.0), rng.uni(-1.0..1.0), rng.uni(-1.0..1.0))
+            };
+            let u = r(&mut rng).normalize();
+            let v = u.cross(r(&mut rng)).normalize();
+            if u.cross(v).z.abs() > 0.45 {
+                break (u, v);
+            }
+        };
+        let origin = DVec3::new(rng.uni(-0.3..0.3), rng.uni(-0.3..0.3), rng.uni(-1.0..1.0));
+        let n = [8, 24, 60][k % 3];
+        let (quad, grid) = coplanar_meshes(origin, u, v, n);
+        for first_quad in [true, false] {
+            let c = coplanar_case(&scene, &quad, &grid, first_quad);
+            eprintln!(
+                "coplanar {k}: {w}x{h}x{samples}, grid {n}x{n}, {}, first {}: {} shared samples, taken by the later mesh: fast {}, reference {}; owners differing between the renderers {}",
+                if k % 6 == 5 { "ortho" } else { "perspective" },
+                if first_quad { "quad" } else { "grid" },
+                c.shared,
+                c.stolen.0,
+                c.stolen.1,
+                c.coverage_differs
+            );
+            total.shared += c.shared;
+            total.stolen.0 += c.stolen.0;
+            total.stolen.1 += c.stolen.1;
+            total.coverage_differs += c.coverage_differs;
+        }
+    }
+    eprintln!("coplanar total: {total:?}");
+    assert!(
+        total.stolen == (0, 0) && total.coverage_differs == 0 && total.shared > 100_000,
+        "coplanar surfaces: {total:?}"
+    );
+}
+
+/// Regression (fixed: the depth key plane goes through the unsnapped positions and the
+/// fast raster evaluates it in f64, `key_plane` in src/scene/camera.rs, src/raster.rs): a
+/// 2-triangle quad and a 32 x 32 grid over one tilted plane fought over their shared
+/// samples in both renderers: quad first, the grid took 85% of them (1 sample: 3200 and
+/// 3195 of 3747, fast and reference); grid first, the quad took 14%. Each triangle's depth
+/// plane went through its snapped vertices (up to 1/512 pixel off: a tilt of its own,
+/// tens of f32 ulps of 1/w). With the planes through the unsnapped positions but the old
+/// f32 evaluation, the fast renderer still gave 11% of the shared samples of
+/// `coplanar_different_triangulations_first_submitted_wins` to the later mesh.
+#[test]
+fn coplanar_meshes_fought_over_depth_planes_through_snapped_vertices() {
+    let u = DVec3::new(1.0, 0.0, 0.4).normalize();
+    let v = DVec3::new(0.1, 1.0, 0.5).normalize();
+    let (quad, grid) = coplanar_meshes(DVec3::new(0.1, -0.05, 0.3), u, v, 32);
+    for samples in [1, 4] {
+        let mut scene = ortho_scene(160, 120, samples, Vec::new());
+        scene.camera.projection = Projection::Perspective { fovy_deg: 50.0 };
+        for first_quad in [true, false] {
+            let c = coplanar_case(&scene, &quad, &grid, first_quad);
+            eprintln!("{samples} samples, quad first {first_quad}: {c:?}");
+            assert!(
+                c.stolen == (0, 0) && c.coverage_differs == 0 && c.shared > 3000,
+                "{samples} samples, quad first {first_quad}: {c:?}"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Precision at high resolution
+// ---------------------------------------------------------------------------------------
+
+/// A Phong sphere (64 x 32 segments) under a point and a directional light, shininess 20,
+/// filling most of a square frame of `size`; background magenta (never a lit grey).
+fn precision_scene(size: u32) -> Scene {
+    let text = format!(
+        "format = 1\n[output]\nwidth = {size}\nheight = {size}\nbackground = [1.0, 0.0, 1.0]\n\
+         [render]\nshading = \"phong\"\n[camera]\neye = [0.0, 0.0, 3.2]\nfovy_deg = 45.0\n\
+         [[light]]\nposition = [2.0, 3.0, 4.0, 1.0]\nspecular = [1.0, 1.0, 1.0]\n\
+         [[light]]\nposition = [-1.0, 0.5, 1.0, 0.0]\ndiffuse = [0.3, 0.3, 0.3]\n\
+         [[material]]\nname = \"m\"\ndiffuse = [0.6, 0.6, 0.6]\nspecular = [0.7, 0.7, 0.7]\nshininess = 20.0\n\
+         [[mesh]]\nsphere = {{ radius = 1.0, segments = 64, rings = 32 }}\nmaterial = \"m\"\n"
+    );
+    parse(&text).expect("precision scene")
+}
+
+/// The big image box-filtered by `k` x `k` against the small one, over interior pixels
+/// (the small pixel and all k^2 big ones on the sphere): (max, mean) difference in 8-bit
+/// levels of the clamped linear colour, and the number of interior pixels.
+fn box_filter_against(small: &machband::Image, big: &machband::Image, k: u32) -> (f64, f64, usize) {
+    let bg = [1.0f32, 0.0, 1.0];
+    let is_bg = |p: &[f32; 4]| p[..3] == bg;
+    let (mut max, mut sum, mut n) = (0f64, 0f64, 0usize);
+    for y in 0..small.height {
+        for x in 0..small.width {
+            let s = small.pixel(x, y);
+            // Interior: the pixel and its 8 neighbours on the sphere (the shading's
+            // curvature peaks at the silhouette, where the surface turns away).
+            let edge = (x == 0 || y == 0 || x + 1 == small.width || y + 1 == small.height)
+                || (0..9).any(|i| is_bg(&small.pixel(x + i % 3 - 1, y + i / 3 - 1)));
+            if edge {
+                continue;
+            }
+            let mut acc = [0f64; 3];
+            let mut interior = true;
+            for by in 0..k {
+                for bx in 0..k {
+                    let p = big.pixel(x * k + bx, y * k + by);
+                    interior &= !is_bg(&p);
+                    for c in 0..3 {
+                        acc[c] += f64::from(p[c]).clamp(0.0, 1.0);
+                    }
+                }
+            }
+            if !interior {
+                continue;
+            }
+            for c in 0..3 {
+                let d = (acc[c] / f64::from(k * k) - f64::from(s[c]).clamp(0.0, 1.0)).abs() * 255.0;
+                max = max.max(d);
+                sum += d;
+            }
+            n += 1;
+        }
+    }
+    (max, sum / (3 * n.max(1)) as f64, n)
+}
+
+/// Precision at high resolution: the scene at 512 x 512 against 4096 x 4096 box-filtered
+/// 8 x 8 down, over interior pixels (a pixel and its 8 neighbours on the sphere:
+/// silhouette pixels differ by aliasing). All finite. The box mean of a smooth colour
+/// equals its centre sample up to (1/24) |c_xx + c_yy| px^2, the shading's curvature
+/// within one small pixel (largest near the silhouette, where the surface turns away),
+/// plus the kinks of the per-triangle interpolation at triangle edges: max 1 level, mean
+/// 0.02. A precision loss at the larger coordinates (up to 2^22 units of 1/256 pixel at
+/// 16384) would show as a difference across the whole interior.
+#[test]
+fn precision_512_against_4096_box_filtered() {
+    precision_case(512, 8);
+}
+
+/// The same at 16384 x 16384 (4 GiB of linear f32, about 15 s on 2 cores), filtered
+/// 32 x 32 down to 512.
+#[test]
+#[ignore = "4 GiB, run once for docs/stability.md"]
+fn precision_512_against_16384_box_filtered() {
+    precision_case(512, 32);
+}
+
+fn precision_case(small_size: u32, k: u32) {
+    let mut r = Renderer::new(2).expect("pool");
+    let small = r.render_image(&precision_scene(small_size)).expect("small");
+    let big = r
+        .render_image(&precision_scene(small_size * k))
+        .expect("big");
+    let finite = |i: &machband::Image| i.pixels.iter().flatten().all(|v| v.is_finite());
+    assert!(finite(&small) && finite(&big), "non-finite output");
+    let (max, mean, n) = box_filter_against(&small, &big, k);
+    eprintln!(
+        "{small_size} against {} box-filtered {k}x{k}: {n} interior pixels, max {max:.4} levels, mean {mean:.5}",
+        small_size * k
+    );
+    assert!(
+        n > 100_000 && max <= 1.0 && mean <= 0.02,
+        "{small_size} against {}: {n} interior pixels, max {max} levels, mean {mean}",
+        small_size * k
+    );
+}
+
+/// A small Phong triangle with three different vertex normals, lit by a directional light
+/// with an infinite viewer (so the colour depends only on the window position within the
+/// triangle), its vertices at window (ox, oy) + fixed sub-pixel offsets, in an
+/// orthographic frame of `w` x `h` whose world units are pixels.
+fn far_triangle_scene(w: u32, h: u32, (ox, oy): (f64, f64), shading: Shading) -> Scene {
+    let lit = parse(
+        "format = 1\n[[light]]\nposition = [0.3, 0.5, 1.0, 0.0]\nspecular = [1.0, 1.0, 1.0]\n\
+         [[material]]\nname = \"m\"\ndiffuse = [0.7, 0.5, 0.3]\nspecular = [0.8, 0.8, 0.8]\nshininess = 12.0\n",
+    )
+    .expect("lights");
+    let pts = [(0.3125, 0.7421875), (23.5, 3.25), (6.0390625, 19.87109375)]
+        .map(|(x, y)| (ox + x, oy + y));
+    let mut mesh = window_mesh(w, h, &pts, vec![[0, 1, 2]]);
+    mesh.normals = vec![
+        DVec3::new(-0.5, 0.2, 1.0).normalize(),
+        DVec3::new(0.6, -0.1, 1.0).normalize(),
+        DVec3::new(0.1, 0.7, 0.8).normalize(),
+    ];
+    let mut scene = ortho_scene(w, h, 1, vec![mesh]);
+    scene.render.shading = shading;
+    scene.render.local_viewer = false;
+    scene.lights = lit.lights;
+    scene.materials = lit.materials;
+    scene
+}
+
+/// Renders the triangle at `at` in a `w` x `h` frame with the fast renderer and compares
+/// its 32 x 32 pixel neighbourhood with `truth` (the triangle at (40, 40) of a 128 x 128
+/// frame): (max difference in levels, the pixel block).
+fn far_triangle_block(w: u32, h: u32, at: (u32, u32), shading: Shading) -> Vec<[f32; 4]> {
+    let scene = far_triangle_scene(w, h, (f64::from(at.0), f64::from(at.1)), shading);
+    let image = Renderer::new(2)
+        .expect("pool")
+        .render_image(&scene)
+        .expect("far triangle");
+    let mut block = Vec::new();
+    for y in 0..32 {
+        for x in 0..32 {
+            block.push(image.pixel(at.0 - 4 + x, at.1 - 4 + y));
+        }
+    }
+    block
+}
+
+fn block_diff(a: &[[f32; 4]], b: &[[f32; 4]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(p, q)| (0..3).map(move |c| (f64::from(p[c]) - f64::from(q[c])).abs() * 255.0))
+        .fold(
+            0.0,
+            |m, d| if d.is_nan() { f64::INFINITY } else { m.max(d) },
+        )
+}
+
+/// Attribute interpolation far from the screen origin: the same small triangle (same
+/// sub-pixel offsets) near (0, 0) and near 16000 in x, in y, and (ignored test) in both of
+/// a 16384-wide frame, Gouraud and Phong, against the reference renderer's image of it at
+/// (40, 40) of a 128 x 128 frame: every placement within 0.01 level of the reference, and
+/// the far placement equal to the near one within 1e-6 levels (plane offsets are exact
+/// below 65536 pixels, so the values are bit-identical).
+#[test]
+fn attribute_interpolation_far_from_the_origin_16384_strips() {
+    far_origin_case(&[
+        (16384, 48, (40, 8), (16000, 8)),
+        (48, 16384, (8, 40), (8, 16000)),
+    ]);
+}
+
+#[test]
+#[ignore = "4 GiB, run once for docs/stability.md"]
+fn attribute_interpolation_far_from_the_origin_16384_square() {
+    far_origin_case(&[(16384, 16384, (40, 40), (16000, 16000))]);
+}
+
+type Placement = (u32, u32, (u32, u32), (u32, u32));
+
+fn far_origin_case(cases: &[Placement]) {
+    for shading in [Shading::Gouraud, Shading::Phong] {
+        let truth_scene = far_triangle_scene(128, 128, (40.0, 40.0), shading);
+        let truth = machband::reference::render(&truth_scene).expect("reference");
+        let truth: Vec<[f32; 4]> = (0..32 * 32)
+            .map(|i| truth.image.pixel(36 + i % 32, 36 + i / 32))
+            .collect();
+        for &(w, h, near, far) in cases {
+            let a = far_triangle_block(w, h, near, shading);
+            let b = far_triangle_block(w, h, far, shading);
+            let (en, ef, nf) = (
+                block_diff(&a, &truth),
+                block_diff(&b, &truth),
+                block_diff(&a, &b),
+            );
+            eprintln!(
+                "{shading:?} {w}x{h}: near {near:?} vs reference {en:.6} levels, far {far:?} vs reference {ef:.6}, near vs far {nf:e}"
+            );
+            assert!(
+                en <= 0.01 && ef <= 0.01 && nf <= 1e-6,
+                "{shading:?} {w}x{h}: near {en}, far {ef}, near vs far {nf} levels"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The eye plane, near/far ratios
+// ---------------------------------------------------------------------------------------
+
+/// A scene of the OBJ text `obj` seen from the origin down -z (fovy 60, near 0.1), Phong,
+/// no culling, 64 x 48, `samples` per pixel.
+fn eye_scene(file: &str, obj: &str, samples: u32) -> Scene {
+    write_obj(file, obj);
+    let text = format!(
+        "format = 1\n[output]\nwidth = 64\nheight = 48\nsamples = {samples}\n\
+         [render]\nshading = \"phong\"\ncull = \"none\"\n\
+         [camera]\neye = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.0, -1.0]\nfovy_deg = 60.0\nnear = 0.1\nfar = 100.0\n\
+         {LIT}[[mesh]]\nobj = \"{file}\"\nmaterial = \"m\"\n"
+    );
+    parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+/// Triangles through the eye plane (w = 0 inside them, a vertex at w = 0 exactly, at
+/// w = +-1e-9 and +-1e-300, two vertices behind, and a floor reaching behind the eye): both
+/// renderers finite, the same owner at every sample, the colour within 0.01 level of the
+/// reference, and the triangle visible.
+#[test]
+fn triangles_through_the_eye_plane_against_the_reference() {
+    let cases = [
+        ("behind", "v -1 -1 -2\nv 1 -1 -2\nv 0 1 1\nf 1 2 3\n"),
+        ("w0", "v -1 -1 -2\nv 1 -1 -2\nv 0 1 0\nf 1 2 3\n"),
+        ("w1e-9", "v -1 -1 -2\nv 1 -1 -2\nv 0.5 1 -1e-9\nf 1 2 3\n"),
+        ("w-1e-9", "v -1 -1 -2\nv 1 -1 -2\nv 0.5 1 1e-9\nf 1 2 3\n"),
+        (
+            "w1e-300",
+            "v -1 -1 -2\nv 1 -1 -2\nv 0.5 1 -1e-300\nf 1 2 3\n",
+        ),
+        (
+            "w-1e-300",
+            "v -1 -1 -2\nv 1 -1 -2\nv 0.5 1 1e-300\nf 1 2 3\n",
+        ),
+        ("two-behind", "v -2 -1.5 -3\nv 2 -1 1\nv 0 1.5 1\nf 1 2 3\n"),
+        (
+            "floor",
+            "v -50 -1 -50\nv 50 -1 -50\nv 50 -1 50\nv -50 -1 50\nf 1 3 2\nf 1 4 3\n",
+        ),
+    ];
+    for (name, obj) in cases {
+        for samples in [1, 4] {
+            let scene = eye_scene(&format!("eye-{name}.obj"), obj, samples);
+            let label = format!("eye plane: {name}, {samples} samples");
+            let c = assert_both(&label, &scene, 0, 0.01);
+            let covered = Renderer::new(1)
+                .expect("pool")
+                .render(&scene)
+                .expect("fast")
+                .coverage
+                .iter()
+                .filter(|&&t| t != machband::output::NO_TRIANGLE)
+                .count();
+            assert!(
+                covered > 50,
+                "{label}: only {covered} samples covered ({c:?})"
+            );
+        }
+    }
+}
+
+/// Triangles entirely behind the eye (w < 0 at every vertex; a naive projection would
+/// flip them onto the screen), one of them with w = -1e-300, and one with a vertex at the
+/// eye itself (its plane passes through the eye: seen edge-on): nothing is drawn by either
+/// renderer, the image is the background.
+#[test]
+fn triangles_behind_the_eye_are_not_drawn() {
+    let obj = "v -1 -1 2\nv 1 -1 2\nv 0 1 2\nv -0.5 -0.5 1e-300\nv 0.5 -0.5 1e-300\nv 0 0.5 1e-300\n\
+               v -50 -50 30\nv 50 -50 30\nv 0 50 30\nv 0 0 0\nv 1 0 3\nv 0 1 3\n\
+               f 1 2 3\nf 3 2 1\nf 4 5 6\nf 7 8 9\nf 10 11 12\n";
+    for samples in [1, 4] {
+        let scene = eye_scene("behind-eye.obj", obj, samples);
+        let fast = Renderer::new(2)
+            .expect("pool")
+            .render(&scene)
+            .expect("fast");
+        let reference = machband::reference::render(&scene).expect("reference");
+        for (who, f) in [("fast", &fast), ("reference", &reference)] {
+            let drawn = f
+                .coverage
+                .iter()
+                .filter(|&&t| t != machband::output::NO_TRIANGLE)
+                .count();
+            let off_bg = f
+                .image
+                .pixels
+                .iter()
+                .filter(|p| p[..3] != [0.0, 0.0, 0.0])
+                .count();
+            eprintln!(
+                "behind the eye, {samples} samples, {who}: {drawn} samples drawn, {off_bg} pixels not background"
+            );
+            assert!(
+                drawn == 0 && off_bg == 0,
+                "behind the eye, {samples} samples, {who}: {drawn} samples drawn, {off_bg} pixels not background"
+            );
+        }
+    }
+}
+
+/// Parallel camera-facing squares in pairs at distance d and d (1 + s) (the far one
+/// submitted first, then also the near one first), over near/far ratios of 1e-7
+/// (near 1e-5, far 100) and of 1e-7 at another scale (near 1e-3, far 1e4), d from 2 near
+/// to 0.9 far, s = 1e-4 and 1e-5 (1/w keys keep their relative precision, 6e-8, at any
+/// ratio; a z_ndc buffer would give both squares of a pair at d = 90 one f32 value), and
+/// a tilted square cutting through a pair: the nearer square owns every sample it
+/// covers, and both renderers give the same owners everywhere.
+#[test]
+fn near_far_ratio_1e_7_depth_order() {
+    for (near, far) in [(1e-5, 100.0), (1e-3, 1e4)] {
+        for d in [2.0 * near, 1e-3 * far, 0.1 * far, 0.9 * far] {
+            for s in [1e-4, 1e-5] {
+                for far_first in [true, false] {
+                    let h = d * 0.4; // half size: about 70% of the view height
+                    let square = |z: f64, tilt: f64| {
+                        format!(
+                            "v {} {} {}\nv {} {} {}\nv {} {} {}\nv {} {} {}\n",
+                            -h,
+                            -h,
+                            -z - tilt * h,
+                            h,
+                            -h,
+                            -z - tilt * h,
+                            h,
+                            h,
+                            -z + tilt * h,
+                            -h,
+                            h,
+                            -z + tilt * h
+                        )
+                    };
+                    let (zn, zf) = (d, d * (1.0 + s));
+                    let (a, b) = if far_first { (zf, zn) } else { (zn, zf) };
+                    let obj = format!(
+                        "{}{}{}f 1 2 3\nf 1 3 4\nf 5 6 7\nf 5 7 8\nf 9 10 11\nf 9 11 12\n",
+                        square(a, 0.0),
+                        square(b, 0.0),
+                        square(d * (1.0 + s / 2.0), s / 4.0)
+                    );
+                    write_obj("near-far.obj", &obj);
+                    let text = format!(
+                        "{}[camera]\neye = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.0, -1.0]\nfovy_deg = 60.0\n\
+                         near = {near:e}\nfar = {far:e}\n{LIT}[[mesh]]\nobj = \"near-far.obj\"\nmaterial = \"m\"\n",
+                        header(96, 96, "flat")
+                    );
+                    let scene = parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+                    let fast = Renderer::new(2)
+                        .expect("pool")
+                        .render(&scene)
+                        .expect("fast");
+                    let reference = machband::reference::render(&scene).expect("reference");
+                    // Triangles 0, 1: the first square; 2, 3: the second; 4, 5: the tilted
+                    // one (nearer than the far square everywhere, nearer than the near one
+                    // nowhere... it crosses neither: it lies between them).
+                    let near_ids = if far_first { [2, 3] } else { [0, 1] };
+                    let (mut wrong, mut differ, mut n) = (0, 0, 0);
+                    for (a, b) in fast.coverage.iter().zip(&reference.coverage) {
+                        if a != b {
+                            differ += 1;
+                        }
+                        if *a != machband::output::NO_TRIANGLE {
+                            n += 1;
+                            if !near_ids.contains(a) {
+                                wrong += 1;
+                            }
+                        }
+                    }
+                    let label = format!(
+                        "near {near:e} far {far:e}: d = {d:e}, s = {s:e}, far first {far_first}"
+                    );
+                    eprintln!(
+                        "{label}: {n} samples covered, {wrong} not owned by the nearest square, {differ} owners differ fast/reference"
+                    );
+                    assert!(
+                        wrong == 0 && differ == 0 && n > 3000 && non_finite(&fast) == 0,
+                        "{label}: {n} covered, {wrong} not the nearest, {differ} differ from the reference"
+                    );
+                }
+            }
+        }
+    }
+}

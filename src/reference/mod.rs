@@ -18,8 +18,9 @@
 //!    the standard offsets (ox, oy) ([`sample_offsets`]); spans from exact ceiling divisions,
 //!    left and top edges inclusive (the top-left rule, row 0 at the top).
 //! 6. **Depth**: nearness 1/w (perspective, larger is nearer) or -z_eye (orthographic,
-//!    smaller is nearer), linear in the window from the snapped vertices, evaluated at each
-//!    sample, rounded to f32; a fragment wins only when strictly nearer, so among equal
+//!    smaller is nearer), linear in the window on the plane through the unsnapped vertex
+//!    positions ([`key_plane`]: coplanar triangles share it however they are cut),
+//!    evaluated in f64 at each sample, rounded to f32; a fragment wins only when strictly nearer, so among equal
 //!    values the first submitted stays.
 //! 7. **Shading**, once per pixel at its centre (extrapolated when the centre is outside the
 //!    triangle): flat (face normal at the centroid), gouraud (lit per vertex, colours
@@ -45,6 +46,7 @@ use glam::{DMat4, DVec3, DVec4};
 
 use crate::lighting::{Lighting, SampleKind};
 use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::scene::camera::key_plane;
 use crate::scene::{Cull, Material, Mesh, Shading};
 use crate::{Error, Result, Scene};
 
@@ -366,6 +368,8 @@ fn mix(b: DVec3, v: [DVec3; 3]) -> DVec3 {
 #[derive(Clone, Copy, Debug)]
 struct WindowVertex {
     snapped: Snapped,
+    /// The window position before snapping, in 1/256 px (the depth plane's).
+    unsnapped: (f64, f64),
     inv_w: f64,
     bary: DVec3,
 }
@@ -411,6 +415,7 @@ fn draw_triangle(ctx: &Context, fb: &mut Framebuffer, mesh: &Mesh, t: usize, id:
                     x: scanline::snap(x).clamp(-SNAP_LIMIT, SNAP_LIMIT),
                     y: scanline::snap(y).clamp(-SNAP_LIMIT, SNAP_LIMIT),
                 },
+                unsnapped: (x * 256.0, y * 256.0),
                 inv_w: 1.0 / w,
                 bary: v.bary,
             }
@@ -483,8 +488,12 @@ fn draw_piece(ctx: &Context, fb: &mut Framebuffer, tri: &mut Triangle, v: [Windo
     let piece = Piece {
         scan: ScanTriangle::new(&snapped),
         origin: snapped[0],
-        depth0: depth[0],
-        depth_grad: scanline::gradient(&snapped, depth),
+        depth_plane: key_plane(
+            snapped.map(|p| (p.x as f64, p.y as f64)),
+            v.map(|p| p.unsnapped),
+            depth,
+            (snapped[0].x as f64, snapped[0].y as f64),
+        ),
         // A channel with an infinite vertex value (infinite attenuation, clamp = false) is
         // that infinity wherever the vertex has weight: a constant, not a plane through
         // inf - inf = NaN (0 where +inf and -inf meet).
@@ -515,8 +524,8 @@ fn draw_piece(ctx: &Context, fb: &mut Framebuffer, tri: &mut Triangle, v: [Windo
 struct Piece {
     scan: ScanTriangle,
     origin: Snapped,
-    depth0: f64,
-    depth_grad: (f64, f64),
+    /// Depth key plane ([`key_plane`]): d/dx, d/dy per 1/256 px, value at `origin`.
+    depth_plane: [f64; 3],
     varyings0: Varyings,
     varying_grad: [(f64, f64); NV],
     side: Side,
@@ -527,9 +536,8 @@ impl Piece {
     /// The depth key at a sample (1/256 px): linear in the window, rounded to f32; smaller
     /// is nearer.
     fn depth_key(&self, ortho: bool, x: i64, y: i64) -> f32 {
-        let d = self.depth0
-            + self.depth_grad.0 * (x - self.origin.x) as f64
-            + self.depth_grad.1 * (y - self.origin.y) as f64;
+        let [gx, gy, k] = self.depth_plane;
+        let d = k + gx * (x - self.origin.x) as f64 + gy * (y - self.origin.y) as f64;
         if ortho { d as f32 } else { -(d as f32) }
     }
 

@@ -91,6 +91,48 @@ impl Camera {
     }
 }
 
+/// The depth key plane of a triangle (both renderers): `[d/dx, d/dy, k]` per 1/256 pixel,
+/// `k` the key at the point `at`, from the snapped positions `s` (integer-valued), the
+/// unsnapped window positions `u` (all in 1/256 pixel units) and the vertex keys.
+///
+/// The plane goes through the unsnapped positions: it is the triangle's own plane of
+/// depth, so two triangles of one world plane get the same plane (to f64 rounding) however
+/// they are cut, and coplanar surfaces tie exactly once rounded to f32 (a plane through
+/// the snapped positions tilts by up to 1/512 pixel of depth gradient, different for
+/// every triangle). Where snapping changed the triangle's area by more than half (a sliver
+/// thinner than about 1/128 pixel) or its sign, the unsnapped plane would extrapolate far
+/// outside the vertex keys at samples of the snapped triangle: the plane goes through the
+/// snapped positions instead.
+#[inline]
+pub fn key_plane(
+    s: [(f64, f64); 3],
+    u: [(f64, f64); 3],
+    keys: [f64; 3],
+    at: (f64, f64),
+) -> [f64; 3] {
+    let d = |p: [(f64, f64); 3]| {
+        [
+            (p[1].0 - p[0].0, p[1].1 - p[0].1),
+            (p[2].0 - p[0].0, p[2].1 - p[0].1),
+        ]
+    };
+    let (du, ds) = (d(u), d(s));
+    let det_u = du[0].0 * du[1].1 - du[1].0 * du[0].1;
+    let det_s = ds[0].0 * ds[1].1 - ds[1].0 * ds[0].1;
+    // The unsnapped plane where snapping kept the area within a factor 2 (a NaN fails).
+    let unsnapped = det_u * det_s > 0.0 && det_u.abs() >= 0.5 * det_s.abs();
+    let ([(x1, y1), (x2, y2)], det, p0) = if unsnapped {
+        (du, det_u, u[0])
+    } else {
+        (ds, det_s, s[0])
+    };
+    let (f1, f2) = (keys[1] - keys[0], keys[2] - keys[0]);
+    let inv = 1.0 / det;
+    let gx = (f1 * y2 - f2 * y1) * inv;
+    let gy = (f2 * x1 - f1 * x2) * inv;
+    [gx, gy, keys[0] + gx * (at.0 - p0.0) + gy * (at.1 - p0.1)]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
