@@ -5,10 +5,10 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use crate::Result;
 use crate::framebuffer::Target;
 use crate::render::{Prepared, Renderer, StageTimes};
 use crate::scene::{Scene, Shading};
-use crate::{Error, Result};
 
 /// One scene in one shading mode.
 #[derive(Clone, Debug)]
@@ -139,11 +139,8 @@ pub struct Timed {
 pub fn time_frames(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<Timed> {
     let prepared = Prepared::new(scene)?;
     let n = scene.output.width as usize * scene.output.height as usize;
-    let mut pixels = Vec::new();
-    pixels
-        .try_reserve_exact(n)
-        .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
-    pixels.resize(n, [0u8; 4]);
+    crate::memory::check(crate::memory::bytes_of::<[u8; 4]>(n), "the frame")?;
+    let mut pixels = crate::memory::alloc(n, [0u8; 4], "the frame")?;
     let enc = scene.output.encoding;
     renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
     let frames = frames.max(1);

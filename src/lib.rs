@@ -14,6 +14,7 @@ pub mod clip;
 pub mod error;
 pub mod framebuffer;
 pub mod lighting;
+pub mod memory;
 pub mod output;
 pub mod plan;
 pub mod raster;

@@ -88,6 +88,21 @@ impl Image {
     /// the sRGB transfer curve to the clamped value first. Alpha is always direct.
     pub fn to_rgba8(&self, encoding: Encoding) -> Vec<u8> {
         let mut bytes = Vec::with_capacity(self.pixels.len() * 4);
+        self.push_rgba8(encoding, &mut bytes);
+        bytes
+    }
+
+    /// [`Image::to_rgba8`], or a clear error where the memory for it is not there (a
+    /// 32768 x 32768 image is 4 GiB of bytes).
+    pub fn try_to_rgba8(&self, encoding: Encoding) -> Result<Vec<u8>> {
+        let n = self.pixels.len() * 4;
+        crate::memory::check(crate::memory::bytes_of::<u8>(n), "the RGBA8 image")?;
+        let mut bytes = crate::memory::with_capacity(n, "the RGBA8 image")?;
+        self.push_rgba8(encoding, &mut bytes);
+        Ok(bytes)
+    }
+
+    fn push_rgba8(&self, encoding: Encoding, bytes: &mut Vec<u8>) {
         for p in &self.pixels {
             for &c in &p[..3] {
                 let c = f64::from(c);
@@ -98,7 +113,6 @@ impl Image {
             }
             bytes.push(to_byte(f64::from(p[3])));
         }
-        bytes
     }
 
     /// The image of RGBA8 bytes read as direct values (byte / 255), the inverse of
@@ -175,7 +189,10 @@ pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()>
     };
     write_atomically(path, |w| match kind {
         FileKind::Png => {
-            let bytes = image.to_rgba8(encoding);
+            let bytes = image.try_to_rgba8(encoding).map_err(|e| Error::Encode {
+                file: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
             image::write_buffer_with_format(
                 w,
                 &bytes,
@@ -187,8 +204,17 @@ pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()>
             .map_err(encode_err)
         }
         FileKind::Exr => {
-            let floats: Vec<f32> = image.pixels.iter().flatten().copied().collect();
-            let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
+            // One copy, reserved fallibly (16 GiB at 32768 x 32768).
+            let n = image.pixels.len() * 16;
+            let mut bytes = crate::memory::check(crate::memory::bytes_of::<u8>(n), "the EXR image")
+                .and_then(|()| crate::memory::with_capacity(n, "the EXR image"))
+                .map_err(|e| Error::Encode {
+                    file: path.to_path_buf(),
+                    message: e.to_string(),
+                })?;
+            for f in image.pixels.iter().flatten() {
+                bytes.extend_from_slice(&f.to_ne_bytes());
+            }
             image::write_buffer_with_format(
                 w,
                 &bytes,

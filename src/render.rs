@@ -18,7 +18,7 @@ use crate::setup::{Interp, SetupParams};
 use crate::shade::{self, LightKernel, MaterialF32, ShadeParams};
 use crate::shadow::Shadows;
 use crate::vertex::{self, Geometry, VertexBuffers, VertexParams};
-use crate::{Error, Result};
+use crate::{Error, Result, memory};
 
 /// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
 /// entries used; a fixed array, so a frame allocates nothing.
@@ -50,6 +50,21 @@ pub struct Prepared<'a> {
 
 impl<'a> Prepared<'a> {
     pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
+        let o = &scene.output;
+        for (key, v) in [("output.width", o.width), ("output.height", o.height)] {
+            if !(1..=crate::scene::MAX_SIDE).contains(&v) {
+                return Err(Error::Invalid(format!(
+                    "{key} = {v}, expected 1 ..= {}",
+                    crate::scene::MAX_SIDE
+                )));
+            }
+        }
+        if crate::scene::sample_offsets(o.samples).is_none() {
+            return Err(Error::Invalid(format!(
+                "output.samples = {}, expected 1, 4, 8 or 16",
+                o.samples
+            )));
+        }
         let tris = scene.triangle_count();
         if tris.div_ceil(CHUNK_TRIANGLES) >= 0xffff {
             return Err(Error::Invalid(format!(
@@ -132,8 +147,12 @@ impl Renderer {
         let prepared = Prepared::new(scene)?;
         let (w, h) = (scene.output.width as usize, scene.output.height as usize);
         let samples = scene.output.samples as usize;
-        let mut pixels = alloc(w * h, [0f32; 4])?;
-        let mut coverage = alloc(w * h * samples, NO_TRIANGLE)?;
+        memory::check(
+            memory::bytes_of::<[f32; 4]>(w * h) + memory::bytes_of::<u32>(w * h * samples),
+            "the frame and its coverage",
+        )?;
+        let mut pixels = memory::alloc(w * h, [0f32; 4], "the frame")?;
+        let mut coverage = memory::alloc(w * h * samples, NO_TRIANGLE, "the coverage")?;
         self.render_prepared(&prepared, Target::Linear(&mut pixels), Some(&mut coverage))?;
         Ok(Frame {
             image: Image {
@@ -152,7 +171,8 @@ impl Renderer {
     pub fn render_image(&mut self, scene: &Scene) -> Result<Image> {
         let prepared = Prepared::new(scene)?;
         let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        let mut pixels = alloc(w * h, [0f32; 4])?;
+        memory::check(memory::bytes_of::<[f32; 4]>(w * h), "the frame")?;
+        let mut pixels = memory::alloc(w * h, [0f32; 4], "the frame")?;
         self.render_prepared(&prepared, Target::Linear(&mut pixels), None)?;
         Ok(Image {
             width: w as u32,
@@ -262,7 +282,11 @@ impl Renderer {
         let p = Prepared::new(scene)?;
         let (w, h) = (scene.output.width as usize, scene.output.height as usize);
         let samples = scene.output.samples as usize;
-        let mut out = alloc(w * h * samples, 0u32)?;
+        memory::check(
+            memory::bytes_of::<u32>(w * h * samples),
+            "the coverage counts",
+        )?;
+        let mut out = memory::alloc(w * h * samples, 0u32, "the coverage counts")?;
         self.kernel.update(&p.lighting);
         let Renderer {
             pool,
@@ -572,17 +596,4 @@ fn write_coverage(
             }
         }
     }
-}
-
-/// A buffer of `n` copies of `v`, or a clear error where the memory is not there.
-fn alloc<T: Clone>(n: usize, v: T) -> Result<Vec<T>> {
-    let mut b = Vec::new();
-    b.try_reserve_exact(n).map_err(|_| {
-        Error::Invalid(format!(
-            "cannot allocate {} MiB for the frame",
-            (n * std::mem::size_of::<T>()) >> 20
-        ))
-    })?;
-    b.resize(n, v);
-    Ok(b)
 }

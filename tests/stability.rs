@@ -1852,3 +1852,169 @@ fn near_far_ratio_1e_7_depth_order() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Outputs beyond memory: a clear error or a render, never an abort
+// ---------------------------------------------------------------------------------------
+
+/// Runs the `machband` binary under a virtual memory limit of `limit_mib` (so that an
+/// allocation beyond it fails instead of being killed later) in `dir`.
+fn machband_limited(dir: &Path, limit_mib: u64, args: &str) -> std::process::Output {
+    let bin = env!("CARGO_BIN_EXE_machband");
+    std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v {}; exec '{bin}' {args}",
+            limit_mib * 1024
+        ))
+        .current_dir(dir)
+        .output()
+        .expect("run machband")
+}
+
+/// Asserts a clean failure: exit code 1 (not a signal: an abort is 134), one stderr line
+/// in the CLI's form containing `needle`, and no output file left behind.
+fn assert_clean_error(out: &std::process::Output, needle: &str, file: &Path, what: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    eprintln!("{what}: {:?}: {}", out.status, err.trim());
+    assert!(
+        out.status.code() == Some(1)
+            && err.lines().count() == 1
+            && err.starts_with("machband: error: ")
+            && err.contains(needle),
+        "{what}: expected exit 1 and one error line containing '{needle}', got {:?}: {err}",
+        out.status
+    );
+    assert!(!file.exists(), "{what}: {} was written", file.display());
+}
+
+const TINY: &str = "format = 1\n[output]\nwidth = 24\nheight = 16\n\
+[[light]]\nposition = [0.0, 0.0, 1.0, 0.0]\n\
+[[mesh]]\nsphere = { radius = 1.0, segments = 8, rings = 4 }\n";
+
+/// A 32768 x 32768 and a 100000 x 100000 output through the CLI (under an 8 GiB address
+/// space limit, so nothing here can take the machine's memory), both renderers, 1 and 16
+/// samples: each a one-line error, never an abort. The reference renderer's frame (32 GiB
+/// at 1 sample, 320 GiB at 16) is refused before any allocation where it exceeds the
+/// memory available. In the library, a hand-built 100000 x 100000 scene is an error
+/// naming output.width in both renderers and the coverage counts.
+#[test]
+fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
+    let dir = scratch().join("huge");
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::write(dir.join("tiny.toml"), TINY).expect("scene");
+    let png = dir.join("out.png");
+    let need_reference = 32u64 << 30;
+    let memory_short = machband::memory::available().is_some_and(|a| a / 8 * 7 < need_reference);
+    for (args, needle) in [
+        ("--width 32768 --height 32768", "cannot render"),
+        ("--width 32768 --height 32768 --samples 16", "cannot render"),
+        (
+            "--width 32768 --height 32768 --renderer reference",
+            if memory_short {
+                "needs 32768 MiB"
+            } else {
+                "reference renderer"
+            },
+        ),
+        (
+            "--width 32768 --height 32768 --samples 16 --renderer reference",
+            "reference renderer",
+        ),
+        ("--width 100000 --height 100000", "100000"),
+        (
+            "--width 100000 --height 100000 --renderer reference",
+            "100000",
+        ),
+    ] {
+        let out = machband_limited(&dir, 8192, &format!("render tiny.toml {args} -o out.png"));
+        assert_clean_error(&out, needle, &png, args);
+    }
+    let mut scene = parse(TINY).expect("tiny");
+    scene.output.width = 100_000;
+    scene.output.height = 100_000;
+    let mut r = Renderer::new(1).expect("pool");
+    let errors = [
+        r.render(&scene).err(),
+        r.render_image(&scene).err(),
+        r.coverage_counts(&scene).err(),
+        machband::reference::render(&scene).err(),
+    ];
+    for e in errors {
+        let msg = e.map(|e| e.to_string()).unwrap_or_default();
+        eprintln!("100000 x 100000 in the library: {msg}");
+        assert!(msg.contains("output.width"), "100000 x 100000: '{msg}'");
+    }
+}
+
+/// Regression (fixed in src/output.rs: the PNG and EXR conversions reserve fallibly and
+/// check the memory available): an image that rendered but whose file conversion did not
+/// fit (RGBA8 bytes for PNG, a second and third f32 copy for EXR) aborted the process
+/// (SIGABRT, exit 134, no message); at 16384 x 16384 under a 4.6 GiB limit, and here at
+/// 8192 x 8192 under 1200 MiB (the 1 GiB image fits, its PNG bytes do not). Now: one
+/// error line naming the file, no file written.
+#[test]
+fn writing_an_image_beyond_memory_aborted() {
+    let dir = scratch().join("write-abort");
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::write(dir.join("tiny.toml"), TINY).expect("scene");
+    for file in ["out.png", "out.exr"] {
+        let out = machband_limited(
+            &dir,
+            1200,
+            &format!("render tiny.toml --threads 1 --width 8192 --height 8192 -o {file}"),
+        );
+        assert_clean_error(
+            &out,
+            &format!("{file}: cannot encode image"),
+            &dir.join(file),
+            file,
+        );
+    }
+}
+
+/// A 32768 x 32768 render into an RGBA8 target (4 GiB, about 10 s on 2 cores): a render,
+/// finite and correct where checked (the background in the corners, the lit sphere in the
+/// middle, the same as a 1024 x 1024 render's centre pixel).
+#[test]
+#[ignore = "4 GiB, run once for docs/stability.md"]
+fn render_32768_rgba8() {
+    let mut scene = parse(TINY).expect("tiny");
+    let enc = scene.output.encoding;
+    let mut r = Renderer::new(2).expect("pool");
+    scene.output.width = 1024;
+    scene.output.height = 1024;
+    let small = r.render_image(&scene).expect("1024");
+    let centre = <[u8; 4] as machband::framebuffer::Pixel>::from_linear(
+        [
+            small.pixel(512, 512)[0],
+            small.pixel(512, 512)[1],
+            small.pixel(512, 512)[2],
+        ],
+        enc,
+    );
+    scene.output.width = 32768;
+    scene.output.height = 32768;
+    let prepared = machband::render::Prepared::new(&scene).expect("prepare");
+    let mut px = machband::memory::alloc(32768 * 32768, [0u8; 4], "the test frame").expect("4 GiB");
+    let t = std::time::Instant::now();
+    r.render_prepared(
+        &prepared,
+        machband::framebuffer::Target::Rgba8(&mut px, enc),
+        None,
+    )
+    .expect("32768 x 32768 render");
+    let at = |x: usize, y: usize| px[y * 32768 + x];
+    eprintln!(
+        "32768 x 32768 RGBA8 in {:.1} s: corner {:?}, centre {:?} (1024: {centre:?})",
+        t.elapsed().as_secs_f64(),
+        at(0, 0),
+        at(16384, 16384)
+    );
+    assert!(at(0, 0) == [0, 0, 0, 255] && at(32767, 32767) == [0, 0, 0, 255]);
+    let c = at(16384, 16384);
+    assert!(
+        (0..3).all(|k| c[k].abs_diff(centre[k]) <= 1) && c != [0, 0, 0, 255],
+        "centre {c:?}, 1024 render {centre:?}"
+    );
+}

@@ -48,7 +48,7 @@ use crate::lighting::{Lighting, SampleKind};
 use crate::output::{Frame, Image, NO_TRIANGLE};
 use crate::scene::camera::key_plane;
 use crate::scene::{Cull, Material, Mesh, Shading};
-use crate::{Error, Result, Scene};
+use crate::{Error, Result, Scene, memory};
 
 use clip::ClipVertex;
 use scanline::{ScanTriangle, Snapped};
@@ -58,7 +58,7 @@ use shadow::Occluders;
 pub use crate::scene::sample_offsets;
 
 /// The largest window side the guard band is sized for (the format's limit).
-pub const MAX_SIDE: u32 = 32768;
+pub const MAX_SIDE: u32 = crate::scene::MAX_SIDE;
 
 /// Bound on snapped coordinates (1/256 px). After the guard band they lie within about
 /// 2^47; only a vertex made by clipping an edge between two vertices of astronomical size
@@ -82,7 +82,7 @@ pub fn render(scene: &Scene) -> Result<Frame> {
             id += 1;
         }
     }
-    Ok(fb.resolve())
+    fb.resolve()
 }
 
 fn invalid(message: String) -> Error {
@@ -222,11 +222,7 @@ struct Framebuffer {
 }
 
 fn alloc<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
-    let mut v = Vec::new();
-    v.try_reserve_exact(n)
-        .map_err(|_| invalid(format!("cannot allocate {n} samples of {what}")))?;
-    v.resize(n, value);
-    Ok(v)
+    memory::alloc(n, value, what).map_err(|e| invalid(e.to_string()))
 }
 
 impl Framebuffer {
@@ -237,6 +233,13 @@ impl Framebuffer {
             .and_then(|n| n.checked_mul(samples))
             .ok_or_else(|| invalid(String::from("frame too large")))?;
         let bg = background.as_vec3().to_array();
+        // The peak: colour, depth and owners while drawing; colour, owners and the image
+        // while resolving (depth is dropped first).
+        let pixels = n / samples;
+        let drawing = memory::bytes_of::<[f32; 3]>(n) + memory::bytes_of::<u32>(n);
+        let peak = drawing + memory::bytes_of::<f32>(n).max(memory::bytes_of::<[f32; 4]>(pixels));
+        memory::check(peak, "the frame (colour, depth, owners, image)")
+            .map_err(|e| invalid(e.to_string()))?;
         Ok(Framebuffer {
             width: ctx.width,
             height: ctx.height,
@@ -247,29 +250,34 @@ impl Framebuffer {
         })
     }
 
-    fn resolve(self) -> Frame {
-        let s = self.samples;
-        let pixels = self
-            .colour
-            .chunks_exact(s)
-            .map(|px| {
-                let mut sum = DVec3::ZERO;
-                for c in px {
-                    sum += DVec3::from(c.map(f64::from));
-                }
-                let mean = (sum / s as f64).as_vec3();
-                [mean.x, mean.y, mean.z, 1.0]
-            })
-            .collect();
-        Frame {
+    fn resolve(self) -> Result<Frame> {
+        let Framebuffer {
+            width,
+            height,
+            samples: s,
+            colour,
+            depth,
+            owner,
+        } = self;
+        drop(depth);
+        let mut pixels = alloc(colour.len() / s, [0f32; 4], "image")?;
+        for (p, px) in pixels.iter_mut().zip(colour.chunks_exact(s)) {
+            let mut sum = DVec3::ZERO;
+            for c in px {
+                sum += DVec3::from(c.map(f64::from));
+            }
+            let mean = (sum / s as f64).as_vec3();
+            *p = [mean.x, mean.y, mean.z, 1.0];
+        }
+        Ok(Frame {
             image: Image {
-                width: self.width,
-                height: self.height,
+                width,
+                height,
                 pixels,
             },
             samples: s as u32,
-            coverage: self.owner,
-        }
+            coverage: owner,
+        })
     }
 }
 

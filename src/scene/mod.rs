@@ -22,6 +22,9 @@ pub use mesh::Mesh;
 
 use crate::Result;
 
+/// The largest output width and height (the format's limit).
+pub const MAX_SIDE: u32 = 32768;
+
 /// The built-in default scene (also `assets/scenes/default.toml`).
 pub const DEFAULT_SCENE: &str = include_str!("../../assets/scenes/default.toml");
 

@@ -218,8 +218,8 @@ const MESH_KEYS: &[&str] = &[
 ];
 
 fn parse_output(t: &Table) -> Result<Output> {
-    let width = t.u32_in("width", 1920, 1, 32768)?;
-    let height = t.u32_in("height", 1080, 1, 32768)?;
+    let width = t.u32_in("width", 1920, 1, i64::from(super::MAX_SIDE))?;
+    let height = t.u32_in("height", 1080, 1, i64::from(super::MAX_SIDE))?;
     let background = t.vec3_or("background", DVec3::ZERO)?;
     let encoding = t.choice(
         "encoding",

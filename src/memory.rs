@@ -1,0 +1,64 @@
+//! Frame-sized buffers: takes a size, gives the buffer or a clear error, never an abort.
+//!
+//! Two things can end a process that asks for a 32768 x 32768 frame: an allocation that
+//! fails (Rust aborts unless it was asked for with `try_reserve`), and, on a system that
+//! overcommits memory (Linux), allocations that succeed and are then killed while their
+//! pages are touched. So every buffer whose size grows with the frame is reserved
+//! fallibly ([`alloc`]), and a frame whose buffers together exceed 7/8 of the memory the
+//! system reports available ([`check`]: `MemAvailable` of `/proc/meminfo`; unknown
+//! elsewhere, where only allocation failure is caught) is refused before anything is
+//! allocated.
+
+use crate::{Error, Result};
+
+/// The memory the system reports available now, in bytes (Linux: `MemAvailable`), or
+/// `None` where it cannot tell.
+pub fn available() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+fn mib(bytes: u128) -> u128 {
+    bytes >> 20
+}
+
+/// An error when `bytes` (the sum of the buffers `what` is about to allocate) exceed 7/8
+/// of the memory available (the rest of the render and other programs need some too).
+pub fn check(bytes: u128, what: &str) -> Result<()> {
+    match available() {
+        Some(avail) if bytes > u128::from(avail) / 8 * 7 => Err(Error::Invalid(format!(
+            "{what} needs {} MiB, but only {} MiB of memory are available",
+            mib(bytes),
+            mib(u128::from(avail))
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The bytes of `n` values of `T`.
+pub fn bytes_of<T>(n: usize) -> u128 {
+    n as u128 * std::mem::size_of::<T>() as u128
+}
+
+/// An empty buffer with room for `n` values, or a clear error (naming `what`) where the
+/// memory is not there.
+pub fn with_capacity<T>(n: usize, what: &str) -> Result<Vec<T>> {
+    let mut b = Vec::new();
+    b.try_reserve_exact(n).map_err(|_| {
+        Error::Invalid(format!(
+            "cannot allocate {} MiB for {what}",
+            mib(bytes_of::<T>(n))
+        ))
+    })?;
+    Ok(b)
+}
+
+/// A buffer of `n` copies of `v`, or a clear error (naming `what`) where the memory is not
+/// there.
+pub fn alloc<T: Clone>(n: usize, v: T, what: &str) -> Result<Vec<T>> {
+    let mut b = with_capacity(n, what)?;
+    b.resize(n, v);
+    Ok(b)
+}
