@@ -298,13 +298,13 @@ pub fn ablate(
     let base = prepared.plan.clone();
     let n = scene.output.width as usize * scene.output.height as usize;
     let enc = scene.output.encoding;
+    crate::memory::check(
+        crate::memory::bytes_of::<[u8; 4]>(n) * variants.len() as u128,
+        "the frames",
+    )?;
     let mut images = Vec::with_capacity(variants.len());
     for _ in variants {
-        let mut px = Vec::new();
-        px.try_reserve_exact(n)
-            .map_err(|_| Error::Invalid(format!("cannot allocate a {n}-pixel frame")))?;
-        px.resize(n, [0u8; 4]);
-        images.push(px);
+        images.push(crate::memory::alloc(n, [0u8; 4], "a frame")?);
     }
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(frames); variants.len()];
     for round in 0..=frames.max(1) {
