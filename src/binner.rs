@@ -12,7 +12,7 @@ use crate::setup::{
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8};
-use crate::vertex::{Geometry, VertexBuffers, VertexOut};
+use crate::vertex::{Geometry, Needed, VertexBuffers, VertexOut};
 
 /// Source triangles per chunk: with clipping's fans (at most 3 pieces each) a chunk's
 /// setups stay below 2^16, so an id is (chunk << 16 | index).
@@ -42,8 +42,16 @@ pub struct BinParams<'a> {
     pub shadows: Option<&'a Shadows>,
 }
 
-/// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count).
-pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<SetupChunk>) {
+/// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count);
+/// with `visible`, only the triangles of the clusters that culling keeps (the others would
+/// all be dropped here, so the setups are the same).
+pub fn run(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    visible: Option<Needed>,
+    chunks: &mut Vec<SetupChunk>,
+) {
     let n = geo.triangles.len().div_ceil(CHUNK_TRIANGLES);
     chunks.resize_with(n, SetupChunk::default);
     chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
@@ -56,112 +64,18 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
         }
         let start = c * CHUNK_TRIANGLES;
         let end = (start + CHUNK_TRIANGLES).min(geo.triangles.len());
-        let mut mesh = geo.mesh_of_triangle(start);
-        for t in start..end {
-            if t >= mesh.end_triangle {
-                mesh = geo.mesh_of_triangle(t);
-            }
-            let idx = geo.triangles[t];
-            let v = idx.map(|i| &vb.verts[i as usize]);
-            let codes = [v[0].code, v[1].code, v[2].code];
-            if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
-                continue;
-            }
-            let any = codes[0] | codes[1] | codes[2];
-            let needs_clip = any != 0;
-            // With no vertex beyond near or far, w > 0 everywhere and the side planes
-            // reject exactly.
-            if any & (NEAR | FAR) == 0 && outside_xy(&v) {
-                continue;
-            }
-            if !needs_clip
-                && classify(
-                    &p.setup,
-                    [v[0].ix, v[1].ix, v[2].ix],
-                    [v[0].iy, v[1].iy, v[2].iy],
-                )
-                .is_none()
-            {
-                continue;
-            }
-            let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
-            let orig = [cv(0), cv(1), cv(2)];
-            let mut sink = SetupSink {
-                tris: &mut chunk.tris,
-                planes: &mut chunk.planes,
-                big: &mut chunk.big,
-                bins: &mut chunk.bins,
-            };
-            if !needs_clip {
-                let sv = |k: usize| SetupVertex {
-                    sx: v[k].sx,
-                    sy: v[k].sy,
-                    ix: v[k].ix,
-                    iy: v[k].iy,
-                    key: v[k].key,
-                    // The perspective key is 1/w already.
-                    q: if p.perspective_correct && !p.orthographic {
-                        v[k].key
-                    } else {
-                        1.0
-                    },
-                    v: &orig[k],
-                };
-                let s = [sv(0), sv(1), sv(2)];
-                setup(
-                    &p.setup,
-                    t as u32,
-                    mesh.material,
-                    mesh.back_material,
-                    [&s[0], &s[1], &s[2]],
-                    [&orig[0], &orig[1], &orig[2]],
-                    &mut sink,
-                );
-            } else {
-                let poly = chunk.clipper.clip(orig, any);
-                let count = poly.len().min(8);
-                if count < 3 {
-                    continue;
-                }
-                let fan: [SetupVertex; 8] = std::array::from_fn(|k| {
-                    let pv = &poly[k.min(count - 1)];
-                    let (wx, wy) = crate::scene::Camera::window(
-                        glam::DVec4::from_array(pv.clip),
-                        p.width,
-                        p.height,
-                    );
-                    let (sx, sy) = (
-                        crate::scene::Camera::snap(wx),
-                        crate::scene::Camera::snap(wy),
-                    );
-                    SetupVertex {
-                        sx,
-                        sy,
-                        ix: to_fixed(sx),
-                        iy: to_fixed(sy),
-                        key: if p.orthographic {
-                            pv.key
-                        } else {
-                            1.0 / pv.clip[3]
-                        },
-                        q: if p.perspective_correct && !p.orthographic {
-                            1.0 / pv.clip[3]
-                        } else {
-                            1.0
-                        },
-                        v: pv,
-                    }
-                });
-                for k in 1..count.saturating_sub(1) {
-                    setup(
-                        &p.setup,
-                        t as u32,
-                        mesh.material,
-                        mesh.back_material,
-                        [&fan[0], &fan[k], &fan[k + 1]],
-                        [&orig[0], &orig[1], &orig[2]],
-                        &mut sink,
-                    );
+        match visible {
+            None => bin_range(geo, vb, p, chunk, start, end),
+            Some(nd) => {
+                let k = nd.clusters;
+                let (a, b) = (k.chunk_first[c] as usize, k.chunk_first[c + 1] as usize);
+                for (cl, _) in k.list[a..b]
+                    .iter()
+                    .zip(&nd.visible[a..b])
+                    .filter(|(_, v)| **v != 0)
+                {
+                    let (t0, t1) = (cl.first_triangle as usize, cl.end_triangle as usize);
+                    bin_range(geo, vb, p, chunk, t0, t1);
                 }
             }
         }
@@ -169,6 +83,126 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
             light_flat(chunk, kernel, p.materials, clamp, p.shadows);
         }
     });
+}
+
+/// Clips, sets up and bins triangles `start .. end` (of one chunk) into `chunk`.
+fn bin_range(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    chunk: &mut SetupChunk,
+    start: usize,
+    end: usize,
+) {
+    let mut mesh = geo.mesh_of_triangle(start);
+    for t in start..end {
+        if t >= mesh.end_triangle {
+            mesh = geo.mesh_of_triangle(t);
+        }
+        let idx = geo.triangles[t];
+        let v = idx.map(|i| &vb.verts[i as usize]);
+        let codes = [v[0].code, v[1].code, v[2].code];
+        if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
+            continue;
+        }
+        let any = codes[0] | codes[1] | codes[2];
+        let needs_clip = any != 0;
+        // With no vertex beyond near or far, w > 0 everywhere and the side planes
+        // reject exactly.
+        if any & (NEAR | FAR) == 0 && outside_xy(&v) {
+            continue;
+        }
+        if !needs_clip
+            && classify(
+                &p.setup,
+                [v[0].ix, v[1].ix, v[2].ix],
+                [v[0].iy, v[1].iy, v[2].iy],
+            )
+            .is_none()
+        {
+            continue;
+        }
+        let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
+        let orig = [cv(0), cv(1), cv(2)];
+        let mut sink = SetupSink {
+            tris: &mut chunk.tris,
+            planes: &mut chunk.planes,
+            big: &mut chunk.big,
+            bins: &mut chunk.bins,
+        };
+        if !needs_clip {
+            let sv = |k: usize| SetupVertex {
+                sx: v[k].sx,
+                sy: v[k].sy,
+                ix: v[k].ix,
+                iy: v[k].iy,
+                key: v[k].key,
+                // The perspective key is 1/w already.
+                q: if p.perspective_correct && !p.orthographic {
+                    v[k].key
+                } else {
+                    1.0
+                },
+                v: &orig[k],
+            };
+            let s = [sv(0), sv(1), sv(2)];
+            setup(
+                &p.setup,
+                t as u32,
+                mesh.material,
+                mesh.back_material,
+                [&s[0], &s[1], &s[2]],
+                [&orig[0], &orig[1], &orig[2]],
+                &mut sink,
+            );
+        } else {
+            let poly = chunk.clipper.clip(orig, any);
+            let count = poly.len().min(8);
+            if count < 3 {
+                continue;
+            }
+            let fan: [SetupVertex; 8] = std::array::from_fn(|k| {
+                let pv = &poly[k.min(count - 1)];
+                let (wx, wy) = crate::scene::Camera::window(
+                    glam::DVec4::from_array(pv.clip),
+                    p.width,
+                    p.height,
+                );
+                let (sx, sy) = (
+                    crate::scene::Camera::snap(wx),
+                    crate::scene::Camera::snap(wy),
+                );
+                SetupVertex {
+                    sx,
+                    sy,
+                    ix: to_fixed(sx),
+                    iy: to_fixed(sy),
+                    key: if p.orthographic {
+                        pv.key
+                    } else {
+                        1.0 / pv.clip[3]
+                    },
+                    q: if p.perspective_correct && !p.orthographic {
+                        1.0 / pv.clip[3]
+                    } else {
+                        1.0
+                    },
+                    v: pv,
+                }
+            });
+            for k in 1..count.saturating_sub(1) {
+                setup(
+                    &p.setup,
+                    t as u32,
+                    mesh.material,
+                    mesh.back_material,
+                    [&fan[0], &fan[k], &fan[k + 1]],
+                    [&orig[0], &orig[1], &orig[2]],
+                    &mut sink,
+                );
+            }
+        }
+    }
 }
 
 /// All three vertices beyond one side plane (only valid when none needs clipping, so w > 0).

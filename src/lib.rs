@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod binner;
 pub mod clip;
+pub mod cull;
 pub mod error;
 pub mod framebuffer;
 pub mod lighting;

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::binner::{self, BinParams, CHUNK_TRIANGLES, SetupChunk};
+use crate::cull::{self, Clusters, CullStats};
 use crate::framebuffer::{Pixel, Target, TileScratch, fill, resolve};
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE};
@@ -16,7 +17,7 @@ use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::setup::{Interp, SetupParams};
 use crate::shade::{self, LightKernel, MaterialF32, ShadeParams};
 use crate::shadow::Shadows;
-use crate::vertex::{self, Geometry, VertexBuffers, VertexParams};
+use crate::vertex::{self, Geometry, Needed, VertexBuffers, VertexParams};
 use crate::{Error, Result};
 
 /// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
@@ -35,6 +36,27 @@ pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
     crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)])
 }
 
+/// Which of the work-saving culls a frame uses (both leave the image and the coverage
+/// unchanged; switching them off is for measurement).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Culling {
+    /// Clusters of triangles outside the frustum or facing the culled way are dropped
+    /// before the vertex stage ([`crate::cull`]).
+    pub clusters: bool,
+    /// Per 8x8 block a conservative farthest depth; the raster skips the blocks of a
+    /// triangle that is behind it ([`crate::raster`]).
+    pub coarse_depth: bool,
+}
+
+impl Default for Culling {
+    fn default() -> Culling {
+        Culling {
+            clusters: true,
+            coarse_depth: true,
+        }
+    }
+}
+
 /// A scene in the fast path's layout, built once and reused for every frame.
 pub struct Prepared<'a> {
     pub scene: &'a Scene,
@@ -43,6 +65,9 @@ pub struct Prepared<'a> {
     pub materials: Vec<MaterialF32>,
     /// The shadow-ray BVH, when the scene asks for shadows.
     pub shadows: Option<Shadows>,
+    /// The triangles' clusters with their bounds, for culling.
+    pub clusters: Clusters,
+    pub culling: Culling,
 }
 
 impl<'a> Prepared<'a> {
@@ -54,9 +79,12 @@ impl<'a> Prepared<'a> {
                 (0xffff - 1) * CHUNK_TRIANGLES
             )));
         }
+        let geometry = Geometry::new(scene);
         Ok(Prepared {
             scene,
-            geometry: Geometry::new(scene),
+            clusters: Clusters::new(&geometry, scene.render.cull),
+            culling: Culling::default(),
+            geometry,
             lighting: Lighting::new(scene),
             materials: scene
                 .materials
@@ -90,7 +118,11 @@ pub struct Renderer {
     vb: VertexBuffers,
     chunks: Vec<SetupChunk>,
     rows: Vec<TileScratch>,
+    /// Per cluster: may draw this frame (1) or culled (0).
+    visible: Vec<u8>,
     pub times: StageTimes,
+    /// What cluster culling dropped in the last frame (zero with it off).
+    pub cull_stats: CullStats,
 }
 
 impl Renderer {
@@ -111,12 +143,20 @@ impl Renderer {
             vb: VertexBuffers::default(),
             chunks: Vec::new(),
             rows: Vec::new(),
+            visible: Vec::new(),
             times: StageTimes::default(),
+            cull_stats: CullStats::default(),
         })
     }
 
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// Per cluster of the last frame's scene ([`Prepared::clusters`]): 1 where it was
+    /// drawn, 0 where culling dropped it (stale with cluster culling off).
+    pub fn visible(&self) -> &[u8] {
+        &self.visible
     }
 
     /// Renders a scene to a linear image with its coverage (convenience: prepares the scene
@@ -183,14 +223,26 @@ impl Renderer {
             vb,
             chunks,
             rows,
+            visible,
             times,
+            cull_stats,
             threads,
-            ..
         } = self;
         let kernel = &*kernel;
         // One job into the pool per frame (rayon's injector allocates a block per 63).
         pool.install(|| {
-            let (tiles_x, tiles_y) = front(kernel, vb, chunks, times, p, interp);
+            let (tiles_x, tiles_y) = front(
+                kernel,
+                FrontBuffers {
+                    vb,
+                    chunks,
+                    visible,
+                    times,
+                    stats: cull_stats,
+                },
+                p,
+                interp,
+            );
             let t2 = Instant::now();
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(tiles_y, TileScratch::default);
@@ -251,6 +303,12 @@ impl Renderer {
     /// sample of its interior exactly once.
     pub fn coverage_counts(&mut self, scene: &Scene) -> Result<Vec<u32>> {
         let p = Prepared::new(scene)?;
+        self.coverage_counts_prepared(&p)
+    }
+
+    /// [`Renderer::coverage_counts`] of a prepared scene (with its culling).
+    pub fn coverage_counts_prepared(&mut self, p: &Prepared) -> Result<Vec<u32>> {
+        let scene = p.scene;
         let (w, h) = (scene.output.width as usize, scene.output.height as usize);
         let samples = scene.output.samples as usize;
         let mut out = alloc(w * h * samples, 0u32)?;
@@ -260,16 +318,22 @@ impl Renderer {
             kernel,
             vb,
             chunks,
+            visible,
             times,
+            cull_stats,
             ..
         } = self;
         let (tiles_x, tiles_y) = pool.install(|| {
             front(
                 kernel,
-                vb,
-                chunks,
-                times,
-                &p,
+                FrontBuffers {
+                    vb,
+                    chunks,
+                    visible,
+                    times,
+                    stats: cull_stats,
+                },
+                p,
                 interp_of(scene.render.shading),
             )
         });
@@ -312,16 +376,25 @@ impl Renderer {
     }
 }
 
-/// The stages before the tiles (vertex, then clip, setup and binning), on the calling
-/// pool thread; returns the tile grid.
-fn front(
-    kernel: &LightKernel,
-    vb: &mut VertexBuffers,
-    chunks: &mut Vec<SetupChunk>,
-    times: &mut StageTimes,
-    p: &Prepared,
-    interp: Interp,
-) -> (usize, usize) {
+/// The renderer's buffers that [`front`] fills.
+struct FrontBuffers<'a> {
+    vb: &'a mut VertexBuffers,
+    chunks: &'a mut Vec<SetupChunk>,
+    visible: &'a mut Vec<u8>,
+    times: &'a mut StageTimes,
+    stats: &'a mut CullStats,
+}
+
+/// The stages before the tiles (cluster culling, vertex, then clip, setup and binning), on
+/// the calling pool thread; returns the tile grid. The culling time counts as vertex time.
+fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) -> (usize, usize) {
+    let FrontBuffers {
+        vb,
+        chunks,
+        visible,
+        times,
+        stats,
+    } = b;
     let scene = p.scene;
     let (w, h) = (scene.output.width, scene.output.height);
     let samples = scene.output.samples as usize;
@@ -330,8 +403,19 @@ fn front(
     let tiles_x = (w as usize).div_ceil(TILE);
     let tiles_y = (h as usize).div_ceil(TILE);
     {
-        // Vertex stage.
+        // Cluster culling, then the vertex stage.
         let t0 = Instant::now();
+        let needed = if p.culling.clusters {
+            let view = cull::View::new(cam, w, h, scene.render.cull);
+            *stats = cull::classify(&p.clusters, &view, visible);
+            Some(Needed {
+                clusters: &p.clusters,
+                visible,
+            })
+        } else {
+            *stats = CullStats::default();
+            None
+        };
         let vparams = VertexParams {
             view_projection: cam.view_projection(w, h),
             view: cam.view(),
@@ -344,7 +428,7 @@ fn front(
             materials: &p.materials,
             shadows: p.shadows.as_ref(),
         };
-        vertex::run(&p.geometry, &vparams, vb);
+        vertex::run(&p.geometry, &vparams, needed, vb);
         let t1 = Instant::now();
         // Clip, set up, bin.
         let bparams = BinParams {
@@ -368,7 +452,7 @@ fn front(
             materials: &p.materials,
             shadows: p.shadows.as_ref(),
         };
-        binner::run(&p.geometry, vb, &bparams, chunks);
+        binner::run(&p.geometry, vb, &bparams, needed, chunks);
         let t2 = Instant::now();
         times.vertex = t1 - t0;
         times.setup_bin = t2 - t1;
@@ -550,4 +634,131 @@ fn alloc<T: Clone>(n: usize, v: T) -> Result<Vec<T>> {
     })?;
     b.resize(n, v);
     Ok(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    /// Every triangle of a cluster that culling drops is one the binner drops anyway (no
+    /// setup at all), checked on the real pipeline with culling off; returns the culling
+    /// counts.
+    fn culled_are_dropped(r: &mut Renderer, scene: &Scene) -> CullStats {
+        let mut p = Prepared::new(scene).expect("prepare");
+        p.culling.clusters = false;
+        let mut px = vec![[0u8; 4]; scene.output.width as usize * scene.output.height as usize];
+        r.render_prepared(&p, Target::Rgba8(&mut px, Encoding::Direct), None)
+            .expect("frame");
+        let mut kept = vec![false; scene.triangle_count()];
+        for chunk in &r.chunks {
+            for t in &chunk.tris {
+                kept[t.id as usize] = true;
+            }
+        }
+        let view = cull::View::new(
+            &scene.camera,
+            scene.output.width,
+            scene.output.height,
+            scene.render.cull,
+        );
+        let mut vis = Vec::new();
+        let stats = cull::classify(&p.clusters, &view, &mut vis);
+        for (k, v) in p.clusters.list.iter().zip(&vis) {
+            if *v != 0 {
+                continue;
+            }
+            let why = if view.outside(k.center, k.half) {
+                "outside the frustum"
+            } else {
+                "facing away"
+            };
+            for t in k.first_triangle..k.end_triangle {
+                if why == "facing away" {
+                    // Stronger than needed, and what the margin promises: no snapped
+                    // triangle of the cluster has the kept orientation, whether or not it
+                    // covers a sample.
+                    let v = p.geometry.triangles[t as usize].map(|i| &r.vb.verts[i as usize]);
+                    let area = i128::from(v[1].ix - v[0].ix) * i128::from(v[2].iy - v[0].iy)
+                        - i128::from(v[1].iy - v[0].iy) * i128::from(v[2].ix - v[0].ix);
+                    let kept_side = match scene.render.cull {
+                        Cull::Back => area < 0,
+                        _ => area > 0,
+                    };
+                    assert!(
+                        !kept_side,
+                        "triangle {t} of a cluster culled as facing away snaps to the kept side (area {area}): camera {:?}, cull {:?}",
+                        scene.camera, scene.render.cull
+                    );
+                }
+                assert!(
+                    !kept[t as usize],
+                    "triangle {t} of a cluster culled as {why} ({k:?}) is set up: camera {:?}, cull {:?}, {}x{}",
+                    scene.camera, scene.render.cull, scene.output.width, scene.output.height
+                );
+            }
+        }
+        stats
+    }
+
+    /// Random cameras (a fixed sequence) around dense meshes with sub-pixel triangles at
+    /// their silhouettes, at small and large windows, every cull setting, both projections.
+    #[test]
+    fn culled_clusters_hold_only_triangles_the_binner_drops() {
+        let text = r#"
+format = 1
+[output]
+width = 96
+height = 64
+[render]
+shading = "phong"
+[[mesh]]
+sphere = { radius = 1.0, segments = 256, rings = 128 }
+[[mesh]]
+torus = { major = 0.9, minor = 0.3, segments = 96, sides = 48 }
+translate = [2.2, 0.3, -0.5]
+scale = [-1.0, 1.0, 1.0]
+[[mesh]]
+teapot = { subdivisions = 6 }
+translate = [-2.3, -0.6, 0.2]
+scale = 0.5
+"#;
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let base = Scene::from_str(text, &dir.join("t.toml"), dir).expect("scene");
+        let mut r = Renderer::new(2).expect("pool");
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut total = CullStats::default();
+        for i in 0..120 {
+            let mut s = base.clone();
+            let dist = [1.5, 3.0, 8.0, 30.0, 200.0][i % 5];
+            let dir = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize_or(DVec3::Z);
+            s.camera.eye = dir * dist;
+            s.camera.target = DVec3::new(rnd() * 4.0 - 2.0, rnd() - 0.5, rnd() - 0.5);
+            s.camera.near = [0.01, 0.5, 1.0][i % 3];
+            s.camera.far = dist + 10.0;
+            s.render.cull = [Cull::Back, Cull::Front, Cull::None][i % 3];
+            if i % 7 == 3 {
+                s.camera.projection = crate::scene::Projection::Orthographic { height: 4.0 };
+                s.camera.near = -dist;
+            }
+            if i % 4 == 1 {
+                s.output.width = 1000;
+                s.output.height = 700;
+            }
+            let st = culled_are_dropped(&mut r, &s);
+            total.clusters += st.clusters;
+            total.outside += st.outside;
+            total.facing += st.facing;
+        }
+        assert!(
+            total.outside > 0 && total.facing > total.clusters / 20,
+            "the cameras should cull by frustum and by facing: {total:?}"
+        );
+    }
 }

@@ -10,13 +10,70 @@
 use glam::DMat4;
 use rayon::prelude::*;
 
+use crate::cull::Clusters;
 use crate::scene::Scene;
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8, f64x4};
 
 /// Vertices per parallel job.
-const CHUNK: usize = 4096;
+pub const CHUNK: usize = 4096;
+
+/// Which vertices of one [`CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
+/// word `i / 64`, relative to the chunk's first vertex).
+type ChunkMask = [u64; CHUNK / 64];
+
+/// Cluster culling's verdict for the vertex stage: the clusters and which are visible.
+#[derive(Clone, Copy)]
+pub struct Needed<'a> {
+    pub clusters: &'a Clusters,
+    pub visible: &'a [u8],
+}
+
+impl Needed<'_> {
+    /// The vertices of chunk `c` (first vertex `start`, `len` of them) that visible
+    /// clusters use; `None` when there are none.
+    fn mask(&self, c: usize, start: usize, len: usize) -> Option<ChunkMask> {
+        let k = self.clusters;
+        let mut mask = [0u64; CHUNK / 64];
+        let mut any = false;
+        let (a, b) = (k.vchunk_first[c] as usize, k.vchunk_first[c + 1] as usize);
+        for &i in &k.vchunk_list[a..b] {
+            if self.visible[i as usize] == 0 {
+                continue;
+            }
+            let cl = &k.list[i as usize];
+            let lo = (cl.first_vertex as usize).max(start) - start;
+            let hi = (cl.end_vertex as usize).min(start + len) - start;
+            if lo < hi {
+                set_bits(&mut mask, lo, hi);
+                any = true;
+            }
+        }
+        any.then_some(mask)
+    }
+}
+
+/// Sets bits lo .. hi.
+fn set_bits(mask: &mut ChunkMask, lo: usize, hi: usize) {
+    let (wa, wb) = (lo / 64, (hi - 1) / 64);
+    for (w, word) in mask.iter_mut().enumerate().take(wb + 1).skip(wa) {
+        let from = if w == wa { lo % 64 } else { 0 };
+        let to = if w == wb { (hi - 1) % 64 + 1 } else { 64 };
+        let bits = if to - from == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << (to - from)) - 1) << from
+        };
+        *word |= bits;
+    }
+}
+
+/// Whether any of bits lo .. hi is set (hi - lo <= 8).
+#[inline]
+fn any_bits(mask: &ChunkMask, lo: usize, hi: usize) -> bool {
+    (lo..hi).any(|i| mask[i / 64] >> (i % 64) & 1 != 0)
+}
 
 /// One mesh's slice of the geometry.
 #[derive(Clone, Copy, Debug)]
@@ -137,39 +194,66 @@ pub struct VertexParams<'a> {
     pub shadows: Option<&'a Shadows>,
 }
 
-/// Runs the vertex stage over all vertices.
-pub fn run(geo: &Geometry, params: &VertexParams, out: &mut VertexBuffers) {
+/// Runs the vertex stage over all vertices, or with `needed` only over those that
+/// visible clusters use (the others keep stale values that no visible triangle reads).
+pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &mut VertexBuffers) {
     let n = geo.vertex_count;
     out.verts.resize(n, VertexOut::default());
-    out.verts
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(c, dst)| transform(geo, params, c * CHUNK, dst));
-    if let Some(kernel) = params.light {
-        out.front.resize(n, [0.0; 4]);
-        out.back
-            .resize(if params.two_sided { n } else { 0 }, [0.0; 4]);
-        let sides: &mut [[f32; 4]] = &mut out.back;
-        if params.two_sided {
-            out.front
-                .par_chunks_mut(CHUNK)
-                .zip(sides.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, (f, b))| {
-                    light(geo, params, kernel, c * CHUNK, f, false);
-                    light(geo, params, kernel, c * CHUNK, b, true);
-                });
-        } else {
-            out.front
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(|(c, f)| light(geo, params, kernel, c * CHUNK, f, false));
+    let lit = params.light.is_some();
+    out.front.resize(if lit { n } else { 0 }, [0.0; 4]);
+    out.back
+        .resize(if lit && params.two_sided { n } else { 0 }, [0.0; 4]);
+    let (front, back) = (&mut out.front, &mut out.back);
+    let job = |c: usize, v: &mut [VertexOut], f: &mut [[f32; 4]], b: &mut [[f32; 4]]| {
+        let start = c * CHUNK;
+        let mask = match needed {
+            Some(nd) => match nd.mask(c, start, v.len()) {
+                Some(m) => Some(m),
+                None => return,
+            },
+            None => None,
+        };
+        let mask = mask.as_ref();
+        transform(geo, params, start, v, mask);
+        if let Some(kernel) = params.light {
+            light(geo, params, kernel, start, f, false, mask);
+            if params.two_sided {
+                light(geo, params, kernel, start, b, true, mask);
+            }
         }
+    };
+    // The colour buffers are empty when unlit: chunk them as the vertices, or not at all.
+    match (lit, params.two_sided) {
+        (true, true) => out
+            .verts
+            .par_chunks_mut(CHUNK)
+            .zip(front.par_chunks_mut(CHUNK))
+            .zip(back.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((v, f), b))| job(c, v, f, b)),
+        (true, false) => out
+            .verts
+            .par_chunks_mut(CHUNK)
+            .zip(front.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (v, f))| job(c, v, f, &mut [])),
+        (false, _) => out
+            .verts
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, v)| job(c, v, &mut [], &mut [])),
     }
 }
 
-/// Transforms vertices `start .. start + dst.len()`, four at a time.
-fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOut]) {
+/// Transforms vertices `start .. start + dst.len()`, four at a time (with `mask`, only the
+/// groups of four that hold a needed vertex).
+fn transform(
+    geo: &Geometry,
+    p: &VertexParams,
+    start: usize,
+    dst: &mut [VertexOut],
+    mask: Option<&ChunkMask>,
+) {
     let m = p.view_projection;
     let cols = [m.x_axis, m.y_axis, m.z_axis, m.w_axis];
     let row = |r: usize| -> [f64x4; 4] {
@@ -189,6 +273,9 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
     );
     let (one, half, sub) = (f64x4::ONE, f64x4::splat(0.5), f64x4::splat(256.0));
     for (k, out) in dst.chunks_mut(4).enumerate() {
+        if mask.is_some_and(|m| (m[k / 16] >> (k % 16 * 4)) & 0xf == 0) {
+            continue;
+        }
         let i = start + k * 4;
         let x = f64x4::new(geo.px[i..i + 4].try_into().unwrap_or([0.0; 4]));
         let y = f64x4::new(geo.py[i..i + 4].try_into().unwrap_or([0.0; 4]));
@@ -223,7 +310,8 @@ fn transform(geo: &Geometry, p: &VertexParams, start: usize, dst: &mut [VertexOu
 }
 
 /// Lights vertices `start .. start + dst.len()` eight at a time, per mesh (one material
-/// per batch).
+/// per batch); with `mask`, only the batches that hold a needed vertex (the batches stay
+/// the same, so a lit vertex gets the same colour as without culling).
 fn light(
     geo: &Geometry,
     p: &VertexParams,
@@ -231,6 +319,7 @@ fn light(
     start: usize,
     dst: &mut [[f32; 4]],
     back: bool,
+    mask: Option<&ChunkMask>,
 ) {
     let end = start + dst.len();
     let mut i = start;
@@ -246,6 +335,10 @@ fn light(
             } as usize],
         );
         while i < stop {
+            if mask.is_some_and(|m| !any_bits(m, i - start, (i + 8).min(stop) - start)) {
+                i += 8;
+                continue;
+            }
             let ld = |v: &[f32]| f32x8::new(v[i..i + 8].try_into().unwrap_or([0.0; 8]));
             let pos = V3 {
                 x: ld(&geo.wx),

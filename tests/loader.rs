@@ -1356,7 +1356,15 @@ fn bench_scenes_parse() {
     names.sort();
     assert_eq!(
         names,
-        ["bunny.toml", "fill.toml", "sphere.toml", "stress.toml"]
+        [
+            "bunny.toml",
+            "fill.toml",
+            "offscreen.toml",
+            "overdraw-back.toml",
+            "overdraw-front.toml",
+            "sphere.toml",
+            "stress.toml"
+        ]
     );
 
     let text = std::fs::read_to_string(dir.join("stress.toml")).expect("stress.toml");
