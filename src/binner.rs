@@ -25,6 +25,9 @@ pub struct SetupChunk {
     pub planes: Vec<[f32; 3]>,
     pub big: Vec<BigEdges>,
     pub bins: Vec<Vec<u32>>,
+    /// (tile, setup index) for every tile that a setup's pixel box holds whole: the
+    /// candidates for the tile's occluder (see `render`).
+    pub large: Vec<(u32, u32)>,
     clipper: Clipper,
 }
 
@@ -58,6 +61,7 @@ pub fn run(
         chunk.tris.clear();
         chunk.planes.clear();
         chunk.big.clear();
+        chunk.large.clear();
         chunk.bins.resize_with(p.tiles, Vec::new);
         for b in &mut chunk.bins {
             b.clear();
@@ -122,6 +126,7 @@ fn bin_range(
         {
             continue;
         }
+        let from = chunk.tris.len();
         let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
         let orig = [cv(0), cv(1), cv(2)];
         let mut sink = SetupSink {
@@ -200,6 +205,39 @@ fn bin_range(
                     [&orig[0], &orig[1], &orig[2]],
                     &mut sink,
                 );
+            }
+        }
+        note_large(chunk, from, p);
+    }
+}
+
+/// Records the tiles that the pixel boxes of setups `from ..` hold whole.
+fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
+    let shift = p.setup.tile_shift;
+    let tile = 1i32 << shift;
+    let (w, h) = (p.width as i32, p.height as i32);
+    for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+        if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1) {
+            continue;
+        }
+        // Tiles [a, b] along an axis whose span [a 64, min(a 64 + 63, size - 1)] lies in
+        // [lo, hi].
+        let span = |lo: i32, hi: i32, size: i32| {
+            let a = (lo + tile - 1) >> shift;
+            let b = if hi >= size - 1 {
+                (size - 1) >> shift
+            } else {
+                ((hi + 1) >> shift) - 1
+            };
+            (a, b)
+        };
+        let (tx0, tx1) = span(t.x0, t.x1, w);
+        let (ty0, ty1) = span(t.y0, t.y1, h);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                chunk
+                    .large
+                    .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));
             }
         }
     }

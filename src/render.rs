@@ -120,6 +120,10 @@ pub struct Renderer {
     rows: Vec<TileScratch>,
     /// Per cluster: may draw this frame (1) or culled (0).
     visible: Vec<u8>,
+    /// Per tile, the candidates for its occluder (encoded setup ids):
+    /// `occ_list[occ_first[tile] .. occ_first[tile + 1]]`.
+    occ_first: Vec<u32>,
+    occ_list: Vec<u32>,
     pub times: StageTimes,
     /// What cluster culling dropped in the last frame (zero with it off).
     pub cull_stats: CullStats,
@@ -144,6 +148,8 @@ impl Renderer {
             chunks: Vec::new(),
             rows: Vec::new(),
             visible: Vec::new(),
+            occ_first: Vec::new(),
+            occ_list: Vec::new(),
             times: StageTimes::default(),
             cull_stats: CullStats::default(),
         })
@@ -224,6 +230,8 @@ impl Renderer {
             chunks,
             rows,
             visible,
+            occ_first,
+            occ_list,
             times,
             cull_stats,
             threads,
@@ -244,6 +252,11 @@ impl Renderer {
                 interp,
             );
             let t2 = Instant::now();
+            if p.culling.coarse_depth {
+                occluder_candidates(chunks, tiles_x * tiles_y, occ_first, occ_list);
+            } else {
+                occ_first.clear();
+            }
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(tiles_y, TileScratch::default);
             let sparams = ShadeParams {
@@ -276,6 +289,9 @@ impl Renderer {
                 offsets,
                 shade: &sparams,
                 resolve_ns: &resolve_ns,
+                coarse: p.culling.coarse_depth,
+                occ_first,
+                occ_list,
             };
             match &mut target {
                 Target::Linear(px) => {
@@ -502,9 +518,39 @@ struct TileJob<'a> {
     offsets: &'a [(i32, i32)],
     shade: &'a ShadeParams<'a>,
     resolve_ns: &'a AtomicU64,
+    /// The coarse depth test ([`Culling::coarse_depth`]) and the tiles' occluder
+    /// candidates (empty without it).
+    coarse: bool,
+    occ_first: &'a [u32],
+    occ_list: &'a [u32],
 }
 
 impl TileJob<'_> {
+    /// The tile's occluder: of the triangles that cover every sample of the tile, the one
+    /// whose least depth key there is the largest, with that key (`NONE` and -inf when
+    /// none). A triangle whose keys in the tile are all below it can win no sample: the
+    /// visibility buffer ends up holding, per sample, the largest key and the first
+    /// triangle with it, which such a triangle never is, wherever it is submitted.
+    fn occluder(&self, tile: &TileRect, ti: usize) -> (u32, f64) {
+        let mut best = (raster::NONE, f64::NEG_INFINITY);
+        if ti + 1 >= self.occ_first.len() {
+            return best;
+        }
+        let (a, b) = (self.occ_first[ti] as usize, self.occ_first[ti + 1] as usize);
+        for &id in &self.occ_list[a..b] {
+            let (c, i) = decode(id);
+            let chunk = &self.shade.chunks[c];
+            let t = &chunk.tris[i];
+            if raster::covers_tile(tile, t, &chunk.big, self.offsets) {
+                let lo = raster::depth_bounds(tile, t, self.offsets).0;
+                if lo > best.1 {
+                    best = (id, lo);
+                }
+            }
+        }
+        best
+    }
+
     /// Rasterizes, shades and resolves the tiles of row `ty`.
     #[allow(clippy::too_many_arguments)]
     fn run<T: Pixel>(
@@ -539,16 +585,17 @@ impl TileJob<'_> {
                 continue;
             }
             scratch.vis.clear(self.samples);
+            scratch.vis.coarse = self.coarse;
+            let (occluder, occ_z) = self.occluder(&tile, ti);
             for (c, chunk) in self.shade.chunks.iter().enumerate() {
                 for &i in &chunk.bins[ti] {
-                    raster::draw(
-                        &tile,
-                        &chunk.tris[i as usize],
-                        &chunk.big,
-                        raster::encode(c, i),
-                        self.offsets,
-                        &mut scratch.vis,
-                    );
+                    let id = raster::encode(c, i);
+                    let t = &chunk.tris[i as usize];
+                    // Behind the occluder at every sample: never the nearest anywhere.
+                    if id != occluder && raster::depth_bounds(&tile, t, self.offsets).1 < occ_z {
+                        continue;
+                    }
+                    raster::draw(&tile, t, &chunk.big, id, self.offsets, &mut scratch.vis);
                 }
             }
             let width = self.width;
@@ -596,6 +643,40 @@ impl TileJob<'_> {
         self.resolve_ns
             .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
     }
+}
+
+/// Gathers the chunks' occluder candidates by tile (a counting sort into reused buffers):
+/// tile `t`'s are `list[first[t] .. first[t + 1]]`.
+fn occluder_candidates(
+    chunks: &[SetupChunk],
+    tiles: usize,
+    first: &mut Vec<u32>,
+    list: &mut Vec<u32>,
+) {
+    first.clear();
+    first.resize(tiles + 1, 0);
+    for chunk in chunks {
+        for &(tile, _) in &chunk.large {
+            first[tile as usize + 1] += 1;
+        }
+    }
+    for k in 0..tiles {
+        first[k + 1] += first[k];
+    }
+    let total = first[tiles];
+    list.clear();
+    list.resize(total as usize, 0);
+    // Backwards, with first[t + 1] (the end of tile t's range) as the cursor: it ends at
+    // the start of the range, so shifting `first` down by one puts every start in place.
+    for (c, chunk) in chunks.iter().enumerate().rev() {
+        for &(tile, i) in chunk.large.iter().rev() {
+            let slot = &mut first[tile as usize + 1];
+            *slot -= 1;
+            list[*slot as usize] = raster::encode(c, i);
+        }
+    }
+    first.copy_within(1.., 0);
+    first[tiles] = total;
 }
 
 /// Writes a tile's per-sample source triangle ids (pixel-major) into its coverage rows.

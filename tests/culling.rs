@@ -263,3 +263,60 @@ translate = [0.0, -1.1, 0.0]
         "the sweep should cull by frustum and by facing: {total:?}"
     );
 }
+
+/// Depth ties and near-ties, where the coarse bounds decide by a hair: a small quad
+/// coplanar with a full-window quad submitted after it (the tie goes to the small one,
+/// which the later occluder must not hide), the same layers submitted the other way,
+/// and a quad turned by a microradian through another (keys a few ulp apart, crossing).
+#[test]
+fn depth_ties_are_the_same_with_culling_off() {
+    let text = r#"
+format = 1
+[output]
+width = 256
+height = 192
+[render]
+shading = "flat"
+[camera]
+eye = [0.0, 0.0, 5.0]
+near = 0.5
+far = 50.0
+[[light]]
+position = [0.3, 0.5, 1.0, 0.0]
+[[material]]
+name = "a"
+diffuse = [0.9, 0.2, 0.2]
+[[material]]
+name = "b"
+diffuse = [0.2, 0.9, 0.2]
+[[material]]
+name = "c"
+diffuse = [0.2, 0.2, 0.9]
+[[mesh]]
+plane = { size = [1.0, 0.7], subdivisions = [1, 1] }
+material = "a"
+rotate_deg = [90.0, 0.0, 0.0]
+translate = [0.3, 0.1, 0.0]
+[[mesh]]
+plane = { size = [20.0, 20.0], subdivisions = [1, 1] }
+material = "b"
+rotate_deg = [90.0, 0.0, 0.0]
+[[mesh]]
+plane = { size = [20.0, 20.0], subdivisions = [3, 3] }
+material = "c"
+rotate_deg = [90.0, 0.00006, 0.0]
+[[mesh]]
+plane = { size = [20.0, 20.0], subdivisions = [1, 1] }
+material = "a"
+rotate_deg = [90.0, 0.0, 0.0]
+translate = [0.0, 0.0, -1.0]
+"#;
+    let base = Scene::from_str(text, Path::new("ties.toml"), &root()).expect("ties scene");
+    check("ties", &base);
+    let mut reversed = base.clone();
+    reversed.meshes.reverse();
+    check("ties, reversed", &reversed);
+    let mut msaa = base.clone();
+    msaa.output.samples = 4;
+    check("ties, 4 samples", &msaa);
+}
