@@ -28,6 +28,9 @@ pub struct SetupChunk {
     /// (tile, setup index) for every tile that a setup's pixel box holds whole: the
     /// candidates for the tile's occluder (see `render`).
     pub large: Vec<(u32, u32)>,
+    /// (tile, setup index) for every tile where a setup's box is large enough for the
+    /// coarse depth test ([`crate::raster::uses_coarse`]).
+    pub coarse: Vec<(u32, u32)>,
     clipper: Clipper,
 }
 
@@ -62,6 +65,7 @@ pub fn run(
         chunk.planes.clear();
         chunk.big.clear();
         chunk.large.clear();
+        chunk.coarse.clear();
         chunk.bins.resize_with(p.tiles, Vec::new);
         for b in &mut chunk.bins {
             b.clear();
@@ -211,12 +215,28 @@ fn bin_range(
     }
 }
 
-/// Records the tiles that the pixel boxes of setups `from ..` hold whole.
+/// Records, for setups `from ..`, the tiles where they use the coarse depth test and
+/// the tiles that their pixel boxes hold whole.
 fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
     let shift = p.setup.tile_shift;
     let tile = 1i32 << shift;
     let (w, h) = (p.width as i32, p.height as i32);
     for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+        if !crate::raster::uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
+            continue;
+        }
+        // The tiles where the box's part uses the coarse depth test.
+        for ty in (t.y0 >> shift)..=(t.y1 >> shift) {
+            let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
+            for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
+                let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
+                if crate::raster::uses_coarse(bw, bh) {
+                    chunk
+                        .coarse
+                        .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));
+                }
+            }
+        }
         if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1) {
             continue;
         }

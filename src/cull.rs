@@ -118,30 +118,35 @@ impl Clusters {
     pub fn new(geo: &Geometry, cull: Cull) -> Clusters {
         let cones = cull != Cull::None;
         let mut list = Vec::new();
+        let mut normals = Vec::with_capacity(CLUSTER_TRIANGLES);
         for mesh in &geo.meshes {
             let mut t = mesh.first_triangle;
             while t < mesh.end_triangle {
                 let chunk_end = (t / CHUNK_TRIANGLES + 1) * CHUNK_TRIANGLES;
                 let limit = mesh.end_triangle.min(chunk_end).min(t + CLUSTER_TRIANGLES);
                 let start = t;
+                let mut b = Bounds::default();
                 let mut sum = DVec3::ZERO;
+                normals.clear();
                 while t < limit {
-                    if cones {
-                        let p = geo.triangles[t].map(|i| pos(geo, i));
-                        if let Some(n) = reliable_normal(p) {
-                            let n = n.normalize();
-                            if t - start >= CLUSTER_MIN
-                                && sum != DVec3::ZERO
-                                && n.dot(sum.normalize()) < SPLIT_COS
-                            {
-                                break;
-                            }
-                            sum += n;
+                    let idx = geo.triangles[t];
+                    let p = idx.map(|i| pos(geo, i));
+                    let n = reliable_normal(p);
+                    if cones && let Some(n) = n {
+                        let u = n.normalize();
+                        if t - start >= CLUSTER_MIN
+                            && sum != DVec3::ZERO
+                            && u.dot(sum) < SPLIT_COS * sum.length()
+                        {
+                            break;
                         }
+                        sum += u;
+                        normals.push(u);
                     }
+                    b.add(idx, p, n);
                     t += 1;
                 }
-                list.push(cluster(geo, start, t, cones.then_some(sum)));
+                list.push(b.cluster(start, t, cones.then_some((sum, &normals[..]))));
             }
         }
         let chunks = geo.triangles.len().div_ceil(CHUNK_TRIANGLES);
@@ -221,59 +226,83 @@ impl Clusters {
     }
 }
 
-/// The bounds of triangles `start .. end` (`cone`: the sum of their unit normals).
-fn cluster(geo: &Geometry, start: usize, end: usize, cone: Option<DVec3>) -> Cluster {
-    let mut lo = DVec3::splat(f64::INFINITY);
-    let mut hi = DVec3::splat(f64::NEG_INFINITY);
-    let (mut v0, mut v1) = (u32::MAX, 0u32);
-    let mut max_edge = 0f64;
-    let mut min_area2 = f64::INFINITY;
-    for t in &geo.triangles[start..end] {
-        let p = t.map(|i| pos(geo, i));
-        for (&i, q) in t.iter().zip(&p) {
-            lo = lo.min(*q);
-            hi = hi.max(*q);
-            v0 = v0.min(i);
-            v1 = v1.max(i + 1);
+/// The bounds of a cluster as its triangles are added.
+struct Bounds {
+    lo: DVec3,
+    hi: DVec3,
+    v0: u32,
+    v1: u32,
+    max_edge: f64,
+    min_area2: f64,
+}
+
+impl Default for Bounds {
+    fn default() -> Bounds {
+        Bounds {
+            lo: DVec3::INFINITY,
+            hi: DVec3::NEG_INFINITY,
+            v0: u32::MAX,
+            v1: 0,
+            max_edge: 0.0,
+            min_area2: f64::INFINITY,
+        }
+    }
+}
+
+impl Bounds {
+    /// Adds a triangle: its vertex indices, positions and (reliable) normal.
+    fn add(&mut self, idx: [u32; 3], p: [DVec3; 3], n: Option<DVec3>) {
+        for (&i, q) in idx.iter().zip(&p) {
+            self.lo = self.lo.min(*q);
+            self.hi = self.hi.max(*q);
+            self.v0 = self.v0.min(i);
+            self.v1 = self.v1.max(i + 1);
         }
         for k in 0..3 {
-            max_edge = max_edge.max((p[(k + 1) % 3] - p[k]).length());
+            self.max_edge = self.max_edge.max((p[(k + 1) % 3] - p[k]).length());
         }
-        min_area2 = min_area2.min(reliable_normal(p).map_or(0.0, |n| n.length()));
+        self.min_area2 = self.min_area2.min(n.map_or(0.0, |n| n.length()));
     }
-    let center = (lo + hi) * 0.5;
-    // Rounded outwards: the box [center - half, center + half] holds [lo, hi].
-    let half = (hi - center).max(center - lo) * (1.0 + 1e-12);
-    let (mut axis, mut cone_cos) = (DVec3::ZERO, -1.0f64);
-    if let Some(sum) = cone.filter(|s| *s != DVec3::ZERO && min_area2 > 0.0) {
-        axis = sum.normalize();
-        cone_cos = 1.0;
-        for t in &geo.triangles[start..end] {
-            let p = t.map(|i| pos(geo, i));
-            if let Some(n) = reliable_normal(p) {
-                cone_cos = cone_cos.min(n.normalize().dot(axis));
-            }
+
+    /// The cluster of triangles `start .. end`; `cone`: the sum of their unit normals and
+    /// the normals (facing culling).
+    fn cluster(&self, start: usize, end: usize, cone: Option<(DVec3, &[DVec3])>) -> Cluster {
+        let (lo, hi) = (self.lo, self.hi);
+        let center = (lo + hi) * 0.5;
+        // Rounded outwards: the box [center - half, center + half] holds [lo, hi].
+        let half = (hi - center).max(center - lo) * (1.0 + 1e-12);
+        let (mut axis, mut cone_cos) = (DVec3::ZERO, -1.0f64);
+        if let Some((sum, normals)) = cone.filter(|c| c.0 != DVec3::ZERO && self.min_area2 > 0.0) {
+            axis = sum.normalize();
+            cone_cos = normals.iter().fold(1.0f64, |c, n| c.min(n.dot(axis)));
+            // Widen by a microradian for the rounding of the normals.
+            cone_cos = (cone_cos.clamp(-1.0, 1.0).acos() + 1e-6).cos();
         }
-        // Widen by a microradian for the rounding of the normals.
-        cone_cos = (cone_cos.clamp(-1.0, 1.0).acos() + 1e-6).cos();
-    }
-    let ok = cone_cos > 0.0 && min_area2.is_finite() && max_edge.is_finite();
-    Cluster {
-        first_triangle: start as u32,
-        end_triangle: end as u32,
-        first_vertex: if v1 > v0 { v0 } else { 0 },
-        end_vertex: v1,
-        center,
-        half,
-        axis,
-        cone_cos: if ok { cone_cos } else { -1.0 },
-        cone_sin: if ok {
-            (1.0 - cone_cos * cone_cos).max(0.0).sqrt()
-        } else {
-            1.0
-        },
-        min_area2: if ok { min_area2 * (1.0 - 1e-9) } else { 0.0 },
-        max_edge: max_edge * (1.0 + 1e-9),
+        let ok = cone_cos > 0.0
+            && self.min_area2.is_finite()
+            && self.max_edge.is_finite()
+            && axis.is_finite();
+        Cluster {
+            first_triangle: start as u32,
+            end_triangle: end as u32,
+            first_vertex: if self.v1 > self.v0 { self.v0 } else { 0 },
+            end_vertex: self.v1,
+            center,
+            half,
+            axis,
+            cone_cos: if ok { cone_cos } else { -1.0 },
+            cone_sin: if ok {
+                (1.0 - cone_cos * cone_cos).max(0.0).sqrt()
+            } else {
+                1.0
+            },
+            min_area2: if ok {
+                self.min_area2 * (1.0 - 1e-9)
+            } else {
+                0.0
+            },
+            max_edge: self.max_edge * (1.0 + 1e-9),
+        }
     }
 }
 

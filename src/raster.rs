@@ -37,12 +37,17 @@ pub struct Visibility {
     rows: (u32, u32),
     /// The coarse depth bound: with `coarse`, per sample plane and 8x8 block of the tile
     /// (index `s * 64 + (y / 8) * 8 + x / 8`), a key no stored key of the block is below
-    /// (the farthest drawn; -inf while a sample of the block is empty). A triangle whose
-    /// keys over a block are all at or below it cannot win a sample there.
+    /// (-inf until one triangle has covered the whole block). Stored keys only grow, so a
+    /// floor stays true as more is drawn; a triangle covering the block raises it to the
+    /// least key that triangle has there. A triangle whose keys over a block are all at or
+    /// below the floor cannot win a sample there (the depth test is strict).
     pub coarse: bool,
     floor: Vec<f32>,
-    /// Per sample plane, the blocks drawn into since their floor was computed.
-    stale: Vec<u64>,
+    /// Per sample plane, the blocks whose floor is above -inf.
+    floored: Vec<u64>,
+    /// The tile's last triangle (encoded id) that uses the coarse test; the ones before it
+    /// raise floors for it (0: none do).
+    pub raise_before: u32,
 }
 
 /// Blocks (8x8 pixels) per tile side.
@@ -64,12 +69,24 @@ pub trait Fragments {
     }
     /// The coarse bound of 8x8 block `block` of sample plane `s` (see [`Visibility`]).
     #[inline(always)]
-    fn block_floor(&mut self, _s: usize, _block: usize) -> f32 {
+    fn block_floor(&self, _s: usize, _block: usize) -> f32 {
         f32::NEG_INFINITY
     }
-    /// Fragments may have been stored into the blocks of `mask` of sample plane `s`.
+    /// The blocks of sample plane `s` whose floor is above -inf.
     #[inline(always)]
-    fn touch_blocks(&mut self, _s: usize, _mask: u64) {}
+    fn floored(&self, _s: usize) -> u64 {
+        0
+    }
+    /// Triangles (encoded ids) below this one raise floors: a later one of the tile tests
+    /// them.
+    #[inline(always)]
+    fn raise_before(&self) -> u32 {
+        0
+    }
+    /// Every sample of the blocks of block row `by` whose columns are set in `cols` now
+    /// holds a key of at least `z` (finite).
+    #[inline(always)]
+    fn raise_floors(&mut self, _s: usize, _by: usize, _cols: u8, _z: f32) {}
 }
 
 impl Fragments for Visibility {
@@ -84,29 +101,33 @@ impl Fragments for Visibility {
         self.coarse
     }
 
-    /// Recomputed from the depth buffer when the block was drawn into since.
-    #[inline]
-    fn block_floor(&mut self, s: usize, block: usize) -> f32 {
-        if self.stale[s] >> block & 1 != 0 {
-            self.stale[s] &= !(1u64 << block);
-            let (by, bx) = (block / BLOCKS, block % BLOCKS);
-            let base = s * TILE * TILE + by * 8 * TILE + bx * 8;
-            let mut m = f32x8::splat(f32::INFINITY);
-            for r in 0..8 {
-                let row: [f32; 8] = self.depth[base + r * TILE..][..8]
-                    .try_into()
-                    .expect("8 lanes");
-                m = m.min(f32x8::new(row));
-            }
-            let m = m.to_array().into_iter().fold(f32::INFINITY, f32::min);
-            self.floor[s * BLOCKS * BLOCKS + block] = m;
-        }
+    #[inline(always)]
+    fn block_floor(&self, s: usize, block: usize) -> f32 {
         self.floor[s * BLOCKS * BLOCKS + block]
     }
 
     #[inline(always)]
-    fn touch_blocks(&mut self, s: usize, mask: u64) {
-        self.stale[s] |= mask;
+    fn floored(&self, s: usize) -> u64 {
+        self.floored[s]
+    }
+
+    #[inline(always)]
+    fn raise_before(&self) -> u32 {
+        self.raise_before
+    }
+
+    #[inline(always)]
+    fn raise_floors(&mut self, s: usize, by: usize, cols: u8, z: f32) {
+        let at = s * BLOCKS * BLOCKS + by * BLOCKS;
+        let slot: &mut [f32; 8] = (&mut self.floor[at..at + 8]).try_into().expect("8 blocks");
+        let lanes: f32x8 = cast(
+            (i32x8::splat(i32::from(cols)) & i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]))
+                .simd_ne(i32x8::ZERO),
+        );
+        *slot = f32x8::new(*slot)
+            .max(lanes.select(f32x8::splat(z), f32x8::splat(f32::NEG_INFINITY)))
+            .to_array();
+        self.floored[s] |= u64::from(cols) << (8 * by);
     }
 
     /// The depth test: a lane wins where it is inside and strictly nearer.
@@ -172,12 +193,12 @@ impl Visibility {
             }
         }
         self.rows = (TILE as u32, 0);
-        // Every sample is empty again: every floor is -inf, and exact.
+        // Every sample is empty again.
         self.floor.clear();
         self.floor
             .resize(BLOCKS * BLOCKS * samples, f32::NEG_INFINITY);
-        self.stale.clear();
-        self.stale.resize(samples, 0);
+        self.floored.clear();
+        self.floored.resize(samples, 0);
     }
 
     /// The tile rows that may hold fragments: [lo, hi).
@@ -239,22 +260,47 @@ impl DepthEval {
     }
 
     /// Bounds (lo, hi) on every key [`DepthEval::lanes`] gives for rows `dy` in
-    /// [dy0, dy1] and groups `dgx` in [g0, g1] (all 8 lanes). The exact plane's extremes
-    /// over that box, widened by 2^-20 of the largest magnitude an intermediate can take:
-    /// the eight f32 roundings of the evaluation each err by at most 2^-24 of it.
-    /// Non-finite planes give NaN or infinite bounds, which never skip anything.
+    /// [dy0, dy1] and groups `dgx` in [g0, g1] (all 8 lanes): the exact plane's extremes
+    /// over that box, widened by [`DepthEval::error`]. Non-finite planes give NaN or
+    /// infinite bounds, which never skip anything.
     #[inline]
     pub fn bounds(&self, dy0: i32, dy1: i32, g0: i32, g1: i32) -> (f64, f64) {
+        let err = self.error(dy1.max(-dy0), g1.max(-g0));
+        let (ylo, yhi) = self.row_part(dy0, dy1);
+        let (xlo0, xhi0) = self.column_part(g0);
+        let (xlo1, xhi1) = self.column_part(g1);
+        (ylo + xlo0.min(xlo1) - err, yhi + xhi0.max(xhi1) + err)
+    }
+
+    /// A bound on how far any key of rows `dy` in [-dy_max, dy_max] and groups in
+    /// [-g_max, g_max] can be from the exact plane: 2^-20 of the largest magnitude an
+    /// intermediate of the evaluation can take (its eight f32 roundings each err by at
+    /// most 2^-24 of one).
+    #[inline]
+    fn error(&self, dy_max: i32, g_max: i32) -> f64 {
         let (zdx, zdy, z0) = (f64::from(self.zdx), f64::from(self.zdy), f64::from(self.z0));
-        let (fx, fy) = (f64::from(self.fx0), f64::from(self.fy0));
-        let (ya, yb) = (zdy * (fy + f64::from(dy0)), zdy * (fy + f64::from(dy1)));
-        let (xa, xb) = (zdx * (fx + f64::from(g0)), zdx * (fx + f64::from(g1) + 7.0));
-        let mag = z0.abs() + ya.abs().max(yb.abs()) + xa.abs().max(xb.abs()) + 8.0 * zdx.abs();
-        let err = mag * (1.0 / 1_048_576.0);
-        (
-            z0 + ya.min(yb) + xa.min(xb) - err,
-            z0 + ya.max(yb) + xa.max(xb) + err,
-        )
+        let (fx, fy) = (f64::from(self.fx0).abs(), f64::from(self.fy0).abs());
+        let mag = z0.abs()
+            + zdy.abs() * (fy + f64::from(dy_max))
+            + zdx.abs() * (fx + f64::from(g_max) + 15.0);
+        mag * (1.0 / 1_048_576.0)
+    }
+
+    /// The exact z0 + zdy (fy0 + dy) over dy in [dy0, dy1]: (least, greatest).
+    #[inline]
+    fn row_part(&self, dy0: i32, dy1: i32) -> (f64, f64) {
+        let (zdy, z0, fy) = (f64::from(self.zdy), f64::from(self.z0), f64::from(self.fy0));
+        let (a, b) = (zdy * (fy + f64::from(dy0)), zdy * (fy + f64::from(dy1)));
+        (z0 + a.min(b), z0 + a.max(b))
+    }
+
+    /// The exact zdx (fx0 + dgx + l) over the 8 lanes l of group `dgx`: (least, greatest).
+    #[inline]
+    fn column_part(&self, dgx: i32) -> (f64, f64) {
+        let (zdx, fx) = (f64::from(self.zdx), f64::from(self.fx0));
+        let a = zdx * (fx + f64::from(dgx));
+        let b = a + 7.0 * zdx;
+        (a.min(b), a.max(b))
     }
 }
 
@@ -334,25 +380,25 @@ pub fn depth_bounds(tile: &TileRect, t: &TriSetup, offsets: &[(i32, i32)]) -> (f
     out
 }
 
-/// A triangle drawn with the coarse depth test at least this many pixels of its box in
-/// a tile: below, the tests would cost more than the groups they can skip.
-const COARSE_MIN_PIXELS: i32 = 256;
+/// A triangle uses the coarse depth bound where its box in a tile has at least this many
+/// pixels (and 16 on each side): below, the tests per block would cost more than the
+/// groups they can skip.
+const COARSE_MIN_PIXELS: i32 = 2048;
 
-/// The blocks (bit `by * 8 + bx`) that the pixel box [lx0, lx1] x [ly0, ly1] of a tile
-/// meets.
+/// Whether a triangle whose box in a tile is `w` x `h` pixels uses the coarse depth test.
 #[inline(always)]
-fn block_mask(lx0: i32, lx1: i32, ly0: i32, ly1: i32) -> u64 {
-    let (bx0, bx1, by0, by1) = (lx0 >> 3, lx1 >> 3, ly0 >> 3, ly1 >> 3);
-    let cols = ((1u64 << (bx1 + 1)) - 1) & !((1u64 << bx0) - 1);
-    let rows = (0x0101_0101_0101_0101u64 << (8 * by0)) & (u64::MAX >> (8 * (7 - by1)));
-    cols * rows
+pub fn uses_coarse(w: i32, h: i32) -> bool {
+    w >= 16 && h >= 16 && w * h >= COARSE_MIN_PIXELS
 }
 
 /// Draws triangle `t` (encoded id `id`) into the tile's visibility buffer. `offsets` are
-/// the sample offsets from the pixel centre in 1/256 pixel. With a sink that keeps the
-/// coarse depth bound, a large triangle tests each 8x8 block of each band of 8 rows first
-/// and skips the blocks where none of its keys is above the block's floor (no sample
-/// there could pass the depth test, which is strict).
+/// the sample offsets from the pixel centre in 1/256 pixel.
+///
+/// With a sink that keeps the coarse depth bound, a large triangle first looks, per band
+/// of 8 rows, at each 8x8 block: where the block has a floor and none of the triangle's
+/// keys there is above it, the block's groups are skipped (no sample there could pass the
+/// strict depth test); where the triangle covers the whole block, it raises the block's
+/// floor to its least key there.
 pub fn draw(
     tile: &TileRect,
     t: &TriSetup,
@@ -369,8 +415,6 @@ pub fn draw(
         return;
     }
     vis.touch_rows((ry0 - tile.y) as usize, (ry1 - tile.y) as usize);
-    let coarse = vis.coarse();
-    let blocks = block_mask(rx0 - tile.x, rx1 - tile.x, ry0 - tile.y, ry1 - tile.y);
     if t.big != u32::MAX {
         draw_big(
             tile,
@@ -381,18 +425,15 @@ pub fn draw(
             (rx0, rx1, ry0, ry1),
             vis,
         );
-        if coarse {
-            for s in 0..offsets.len() {
-                vis.touch_blocks(s, blocks);
-            }
-        }
         return;
     }
     // Groups of 8 pixels aligned to 8 within the tile row (tile rows are TILE wide in
     // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
-    let hiz = coarse && (rx1 - rx0 + 1) * (ry1 - ry0 + 1) >= COARSE_MIN_PIXELS;
+    let hiz = vis.coarse() && uses_coarse(rx1 - rx0 + 1, ry1 - ry0 + 1);
+    // Raise floors only for a later triangle of the tile that tests them.
+    let raise = id < vis.raise_before();
     let iota = i32x8::new(IOTA);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
@@ -401,21 +442,32 @@ pub fn draw(
         let mut ev = [i32x8::ZERO; 3];
         let mut step_x = [0i32; 3];
         let mut step_y = [0i32; 3];
+        // Crossing edges: (value at (rx0, ry0), a, b), for the coarse test's block cover.
+        let mut crossing = [(0i64, 0i64, 0i64); 3];
+        let mut ncross = 0;
         let mut skip = false;
         let x_start = tile.x + gx0;
         for k in 0..3 {
+            // As edge_range, written out: the hot path of every triangle.
             let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-            let (e, least, most) = edge_range(a, b, t.base[k], (ox, oy), [rx0, rx1, ry0, ry1]);
-            if most < 0 {
+            let kk = ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
+            let e = i64::from(rx0) * a + i64::from(ry0) * b - kk;
+            let dx = i64::from(rx1 - rx0) * a;
+            let dy = i64::from(ry1 - ry0) * b;
+            if e + dx.max(0) + dy.max(0) < 0 {
                 skip = true;
                 break;
             }
-            if least < 0 {
+            if e + dx.min(0) + dy.min(0) < 0 {
                 // Crossing: every value within the tile fits i32 (see the module doc).
                 let e_start = e - i64::from(rx0 - x_start) * a;
                 ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
                 step_x[k] = 8 * t.ga[k];
                 step_y[k] = t.gb[k];
+                if hiz {
+                    crossing[ncross] = (e, a, b);
+                    ncross += 1;
+                }
             }
         }
         if skip {
@@ -435,58 +487,186 @@ pub fn draw(
             i32x8::splat(step_y[1]),
             i32x8::splat(step_y[2]),
         ];
+        let rows = Rows {
+            plane,
+            tile_y: tile.y,
+            ry0,
+            gx0,
+            lx1,
+            lo,
+            hi,
+            sx,
+            sy,
+            idv,
+            zev: &zev,
+        };
         let mut row = ev;
+        let hidden = if hiz && (raise || vis.floored(s) != 0) {
+            let r = (rx0, rx1, ry0, ry1);
+            coarse_test(vis, s, &zev, &crossing[..ncross], tile, r, raise)
+        } else {
+            [0; BLOCKS]
+        };
+        if hidden == [0; BLOCKS] {
+            rows.draw::<false>(vis, &mut row, ry0, ry1, 0);
+            continue;
+        }
+        let all = (((2u32 << (lx1 >> 3)) - 1) & !((1u32 << (gx0 >> 3)) - 1)) as u8;
         let mut y = ry0;
         while y <= ry1 {
             // A band: the rows of one row of blocks.
             let band_end = (((y - tile.y) | 7) + tile.y).min(ry1);
-            let mut hidden = 0u32;
-            if hiz {
-                let by = ((y - tile.y) >> 3) as usize;
-                let mut gx = gx0;
-                while gx <= lx1 {
-                    let (_, zmax) = zev.bounds(y - ry0, band_end - ry0, gx - gx0, gx - gx0);
-                    let floor = vis.block_floor(s, by * BLOCKS + (gx >> 3) as usize);
-                    if zmax <= f64::from(floor) {
-                        hidden |= 1 << (gx >> 3);
-                    }
-                    gx += 8;
-                }
-                let all = ((1u32 << ((lx1 >> 3) + 1)) - 1) & !((1u32 << (gx0 >> 3)) - 1);
-                if hidden == all {
-                    let n = i32x8::splat(band_end - y + 1);
-                    row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
-                    y = band_end + 1;
-                    continue;
-                }
-            }
-            for y in y..=band_end {
-                let zrow = zev.row(y - ry0);
-                let base = plane + ((y - tile.y) as usize) * TILE;
-                let mut e = row;
-                let mut gx = gx0;
-                while gx <= lx1 {
-                    if hidden >> (gx >> 3) & 1 == 0 {
-                        let lane_x = i32x8::splat(gx) + iota;
-                        let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
-                            & lane_x.simd_gt(lo)
-                            & hi.simd_gt(lane_x);
-                        if inside.any() {
-                            let z = zev.lanes(zrow, gx - gx0);
-                            vis.fragments(base + gx as usize, imask(inside), z, idv);
-                        }
-                    }
-                    e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
-                    gx += 8;
-                }
-                row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
+            let h = hidden[((y - tile.y) >> 3) as usize];
+            if h == all {
+                let n = i32x8::splat(band_end - y + 1);
+                row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
+            } else {
+                rows.draw::<true>(vis, &mut row, y, band_end, u32::from(h));
             }
             y = band_end + 1;
         }
-        if coarse {
-            vis.touch_blocks(s, blocks);
+    }
+}
+
+/// One triangle's rows in one sample plane of a tile, as `draw` sets them up.
+struct Rows<'a> {
+    plane: usize,
+    tile_y: i32,
+    ry0: i32,
+    gx0: i32,
+    lx1: i32,
+    /// Lanes outside (lo, hi) are masked.
+    lo: i32x8,
+    hi: i32x8,
+    sx: [i32x8; 3],
+    sy: [i32x8; 3],
+    idv: i32x8,
+    zev: &'a DepthEval,
+}
+
+impl Rows<'_> {
+    /// Rasterizes rows y0..=y1 (tile coordinates of the window), `row` the edge values at
+    /// the first group of row y0 (left at those of row y1 + 1); with `MASKED`, skips the
+    /// groups of the block columns set in `hidden`.
+    #[inline(always)]
+    fn draw<const MASKED: bool>(
+        &self,
+        vis: &mut impl Fragments,
+        row: &mut [i32x8; 3],
+        y0: i32,
+        y1: i32,
+        hidden: u32,
+    ) {
+        let iota = i32x8::new(IOTA);
+        let (sx, sy) = (self.sx, self.sy);
+        for y in y0..=y1 {
+            let zrow = self.zev.row(y - self.ry0);
+            let base = self.plane + ((y - self.tile_y) as usize) * TILE;
+            let mut e = *row;
+            let mut gx = self.gx0;
+            while gx <= self.lx1 {
+                if !MASKED || hidden >> (gx >> 3) & 1 == 0 {
+                    let lane_x = i32x8::splat(gx) + iota;
+                    let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
+                        & lane_x.simd_gt(self.lo)
+                        & self.hi.simd_gt(lane_x);
+                    if inside.any() {
+                        let z = self.zev.lanes(zrow, gx - self.gx0);
+                        vis.fragments(base + gx as usize, imask(inside), z, self.idv);
+                    }
+                }
+                e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
+                gx += 8;
+            }
+            *row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
         }
     }
+}
+
+/// The coarse depth test of a triangle's box (rx0, rx1, ry0, ry1) in a tile, sample plane
+/// `s`: per row of blocks, the block columns (bits) where the triangle is at or behind the
+/// block's floor; and with `raise`, the floors of the blocks it covers whole (every pixel
+/// inside its box and inside every crossing edge) raised to its least key there.
+#[inline(never)]
+fn coarse_test(
+    vis: &mut impl Fragments,
+    s: usize,
+    zev: &DepthEval,
+    crossing: &[(i64, i64, i64)],
+    tile: &TileRect,
+    (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+    raise: bool,
+) -> [u8; BLOCKS] {
+    let (lx0, lx1, ly0, ly1) = (rx0 - tile.x, rx1 - tile.x, ry0 - tile.y, ry1 - tile.y);
+    let gx0 = lx0 & !7;
+    let err = zev.error(ry1 - ry0, lx1 - gx0);
+    // The rows of block row `by` that are in the box, as offsets from ry0.
+    let band = |by: i32| ((by * 8).max(ly0) - ly0, (by * 8 + 7).min(ly1) - ly0);
+    let mut hidden = [0u8; BLOCKS];
+    // Blocks with a floor in the box: is the triangle behind it?
+    let cols = ((2u64 << (lx1 >> 3)) - 1) & !((1u64 << (lx0 >> 3)) - 1);
+    let rows =
+        (0x0101_0101_0101_0101u64 << (8 * (ly0 >> 3))) & (u64::MAX >> (8 * (7 - (ly1 >> 3))));
+    let mut cand = vis.floored(s) & (cols * rows);
+    while cand != 0 {
+        let b = cand.trailing_zeros() as i32;
+        cand &= cand - 1;
+        let (by, c) = (b >> 3, b & 7);
+        let (dy0, dy1) = band(by);
+        let zhi = zev.row_part(dy0, dy1).1 + zev.column_part(8 * c - gx0).1 + err;
+        if zhi <= f64::from(vis.block_floor(s, b as usize)) {
+            hidden[by as usize] |= 1 << c;
+        }
+    }
+    // Blocks it covers: rows of blocks wholly in the box, and in each the block columns
+    // wholly in the box and inside every crossing edge (an interval per edge: its least
+    // value over a block changes by 8 a from one block column to the next).
+    let (c_lo, c_hi) = ((lx0 + 7) >> 3, ((lx1 + 1) >> 3) - 1);
+    if !raise || c_lo > c_hi {
+        return hidden;
+    }
+    for by in (ly0 + 7) >> 3..=((ly1 + 1) >> 3) - 1 {
+        let (mut lo, mut hi) = (c_lo, c_hi);
+        for &(e, a, b) in crossing {
+            let emin = e
+                + i64::from(tile.x + 8 * lo - rx0) * a
+                + i64::from(tile.y + 8 * by - ry0) * b
+                + (7 * a).min(0)
+                + (7 * b).min(0);
+            let step = 8 * a;
+            if step > 0 {
+                if emin < 0 {
+                    lo += ((-emin + step - 1) / step).min(9) as i32;
+                }
+            } else if step < 0 {
+                let k = if emin < 0 { -1 } else { (emin / -step).min(9) };
+                hi = hi.min(lo + k as i32);
+            } else if emin < 0 {
+                hi = lo - 1;
+            }
+        }
+        if lo > hi {
+            continue;
+        }
+        let (dy0, dy1) = band(by);
+        let zlo = zev.row_part(dy0, dy1).0
+            + zev
+                .column_part(8 * lo - gx0)
+                .0
+                .min(zev.column_part(8 * hi - gx0).0)
+            - err;
+        if !zlo.is_finite() {
+            return hidden;
+        }
+        // Rounded down: the floor must not exceed any key.
+        let mut z = zlo as f32;
+        if f64::from(z) > zlo {
+            z = z.next_down();
+        }
+        let cols = (((2u32 << hi) - 1) & !((1u32 << lo) - 1)) as u8 & !hidden[by as usize];
+        vis.raise_floors(s, by as usize, cols, z);
+    }
+    hidden
 }
 
 /// The path for triangles larger than [`crate::setup::SMALL_EXTENT`] (rare, but a clipped

@@ -124,6 +124,8 @@ pub struct Renderer {
     /// `occ_list[occ_first[tile] .. occ_first[tile + 1]]`.
     occ_first: Vec<u32>,
     occ_list: Vec<u32>,
+    /// Per tile, its last triangle that uses the coarse depth test (0: none).
+    coarse_last: Vec<u32>,
     pub times: StageTimes,
     /// What cluster culling dropped in the last frame (zero with it off).
     pub cull_stats: CullStats,
@@ -150,6 +152,7 @@ impl Renderer {
             visible: Vec::new(),
             occ_first: Vec::new(),
             occ_list: Vec::new(),
+            coarse_last: Vec::new(),
             times: StageTimes::default(),
             cull_stats: CullStats::default(),
         })
@@ -232,6 +235,7 @@ impl Renderer {
             visible,
             occ_first,
             occ_list,
+            coarse_last,
             times,
             cull_stats,
             threads,
@@ -252,8 +256,16 @@ impl Renderer {
                 interp,
             );
             let t2 = Instant::now();
+            coarse_last.clear();
             if p.culling.coarse_depth {
                 occluder_candidates(chunks, tiles_x * tiles_y, occ_first, occ_list);
+                coarse_last.resize(tiles_x * tiles_y, 0);
+                for (c, chunk) in chunks.iter().enumerate() {
+                    for &(tile, i) in &chunk.coarse {
+                        let last = &mut coarse_last[tile as usize];
+                        *last = (*last).max(raster::encode(c, i));
+                    }
+                }
             } else {
                 occ_first.clear();
             }
@@ -292,6 +304,7 @@ impl Renderer {
                 coarse: p.culling.coarse_depth,
                 occ_first,
                 occ_list,
+                coarse_last,
             };
             match &mut target {
                 Target::Linear(px) => {
@@ -523,9 +536,33 @@ struct TileJob<'a> {
     coarse: bool,
     occ_first: &'a [u32],
     occ_list: &'a [u32],
+    coarse_last: &'a [u32],
 }
 
 impl TileJob<'_> {
+    /// Rasterizes tile `ti`'s triangles, in submission order, into `vis` (cleared).
+    #[inline(never)]
+    fn raster(&self, tile: &TileRect, ti: usize, vis: &mut raster::Visibility) {
+        vis.clear(self.samples);
+        vis.coarse = self.coarse;
+        vis.raise_before = self.coarse_last.get(ti).copied().unwrap_or(0);
+        let (occluder, occ_z) = self.occluder(tile, ti);
+        for (c, chunk) in self.shade.chunks.iter().enumerate() {
+            for &i in &chunk.bins[ti] {
+                let id = raster::encode(c, i);
+                let t = &chunk.tris[i as usize];
+                // Behind the occluder at every sample: never the nearest anywhere.
+                if occluder != raster::NONE
+                    && id != occluder
+                    && raster::depth_bounds(tile, t, self.offsets).1 < occ_z
+                {
+                    continue;
+                }
+                raster::draw(tile, t, &chunk.big, id, self.offsets, vis);
+            }
+        }
+    }
+
     /// The tile's occluder: of the triangles that cover every sample of the tile, the one
     /// whose least depth key there is the largest, with that key (`NONE` and -inf when
     /// none). A triangle whose keys in the tile are all below it can win no sample: the
@@ -584,20 +621,7 @@ impl TileJob<'_> {
                 }
                 continue;
             }
-            scratch.vis.clear(self.samples);
-            scratch.vis.coarse = self.coarse;
-            let (occluder, occ_z) = self.occluder(&tile, ti);
-            for (c, chunk) in self.shade.chunks.iter().enumerate() {
-                for &i in &chunk.bins[ti] {
-                    let id = raster::encode(c, i);
-                    let t = &chunk.tris[i as usize];
-                    // Behind the occluder at every sample: never the nearest anywhere.
-                    if id != occluder && raster::depth_bounds(&tile, t, self.offsets).1 < occ_z {
-                        continue;
-                    }
-                    raster::draw(&tile, t, &chunk.big, id, self.offsets, &mut scratch.vis);
-                }
-            }
+            self.raster(&tile, ti, &mut scratch.vis);
             let width = self.width;
             if self.samples == 1 {
                 let x0 = tile.x as usize;

@@ -32,13 +32,18 @@ pub struct Needed<'a> {
 
 impl Needed<'_> {
     /// The vertices of chunk `c` (first vertex `start`, `len` of them) that visible
-    /// clusters use; `None` when there are none.
-    fn mask(&self, c: usize, start: usize, len: usize) -> Option<ChunkMask> {
+    /// clusters use: `None` when there are none, all of them (`Some(None)`) when no
+    /// cluster that uses the chunk is culled.
+    fn mask(&self, c: usize, start: usize, len: usize) -> Option<Option<ChunkMask>> {
         let k = self.clusters;
+        let (a, b) = (k.vchunk_first[c] as usize, k.vchunk_first[c + 1] as usize);
+        let users = &k.vchunk_list[a..b];
+        if users.iter().all(|&i| self.visible[i as usize] != 0) {
+            return Some(None);
+        }
         let mut mask = [0u64; CHUNK / 64];
         let mut any = false;
-        let (a, b) = (k.vchunk_first[c] as usize, k.vchunk_first[c + 1] as usize);
-        for &i in &k.vchunk_list[a..b] {
+        for &i in users {
             if self.visible[i as usize] == 0 {
                 continue;
             }
@@ -50,7 +55,7 @@ impl Needed<'_> {
                 any = true;
             }
         }
-        any.then_some(mask)
+        any.then_some(Some(mask))
     }
 }
 
@@ -208,7 +213,7 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
         let start = c * CHUNK;
         let mask = match needed {
             Some(nd) => match nd.mask(c, start, v.len()) {
-                Some(m) => Some(m),
+                Some(m) => m,
                 None => return,
             },
             None => None,
