@@ -231,6 +231,14 @@ pub fn ablation_variants() -> Vec<Variant> {
             name: "general kernel",
             apply: |p| p.features = p.general_features,
         },
+        Variant {
+            name: "no cluster culling",
+            apply: |p| p.culling.clusters = false,
+        },
+        Variant {
+            name: "no coarse depth",
+            apply: |p| p.culling.coarse_depth = false,
+        },
     ]
 }
 

@@ -12,7 +12,7 @@ use crate::setup::{
 use crate::shade::{LightKernel, MatX8, MaterialF32};
 use crate::shadow::Shadows;
 use crate::simd::{V3, f32x8};
-use crate::vertex::{Geometry, VertexBuffers, VertexOut};
+use crate::vertex::{Geometry, Needed, VertexBuffers, VertexOut};
 
 /// Source triangles per chunk: with clipping's fans (at most 3 pieces each) a chunk's
 /// setups stay below 2^16, so an id is (chunk << 16 | index).
@@ -25,6 +25,12 @@ pub struct SetupChunk {
     pub planes: Vec<[f32; 3]>,
     pub big: Vec<BigEdges>,
     pub bins: Vec<Vec<u32>>,
+    /// (tile, setup index) for every tile that a setup's pixel box holds whole: the
+    /// candidates for the tile's occluder (see `render`).
+    pub large: Vec<(u32, u32)>,
+    /// (tile, setup index) for every tile where a setup's box is large enough for the
+    /// coarse depth test ([`crate::raster::uses_coarse`]).
+    pub coarse: Vec<(u32, u32)>,
     clipper: Clipper,
 }
 
@@ -44,130 +50,42 @@ pub struct BinParams<'a> {
     pub features: u32,
 }
 
-/// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count).
-pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<SetupChunk>) {
+/// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count);
+/// with `visible`, only the triangles of the clusters that culling keeps (the others would
+/// all be dropped here, so the setups are the same).
+pub fn run(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    visible: Option<Needed>,
+    chunks: &mut Vec<SetupChunk>,
+) {
     let n = geo.triangles.len().div_ceil(CHUNK_TRIANGLES);
     chunks.resize_with(n, SetupChunk::default);
     chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
         chunk.tris.clear();
         chunk.planes.clear();
         chunk.big.clear();
+        chunk.large.clear();
+        chunk.coarse.clear();
         chunk.bins.resize_with(p.tiles, Vec::new);
         for b in &mut chunk.bins {
             b.clear();
         }
         let start = c * CHUNK_TRIANGLES;
         let end = (start + CHUNK_TRIANGLES).min(geo.triangles.len());
-        let mut mesh = geo.mesh_of_triangle(start);
-        for t in start..end {
-            if t >= mesh.end_triangle {
-                mesh = geo.mesh_of_triangle(t);
-            }
-            let idx = geo.triangles[t];
-            let v = idx.map(|i| &vb.verts[i as usize]);
-            let codes = [v[0].code, v[1].code, v[2].code];
-            if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
-                continue;
-            }
-            let any = codes[0] | codes[1] | codes[2];
-            let needs_clip = any != 0;
-            // With no vertex beyond near or far, w > 0 everywhere and the side planes
-            // reject exactly.
-            if any & (NEAR | FAR) == 0 && outside_xy(&v) {
-                continue;
-            }
-            if !needs_clip
-                && classify(
-                    &p.setup,
-                    [v[0].ix, v[1].ix, v[2].ix],
-                    [v[0].iy, v[1].iy, v[2].iy],
-                )
-                .is_none()
-            {
-                continue;
-            }
-            let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
-            let orig = [cv(0), cv(1), cv(2)];
-            let mut sink = SetupSink {
-                tris: &mut chunk.tris,
-                planes: &mut chunk.planes,
-                big: &mut chunk.big,
-                bins: &mut chunk.bins,
-            };
-            if !needs_clip {
-                let sv = |k: usize| SetupVertex {
-                    sx: v[k].sx,
-                    sy: v[k].sy,
-                    ix: v[k].ix,
-                    iy: v[k].iy,
-                    ux: v[k].ux,
-                    uy: v[k].uy,
-                    key: v[k].key,
-                    // The perspective key is 1/w already.
-                    q: if p.perspective_correct && !p.orthographic {
-                        v[k].key
-                    } else {
-                        1.0
-                    },
-                    v: &orig[k],
-                };
-                let s = [sv(0), sv(1), sv(2)];
-                setup(
-                    &p.setup,
-                    t as u32,
-                    mesh.material,
-                    mesh.back_material,
-                    [&s[0], &s[1], &s[2]],
-                    [&orig[0], &orig[1], &orig[2]],
-                    &mut sink,
-                );
-            } else {
-                let poly = chunk.clipper.clip(orig, any);
-                let count = poly.len().min(8);
-                if count < 3 {
-                    continue;
-                }
-                let fan: [SetupVertex; 8] = std::array::from_fn(|k| {
-                    let pv = &poly[k.min(count - 1)];
-                    let (wx, wy) = crate::scene::Camera::window(
-                        glam::DVec4::from_array(pv.clip),
-                        p.width,
-                        p.height,
-                    );
-                    let (sx, sy) = (
-                        crate::scene::Camera::snap(wx),
-                        crate::scene::Camera::snap(wy),
-                    );
-                    SetupVertex {
-                        sx,
-                        sy,
-                        ix: to_fixed(sx),
-                        iy: to_fixed(sy),
-                        ux: wx * 256.0,
-                        uy: wy * 256.0,
-                        key: if p.orthographic {
-                            pv.key
-                        } else {
-                            1.0 / pv.clip[3]
-                        },
-                        q: if p.perspective_correct && !p.orthographic {
-                            1.0 / pv.clip[3]
-                        } else {
-                            1.0
-                        },
-                        v: pv,
-                    }
-                });
-                for k in 1..count.saturating_sub(1) {
-                    setup(
-                        &p.setup,
-                        t as u32,
-                        mesh.material,
-                        mesh.back_material,
-                        [&fan[0], &fan[k], &fan[k + 1]],
-                        [&orig[0], &orig[1], &orig[2]],
-                        &mut sink,
-                    );
+        match visible {
+            None => bin_range(geo, vb, p, chunk, start, end),
+            Some(nd) => {
+                let k = nd.clusters;
+                let (a, b) = (k.chunk_first[c] as usize, k.chunk_first[c + 1] as usize);
+                for (cl, _) in k.list[a..b]
+                    .iter()
+                    .zip(&nd.visible[a..b])
+                    .filter(|(_, v)| **v != 0)
+                {
+                    let (t0, t1) = (cl.first_triangle as usize, cl.end_triangle as usize);
+                    bin_range(geo, vb, p, chunk, t0, t1);
                 }
             }
         }
@@ -175,6 +93,180 @@ pub fn run(geo: &Geometry, vb: &VertexBuffers, p: &BinParams, chunks: &mut Vec<S
             crate::with_kernel!(p.features, F => light_flat::<F>(chunk, kernel, p.materials, clamp, p.shadows));
         }
     });
+}
+
+/// Clips, sets up and bins triangles `start .. end` (of one chunk) into `chunk`.
+fn bin_range(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    chunk: &mut SetupChunk,
+    start: usize,
+    end: usize,
+) {
+    let mut mesh = geo.mesh_of_triangle(start);
+    for t in start..end {
+        if t >= mesh.end_triangle {
+            mesh = geo.mesh_of_triangle(t);
+        }
+        let idx = geo.triangles[t];
+        let v = idx.map(|i| &vb.verts[i as usize]);
+        let codes = [v[0].code, v[1].code, v[2].code];
+        if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
+            continue;
+        }
+        let any = codes[0] | codes[1] | codes[2];
+        let needs_clip = any != 0;
+        // With no vertex beyond near or far, w > 0 everywhere and the side planes
+        // reject exactly.
+        if any & (NEAR | FAR) == 0 && outside_xy(&v) {
+            continue;
+        }
+        if !needs_clip
+            && classify(
+                &p.setup,
+                [v[0].ix, v[1].ix, v[2].ix],
+                [v[0].iy, v[1].iy, v[2].iy],
+            )
+            .is_none()
+        {
+            continue;
+        }
+        let from = chunk.tris.len();
+        let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
+        let orig = [cv(0), cv(1), cv(2)];
+        let mut sink = SetupSink {
+            tris: &mut chunk.tris,
+            planes: &mut chunk.planes,
+            big: &mut chunk.big,
+            bins: &mut chunk.bins,
+        };
+        if !needs_clip {
+            let sv = |k: usize| SetupVertex {
+                sx: v[k].sx,
+                sy: v[k].sy,
+                ix: v[k].ix,
+                iy: v[k].iy,
+                ux: v[k].ux,
+                uy: v[k].uy,
+                key: v[k].key,
+                // The perspective key is 1/w already.
+                q: if p.perspective_correct && !p.orthographic {
+                    v[k].key
+                } else {
+                    1.0
+                },
+                v: &orig[k],
+            };
+            let s = [sv(0), sv(1), sv(2)];
+            setup(
+                &p.setup,
+                t as u32,
+                mesh.material,
+                mesh.back_material,
+                [&s[0], &s[1], &s[2]],
+                [&orig[0], &orig[1], &orig[2]],
+                &mut sink,
+            );
+        } else {
+            let poly = chunk.clipper.clip(orig, any);
+            let count = poly.len().min(8);
+            if count < 3 {
+                continue;
+            }
+            let fan: [SetupVertex; 8] = std::array::from_fn(|k| {
+                let pv = &poly[k.min(count - 1)];
+                let (wx, wy) = crate::scene::Camera::window(
+                    glam::DVec4::from_array(pv.clip),
+                    p.width,
+                    p.height,
+                );
+                let (sx, sy) = (
+                    crate::scene::Camera::snap(wx),
+                    crate::scene::Camera::snap(wy),
+                );
+                SetupVertex {
+                    sx,
+                    sy,
+                    ix: to_fixed(sx),
+                    iy: to_fixed(sy),
+                    ux: wx * 256.0,
+                    uy: wy * 256.0,
+                    key: if p.orthographic {
+                        pv.key
+                    } else {
+                        1.0 / pv.clip[3]
+                    },
+                    q: if p.perspective_correct && !p.orthographic {
+                        1.0 / pv.clip[3]
+                    } else {
+                        1.0
+                    },
+                    v: pv,
+                }
+            });
+            for k in 1..count.saturating_sub(1) {
+                setup(
+                    &p.setup,
+                    t as u32,
+                    mesh.material,
+                    mesh.back_material,
+                    [&fan[0], &fan[k], &fan[k + 1]],
+                    [&orig[0], &orig[1], &orig[2]],
+                    &mut sink,
+                );
+            }
+        }
+        note_large(chunk, from, p);
+    }
+}
+
+/// Records, for setups `from ..`, the tiles where they use the coarse depth test and
+/// the tiles that their pixel boxes hold whole.
+fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
+    let shift = p.setup.tile_shift;
+    let tile = 1i32 << shift;
+    let (w, h) = (p.width as i32, p.height as i32);
+    for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+        if !crate::raster::uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
+            continue;
+        }
+        // The tiles where the box's part uses the coarse depth test.
+        for ty in (t.y0 >> shift)..=(t.y1 >> shift) {
+            let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
+            for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
+                let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
+                if crate::raster::uses_coarse(bw, bh) {
+                    chunk
+                        .coarse
+                        .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));
+                }
+            }
+        }
+        if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1) {
+            continue;
+        }
+        // Tiles [a, b] along an axis whose span [a 64, min(a 64 + 63, size - 1)] lies in
+        // [lo, hi].
+        let span = |lo: i32, hi: i32, size: i32| {
+            let a = (lo + tile - 1) >> shift;
+            let b = if hi >= size - 1 {
+                (size - 1) >> shift
+            } else {
+                ((hi + 1) >> shift) - 1
+            };
+            (a, b)
+        };
+        let (tx0, tx1) = span(t.x0, t.x1, w);
+        let (ty0, ty1) = span(t.y0, t.y1, h);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                chunk
+                    .large
+                    .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));
+            }
+        }
+    }
 }
 
 /// All three vertices beyond one side plane (only valid when none needs clipping, so w > 0).

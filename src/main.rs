@@ -80,8 +80,9 @@ struct BenchArgs {
     /// Print each scene's plan (what it needs and what is left out) before its rows.
     #[arg(long)]
     explain: bool,
-    /// Ablation: time each scene with its plan and with the general kernel (every term,
-    /// same image) in one run, frames interleaved, and print the ratios.
+    /// Ablation: time each scene with its plan, with the general kernel (every term, same
+    /// image), without cluster culling and without the coarse depth test, in one run,
+    /// frames interleaved; print the ratios and whether the images are identical.
     #[arg(long)]
     ablate: bool,
 }

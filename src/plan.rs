@@ -9,8 +9,29 @@
 use std::fmt::Write as _;
 
 use crate::lighting::{Lighting, SampleKind};
-use crate::scene::{Scene, Shading, SpecularModel};
+use crate::scene::{Cull, Scene, Shading, SpecularModel};
 use crate::shade::{LightKernel, MaterialF32, features, folds_ambient};
+
+/// Which of the work-saving culls a frame uses (both leave the image and the coverage
+/// unchanged; switching them off is for measurement).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Culling {
+    /// Clusters of triangles outside the frustum or facing the culled way are dropped
+    /// before the vertex stage ([`crate::cull`]).
+    pub clusters: bool,
+    /// Per 8x8 block a conservative farthest depth; the raster skips the blocks of a
+    /// triangle that is behind it ([`crate::raster`]).
+    pub coarse_depth: bool,
+}
+
+impl Default for Culling {
+    fn default() -> Culling {
+        Culling {
+            clusters: true,
+            coarse_depth: true,
+        }
+    }
+}
 
 /// One decision of a plan: what, the choice, and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +49,8 @@ pub struct Plan {
     pub general_features: u32,
     /// q = 1 everywhere (orthographic, or `perspective_correct = false`): no divide.
     pub linear: bool,
+    /// The work-saving culls (on by default).
+    pub culling: Culling,
     pub decisions: Vec<Decision>,
 }
 
@@ -239,8 +262,36 @@ impl Plan {
             features,
             general_features,
             linear,
+            culling: Culling::default(),
             decisions: d,
         }
+    }
+
+    /// Adds the culling decisions (before the kernel's line): `clusters` clusters over
+    /// `triangles` triangles.
+    pub fn describe_culling(&mut self, clusters: usize, triangles: usize, cull: Cull) {
+        let at = self.decisions.len().saturating_sub(1);
+        let cones = match cull {
+            Cull::None => "no normal cones (cull = \"none\")",
+            _ => "normal cones against the culled side",
+        };
+        self.decisions.insert(
+            at,
+            Decision {
+                what: "clusters",
+                choice: format!(
+                    "{clusters} clusters of consecutive triangles ({:.0} on average), built once; per frame: frustum test, {cones}; culled clusters skip the vertex stage and binning",
+                    triangles as f64 / clusters.max(1) as f64
+                ),
+            },
+        );
+        self.decisions.insert(
+            at + 1,
+            Decision {
+                what: "coarse depth",
+                choice: "per 8x8 block a floor of the stored depths: large triangles skip blocks they cannot win; per tile an occluder drops what is wholly behind it".into(),
+            },
+        );
     }
 
     /// The same plan with the general kernel (for ablation: same image, every term).

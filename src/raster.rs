@@ -35,7 +35,23 @@ pub struct Visibility {
     pub ids: Vec<u32>,
     /// Tile rows [lo, hi) drawn into since the last clear.
     rows: (u32, u32),
+    /// The coarse depth bound: with `coarse`, per sample plane and 8x8 block of the tile
+    /// (index `s * 64 + (y / 8) * 8 + x / 8`), a key no stored key of the block is below
+    /// (-inf until one triangle has covered the whole block). Stored keys only grow, so a
+    /// floor stays true as more is drawn; a triangle covering the block raises it to the
+    /// least key that triangle has there. A triangle whose keys over a block are all at or
+    /// below the floor cannot win a sample there (the depth test is strict).
+    pub coarse: bool,
+    floor: Vec<f32>,
+    /// Per sample plane, the blocks whose floor is above -inf.
+    floored: Vec<u64>,
+    /// The tile's last triangle (encoded id) that uses the coarse test; the ones before it
+    /// raise floors for it (0: none do).
+    pub raise_before: u32,
 }
+
+/// Blocks (8x8 pixels) per tile side.
+const BLOCKS: usize = TILE / 8;
 
 pub const NONE: u32 = u32::MAX;
 
@@ -46,6 +62,31 @@ pub trait Fragments {
     /// A triangle will draw into tile rows y0..=y1.
     #[inline(always)]
     fn touch_rows(&mut self, _y0: usize, _y1: usize) {}
+    /// Whether the sink keeps a coarse depth bound (a depth test sink; not a counter).
+    #[inline(always)]
+    fn coarse(&self) -> bool {
+        false
+    }
+    /// The coarse bound of 8x8 block `block` of sample plane `s` (see [`Visibility`]).
+    #[inline(always)]
+    fn block_floor(&self, _s: usize, _block: usize) -> f32 {
+        f32::NEG_INFINITY
+    }
+    /// The blocks of sample plane `s` whose floor is above -inf.
+    #[inline(always)]
+    fn floored(&self, _s: usize) -> u64 {
+        0
+    }
+    /// Triangles (encoded ids) below this one raise floors: a later one of the tile tests
+    /// them.
+    #[inline(always)]
+    fn raise_before(&self) -> u32 {
+        0
+    }
+    /// Every sample of the blocks of block row `by` whose columns are set in `cols` now
+    /// holds a key of at least `z` (finite).
+    #[inline(always)]
+    fn raise_floors(&mut self, _s: usize, _by: usize, _cols: u8, _z: f32) {}
 }
 
 impl Fragments for Visibility {
@@ -53,6 +94,40 @@ impl Fragments for Visibility {
     fn touch_rows(&mut self, y0: usize, y1: usize) {
         self.rows.0 = self.rows.0.min(y0 as u32);
         self.rows.1 = self.rows.1.max(y1 as u32 + 1);
+    }
+
+    #[inline(always)]
+    fn coarse(&self) -> bool {
+        self.coarse
+    }
+
+    #[inline(always)]
+    fn block_floor(&self, s: usize, block: usize) -> f32 {
+        self.floor[s * BLOCKS * BLOCKS + block]
+    }
+
+    #[inline(always)]
+    fn floored(&self, s: usize) -> u64 {
+        self.floored[s]
+    }
+
+    #[inline(always)]
+    fn raise_before(&self) -> u32 {
+        self.raise_before
+    }
+
+    #[inline(always)]
+    fn raise_floors(&mut self, s: usize, by: usize, cols: u8, z: f32) {
+        let at = s * BLOCKS * BLOCKS + by * BLOCKS;
+        let slot: &mut [f32; 8] = (&mut self.floor[at..at + 8]).try_into().expect("8 blocks");
+        let lanes: f32x8 = cast(
+            (i32x8::splat(i32::from(cols)) & i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]))
+                .simd_ne(i32x8::ZERO),
+        );
+        *slot = f32x8::new(*slot)
+            .max(lanes.select(f32x8::splat(z), f32x8::splat(f32::NEG_INFINITY)))
+            .to_array();
+        self.floored[s] |= u64::from(cols) << (8 * by);
     }
 
     /// The depth test: a lane wins where it is inside and strictly nearer.
@@ -118,6 +193,12 @@ impl Visibility {
             }
         }
         self.rows = (TILE as u32, 0);
+        // Every sample is empty again.
+        self.floor.clear();
+        self.floor
+            .resize(BLOCKS * BLOCKS * samples, f32::NEG_INFINITY);
+        self.floored.clear();
+        self.floored.resize(samples, 0);
     }
 
     /// The tile rows that may hold fragments: [lo, hi).
@@ -136,52 +217,56 @@ fn ceil_div_256_wide(v: i128) -> i128 {
 
 const IOTA: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
 
-/// A triangle's depth key plane at one sample offset, evaluated in f64 and rounded to f32
-/// once per sample: coplanar triangles (whose f64 planes agree to rounding) get equal keys,
-/// which an f32 evaluation (a few roundings, each from its own reference point) would not
-/// give.
-struct Keys {
+/// The depth keys `draw` computes for one triangle, sample plane and tile (the one place
+/// their evaluation is written): the triangle's f64 key plane (`TriSetup::depth`, value at
+/// the corner of pixel (x0, y0)) evaluated in f64 and rounded to f32 once per sample, so
+/// that coplanar triangles (whose f64 planes agree to rounding) get equal keys. In this
+/// operation order: `zs = corner + zdx fx0 + zdy fy0` at lane 0 of the first group of the
+/// first row; per row `dy`, `zrow = zs + zdy dy`; per group `dgx` pixels right and lane
+/// `l`, `f32((zrow + zdx dgx) + zdx l)`. [`DepthEval::bounds`] bounds these values, so a
+/// change here must change it too.
+#[derive(Clone, Copy, Debug)]
+pub struct DepthEval {
     zdx: f64,
     zdy: f64,
-    /// The key at lane 0 of the first group of the first row.
-    z0: f64,
+    zs: f64,
     /// zdx * lane, lanes 0..3 and 4..7.
-    lanes: [f64x4; 2],
+    zlane: [f64x4; 2],
 }
 
-impl Keys {
-    /// For groups starting at pixel column `x_start`, rows from `y_start`, sample offset
-    /// (ox, oy) from the pixel centre in 1/256 pixel.
+impl DepthEval {
+    /// For the first group starting at pixel column `x_start`, the first row `ry0`, the
+    /// sample offset (ox, oy) in 1/256 pixel.
     #[inline(always)]
-    fn new(t: &TriSetup, x_start: i32, y_start: i32, ox: i32, oy: i32) -> Keys {
+    pub fn new(t: &TriSetup, x_start: i32, ry0: i32, ox: i32, oy: i32) -> DepthEval {
         let [zdx, zdy, corner] = t.depth;
         let fx = f64::from(x_start - t.x0) + f64::from(128 + ox) / 256.0;
-        let fy = f64::from(y_start - t.y0) + f64::from(128 + oy) / 256.0;
+        let fy = f64::from(ry0 - t.y0) + f64::from(128 + oy) / 256.0;
         let dx = f64x4::splat(zdx);
-        Keys {
+        DepthEval {
             zdx,
             zdy,
-            z0: corner + zdx * fx + zdy * fy,
-            lanes: [
+            zs: corner + zdx * fx + zdy * fy,
+            zlane: [
                 f64x4::new([0.0, 1.0, 2.0, 3.0]) * dx,
                 f64x4::new([4.0, 5.0, 6.0, 7.0]) * dx,
             ],
         }
     }
 
-    /// The key at lane 0 of row `y_start + dy`.
+    /// The key (before rounding) at lane 0 of row `ry0 + dy`.
     #[inline(always)]
     fn row(&self, dy: i32) -> f64 {
-        self.z0 + self.zdy * f64::from(dy)
+        self.zs + self.zdy * f64::from(dy)
     }
 
-    /// The keys of the group `dx` pixels right of the first, on the row of key `zrow`.
+    /// The keys of the group `dgx` pixels right of the first, on the row of `zrow`.
     #[inline(always)]
-    fn at(&self, zrow: f64, dx: i32) -> f32x8 {
-        let z = f64x4::splat(zrow + self.zdx * f64::from(dx));
+    fn lanes(&self, zrow: f64, dgx: i32) -> f32x8 {
+        let z = f64x4::splat(zrow + self.zdx * f64::from(dgx));
         let (a, b) = (
-            (z + self.lanes[0]).to_array(),
-            (z + self.lanes[1]).to_array(),
+            (z + self.zlane[0]).to_array(),
+            (z + self.zlane[1]).to_array(),
         );
         f32x8::new([
             a[0] as f32,
@@ -194,10 +279,145 @@ impl Keys {
             b[3] as f32,
         ])
     }
+
+    /// Bounds (lo, hi) on every key [`DepthEval::lanes`] gives (the f32 keys themselves,
+    /// after rounding) for rows `dy` in [dy0, dy1] and groups `dgx` in [g0, g1] (all 8
+    /// lanes): the plane's extremes over that box, widened by [`DepthEval::error`].
+    /// Non-finite planes give NaN or infinite bounds, which never skip anything.
+    #[inline]
+    pub fn bounds(&self, dy0: i32, dy1: i32, g0: i32, g1: i32) -> (f64, f64) {
+        let err = self.error(dy1.max(-dy0), g1.max(-g0));
+        let (ylo, yhi) = self.row_part(dy0, dy1);
+        let (xlo0, xhi0) = self.column_part(g0);
+        let (xlo1, xhi1) = self.column_part(g1);
+        (ylo + xlo0.min(xlo1) - err, yhi + xhi0.max(xhi1) + err)
+    }
+
+    /// A bound on how far any f32 key of rows `dy` in [-dy_max, dy_max] and groups in
+    /// [-g_max, g_max] can be from the sums of [`DepthEval::row_part`] and
+    /// [`DepthEval::column_part`]: 2^-22 of the largest magnitude an intermediate can take
+    /// (the final rounding to f32 errs by 2^-24 of the key; the f64 evaluation and the
+    /// bounds round a dozen times by 2^-53 of it). Comparisons of these bounds with each
+    /// other and with stored keys are therefore decided as the f32 depth test decides them.
+    #[inline]
+    fn error(&self, dy_max: i32, g_max: i32) -> f64 {
+        let mag = self.zs.abs()
+            + self.zdy.abs() * f64::from(dy_max)
+            + self.zdx.abs() * (f64::from(g_max) + 15.0);
+        mag * (1.0 / 4_194_304.0)
+    }
+
+    /// zs + zdy dy over dy in [dy0, dy1]: (least, greatest).
+    #[inline]
+    fn row_part(&self, dy0: i32, dy1: i32) -> (f64, f64) {
+        let (a, b) = (self.zdy * f64::from(dy0), self.zdy * f64::from(dy1));
+        (self.zs + a.min(b), self.zs + a.max(b))
+    }
+
+    /// zdx (dgx + l) over the 8 lanes l of group `dgx`: (least, greatest).
+    #[inline]
+    fn column_part(&self, dgx: i32) -> (f64, f64) {
+        let a = self.zdx * f64::from(dgx);
+        let b = a + 7.0 * self.zdx;
+        (a.min(b), a.max(b))
+    }
+}
+
+/// The range of the exact edge value `px a + py b - K` over the pixel box (K from the
+/// edge's `base` and the sample offset): (value at (rx0, ry0), least, greatest).
+#[inline(always)]
+fn edge_range(a: i64, b: i64, base: i64, (ox, oy): (i32, i32), r: [i32; 4]) -> (i64, i64, i64) {
+    let [rx0, rx1, ry0, ry1] = r;
+    let kk = ceil_div_256(base - i64::from(ox) * a - i64::from(oy) * b);
+    let e = i64::from(rx0) * a + i64::from(ry0) * b - kk;
+    let dx = i64::from(rx1 - rx0) * a;
+    let dy = i64::from(ry1 - ry0) * b;
+    (e, e + dx.min(0) + dy.min(0), e + dx.max(0) + dy.max(0))
+}
+
+fn edge_range_wide(
+    a: i128,
+    b: i128,
+    base: i128,
+    (ox, oy): (i32, i32),
+    r: [i32; 4],
+) -> (i128, i128, i128) {
+    let [rx0, rx1, ry0, ry1] = r;
+    let kk = ceil_div_256_wide(base - i128::from(ox) * a - i128::from(oy) * b);
+    let v = i128::from(rx0) * a + i128::from(ry0) * b - kk;
+    let dx = i128::from(rx1 - rx0) * a;
+    let dy = i128::from(ry1 - ry0) * b;
+    (v, v + dx.min(0) + dy.min(0), v + dx.max(0) + dy.max(0))
+}
+
+/// Whether triangle `t` covers every sample of the tile (its box holds the tile and each
+/// edge has every sample of it inside), by the same exact edge arithmetic as `draw`.
+pub fn covers_tile(
+    tile: &TileRect,
+    t: &TriSetup,
+    big: &[BigEdges],
+    offsets: &[(i32, i32)],
+) -> bool {
+    let r = [tile.x, tile.x + tile.w - 1, tile.y, tile.y + tile.h - 1];
+    if t.x0 > r[0] || t.x1 < r[1] || t.y0 > r[2] || t.y1 < r[3] {
+        return false;
+    }
+    offsets.iter().all(|&o| {
+        (0..3).all(|k| {
+            if t.big == u32::MAX {
+                edge_range(i64::from(t.ga[k]), i64::from(t.gb[k]), t.base[k], o, r).1 >= 0
+            } else {
+                let e = &big[t.big as usize];
+                edge_range_wide(i128::from(e.ga[k]), i128::from(e.gb[k]), e.base[k], o, r).1 >= 0
+            }
+        })
+    })
+}
+
+/// Bounds (lo, hi) on every depth key `draw` computes for `t` in the tile, over all
+/// sample planes.
+pub fn depth_bounds(tile: &TileRect, t: &TriSetup, offsets: &[(i32, i32)]) -> (f64, f64) {
+    let rx0 = t.x0.max(tile.x);
+    let rx1 = t.x1.min(tile.x + tile.w - 1);
+    let ry0 = t.y0.max(tile.y);
+    let ry1 = t.y1.min(tile.y + tile.h - 1);
+    if rx0 > rx1 || ry0 > ry1 {
+        return (f64::INFINITY, f64::NEG_INFINITY);
+    }
+    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+    let gx0 = lx0 & !7;
+    let mut out = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(ox, oy) in offsets {
+        let ev = DepthEval::new(t, tile.x + gx0, ry0, ox, oy);
+        let (lo, hi) = ev.bounds(0, ry1 - ry0, 0, (lx1 & !7) - gx0);
+        // NaN stays NaN (min/max would drop it): such a bound must decide nothing.
+        if lo.is_nan() || hi.is_nan() {
+            return (f64::NAN, f64::NAN);
+        }
+        out = (out.0.min(lo), out.1.max(hi));
+    }
+    out
+}
+
+/// A triangle uses the coarse depth bound where its box in a tile has at least this many
+/// pixels (and 16 on each side): below, the tests per block would cost more than the
+/// groups they can skip.
+const COARSE_MIN_PIXELS: i32 = 2048;
+
+/// Whether a triangle whose box in a tile is `w` x `h` pixels uses the coarse depth test.
+#[inline(always)]
+pub fn uses_coarse(w: i32, h: i32) -> bool {
+    w >= 16 && h >= 16 && w * h >= COARSE_MIN_PIXELS
 }
 
 /// Draws triangle `t` (encoded id `id`) into the tile's visibility buffer. `offsets` are
 /// the sample offsets from the pixel centre in 1/256 pixel.
+///
+/// With a sink that keeps the coarse depth bound, a large triangle first looks, per band
+/// of 8 rows, at each 8x8 block: where the block has a floor and none of the triangle's
+/// keys there is above it, the block's groups are skipped (no sample there could pass the
+/// strict depth test); where the triangle covers the whole block, it raises the block's
+/// floor to its least key there.
 pub fn draw(
     tile: &TileRect,
     t: &TriSetup,
@@ -230,6 +450,9 @@ pub fn draw(
     // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
+    let hiz = vis.coarse() && uses_coarse(rx1 - rx0 + 1, ry1 - ry0 + 1);
+    // Raise floors only for a later triangle of the tile that tests them.
+    let raise = id < vis.raise_before();
     let iota = i32x8::new(IOTA);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
@@ -238,9 +461,13 @@ pub fn draw(
         let mut ev = [i32x8::ZERO; 3];
         let mut step_x = [0i32; 3];
         let mut step_y = [0i32; 3];
+        // Crossing edges: (value at (rx0, ry0), a, b), for the coarse test's block cover.
+        let mut crossing = [(0i64, 0i64, 0i64); 3];
+        let mut ncross = 0;
         let mut skip = false;
         let x_start = tile.x + gx0;
         for k in 0..3 {
+            // As edge_range, written out: the hot path of every triangle.
             let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
             let kk = ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
             let e = i64::from(rx0) * a + i64::from(ry0) * b - kk;
@@ -256,13 +483,17 @@ pub fn draw(
                 ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
                 step_x[k] = 8 * t.ga[k];
                 step_y[k] = t.gb[k];
+                if hiz {
+                    crossing[ncross] = (e, a, b);
+                    ncross += 1;
+                }
             }
         }
         if skip {
             continue;
         }
         let plane = s * TILE * TILE;
-        let keys = Keys::new(t, x_start, ry0, ox, oy);
+        let zev = DepthEval::new(t, x_start, ry0, ox, oy);
         let lo = i32x8::splat(lx0 - 1);
         let hi = i32x8::splat(lx1 + 1);
         let sx = [
@@ -270,31 +501,191 @@ pub fn draw(
             i32x8::splat(step_x[1]),
             i32x8::splat(step_x[2]),
         ];
+        let sy = [
+            i32x8::splat(step_y[0]),
+            i32x8::splat(step_y[1]),
+            i32x8::splat(step_y[2]),
+        ];
+        let rows = Rows {
+            plane,
+            tile_y: tile.y,
+            ry0,
+            gx0,
+            lx1,
+            lo,
+            hi,
+            sx,
+            sy,
+            idv,
+            zev: &zev,
+        };
         let mut row = ev;
-        for y in ry0..=ry1 {
-            let zrow = keys.row(y - ry0);
-            let base = plane + ((y - tile.y) as usize) * TILE;
-            let mut e = row;
-            let mut gx = gx0;
-            while gx <= lx1 {
-                let lane_x = i32x8::splat(gx) + iota;
-                let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
-                    & lane_x.simd_gt(lo)
-                    & hi.simd_gt(lane_x);
-                if inside.any() {
-                    let z = keys.at(zrow, gx - gx0);
-                    vis.fragments(base + gx as usize, imask(inside), z, idv);
+        let hidden = if hiz && (raise || vis.floored(s) != 0) {
+            let r = (rx0, rx1, ry0, ry1);
+            coarse_test(vis, s, &zev, &crossing[..ncross], tile, r, raise)
+        } else {
+            [0; BLOCKS]
+        };
+        if hidden == [0; BLOCKS] {
+            rows.draw::<false>(vis, &mut row, ry0, ry1, 0);
+            continue;
+        }
+        let all = (((2u32 << (lx1 >> 3)) - 1) & !((1u32 << (gx0 >> 3)) - 1)) as u8;
+        let mut y = ry0;
+        while y <= ry1 {
+            // A band: the rows of one row of blocks.
+            let band_end = (((y - tile.y) | 7) + tile.y).min(ry1);
+            let h = hidden[((y - tile.y) >> 3) as usize];
+            if h == all {
+                let n = i32x8::splat(band_end - y + 1);
+                row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
+            } else {
+                rows.draw::<true>(vis, &mut row, y, band_end, u32::from(h));
+            }
+            y = band_end + 1;
+        }
+    }
+}
+
+/// One triangle's rows in one sample plane of a tile, as `draw` sets them up.
+struct Rows<'a> {
+    plane: usize,
+    tile_y: i32,
+    ry0: i32,
+    gx0: i32,
+    lx1: i32,
+    /// Lanes outside (lo, hi) are masked.
+    lo: i32x8,
+    hi: i32x8,
+    sx: [i32x8; 3],
+    sy: [i32x8; 3],
+    idv: i32x8,
+    zev: &'a DepthEval,
+}
+
+impl Rows<'_> {
+    /// Rasterizes rows y0..=y1 (tile coordinates of the window), `row` the edge values at
+    /// the first group of row y0 (left at those of row y1 + 1); with `MASKED`, skips the
+    /// groups of the block columns set in `hidden`.
+    #[inline(always)]
+    fn draw<const MASKED: bool>(
+        &self,
+        vis: &mut impl Fragments,
+        row: &mut [i32x8; 3],
+        y0: i32,
+        y1: i32,
+        hidden: u32,
+    ) {
+        let iota = i32x8::new(IOTA);
+        let (sx, sy) = (self.sx, self.sy);
+        for y in y0..=y1 {
+            let zrow = self.zev.row(y - self.ry0);
+            let base = self.plane + ((y - self.tile_y) as usize) * TILE;
+            let mut e = *row;
+            let mut gx = self.gx0;
+            while gx <= self.lx1 {
+                if !MASKED || hidden >> (gx >> 3) & 1 == 0 {
+                    let lane_x = i32x8::splat(gx) + iota;
+                    let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
+                        & lane_x.simd_gt(self.lo)
+                        & self.hi.simd_gt(lane_x);
+                    if inside.any() {
+                        let z = self.zev.lanes(zrow, gx - self.gx0);
+                        vis.fragments(base + gx as usize, imask(inside), z, self.idv);
+                    }
                 }
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
                 gx += 8;
             }
-            row = [
-                row[0] + i32x8::splat(step_y[0]),
-                row[1] + i32x8::splat(step_y[1]),
-                row[2] + i32x8::splat(step_y[2]),
-            ];
+            *row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
         }
     }
+}
+
+/// The coarse depth test of a triangle's box (rx0, rx1, ry0, ry1) in a tile, sample plane
+/// `s`: per row of blocks, the block columns (bits) where the triangle is at or behind the
+/// block's floor; and with `raise`, the floors of the blocks it covers whole (every pixel
+/// inside its box and inside every crossing edge) raised to its least key there.
+#[inline(never)]
+fn coarse_test(
+    vis: &mut impl Fragments,
+    s: usize,
+    zev: &DepthEval,
+    crossing: &[(i64, i64, i64)],
+    tile: &TileRect,
+    (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+    raise: bool,
+) -> [u8; BLOCKS] {
+    let (lx0, lx1, ly0, ly1) = (rx0 - tile.x, rx1 - tile.x, ry0 - tile.y, ry1 - tile.y);
+    let gx0 = lx0 & !7;
+    let err = zev.error(ry1 - ry0, lx1 - gx0);
+    // The rows of block row `by` that are in the box, as offsets from ry0.
+    let band = |by: i32| ((by * 8).max(ly0) - ly0, (by * 8 + 7).min(ly1) - ly0);
+    let mut hidden = [0u8; BLOCKS];
+    // Blocks with a floor in the box: is the triangle behind it?
+    let cols = ((2u64 << (lx1 >> 3)) - 1) & !((1u64 << (lx0 >> 3)) - 1);
+    let rows =
+        (0x0101_0101_0101_0101u64 << (8 * (ly0 >> 3))) & (u64::MAX >> (8 * (7 - (ly1 >> 3))));
+    let mut cand = vis.floored(s) & (cols * rows);
+    while cand != 0 {
+        let b = cand.trailing_zeros() as i32;
+        cand &= cand - 1;
+        let (by, c) = (b >> 3, b & 7);
+        let (dy0, dy1) = band(by);
+        let zhi = zev.row_part(dy0, dy1).1 + zev.column_part(8 * c - gx0).1 + err;
+        if zhi <= f64::from(vis.block_floor(s, b as usize)) {
+            hidden[by as usize] |= 1 << c;
+        }
+    }
+    // Blocks it covers: rows of blocks wholly in the box, and in each the block columns
+    // wholly in the box and inside every crossing edge (an interval per edge: its least
+    // value over a block changes by 8 a from one block column to the next).
+    let (c_lo, c_hi) = ((lx0 + 7) >> 3, ((lx1 + 1) >> 3) - 1);
+    if !raise || c_lo > c_hi {
+        return hidden;
+    }
+    for by in (ly0 + 7) >> 3..=((ly1 + 1) >> 3) - 1 {
+        let (mut lo, mut hi) = (c_lo, c_hi);
+        for &(e, a, b) in crossing {
+            let emin = e
+                + i64::from(tile.x + 8 * lo - rx0) * a
+                + i64::from(tile.y + 8 * by - ry0) * b
+                + (7 * a).min(0)
+                + (7 * b).min(0);
+            let step = 8 * a;
+            if step > 0 {
+                if emin < 0 {
+                    lo += ((-emin + step - 1) / step).min(9) as i32;
+                }
+            } else if step < 0 {
+                let k = if emin < 0 { -1 } else { (emin / -step).min(9) };
+                hi = hi.min(lo + k as i32);
+            } else if emin < 0 {
+                hi = lo - 1;
+            }
+        }
+        if lo > hi {
+            continue;
+        }
+        let (dy0, dy1) = band(by);
+        let zlo = zev.row_part(dy0, dy1).0
+            + zev
+                .column_part(8 * lo - gx0)
+                .0
+                .min(zev.column_part(8 * hi - gx0).0)
+            - err;
+        if !zlo.is_finite() {
+            return hidden;
+        }
+        // Rounded down: the floor must not exceed any key.
+        let mut z = zlo as f32;
+        if f64::from(z) > zlo {
+            z = z.next_down();
+        }
+        let cols = (((2u32 << hi) - 1) & !((1u32 << lo) - 1)) as u8 & !hidden[by as usize];
+        vis.raise_floors(s, by as usize, cols, z);
+    }
+    hidden
 }
 
 /// The path for triangles larger than [`crate::setup::SMALL_EXTENT`] (rare, but a clipped
@@ -323,15 +714,12 @@ fn draw_big(
         let mut skip = false;
         for k in 0..3 {
             let (a, b) = (i128::from(e.ga[k]), i128::from(e.gb[k]));
-            let kk = ceil_div_256_wide(e.base[k] - i128::from(ox) * a - i128::from(oy) * b);
-            let v = i128::from(rx0) * a + i128::from(ry0) * b - kk;
-            let dx = i128::from(rx1 - rx0) * a;
-            let dy = i128::from(ry1 - ry0) * b;
-            if v + dx.max(0) + dy.max(0) < 0 {
+            let (v, least, most) = edge_range_wide(a, b, e.base[k], (ox, oy), [rx0, rx1, ry0, ry1]);
+            if most < 0 {
                 skip = true;
                 break;
             }
-            if v + dx.min(0) + dy.min(0) < 0 {
+            if least < 0 {
                 let v0 = (v - i128::from(rx0 - x_start) * a) as i64;
                 let (a, b) = (e.ga[k], e.gb[k]);
                 start[k] = (
@@ -346,10 +734,10 @@ fn draw_big(
             continue;
         }
         let plane = s * TILE * TILE;
-        let keys = Keys::new(t, x_start, ry0, ox, oy);
+        let zev = DepthEval::new(t, x_start, ry0, ox, oy);
         let mut row = start;
         for y in ry0..=ry1 {
-            let zrow = keys.row(y - ry0);
+            let zrow = zev.row(y - ry0);
             let base = plane + ((y - tile.y) as usize) * TILE;
             let mut ev = row;
             let mut gx = gx0;
@@ -365,7 +753,7 @@ fn draw_big(
                 if bits != 0 {
                     let inside: f32x8 =
                         cast((i32x8::splat(bits as i32) & lane_bits).simd_ne(i32x8::ZERO));
-                    let z = keys.at(zrow, gx - gx0);
+                    let z = zev.lanes(zrow, gx - gx0);
                     vis.fragments(base + gx as usize, inside, z, idv);
                 }
                 for k in 0..3 {

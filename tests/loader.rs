@@ -1358,6 +1358,9 @@ fn bench_scenes_parse() {
         "bunny.toml",
         "directional-diffuse.toml",
         "fill.toml",
+        "offscreen.toml",
+        "overdraw-back.toml",
+        "overdraw-front.toml",
         "sphere.toml",
         "stress.toml",
     ] {
