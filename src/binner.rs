@@ -72,20 +72,31 @@ pub fn run(
         }
         let start = c * CHUNK_TRIANGLES;
         let end = (start + CHUNK_TRIANGLES).min(geo.triangles.len());
-        match visible {
-            None => bin_range(geo, vb, p, chunk, start, end),
-            Some(nd) => {
-                let k = nd.clusters;
-                let (a, b) = (k.chunk_first[c] as usize, k.chunk_first[c + 1] as usize);
-                for (cl, _) in k.list[a..b]
-                    .iter()
-                    .zip(&nd.visible[a..b])
-                    .filter(|(_, v)| **v != 0)
-                {
-                    let (t0, t1) = (cl.first_triangle as usize, cl.end_triangle as usize);
-                    bin_range(geo, vb, p, chunk, t0, t1);
+        // The runs of triangles to bin: the chunk, or its visible clusters (one call site
+        // of bin_range, so that it inlines as the loop did).
+        let (mut k, kend) = match visible {
+            Some(nd) => (
+                nd.clusters.chunk_first[c] as usize,
+                nd.clusters.chunk_first[c + 1] as usize,
+            ),
+            None => (0, 1),
+        };
+        while k < kend {
+            let (t0, t1) = match visible {
+                Some(nd) => {
+                    let cl = &nd.clusters.list[k];
+                    k += 1;
+                    if nd.visible[k - 1] == 0 {
+                        continue;
+                    }
+                    (cl.first_triangle as usize, cl.end_triangle as usize)
                 }
-            }
+                None => {
+                    k = kend;
+                    (start, end)
+                }
+            };
+            bin_range(geo, vb, p, chunk, t0, t1);
         }
         if let Some((kernel, clamp)) = p.flat {
             light_flat(chunk, kernel, p.materials, clamp, p.shadows);
@@ -94,6 +105,7 @@ pub fn run(
 }
 
 /// Clips, sets up and bins triangles `start .. end` (of one chunk) into `chunk`.
+#[inline]
 fn bin_range(
     geo: &Geometry,
     vb: &VertexBuffers,
@@ -211,17 +223,38 @@ fn bin_range(
                 );
             }
         }
-        note_large(chunk, from, p);
+        if chunk.tris.len() > from {
+            note_large(chunk, from, p);
+        }
     }
+}
+
+/// A setup's pixel box.
+#[derive(Clone, Copy)]
+struct Box4 {
+    x0: i32,
+    y0: i32,
+    x1: i32,
+    y1: i32,
 }
 
 /// Records, for setups `from ..`, the tiles where they use the coarse depth test and
 /// the tiles that their pixel boxes hold whole.
+#[inline(always)]
 fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
     let shift = p.setup.tile_shift;
     let tile = 1i32 << shift;
     let (w, h) = (p.width as i32, p.height as i32);
-    for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+    for i in from..chunk.tris.len() {
+        let t = {
+            let t = &chunk.tris[i];
+            Box4 {
+                x0: t.x0,
+                y0: t.y0,
+                x1: t.x1,
+                y1: t.y1,
+            }
+        };
         if !crate::raster::uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
             continue;
         }
@@ -272,6 +305,7 @@ fn outside_xy(v: &[&VertexOut; 3]) -> bool {
         || all(&|c| c[1] < -c[3])
 }
 
+#[inline(always)]
 fn clip_vertex(geo: &Geometry, vb: &VertexBuffers, i: usize, v: &VertexOut) -> ClipVertex {
     let col = |b: &Vec<[f32; 4]>| b.get(i).map_or([0.0; 3], |c| [c[0], c[1], c[2]]);
     ClipVertex {

@@ -117,38 +117,28 @@ impl Clusters {
     /// cones (and keeps them narrow).
     pub fn new(geo: &Geometry, cull: Cull) -> Clusters {
         let cones = cull != Cull::None;
-        let mut list = Vec::new();
-        let mut normals = Vec::with_capacity(CLUSTER_TRIANGLES);
-        for mesh in &geo.meshes {
-            let mut t = mesh.first_triangle;
-            while t < mesh.end_triangle {
-                let chunk_end = (t / CHUNK_TRIANGLES + 1) * CHUNK_TRIANGLES;
-                let limit = mesh.end_triangle.min(chunk_end).min(t + CLUSTER_TRIANGLES);
-                let start = t;
-                let mut b = Bounds::default();
-                let mut sum = DVec3::ZERO;
-                normals.clear();
-                while t < limit {
-                    let idx = geo.triangles[t];
-                    let p = idx.map(|i| pos(geo, i));
-                    let n = reliable_normal(p);
-                    if cones && let Some(n) = n {
-                        let u = n.normalize();
-                        if t - start >= CLUSTER_MIN
-                            && sum != DVec3::ZERO
-                            && u.dot(sum) < SPLIT_COS * sum.length()
-                        {
-                            break;
-                        }
-                        sum += u;
-                        normals.push(u);
-                    }
-                    b.add(idx, p, n);
-                    t += 1;
+        // Clusters never cross a binner chunk: build each chunk's in parallel.
+        let per_chunk: Vec<Vec<Cluster>> = (0..geo.triangles.len().div_ceil(CHUNK_TRIANGLES))
+            .into_par_iter()
+            .map(|c| {
+                let (start, end) = (
+                    c * CHUNK_TRIANGLES,
+                    ((c + 1) * CHUNK_TRIANGLES).min(geo.triangles.len()),
+                );
+                let mut out = Vec::new();
+                let mut normals = Vec::with_capacity(CLUSTER_TRIANGLES);
+                let first = geo.meshes.partition_point(|m| m.end_triangle <= start);
+                for mesh in geo.meshes[first..]
+                    .iter()
+                    .take_while(|m| m.first_triangle < end)
+                {
+                    let (a, b) = (mesh.first_triangle.max(start), mesh.end_triangle.min(end));
+                    split(geo, a, b, cones, &mut normals, &mut out);
                 }
-                list.push(b.cluster(start, t, cones.then_some((sum, &normals[..]))));
-            }
-        }
+                out
+            })
+            .collect();
+        let list: Vec<Cluster> = per_chunk.into_iter().flatten().collect();
         let chunks = geo.triangles.len().div_ceil(CHUNK_TRIANGLES);
         let mut chunk_first = Vec::with_capacity(chunks + 1);
         for c in 0..=chunks {
@@ -223,6 +213,44 @@ impl Clusters {
             }
         }
         (seen, all)
+    }
+}
+
+/// Splits triangles `start .. end` (of one mesh, within one binner chunk) into clusters.
+fn split(
+    geo: &Geometry,
+    start: usize,
+    end: usize,
+    cones: bool,
+    normals: &mut Vec<DVec3>,
+    out: &mut Vec<Cluster>,
+) {
+    let mut t = start;
+    while t < end {
+        let limit = end.min(t + CLUSTER_TRIANGLES);
+        let first = t;
+        let mut b = Bounds::default();
+        let mut sum = DVec3::ZERO;
+        normals.clear();
+        while t < limit {
+            let idx = geo.triangles[t];
+            let p = idx.map(|i| pos(geo, i));
+            let n = reliable_normal(p);
+            if cones && let Some(n) = n {
+                let u = n.normalize();
+                if t - first >= CLUSTER_MIN
+                    && sum != DVec3::ZERO
+                    && u.dot(sum) < SPLIT_COS * sum.length()
+                {
+                    break;
+                }
+                sum += u;
+                normals.push(u);
+            }
+            b.add(idx, p, n);
+            t += 1;
+        }
+        out.push(b.cluster(first, t, cones.then_some((sum, &normals[..]))));
     }
 }
 

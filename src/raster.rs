@@ -529,6 +529,7 @@ pub fn draw(
 }
 
 /// One triangle's rows in one sample plane of a tile, as `draw` sets them up.
+#[derive(Clone, Copy)]
 struct Rows<'a> {
     plane: usize,
     tile_y: i32,
@@ -557,22 +558,36 @@ impl Rows<'_> {
         y1: i32,
         hidden: u32,
     ) {
+        // Locals, so that they stay in registers across the fragment stores.
+        let Rows {
+            plane,
+            tile_y,
+            ry0,
+            gx0,
+            lx1,
+            lo,
+            hi,
+            sx,
+            sy,
+            idv,
+            zev,
+        } = *self;
+        let zev = *zev;
         let iota = i32x8::new(IOTA);
-        let (sx, sy) = (self.sx, self.sy);
         for y in y0..=y1 {
-            let zrow = self.zev.row(y - self.ry0);
-            let base = self.plane + ((y - self.tile_y) as usize) * TILE;
+            let zrow = zev.row(y - ry0);
+            let base = plane + ((y - tile_y) as usize) * TILE;
             let mut e = *row;
-            let mut gx = self.gx0;
-            while gx <= self.lx1 {
+            let mut gx = gx0;
+            while gx <= lx1 {
                 if !MASKED || hidden >> (gx >> 3) & 1 == 0 {
                     let lane_x = i32x8::splat(gx) + iota;
                     let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
-                        & lane_x.simd_gt(self.lo)
-                        & self.hi.simd_gt(lane_x);
+                        & lane_x.simd_gt(lo)
+                        & hi.simd_gt(lane_x);
                     if inside.any() {
-                        let z = self.zev.lanes(zrow, gx - self.gx0);
-                        vis.fragments(base + gx as usize, imask(inside), z, self.idv);
+                        let z = zev.lanes(zrow, gx - gx0);
+                        vis.fragments(base + gx as usize, imask(inside), z, idv);
                     }
                 }
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];

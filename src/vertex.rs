@@ -219,7 +219,10 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
             None => None,
         };
         let mask = mask.as_ref();
-        transform(geo, params, start, v, mask);
+        match mask {
+            Some(m) => transform::<true>(geo, params, start, v, m),
+            None => transform::<false>(geo, params, start, v, &[0; CHUNK / 64]),
+        }
         if let Some(kernel) = params.light {
             light(geo, params, kernel, start, f, false, mask);
             if params.two_sided {
@@ -250,14 +253,14 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
     }
 }
 
-/// Transforms vertices `start .. start + dst.len()`, four at a time (with `mask`, only the
-/// groups of four that hold a needed vertex).
-fn transform(
+/// Transforms vertices `start .. start + dst.len()`, four at a time (with `MASKED`, only
+/// the groups of four that hold a vertex set in `mask`).
+fn transform<const MASKED: bool>(
     geo: &Geometry,
     p: &VertexParams,
     start: usize,
     dst: &mut [VertexOut],
-    mask: Option<&ChunkMask>,
+    mask: &ChunkMask,
 ) {
     let m = p.view_projection;
     let cols = [m.x_axis, m.y_axis, m.z_axis, m.w_axis];
@@ -278,7 +281,7 @@ fn transform(
     );
     let (one, half, sub) = (f64x4::ONE, f64x4::splat(0.5), f64x4::splat(256.0));
     for (k, out) in dst.chunks_mut(4).enumerate() {
-        if mask.is_some_and(|m| (m[k / 16] >> (k % 16 * 4)) & 0xf == 0) {
+        if MASKED && (mask[k / 16] >> (k % 16 * 4)) & 0xf == 0 {
             continue;
         }
         let i = start + k * 4;
