@@ -519,17 +519,26 @@ impl LightKernel {
             let away = m.simd_gt(zero);
             let u = to.scale(one / m);
             let len = u.length();
-            (V3::select(away, u.scale(one / len), n), m * len)
+            (
+                V3::select(away, u.scale(one / len), n),
+                away.select(m * len, zero),
+            )
         };
         let (ldir, dist) = if l.exact {
             scaled(V3::splat(l.pos).sub(p))
         } else {
             let to = V3::splat(l.pos).sub(p);
             (to_light, d2) = (to, to.dot(to));
-            if d2.is_finite().to_bitmask() == 0xff {
+            // A point at the light (d = 0: L = N, the distance 0) or within 1e-19 of it
+            // (a subnormal square, which the reciprocal square root estimate takes as 0)
+            // would meet 0 * infinity = NaN here (the distance d2 / sqrt(d2), the
+            // direction): such batches, and squares that overflow, go through the
+            // scaled vector.
+            let normal = d2.is_finite() & d2.simd_ge(f32x8::splat(f32::MIN_POSITIVE));
+            if normal.to_bitmask() == 0xff {
+                // Every square here is normal (not 0): the point is away from the light.
                 let r = rsqrt(d2);
-                let away = d2.simd_gt(zero);
-                (V3::select(away, to.scale(r), n), d2 * r)
+                (to.scale(r), d2 * r)
             } else {
                 scaled(to)
             }

@@ -68,11 +68,16 @@ impl V3 {
     }
     /// The unit vector and the mask of lanes where the length is not 0 (other lanes are
     /// garbage). One approximate reciprocal square root refined by a Newton step:
-    /// relative error about 2e-7, without a divide or a square root.
+    /// relative error about 2e-7, without a divide or a square root. A vector whose
+    /// squared length is subnormal (length below 1.1e-19) counts as zero: the estimate
+    /// takes a subnormal as 0 (infinity, then NaN).
     #[inline(always)]
     pub fn normalize(self) -> (V3, f32x8) {
         let d = self.dot(self);
-        (self.scale(rsqrt(d)), d.simd_gt(f32x8::ZERO))
+        (
+            self.scale(rsqrt(d)),
+            d.simd_ge(f32x8::splat(f32::MIN_POSITIVE)),
+        )
     }
 }
 

@@ -2018,3 +2018,87 @@ fn render_32768_rgba8() {
         "centre {c:?}, 1024 render {centre:?}"
     );
 }
+
+/// Regression (found by the `render_small` fuzz target; fixed in src/shade.rs): a
+/// shading point exactly at a point light (d = 0; the format: L = N) with attenuation
+/// [1, 0, 1] lit NaN in the fast renderer: the distance was d2 * rsqrt(d2) = 0 * inf. Here
+/// a triangle's vertex sits at the light and projects to the window centre, where
+/// Gouraud lights that vertex and Phong with 8 samples shades the centre pixel exactly
+/// there. Every output value finite in both renderers, the same owners, the colour
+/// within 2 levels of the reference except at that one Phong pixel: there the fast
+/// renderer's point is exactly the light (L = N: ambient 0.04 + diffuse 0.8 + specular
+/// 1, times the covered fraction), while the reference's f64 plane lands 1e-17 off it,
+/// where L lies in the surface and only the ambient term lights it (the format's rule is
+/// discontinuous at d = 0).
+#[test]
+fn shading_point_at_a_point_light_lit_nan() {
+    write_obj(
+        "at-light.obj",
+        "v 0 0 0\nv 2 0 0\nv 0 2 0\nv 0 0 0\nv -2 0 0\nv 0 -2 0\nf 1 2 3\nf 4 5 6\n",
+    );
+    for shading in ["flat", "gouraud", "phong"] {
+        for samples in [1, 8] {
+            let text = format!(
+                "format = 1\n[output]\nwidth = 15\nheight = 15\nsamples = {samples}\n[render]\nshading = \"{shading}\"\nclamp = false\n\
+                 [camera]\neye = [0.0, 0.0, 5.0]\nnear = 0.1\n\
+                 [[light]]\nposition = [0.0, 0.0, 0.0, 1.0]\nattenuation = [1.0, 0.0, 1.0]\nspot_cutoff_deg = 90.0\n\
+                 [[material]]\nname = \"m\"\nspecular = [1.0, 1.0, 1.0]\nshininess = 1e4\n\
+                 [[mesh]]\nobj = \"at-light.obj\"\nmaterial = \"m\"\nnormals = \"face\"\n"
+            );
+            let scene = parse(&text).unwrap_or_else(|e| panic!("{e}"));
+            let label = format!("light at the point, {shading}, {samples} samples");
+            let fast = Renderer::new(1)
+                .expect("pool")
+                .render(&scene)
+                .expect("fast");
+            let reference = machband::reference::render(&scene).expect("reference");
+            let owners_differ = fast
+                .coverage
+                .iter()
+                .zip(&reference.coverage)
+                .filter(|(a, b)| a != b)
+                .count();
+            let centre = 7 * 15 + 7;
+            let mut max = 0f64;
+            for (i, (a, b)) in fast
+                .image
+                .pixels
+                .iter()
+                .zip(&reference.image.pixels)
+                .enumerate()
+            {
+                if shading == "phong" && samples == 8 && i == centre {
+                    continue;
+                }
+                for c in 0..3 {
+                    max = max.max((f64::from(a[c]) - f64::from(b[c])).abs() * 255.0);
+                }
+            }
+            let s = samples as usize;
+            let covered = fast.coverage[centre * s..(centre + 1) * s]
+                .iter()
+                .filter(|&&t| t != machband::output::NO_TRIANGLE)
+                .count();
+            let at_light = f64::from(fast.image.pixels[centre][0]);
+            let expected = 1.84 * covered as f64 / samples as f64;
+            eprintln!(
+                "{label}: non-finite {:?}, owners differing {owners_differ}, max {max:.4} levels; centre pixel {at_light} ({covered} samples covered; L = N gives {expected})",
+                (non_finite(&fast), non_finite(&reference))
+            );
+            assert!(
+                non_finite(&fast) == 0
+                    && non_finite(&reference) == 0
+                    && owners_differ == 0
+                    && max <= 2.0,
+                "{label}: non-finite {:?}, owners differing {owners_differ}, max {max} levels",
+                (non_finite(&fast), non_finite(&reference))
+            );
+            if shading == "phong" && samples == 8 {
+                assert!(
+                    covered > 0 && (at_light - expected).abs() <= 0.01 * expected,
+                    "{label}: the pixel at the light is {at_light}, L = N gives {expected}"
+                );
+            }
+        }
+    }
+}
