@@ -1,6 +1,7 @@
 //! Setup: a snapped triangle becomes exact fixed-point edge functions (top-left rule),
-//! a pixel bounding box, f32 plane equations for the attributes, relative to the
-//! triangle's first vertex so they keep their precision anywhere on a large window, and
+//! a pixel bounding box, f32 plane equations for the attributes, relative to the corner
+//! of the pixel box so they keep their precision anywhere on a large window and for
+//! vertices far outside it, and
 //! the f64 depth key plane through the unsnapped positions
 //! ([`crate::scene::camera::key_plane`]), relative to the corner of the pixel box.
 //!
@@ -47,7 +48,7 @@ pub struct TriSetup {
     pub material: u32,
     /// Back-facing and lit with -N (two-sided).
     pub flip: bool,
-    /// Reference point of the planes: first vertex, in pixels.
+    /// Reference point of the attribute planes: the top-left corner of pixel (x0, y0).
     pub rx: f32,
     pub ry: f32,
     /// Depth key plane (d/dx, d/dy per pixel, value at the top-left corner of pixel
@@ -146,15 +147,22 @@ fn colour_plane(f: [f64; 3], pl: &impl Fn([f64; 3]) -> [f32; 3]) -> [f32; 3] {
     [0.0, 0.0, if s.is_nan() { 0.0 } else { s as f32 }]
 }
 
-/// The plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as (d/dx, d/dy, f0).
+/// The plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as (d/dx, d/dy, value at `at`), in
+/// f64 and rounded to f32 once.
 #[inline]
-fn plane(x1: f64, y1: f64, x2: f64, y2: f64, inv_det: f64, f: [f64; 3]) -> [f32; 3] {
+fn plane(
+    x1: f64,
+    y1: f64,
+    x2: f64,
+    y2: f64,
+    inv_det: f64,
+    at: (f64, f64),
+    f: [f64; 3],
+) -> [f32; 3] {
     let (d1, d2) = (f[1] - f[0], f[2] - f[0]);
-    [
-        ((d1 * y2 - d2 * y1) * inv_det) as f32,
-        ((d2 * x1 - d1 * x2) * inv_det) as f32,
-        f[0] as f32,
-    ]
+    let gx = (d1 * y2 - d2 * y1) * inv_det;
+    let gy = (d2 * x1 - d1 * x2) * inv_det;
+    [gx as f32, gy as f32, (f[0] + gx * at.0 + gy * at.1) as f32]
 }
 
 /// Facing and pixel box of a triangle from its snapped positions, or `None` when setup
@@ -231,8 +239,8 @@ pub fn setup(
             material
         },
         flip: p.two_sided && !front,
-        rx: (x0 / 256.0) as f32,
-        ry: (y0 / 256.0) as f32,
+        rx: px0 as f32,
+        ry: py0 as f32,
         ..TriSetup::default()
     };
     let mut big = BigEdges::default();
@@ -261,11 +269,24 @@ pub fn setup(
         t.big = out.big.len() as u32;
         out.big.push(big);
     }
-    // Planes, in pixels relative to vertex 0.
-    let (dx1, dy1) = ((x1 - x0) / 256.0, (y1 - y0) / 256.0);
-    let (dx2, dy2) = ((x2 - x0) / 256.0, (y2 - y0) / 256.0);
+    // Attribute planes, evaluated (in f32) relative to the corner of the pixel box: inside
+    // the window, however far the vertices are. A clipped triangle's vertices can lie
+    // 2^29 pixels out on the guard band, where an f32 plane from one of them has no digits
+    // left for the visible pixels, and where even the f64 gradient cancels (products of
+    // 5e8-pixel differences and 1e7 values) unless its differences are taken from the
+    // vertex nearest the box: that vertex is the planes' origin `o`.
+    let corner = (f64::from(px0) * 256.0, f64::from(py0) * 256.0);
+    let sv = [(x0, y0), (x1, y1), (x2, y2)];
+    let far = |k: usize| (sv[k].0 - corner.0).abs().max((sv[k].1 - corner.1).abs());
+    let o = (0..3)
+        .min_by(|&a, &b| far(a).total_cmp(&far(b)))
+        .unwrap_or(0);
+    let (o1, o2) = ((o + 1) % 3, (o + 2) % 3);
+    let (dx1, dy1) = ((sv[o1].0 - sv[o].0) / 256.0, (sv[o1].1 - sv[o].1) / 256.0);
+    let (dx2, dy2) = ((sv[o2].0 - sv[o].0) / 256.0, (sv[o2].1 - sv[o].1) / 256.0);
     let inv_det = 1.0 / (dx1 * dy2 - dx2 * dy1);
-    let pl = |f: [f64; 3]| plane(dx1, dy1, dx2, dy2, inv_det, f);
+    let at = ((corner.0 - sv[o].0) / 256.0, (corner.1 - sv[o].1) / 256.0);
+    let pl = |f: [f64; 3]| plane(dx1, dy1, dx2, dy2, inv_det, at, [f[o], f[o1], f[o2]]);
     // The value at the top-left corner of the pixel box (the raster evaluates near it),
     // gradients per pixel (an exact power-of-two scaling of the per-unit ones).
     let [gx, gy, corner] = crate::scene::camera::key_plane(

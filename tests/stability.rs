@@ -2102,3 +2102,40 @@ fn shading_point_at_a_point_light_lit_nan() {
         }
     }
 }
+
+/// Regression (found by the `render_small` fuzz target; fixed in src/setup.rs,
+/// src/scene/camera.rs `key_plane` and src/reference/mod.rs `draw_piece`): the planes of a
+/// triangle were taken from its first vertex. Where that vertex lies far outside the
+/// window (on the guard band, 5e8 pixels out, after clipping), the fast renderer's f32
+/// planes from it had no digits left for the visible pixels (1/w came out 0, 0.5 or 1
+/// instead of 0.3: Phong lit NaN, 0 * inf, with infinite attenuation; a vertex at 1e6:
+/// Gouraud 1.3 levels off, mean 0.095), and in both renderers the f64 gradient itself
+/// cancelled (products of 5e8-pixel differences and 1e7 values: relative error 6e-5; a
+/// vertex at 1e12: the reference 7.5 levels off, the fast renderer 22). Now the planes'
+/// origin is the vertex nearest the pixels drawn, and the fast renderer's f32 planes are
+/// evaluated from the corner of the pixel box. The far vertex first in the triangle, at
+/// 1e6, 1e12 and 1e30 to the side and along the view axis, Gouraud and Phong: finite, the
+/// same owners, within 0.01 level of the reference.
+#[test]
+fn attribute_planes_from_a_first_vertex_far_outside_the_window_lost_their_digits() {
+    for (k, v) in [
+        "v 1e6 1e6 0",
+        "v 1e12 1e12 0",
+        "v 1e30 1e30 1e30",
+        "v 0.5 0.5 -1e12",
+    ]
+    .iter()
+    .enumerate()
+    {
+        for shading in ["gouraud", "phong"] {
+            let file = format!("far-first{k}.obj");
+            write_obj(&file, &format!("{v}\nv -1 -1 0\nv 1 -1 0\nf 1 2 3\n"));
+            let text = format!(
+                "{}[camera]\nfovy_deg = 60.0\nfar = 1e3\n{LIT}[[mesh]]\nobj = \"{file}\"\nmaterial = \"m\"\n",
+                header(64, 64, shading)
+            );
+            let scene = parse(&text).expect("scene");
+            assert_both(&format!("far first vertex {v}, {shading}"), &scene, 0, 0.01);
+        }
+    }
+}

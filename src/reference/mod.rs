@@ -437,6 +437,16 @@ fn draw_triangle(ctx: &Context, fb: &mut Framebuffer, mesh: &Mesh, t: usize, id:
 
 /// Facing, culling and shading set-up of one piece, then its scan conversion.
 fn draw_piece(ctx: &Context, fb: &mut Framebuffer, tri: &mut Triangle, v: [WindowVertex; 3]) {
+    // The planes' origin is the vertex nearest the window (a cyclic turn: same facing):
+    // from a vertex far out on the guard band (2^29 pixels) the gradients' products
+    // cancel even in f64, and the values at the visible samples lose their digits.
+    let (w, h) = (i64::from(ctx.width) * 256, i64::from(ctx.height) * 256);
+    let out = |p: &WindowVertex| {
+        let d = |c: i64, size: i64| (-c).max(c - size).max(0);
+        d(p.snapped.x, w).max(d(p.snapped.y, h))
+    };
+    let o = (0..3).min_by_key(|&k| out(&v[k])).unwrap_or(0);
+    let v = [v[o], v[(o + 1) % 3], v[(o + 2) % 3]];
     let snapped = v.map(|p| p.snapped);
     let area = scanline::area2_y_down(&snapped);
     if area == 0 {
