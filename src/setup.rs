@@ -277,10 +277,15 @@ pub fn setup(
     // vertex nearest the box: that vertex is the planes' origin `o`.
     let corner = (f64::from(px0) * 256.0, f64::from(py0) * 256.0);
     let sv = [(x0, y0), (x1, y1), (x2, y2)];
-    let far = |k: usize| (sv[k].0 - corner.0).abs().max((sv[k].1 - corner.1).abs());
-    let o = (0..3)
-        .min_by(|&a, &b| far(a).total_cmp(&far(b)))
-        .unwrap_or(0);
+    // (Within SMALL_EXTENT any vertex will do.)
+    let o = if small {
+        0
+    } else {
+        let far = |k: usize| (sv[k].0 - corner.0).abs().max((sv[k].1 - corner.1).abs());
+        (0..3)
+            .min_by(|&a, &b| far(a).total_cmp(&far(b)))
+            .unwrap_or(0)
+    };
     let (o1, o2) = ((o + 1) % 3, (o + 2) % 3);
     let (dx1, dy1) = ((sv[o1].0 - sv[o].0) / 256.0, (sv[o1].1 - sv[o].1) / 256.0);
     let (dx2, dy2) = ((sv[o2].0 - sv[o].0) / 256.0, (sv[o2].1 - sv[o].1) / 256.0);
@@ -289,15 +294,12 @@ pub fn setup(
     let pl = |f: [f64; 3]| plane(dx1, dy1, dx2, dy2, inv_det, at, [f[o], f[o1], f[o2]]);
     // The value at the top-left corner of the pixel box (the raster evaluates near it),
     // gradients per pixel (an exact power-of-two scaling of the per-unit ones).
+    let r = [o, o1, o2];
     let [gx, gy, corner] = crate::scene::camera::key_plane(
-        [(x0, y0), (x1, y1), (x2, y2)],
-        [
-            (vs[0].ux, vs[0].uy),
-            (vs[1].ux, vs[1].uy),
-            (vs[2].ux, vs[2].uy),
-        ],
-        [vs[0].key, vs[1].key, vs[2].key],
-        (f64::from(px0) * 256.0, f64::from(py0) * 256.0),
+        r.map(|k| sv[k]),
+        r.map(|k| (vs[k].ux, vs[k].uy)),
+        r.map(|k| vs[k].key),
+        corner,
     );
     t.depth = [gx * 256.0, gy * 256.0, corner];
     let q = [vs[0].q, vs[1].q, vs[2].q];

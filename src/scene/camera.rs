@@ -103,6 +103,10 @@ impl Camera {
 /// thinner than about 1/128 pixel) or its sign, the unsnapped plane would extrapolate far
 /// outside the vertex keys at samples of the snapped triangle: the plane goes through the
 /// snapped positions instead.
+///
+/// The differences are taken from the first vertex: callers put first the vertex nearest
+/// the samples drawn (for a triangle clipped to the guard band, 2^29 pixels out, the
+/// gradient's products from a far vertex cancel even in f64).
 #[inline]
 pub fn key_plane(
     s: [(f64, f64); 3],
@@ -110,14 +114,6 @@ pub fn key_plane(
     keys: [f64; 3],
     at: (f64, f64),
 ) -> [f64; 3] {
-    // Differences from the vertex nearest `at`: from a far one (a clipped vertex on the
-    // guard band, 2^29 pixels out) the gradient's products cancel even in f64.
-    let far = |k: usize| (s[k].0 - at.0).abs().max((s[k].1 - at.1).abs());
-    let o = (0..3)
-        .min_by(|&a, &b| far(a).total_cmp(&far(b)))
-        .unwrap_or(0);
-    let r = [o, (o + 1) % 3, (o + 2) % 3];
-    let (s, u, keys) = (r.map(|k| s[k]), r.map(|k| u[k]), r.map(|k| keys[k]));
     let d = |p: [(f64, f64); 3]| {
         [
             (p[1].0 - p[0].0, p[1].1 - p[0].1),
