@@ -597,6 +597,18 @@ impl TileJob<'_> {
             return best;
         }
         let (a, b) = (self.occ_first[ti] as usize, self.occ_first[ti + 1] as usize);
+        // An occluder hides others: none to hide in a tile of one triangle.
+        if a == b
+            || self
+                .shade
+                .chunks
+                .iter()
+                .map(|c| c.bins[ti].len())
+                .sum::<usize>()
+                < 2
+        {
+            return best;
+        }
         for &id in &self.occ_list[a..b] {
             let (c, i) = decode(id);
             let chunk = &self.shade.chunks[c];
