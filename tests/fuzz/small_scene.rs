@@ -1,21 +1,22 @@
-//! Fuzz target: a small scene (16x16 or less, a few triangles) decoded from the bytes,
-//! rendered by the fast renderer; takes any input, gives a crash when rendering panics or
-//! an output value is NaN (or infinite with clamping on).
-#![no_main]
+//! The `render_small` fuzz target's input: a small scene (16x16 pixels or less, a few
+//! triangles) decoded from any bytes, rendered by the fast renderer and checked. Shared by
+//! the fuzz target and by `tests/fuzz_regressions.rs`, which replays every committed crash
+//! input through the same decoding.
 
 use std::path::Path;
 
-use libfuzzer_sys::fuzz_target;
 use machband::render::Renderer;
 
-/// Reads the next byte-derived value.
+/// Reads the next byte-derived value (0 once the bytes run out).
 struct Bytes<'a>(&'a [u8]);
+
 impl Bytes<'_> {
     fn u8(&mut self) -> u8 {
         let (b, rest) = self.0.split_first().map_or((0, &[][..]), |(b, r)| (*b, r));
         self.0 = rest;
         b
     }
+
     /// A coordinate in [-4, 4) with some extreme values.
     fn f(&mut self) -> f64 {
         let b = self.u8();
@@ -31,7 +32,8 @@ impl Bytes<'_> {
     }
 }
 
-fuzz_target!(|data: &[u8]| {
+/// The scene text (naming `m.obj`) and the OBJ text the bytes decode to.
+pub fn decode(data: &[u8]) -> (String, String) {
     let mut b = Bytes(data);
     let (w, h) = (1 + u32::from(b.u8() % 16), 1 + u32::from(b.u8() % 16));
     let shading = ["flat", "gouraud", "phong"][usize::from(b.u8() % 3)];
@@ -75,31 +77,34 @@ fuzz_target!(|data: &[u8]| {
         [0.0, 1e-3, 128.0, 1e4][usize::from(b.u8() % 4)],
         ["auto", "average", "face"][usize::from(b.u8() % 3)],
     );
-    let d = std::env::temp_dir().join(format!("machband-fuzz-render-{}", std::process::id()));
-    let _ = std::fs::create_dir_all(&d);
-    if std::fs::write(d.join("m.obj"), obj).is_err() {
-        return;
+    (text, obj)
+}
+
+/// Decodes `data`, writes its OBJ into `dir` and renders the scene with `renderer`. A
+/// scene the loader refuses is fine (`Ok`); a scene that loads must render, with no NaN in
+/// the output and no infinity with clamping on. Panics are left to the caller's harness.
+pub fn render_and_check(renderer: &mut Renderer, data: &[u8], dir: &Path) -> Result<(), String> {
+    let (text, obj) = decode(data);
+    if std::fs::write(dir.join("m.obj"), obj).is_err() {
+        return Ok(());
     }
-    let Ok(scene) = machband::Scene::from_str(&text, Path::new("fuzz.toml"), &d) else {
-        return;
+    let Ok(scene) = machband::Scene::from_str(&text, Path::new("fuzz.toml"), dir) else {
+        return Ok(());
     };
-    // One renderer (and thread pool) for the whole run: a pool per input is slow, and
-    // rayon ends a dropped pool's threads asynchronously, which LeakSanitizer reports as
-    // leaked thread handles.
-    static RENDERER: std::sync::OnceLock<std::sync::Mutex<Renderer>> = std::sync::OnceLock::new();
-    let frame = RENDERER
-        .get_or_init(|| std::sync::Mutex::new(Renderer::new(1).expect("pool")))
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
+    let frame = renderer
         .render(&scene)
-        .expect("a parsed small scene renders");
+        .map_err(|e| format!("a parsed small scene did not render ({e}):\n{text}"))?;
     for px in &frame.image.pixels {
         for &c in px {
-            assert!(!c.is_nan(), "NaN in the output of\n{text}");
-            assert!(
-                !scene.render.clamp || c.is_finite(),
-                "non-finite {c} with clamp on in the output of\n{text}"
-            );
+            if c.is_nan() {
+                return Err(format!("NaN in the output of\n{text}"));
+            }
+            if scene.render.clamp && !c.is_finite() {
+                return Err(format!(
+                    "non-finite {c} with clamp on in the output of\n{text}"
+                ));
+            }
         }
     }
-});
+    Ok(())
+}
