@@ -40,6 +40,13 @@ pub enum Error {
     /// A request that the renderer cannot honour (size, memory, option combination).
     #[error("{0}")]
     Invalid(String),
+    /// The progress callback asked to stop ([`crate::progress`]); the target is partly drawn.
+    #[error("cancelled after {done} of {total} {unit}")]
+    Cancelled {
+        done: usize,
+        total: usize,
+        unit: &'static str,
+    },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

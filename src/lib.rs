@@ -18,6 +18,7 @@ pub mod lighting;
 pub mod memory;
 pub mod output;
 pub mod plan;
+pub mod progress;
 pub mod raster;
 pub mod reference;
 pub mod render;
@@ -31,4 +32,5 @@ pub mod vertex;
 
 pub use error::{Error, Result};
 pub use output::{Frame, Image};
+pub use progress::Progress;
 pub use scene::Scene;

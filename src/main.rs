@@ -6,15 +6,17 @@
 //! exit code 1. Argument parsing and printing only: the work is in the library.
 
 use std::error::Error as StdError;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand, ValueEnum};
+use machband::progress::ProgressFn;
 use machband::scene::Shading;
-use machband::{Image, Scene};
+use machband::{Image, Progress, Scene};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -116,6 +118,19 @@ struct RenderArgs {
     /// why), one line per decision, before rendering.
     #[arg(long)]
     explain: bool,
+    /// Progress of the render on stderr: auto (on a terminal, for renders past half a
+    /// second, one line rewritten in place), always (also into a file or pipe: a line at
+    /// most once a second and the last), never.
+    #[arg(long, value_enum, default_value_t)]
+    progress: ProgressArg,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+enum ProgressArg {
+    #[default]
+    Auto,
+    Always,
+    Never,
 }
 
 /// The renderers the CLI offers; a new one is a variant here and an arm in `render`.
@@ -129,10 +144,23 @@ enum Renderer {
 }
 
 impl Renderer {
-    fn render(self, scene: &Scene, threads: usize) -> machband::Result<Image> {
+    fn render(
+        self,
+        scene: &Scene,
+        threads: usize,
+        progress: Option<Box<ProgressFn>>,
+    ) -> machband::Result<Image> {
         match self {
-            Renderer::Fast => machband::render::Renderer::new(threads)?.render_image(scene),
-            Renderer::Reference => machband::reference::render(scene).map(|f| f.image),
+            Renderer::Fast => {
+                let mut r = machband::render::Renderer::new(threads)?;
+                r.set_progress(progress);
+                r.render_image(scene)
+            }
+            Renderer::Reference => match progress {
+                Some(f) => machband::reference::render_with_progress(scene, &*f),
+                None => machband::reference::render(scene),
+            }
+            .map(|f| f.image),
         }
     }
 
@@ -369,10 +397,20 @@ fn render(args: &RenderArgs) -> Result<String, String> {
         );
     }
 
+    let tty = std::io::stderr().is_terminal();
+    let printer = match args.progress {
+        ProgressArg::Never => None,
+        ProgressArg::Auto if !tty => None,
+        mode => Some(ProgressPrinter::new(tty, mode == ProgressArg::Always)),
+    };
     let start = Instant::now();
     let image = args
         .renderer
-        .render(&scene, args.threads)
+        .render(
+            &scene,
+            args.threads,
+            printer.map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
+        )
         .map_err(|e| error_line("cannot render", &e))?;
     let render_time = start.elapsed();
 
@@ -391,6 +429,65 @@ fn render(args: &RenderArgs) -> Result<String, String> {
         seconds(load_time),
         seconds(render_time),
     ))
+}
+
+/// Prints progress reports to stderr (from whichever render thread sends them): on a
+/// terminal one line rewritten in place at most 10 times a second, elsewhere a line at
+/// most once a second; never a report older than one printed; the last report always
+/// (with `always`, or once anything was printed). With `always` unset (a terminal, mode
+/// auto) nothing is printed in the first half second, so short renders stay quiet.
+struct ProgressPrinter {
+    tty: bool,
+    always: bool,
+    /// (when the last line was printed, the `done` it showed).
+    state: std::sync::Mutex<Option<(Instant, usize)>>,
+}
+
+impl ProgressPrinter {
+    fn new(tty: bool, always: bool) -> ProgressPrinter {
+        ProgressPrinter {
+            tty,
+            always,
+            state: std::sync::Mutex::new(None),
+        }
+    }
+
+    fn report(&self, p: Progress) -> ControlFlow<()> {
+        let Ok(mut state) = self.state.lock() else {
+            return ControlFlow::Continue(());
+        };
+        let now = Instant::now();
+        let last = p.done == p.total;
+        let due = match *state {
+            Some((_, shown)) if p.done <= shown => false,
+            Some((at, _)) => {
+                last || now - at >= Duration::from_millis(if self.tty { 100 } else { 1000 })
+            }
+            None => self.always || p.elapsed >= Duration::from_millis(500),
+        };
+        if !due {
+            return ControlFlow::Continue(());
+        }
+        *state = Some((now, p.done));
+        let mut line = format!(
+            "render: {:3.0}% ({} of {} {}), {}",
+            100.0 * p.fraction(),
+            p.done,
+            p.total,
+            p.unit,
+            seconds(p.elapsed)
+        );
+        if let Some(left) = p.remaining().filter(|_| !last) {
+            line += &format!(", about {} left", seconds(left));
+        }
+        let mut err = std::io::stderr().lock();
+        let _ = if self.tty {
+            write!(err, "\r\x1b[K{line}{}", if last { "\n" } else { "" })
+        } else {
+            writeln!(err, "{line}")
+        };
+        ControlFlow::Continue(())
+    }
 }
 
 /// The output's extension must name an encoding, checked before the (long) render.

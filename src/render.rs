@@ -2,7 +2,7 @@
 //! framebuffer) on its own thread pool and keeps every buffer between frames, so a
 //! second frame of the same scene allocates nothing.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -13,6 +13,7 @@ use crate::framebuffer::{Pixel, Target, TileScratch, fill, resolve};
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE};
 use crate::plan::Plan;
+use crate::progress::{Progress, ProgressFn};
 use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
 use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::setup::{Interp, SetupParams};
@@ -137,6 +138,8 @@ pub struct Renderer {
     pub times: StageTimes,
     /// What cluster culling dropped in the last frame (zero with it off).
     pub cull_stats: CullStats,
+    /// Called as rows of tiles finish ([`crate::progress`]); `None`: no reports.
+    progress: Option<Box<ProgressFn>>,
 }
 
 impl Renderer {
@@ -163,7 +166,15 @@ impl Renderer {
             coarse_last: Vec::new(),
             times: StageTimes::default(),
             cull_stats: CullStats::default(),
+            progress: None,
         })
+    }
+
+    /// Reports the progress of every later frame to `f` (once the geometry is binned, then
+    /// per finished row of tiles, from the workers), which may cancel the frame; `None`
+    /// stops the reports. See [`crate::progress`].
+    pub fn set_progress(&mut self, f: Option<Box<ProgressFn>>) {
+        self.progress = f;
     }
 
     pub fn threads(&self) -> usize {
@@ -224,6 +235,7 @@ impl Renderer {
         mut target: Target,
         coverage: Option<&mut [u32]>,
     ) -> Result<()> {
+        let frame_start = Instant::now();
         let scene = p.scene;
         let (w, h) = (scene.output.width, scene.output.height);
         let samples = scene.output.samples as usize;
@@ -252,10 +264,12 @@ impl Renderer {
             times,
             cull_stats,
             threads,
+            progress,
         } = self;
         let kernel = &*kernel;
+        let progress = progress.as_deref();
         // One job into the pool per frame (rayon's injector allocates a block per 63).
-        pool.install(|| {
+        pool.install(|| -> Result<()> {
             let (tiles_x, tiles_y) = front(
                 kernel,
                 FrontBuffers {
@@ -268,6 +282,24 @@ impl Renderer {
                 p,
                 interp,
             );
+            let report = |done: usize| -> Result<()> {
+                match progress.map(|f| {
+                    f(Progress {
+                        done,
+                        total: tiles_y,
+                        unit: "tile rows",
+                        elapsed: frame_start.elapsed(),
+                    })
+                }) {
+                    Some(std::ops::ControlFlow::Break(())) => Err(Error::Cancelled {
+                        done,
+                        total: tiles_y,
+                        unit: "tile rows",
+                    }),
+                    _ => Ok(()),
+                }
+            };
+            report(0)?;
             let t2 = Instant::now();
             coarse_last.clear();
             if p.plan.culling.coarse_depth {
@@ -321,25 +353,50 @@ impl Renderer {
                 occ_list,
                 coarse_last,
             };
+            // With a progress callback: rows after a cancel are skipped, and each finished
+            // row reports (without one, a load of a flag per row).
+            let (cancelled, rows_done) = (AtomicBool::new(false), AtomicUsize::new(0));
+            let go_on = || !cancelled.load(Ordering::Relaxed);
+            let row_done = || {
+                if progress.is_some() {
+                    let d = rows_done.fetch_add(1, Ordering::Relaxed) + 1;
+                    if report(d).is_err() {
+                        cancelled.store(true, Ordering::Relaxed);
+                    }
+                }
+            };
             match &mut target {
                 Target::Linear(px) => {
                     let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
                     rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
-                        ctx.run(ty, s, out, cov, bg, Encoding::Direct, background)
+                        if go_on() {
+                            ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
+                            row_done();
+                        }
                     })
                 }
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
                     let bg = <[u8; 4]>::from_linear(background, enc);
                     rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
-                        ctx.run(ty, s, out, cov, bg, enc, background)
+                        if go_on() {
+                            ctx.run(ty, s, out, cov, bg, enc, background);
+                            row_done();
+                        }
                     })
                 }
             }
             times.raster_shade = t2.elapsed();
             times.resolve = Duration::from_nanos(resolve_ns.into_inner() / *threads as u64);
-        });
-        Ok(())
+            if cancelled.into_inner() {
+                return Err(Error::Cancelled {
+                    done: rows_done.into_inner(),
+                    total: tiles_y,
+                    unit: "tile rows",
+                });
+            }
+            Ok(())
+        })
     }
 
     /// Debug output: how many triangles cover each sample (pixel-major, `samples` per

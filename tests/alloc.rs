@@ -1,6 +1,6 @@
 //! Rendering the same scene again allocates nothing: a counting global allocator watches
 //! 20 frames after warm-up frames, at 1 and 2 threads, in every shading mode and with
-//! multisampling.
+//! multisampling, and with a progress callback set.
 //!
 //! The allocations that are not ours: rayon's queues. A frame hands one job to its pool;
 //! the global injector allocates a new block (about 1.5 KiB) every 63 jobs, and a
@@ -50,10 +50,20 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// (allocations, largest allocation in bytes) over 20 frames after 3 warm-up frames.
-fn frames_allocate(scene: &Scene, threads: usize) -> (usize, usize) {
+/// Rows of tiles reported by the progress callback of [`frames_allocate`].
+static ROWS_REPORTED: AtomicUsize = AtomicUsize::new(0);
+
+/// (allocations, largest allocation in bytes) over 20 frames after 3 warm-up frames; with
+/// `progress`, a progress callback (that allocates nothing itself) is set.
+fn frames_allocate(scene: &Scene, threads: usize, progress: bool) -> (usize, usize) {
     let prepared = Prepared::new(scene).expect("prepare");
     let mut renderer = Renderer::new(threads).expect("pool");
+    if progress {
+        renderer.set_progress(Some(Box::new(|p: machband::Progress| {
+            ROWS_REPORTED.fetch_add(usize::from(p.done > 0), Ordering::Relaxed);
+            std::ops::ControlFlow::Continue(())
+        })));
+    }
     let n = (scene.output.width * scene.output.height) as usize;
     let mut px = vec![[0u8; 4]; n];
     let enc = scene.output.encoding;
@@ -84,14 +94,14 @@ fn frames_after_warm_up_allocate_nothing() {
     let mut failures = Vec::new();
     for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
         for samples in [1, 4] {
-            for threads in [1, 2] {
+            for (threads, progress) in [(1, false), (2, false), (2, true)] {
                 let mut s = base.clone();
                 s.render.shading = shading;
                 s.output.samples = samples;
-                let (n, largest) = frames_allocate(&s, threads);
+                let (n, largest) = frames_allocate(&s, threads, progress);
                 if n > 4 || largest > 4096 {
                     failures.push(format!(
-                        "{shading:?}, {samples} samples, {threads} threads: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+                        "{shading:?}, {samples} samples, {threads} threads, progress {progress}: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
                     ));
                 }
             }
@@ -101,5 +111,9 @@ fn frames_after_warm_up_allocate_nothing() {
         failures.is_empty(),
         "frames allocated:\n{}",
         failures.join("\n")
+    );
+    assert!(
+        ROWS_REPORTED.load(Ordering::Relaxed) > 0,
+        "the progress callback was never called"
     );
 }

@@ -255,3 +255,65 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
         "--shading limits the modes:\n{text}"
     );
 }
+
+/// `--progress always` prints progress lines on stderr (into a pipe: whole lines, the
+/// first at 0% and the last at 100%, `done` never going back), for both renderers;
+/// `never` and the default `auto` (stderr not a terminal here) print nothing; the image is
+/// the same either way.
+#[test]
+fn progress_lines_on_stderr_with_always_and_none_otherwise() {
+    let dir = scratch("progress");
+    std::fs::write(dir.join("tiny.toml"), TINY_SCENE).expect("write the scene");
+    for renderer in ["fast", "reference"] {
+        let base = [
+            "render",
+            "tiny.toml",
+            "--width",
+            "96",
+            "--height",
+            "200",
+            "--renderer",
+            renderer,
+        ];
+        let run = |extra: &[&str], png: &str| {
+            let mut args: Vec<&str> = base.to_vec();
+            args.extend_from_slice(&["-o", png]);
+            args.extend_from_slice(extra);
+            let out = machband(&dir, &args);
+            assert_eq!(out.status.code(), Some(0), "stderr:\n{}", stderr(&out));
+            (
+                stderr(&out),
+                std::fs::read(dir.join(png)).expect("the image"),
+            )
+        };
+        let (err, with) = run(&["--progress", "always"], "always.png");
+        let lines: Vec<&str> = err.lines().collect();
+        let unit = if renderer == "fast" {
+            "of 4 tile rows"
+        } else {
+            "triangles"
+        };
+        assert!(
+            lines.len() >= 2
+                && lines
+                    .iter()
+                    .all(|l| l.starts_with("render: ") && l.contains(unit))
+                && lines[0].contains(" 0% (0 of")
+                && lines[lines.len() - 1].contains("100% ("),
+            "{renderer}: progress lines:\n{err}"
+        );
+        let done: Vec<usize> = lines
+            .iter()
+            .filter_map(|l| l.split('(').nth(1)?.split(' ').next()?.parse().ok())
+            .collect();
+        assert!(
+            done.len() == lines.len() && done.windows(2).all(|w| w[0] < w[1]),
+            "{renderer}: done not increasing: {done:?}\n{err}"
+        );
+        for mode in [&["--progress", "never"][..], &[][..]] {
+            let (err, without) = run(mode, "quiet.png");
+            assert!(err.is_empty(), "{renderer} {mode:?}: stderr:\n{err}");
+            assert!(with == without, "{renderer}: progress changed the image");
+        }
+    }
+}

@@ -42,10 +42,14 @@ pub mod clip;
 pub mod scanline;
 pub mod shadow;
 
+use std::ops::ControlFlow;
+use std::time::Instant;
+
 use glam::{DMat4, DVec3, DVec4};
 
 use crate::lighting::{Lighting, SampleKind};
 use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::progress::{Progress, ProgressFn};
 use crate::scene::camera::key_plane;
 use crate::scene::{Cull, Material, Mesh, Shading};
 use crate::{Error, Result, Scene, memory};
@@ -72,15 +76,43 @@ type Varyings = [f64; NV];
 
 /// Renders `scene` with the reference renderer.
 pub fn render(scene: &Scene) -> Result<Frame> {
+    render_with_progress(scene, &|_| ControlFlow::Continue(()))
+}
+
+/// [`render`], reporting the triangles drawn to `progress` (every 256th and the last; see
+/// [`crate::progress`]), which may cancel the render.
+pub fn render_with_progress(scene: &Scene, progress: &ProgressFn) -> Result<Frame> {
+    let start = Instant::now();
     validate(scene)?;
     let ctx = Context::new(scene)?;
     let mut fb = Framebuffer::new(&ctx, scene.output.background)?;
+    let total = scene.triangle_count();
+    let report = |done: usize| match progress(Progress {
+        done,
+        total,
+        unit: "triangles",
+        elapsed: start.elapsed(),
+    }) {
+        ControlFlow::Break(()) => Err(Error::Cancelled {
+            done,
+            total,
+            unit: "triangles",
+        }),
+        ControlFlow::Continue(()) => Ok(()),
+    };
+    report(0)?;
     let mut id: u32 = 0;
     for mesh in &scene.meshes {
         for t in 0..mesh.triangles.len() {
             draw_triangle(&ctx, &mut fb, mesh, t, id);
             id += 1;
+            if id.is_multiple_of(256) && (id as usize) < total {
+                report(id as usize)?;
+            }
         }
+    }
+    if total > 0 {
+        report(total)?;
     }
     fb.resolve()
 }
