@@ -140,7 +140,7 @@ pub fn time_frames(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Res
     let prepared = Prepared::new(scene)?;
     let n = scene.output.width as usize * scene.output.height as usize;
     crate::memory::check(crate::memory::bytes_of::<[u8; 4]>(n), "the frame")?;
-    let mut pixels = crate::memory::alloc(n, [0u8; 4], "the frame")?;
+    let mut pixels = crate::memory::zeroed::<[u8; 4]>(n, "the frame")?;
     let enc = scene.output.encoding;
     renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
     let frames = frames.max(1);
@@ -312,7 +312,7 @@ pub fn ablate(
     )?;
     let mut images = Vec::with_capacity(variants.len());
     for _ in variants {
-        images.push(crate::memory::alloc(n, [0u8; 4], "a frame")?);
+        images.push(crate::memory::zeroed::<[u8; 4]>(n, "a frame")?);
     }
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(frames); variants.len()];
     for round in 0..=frames.max(1) {

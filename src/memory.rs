@@ -62,3 +62,49 @@ pub fn alloc<T: Clone>(n: usize, v: T, what: &str) -> Result<Vec<T>> {
     b.resize(n, v);
     Ok(b)
 }
+
+/// Types whose all-zero bytes are a valid value: the numbers and arrays of numbers that
+/// frame buffers hold.
+///
+/// # Safety
+/// An implementor must be valid with every byte zero (no references, no niches).
+pub unsafe trait Zeroable: Copy {}
+
+// SAFETY: zero bytes are 0 (integers) and +0.0 (floats).
+unsafe impl Zeroable for u8 {}
+// SAFETY: as above.
+unsafe impl Zeroable for u32 {}
+// SAFETY: as above.
+unsafe impl Zeroable for f32 {}
+// SAFETY: an array of zero-valid values is zero-valid.
+unsafe impl<T: Zeroable, const N: usize> Zeroable for [T; N] {}
+
+/// A buffer of `n` zeros, or a clear error (naming `what`) where the memory is not there.
+///
+/// The memory comes zeroed from the allocator (for a large buffer: fresh pages, zeroed by
+/// the system when first touched), so a frame is not written once by a serial fill before
+/// the render threads write it again: a 15360 x 8640 linear frame (2 GiB) took 0.7 s to
+/// fill on one thread, about a fifth of a 4-sample render of the default scene.
+pub fn zeroed<T: Zeroable>(n: usize, what: &str) -> Result<Vec<T>> {
+    let size = std::mem::size_of::<T>();
+    let too_big = || {
+        Error::Invalid(format!(
+            "cannot allocate {} MiB for {what}",
+            mib(bytes_of::<T>(n))
+        ))
+    };
+    if n == 0 || size == 0 {
+        // SAFETY: zero bytes are a valid T (`Zeroable`).
+        return alloc(n, unsafe { std::mem::zeroed::<T>() }, what);
+    }
+    let layout = std::alloc::Layout::array::<T>(n).map_err(|_| too_big())?;
+    // SAFETY: the layout's size is non-zero (n > 0 and T is not zero-sized, checked above).
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<T>();
+    if ptr.is_null() {
+        return Err(too_big());
+    }
+    // SAFETY: `ptr` comes from the global allocator with the layout of [T; n] (T's
+    // alignment, n * size_of::<T>() bytes), which is what a Vec of capacity n holds, and
+    // all n values are initialised: every byte is zero, a valid T (`Zeroable`).
+    Ok(unsafe { Vec::from_raw_parts(ptr, n, n) })
+}

@@ -197,7 +197,7 @@ impl Renderer {
             memory::bytes_of::<[f32; 4]>(w * h) + memory::bytes_of::<u32>(w * h * samples),
             "the frame and its coverage",
         )?;
-        let mut pixels = memory::alloc(w * h, [0f32; 4], "the frame")?;
+        let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
         let mut coverage = memory::alloc(w * h * samples, NO_TRIANGLE, "the coverage")?;
         self.render_prepared(&prepared, Target::Linear(&mut pixels), Some(&mut coverage))?;
         Ok(Frame {
@@ -218,7 +218,7 @@ impl Renderer {
         let prepared = Prepared::new(scene)?;
         let (w, h) = (scene.output.width as usize, scene.output.height as usize);
         memory::check(memory::bytes_of::<[f32; 4]>(w * h), "the frame")?;
-        let mut pixels = memory::alloc(w * h, [0f32; 4], "the frame")?;
+        let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
         self.render_prepared(&prepared, Target::Linear(&mut pixels), None)?;
         Ok(Image {
             width: w as u32,
@@ -416,7 +416,7 @@ impl Renderer {
             memory::bytes_of::<u32>(w * h * samples),
             "the coverage counts",
         )?;
-        let mut out = memory::alloc(w * h * samples, 0u32, "the coverage counts")?;
+        let mut out = memory::zeroed::<u32>(w * h * samples, "the coverage counts")?;
         self.kernel.update(&p.lighting);
         let Renderer {
             pool,

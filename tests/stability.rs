@@ -1950,30 +1950,41 @@ fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
     }
 }
 
-/// Regression (fixed in src/output.rs: the PNG and EXR conversions reserve fallibly and
-/// check the memory available): an image that rendered but whose file conversion did not
-/// fit (RGBA8 bytes for PNG, a second and third f32 copy for EXR) aborted the process
-/// (SIGABRT, exit 134, no message); at 16384 x 16384 under a 4.6 GiB limit, and here at
-/// 8192 x 8192 under 1200 MiB (the 1 GiB image fits, its PNG bytes do not). Now: one
-/// error line naming the file, no file written.
+/// Regression (fixed in src/output.rs: the PNG conversion reserves fallibly and checks
+/// the memory available; EXR is written from the image in place): an image that rendered
+/// but whose file conversion did not fit (RGBA8 bytes for PNG, a second and third f32 copy
+/// for EXR through the image crate) aborted the process (SIGABRT, exit 134, no message);
+/// at 16384 x 16384 under a 4.6 GiB limit, and here at 8192 x 8192 under 1200 MiB (the
+/// 1 GiB image fits, its PNG bytes do not). Now PNG: one error line naming the file, no
+/// file written; EXR: needs no copy, so it is written (and has the image's size).
 #[test]
 fn writing_an_image_beyond_memory_aborted() {
     let dir = scratch().join("write-abort");
     std::fs::create_dir_all(&dir).expect("dir");
     std::fs::write(dir.join("tiny.toml"), TINY).expect("scene");
-    for file in ["out.png", "out.exr"] {
-        let out = machband_limited(
+    let run = |file: &str| {
+        machband_limited(
             &dir,
             1200,
             &format!("render tiny.toml --threads 1 --width 8192 --height 8192 -o {file}"),
-        );
-        assert_clean_error(
-            &out,
-            &format!("{file}: cannot encode image"),
-            &dir.join(file),
-            file,
-        );
-    }
+        )
+    };
+    let out = run("out.png");
+    assert_clean_error(
+        &out,
+        "out.png: cannot encode image",
+        &dir.join("out.png"),
+        "out.png",
+    );
+    let out = run("out.exr");
+    assert!(
+        out.status.success(),
+        "out.exr under 1200 MiB: {:?}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let size = image::image_dimensions(dir.join("out.exr")).expect("read the EXR header");
+    assert_eq!(size, (8192, 8192), "out.exr");
 }
 
 /// A 32768 x 32768 render into an RGBA8 target (4 GiB, about 10 s on 2 cores): a render,
