@@ -30,9 +30,11 @@ pub struct TileScratch {
 #[inline]
 pub fn encode8(c: f32, encoding: Encoding) -> u8 {
     match encoding {
-        // Clamped and non-negative, so truncation after + 0.5 rounds half away from
-        // zero; a NaN casts to 0.
-        Encoding::Direct => (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8,
+        // In f64, c * 255 is exact and so is + 0.5 (at most 40 significant bits), so the
+        // truncation rounds the exact product half away from zero; a NaN casts to 0.
+        // (In f32 the product rounds onto a half-level boundary from below for 128 values
+        // of [0, 1], one level too high.)
+        Encoding::Direct => (f64::from(c.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8,
         Encoding::Srgb => srgb8(c),
     }
 }
@@ -212,11 +214,17 @@ fn pack_srgb(c: V3) -> i32x8 {
     srgb8x8(c.x) | (srgb8x8(c.y) << 8_i32) | (srgb8x8(c.z) << 16_i32) | i32x8::splat(-16_777_216)
 }
 
-/// round(clamp(c, 0, 1) * 255) per lane; NaN lanes clamp to 0 (max/min pick the number),
-/// as the scalar rule does.
+/// round(clamp(c, 0, 1) * 255) per lane, of the exact product (as [`encode8`]); NaN lanes
+/// clamp to 0 (max/min pick the number), as the scalar rule does.
 #[inline(always)]
 fn direct8x8(v: f32x8) -> i32x8 {
-    (v.max(f32x8::ZERO).min(f32x8::ONE) * f32x8::splat(255.0) + f32x8::splat(0.5)).trunc_int()
+    let c = v.max(f32x8::ZERO).min(f32x8::ONE);
+    let b = (c * f32x8::splat(255.0) + f32x8::splat(0.5)).trunc_int();
+    // The f32 product can round up onto the boundary b - 0.5 from just below it (128
+    // values of [0, 1]); the sign of c * 255 - (b - 0.5), exact in one fused rounding,
+    // takes those back down a level.
+    let e = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5) - b.round_float());
+    b + cast::<f32x8, i32x8>(e.simd_lt(f32x8::ZERO))
 }
 
 /// [`srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.
@@ -299,6 +307,47 @@ mod tests {
         } else {
             0
         }
+    }
+
+    /// The format's direct rule on the exact value: round(clamp(c, 0, 1) * 255), half away
+    /// from zero, NaN 0.
+    fn direct_rule(c: f32) -> u8 {
+        crate::output::Image::filled(1, 1, [c, 0.0, 0.0, 1.0]).to_rgba8(Encoding::Direct)[0]
+    }
+
+    #[test]
+    fn direct_encoding_is_the_exact_rule_for_every_f32_in_0_1() {
+        // Every f32 from 0 to 1 (2^30 values), scalar and 8 lanes; a plain f32
+        // round(c * 255 + 0.5) misses 128 of them.
+        let one = 1f32.to_bits();
+        let mut bad = Vec::new();
+        let mut b = 0u32;
+        while b <= one {
+            let v: [f32; 8] = std::array::from_fn(|l| f32::from_bits((b + l as u32).min(one)));
+            let lanes = direct8x8(f32x8::new(v)).to_array();
+            for l in 0..8 {
+                let c = v[l];
+                let exact = (f64::from(c) * 255.0).round() as u8;
+                let scalar = encode8(c, Encoding::Direct);
+                if scalar != exact || lanes[l] != i32::from(exact) {
+                    bad.push((c, exact, scalar, lanes[l]));
+                }
+            }
+            b += 8;
+        }
+        for c in [-1.0, -0.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 2.0] {
+            let lanes = direct8x8(f32x8::splat(c)).to_array();
+            let want = direct_rule(c);
+            if encode8(c, Encoding::Direct) != want || lanes[0] != i32::from(want) {
+                bad.push((c, want, encode8(c, Encoding::Direct), lanes[0]));
+            }
+        }
+        assert!(
+            bad.is_empty(),
+            "{} values differ (c, exact, scalar, lanes), first: {:?}",
+            bad.len(),
+            &bad[..bad.len().min(5)]
+        );
     }
 
     #[test]

@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand, ValueEnum};
+use machband::output::Rgba8Image;
 use machband::progress::ProgressFn;
 use machband::scene::Shading;
 use machband::{Image, Progress, Scene};
@@ -133,6 +134,12 @@ enum ProgressArg {
     Never,
 }
 
+/// A rendered image: linear (EXR, and the reference renderer) or encoded RGBA8.
+enum Rendered {
+    Linear(Image),
+    Rgba8(Rgba8Image),
+}
+
 /// The renderers the CLI offers; a new one is a variant here and an arm in `render`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 enum Renderer {
@@ -144,23 +151,29 @@ enum Renderer {
 }
 
 impl Renderer {
+    /// Renders `scene`; the fast renderer draws a PNG (`png`) straight into encoded bytes.
     fn render(
         self,
         scene: &Scene,
         threads: usize,
+        png: bool,
         progress: Option<Box<ProgressFn>>,
-    ) -> machband::Result<Image> {
+    ) -> machband::Result<Rendered> {
         match self {
             Renderer::Fast => {
                 let mut r = machband::render::Renderer::new(threads)?;
                 r.set_progress(progress);
-                r.render_image(scene)
+                if png {
+                    r.render_rgba8(scene).map(Rendered::Rgba8)
+                } else {
+                    r.render_image(scene).map(Rendered::Linear)
+                }
             }
             Renderer::Reference => match progress {
                 Some(f) => machband::reference::render_with_progress(scene, &*f),
                 None => machband::reference::render(scene),
             }
-            .map(|f| f.image),
+            .map(|f| Rendered::Linear(f.image)),
         }
     }
 
@@ -409,13 +422,19 @@ fn render(args: &RenderArgs) -> Result<String, String> {
         .render(
             &scene,
             args.threads,
+            is_png(&args.output),
             printer.map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
         )
         .map_err(|e| error_line("cannot render", &e))?;
     let render_time = start.elapsed();
 
-    machband::output::write_image(&image, &args.output, scene.output.encoding)
-        .map_err(|e| error_line("cannot write image", &e))?;
+    match &image {
+        Rendered::Linear(image) => {
+            machband::output::write_image(image, &args.output, scene.output.encoding)
+        }
+        Rendered::Rgba8(image) => image.write_png(&args.output),
+    }
+    .map_err(|e| error_line("cannot write image", &e))?;
 
     Ok(format!(
         "{}: {}x{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
@@ -488,6 +507,13 @@ impl ProgressPrinter {
         };
         ControlFlow::Continue(())
     }
+}
+
+/// Whether the output is a PNG (its extension, any case; checked by [`check_extension`]).
+fn is_png(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
 }
 
 /// The output's extension must name an encoding, checked before the (long) render.

@@ -27,6 +27,65 @@ pub struct Image {
     pub pixels: Vec<[f32; 4]>,
 }
 
+/// An encoded RGBA8 image (the scene's encoding applied), row 0 at the top: what the fast
+/// renderer draws straight into for a PNG ([`crate::render::Renderer::render_rgba8`]), a
+/// quarter of the linear image's memory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rgba8Image {
+    pub width: u32,
+    pub height: u32,
+    /// `width * height` pixels, row-major.
+    pub pixels: Vec<[u8; 4]>,
+}
+
+impl Rgba8Image {
+    /// Writes the image as a PNG (atomically, as [`write_image`]); `path` must end in
+    /// `.png`.
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        if file_kind(path)? != FileKind::Png {
+            return Err(Error::Encode {
+                file: path.to_path_buf(),
+                message: String::from("an RGBA8 image is written as .png only"),
+            });
+        }
+        if self.pixels.len() != self.width as usize * self.height as usize {
+            return Err(Error::Encode {
+                file: path.to_path_buf(),
+                message: format!(
+                    "{} pixels for a {}x{} image",
+                    self.pixels.len(),
+                    self.width,
+                    self.height
+                ),
+            });
+        }
+        let bytes: &[u8] = wide::bytemuck::cast_slice(&self.pixels);
+        write_atomically(path, |w| png_bytes(w, path, bytes, self.width, self.height))
+    }
+}
+
+/// Encodes RGBA8 `bytes` as a PNG into `w`.
+fn png_bytes(
+    w: &mut BufWriter<File>,
+    path: &Path,
+    bytes: &[u8],
+    width: u32,
+    height: u32,
+) -> Result<()> {
+    image::write_buffer_with_format(
+        w,
+        bytes,
+        width,
+        height,
+        ExtendedColorType::Rgba8,
+        ImageFormat::Png,
+    )
+    .map_err(|e| Error::Encode {
+        file: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
 /// A rendered frame: the image and, for tests and debugging, which triangle owns each sample.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -63,7 +122,11 @@ pub fn srgb_encode(c: f64) -> f64 {
 /// One channel value to a byte: round(clamp(c, 0, 1) * 255), NaN to 0.
 fn to_byte(c: f64) -> u8 {
     if c > 0.0 {
-        (c.min(1.0) * 255.0).round() as u8
+        // round(x) for x in [0, 255], written out: `f64::round` is a libm call (no x86
+        // instruction rounds half away from zero), and x - trunc(x) is exact.
+        let x = c.min(1.0) * 255.0;
+        let t = x.trunc();
+        (t + if x - t >= 0.5 { 1.0 } else { 0.0 }) as u8
     } else {
         0
     }
@@ -87,8 +150,8 @@ impl Image {
     /// RGBA8 bytes, row-major. RGB: `Direct` is round(clamp(c, 0, 1) * 255); `Srgb` applies
     /// the sRGB transfer curve to the clamped value first. Alpha is always direct.
     pub fn to_rgba8(&self, encoding: Encoding) -> Vec<u8> {
-        let mut bytes = Vec::with_capacity(self.pixels.len() * 4);
-        self.push_rgba8(encoding, &mut bytes);
+        let mut bytes = vec![0u8; self.pixels.len() * 4];
+        self.fill_rgba8(encoding, &mut bytes);
         bytes
     }
 
@@ -97,21 +160,23 @@ impl Image {
     pub fn try_to_rgba8(&self, encoding: Encoding) -> Result<Vec<u8>> {
         let n = self.pixels.len() * 4;
         crate::memory::check(crate::memory::bytes_of::<u8>(n), "the RGBA8 image")?;
-        let mut bytes = crate::memory::with_capacity(n, "the RGBA8 image")?;
-        self.push_rgba8(encoding, &mut bytes);
+        let mut bytes = crate::memory::zeroed::<u8>(n, "the RGBA8 image")?;
+        self.fill_rgba8(encoding, &mut bytes);
         Ok(bytes)
     }
 
-    fn push_rgba8(&self, encoding: Encoding, bytes: &mut Vec<u8>) {
-        for p in &self.pixels {
-            for &c in &p[..3] {
-                let c = f64::from(c);
-                bytes.push(match encoding {
-                    Encoding::Direct => to_byte(c),
-                    Encoding::Srgb => to_byte(srgb_encode(c.clamp(0.0, 1.0))),
-                });
+    fn fill_rgba8(&self, encoding: Encoding, bytes: &mut [u8]) {
+        for (o, p) in bytes.chunks_exact_mut(4).zip(&self.pixels) {
+            for (o, &c) in o.iter_mut().zip(&p[..3]) {
+                *o = match encoding {
+                    Encoding::Direct => to_byte(f64::from(c)),
+                    // The format's rule, to_byte(srgb_encode(clamp(c))), read from its
+                    // table of thresholds (equal for every f32: the tests of
+                    // `framebuffer::srgb8`); a pow per channel took 2.7 s at 15360 x 8640.
+                    Encoding::Srgb => crate::framebuffer::srgb8(c),
+                };
             }
-            bytes.push(to_byte(f64::from(p[3])));
+            o[3] = to_byte(f64::from(p[3]));
         }
     }
 
@@ -183,25 +248,13 @@ fn file_kind(path: &Path) -> Result<FileKind> {
 pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()> {
     let kind = file_kind(path)?;
     image.check_size(path)?;
-    let encode_err = |e: image::ImageError| Error::Encode {
-        file: path.to_path_buf(),
-        message: e.to_string(),
-    };
     write_atomically(path, |w| match kind {
         FileKind::Png => {
             let bytes = image.try_to_rgba8(encoding).map_err(|e| Error::Encode {
                 file: path.to_path_buf(),
                 message: e.to_string(),
             })?;
-            image::write_buffer_with_format(
-                w,
-                &bytes,
-                image.width,
-                image.height,
-                ExtendedColorType::Rgba8,
-                ImageFormat::Png,
-            )
-            .map_err(encode_err)
+            png_bytes(w, path, &bytes, image.width, image.height)
         }
         FileKind::Exr => {
             // PIZ (lossless wavelet + Huffman, the usual choice for rendered images): at

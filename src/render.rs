@@ -11,7 +11,7 @@ use crate::binner::{self, BinParams, CHUNK_TRIANGLES, SetupChunk};
 use crate::cull::{self, Clusters, CullStats};
 use crate::framebuffer::{Pixel, Target, TileScratch, fill, resolve};
 use crate::lighting::Lighting;
-use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::plan::Plan;
 use crate::progress::{Progress, ProgressFn};
 use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
@@ -221,6 +221,24 @@ impl Renderer {
         let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
         self.render_prepared(&prepared, Target::Linear(&mut pixels), None)?;
         Ok(Image {
+            width: w as u32,
+            height: h as u32,
+            pixels,
+        })
+    }
+
+    /// Renders a scene straight into encoded RGBA8 (the scene's encoding), what a PNG
+    /// needs: a quarter of the memory of [`Renderer::render_image`] and no conversion
+    /// afterwards; the bytes are those of the linear image encoded by the format's rule
+    /// (`tests/targets.rs`).
+    pub fn render_rgba8(&mut self, scene: &Scene) -> Result<Rgba8Image> {
+        let prepared = Prepared::new(scene)?;
+        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
+        memory::check(memory::bytes_of::<[u8; 4]>(w * h), "the frame")?;
+        let mut pixels = memory::zeroed::<[u8; 4]>(w * h, "the frame")?;
+        let enc = scene.output.encoding;
+        self.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+        Ok(Rgba8Image {
             width: w as u32,
             height: h as u32,
             pixels,

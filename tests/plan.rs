@@ -2,27 +2,14 @@
 //! specialised kernel gives the general kernel's image bit for bit (linear f32 output,
 //! so that no rounding to 8 bits hides a difference).
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 
 use machband::framebuffer::Target;
 use machband::render::{Prepared, Renderer};
 use machband::scene::{Scene, Shading};
 use machband::shade::features;
-
-fn scenes() -> Vec<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut v = Vec::new();
-    for dir in ["assets/scenes", "assets/scenes/bench", "tests/scenes"] {
-        let mut found: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
-            .expect("scene folder")
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        found.sort();
-        v.extend(found);
-    }
-    v
-}
 
 /// Renders `scene` with its plan and with the general kernel; the linear pixels of both.
 fn plan_and_general(r: &mut Renderer, scene: &Scene) -> (u32, Vec<[f32; 4]>, Vec<[f32; 4]>) {
@@ -44,7 +31,7 @@ fn every_specialised_kernel_gives_the_general_kernels_image_bit_for_bit() {
     let mut r = Renderer::new(2).expect("pool");
     let mut specialised = 0;
     let mut kernels = std::collections::BTreeSet::new();
-    for path in scenes() {
+    for path in common::scene_files() {
         let base = Scene::load(&path).expect("scene loads");
         for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
             for samples in [1, 4] {

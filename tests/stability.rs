@@ -1897,16 +1897,17 @@ const TINY: &str = "format = 1\n[output]\nwidth = 24\nheight = 16\n\
 
 /// A 32768 x 32768 and a 100000 x 100000 output through the CLI (under an 8 GiB address
 /// space limit, so nothing here can take the machine's memory), both renderers, 1 and 16
-/// samples: each a one-line error, never an abort. The reference renderer's frame (32 GiB
-/// at 1 sample, 320 GiB at 16) is refused before any allocation where it exceeds the
-/// memory available. In the library, a hand-built 100000 x 100000 scene is an error
-/// naming output.width in both renderers and the coverage counts.
+/// samples: each a one-line error, never an abort. The fast renderer's cases write EXR
+/// (its linear frame is 16 GiB; a PNG is rendered straight into 4 GiB of bytes and fits,
+/// see `render_32768_rgba8`). The reference renderer's frame (32 GiB at 1 sample, 320 GiB
+/// at 16) is refused before any allocation where it exceeds the memory available. In the
+/// library, a hand-built 100000 x 100000 scene is an error naming output.width in both
+/// renderers and the coverage counts.
 #[test]
 fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
     let dir = scratch().join("huge");
     std::fs::create_dir_all(&dir).expect("dir");
     std::fs::write(dir.join("tiny.toml"), TINY).expect("scene");
-    let png = dir.join("out.png");
     let need_reference = 32u64 << 30;
     let memory_short = machband::memory::available().is_some_and(|a| a / 8 * 7 < need_reference);
     for (args, needle) in [
@@ -1930,8 +1931,13 @@ fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
             "100000",
         ),
     ] {
-        let out = machband_limited(&dir, 8192, &format!("render tiny.toml {args} -o out.png"));
-        assert_clean_error(&out, needle, &png, args);
+        let file = if args.contains("reference") {
+            "out.png"
+        } else {
+            "out.exr"
+        };
+        let out = machband_limited(&dir, 8192, &format!("render tiny.toml {args} -o {file}"));
+        assert_clean_error(&out, needle, &dir.join(file), args);
     }
     let mut scene = parse(TINY).expect("tiny");
     scene.output.width = 100_000;
@@ -1951,12 +1957,14 @@ fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
 }
 
 /// Regression (fixed in src/output.rs: the PNG conversion reserves fallibly and checks
-/// the memory available; EXR is written from the image in place): an image that rendered
-/// but whose file conversion did not fit (RGBA8 bytes for PNG, a second and third f32 copy
-/// for EXR through the image crate) aborted the process (SIGABRT, exit 134, no message);
-/// at 16384 x 16384 under a 4.6 GiB limit, and here at 8192 x 8192 under 1200 MiB (the
-/// 1 GiB image fits, its PNG bytes do not). Now PNG: one error line naming the file, no
-/// file written; EXR: needs no copy, so it is written (and has the image's size).
+/// the memory available): an image that rendered but whose file conversion did not fit
+/// (RGBA8 bytes for PNG, a second and third f32 copy for EXR through the image crate)
+/// aborted the process (SIGABRT, exit 134, no message); at 16384 x 16384 under a 4.6 GiB
+/// limit, and here at 8192 x 8192 under 1200 MiB (the 1 GiB image fits, its PNG bytes did
+/// not). Since then the CLI's fast renderer draws a PNG straight into its 256 MiB of bytes
+/// and EXR is written from the image in place, so both are written (at the image's size);
+/// the conversion itself (for the reference renderer's images and library callers) stays
+/// fallible.
 #[test]
 fn writing_an_image_beyond_memory_aborted() {
     let dir = scratch().join("write-abort");
@@ -1969,22 +1977,17 @@ fn writing_an_image_beyond_memory_aborted() {
             &format!("render tiny.toml --threads 1 --width 8192 --height 8192 -o {file}"),
         )
     };
-    let out = run("out.png");
-    assert_clean_error(
-        &out,
-        "out.png: cannot encode image",
-        &dir.join("out.png"),
-        "out.png",
-    );
-    let out = run("out.exr");
-    assert!(
-        out.status.success(),
-        "out.exr under 1200 MiB: {:?}: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let size = image::image_dimensions(dir.join("out.exr")).expect("read the EXR header");
-    assert_eq!(size, (8192, 8192), "out.exr");
+    for file in ["out.png", "out.exr"] {
+        let out = run(file);
+        assert!(
+            out.status.success(),
+            "{file} under 1200 MiB: {:?}: {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let size = image::image_dimensions(dir.join(file)).expect("read the image header");
+        assert_eq!(size, (8192, 8192), "{file}");
+    }
 }
 
 /// A 32768 x 32768 render into an RGBA8 target (4 GiB, about 10 s on 2 cores): a render,

@@ -102,6 +102,23 @@ pub fn encode_rgba8(image: &Image, encoding: Encoding) -> Vec<u8> {
     out
 }
 
+/// Every scene file of the project (`assets/scenes`, its `bench/`, `tests/scenes`), sorted
+/// per folder.
+pub fn scene_files() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut v = Vec::new();
+    for dir in ["assets/scenes", "assets/scenes/bench", "tests/scenes"] {
+        let mut found: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
+            .expect("scene folder")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        found.sort();
+        v.extend(found);
+    }
+    v
+}
+
 /// Reads a PNG as RGBA8: (bytes, width, height).
 pub fn read_png_rgba8(path: &Path) -> Result<(Vec<u8>, u32, u32), String> {
     let img = image::open(path).map_err(|e| format!("{}: cannot read PNG: {e}", path.display()))?;

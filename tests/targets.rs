@@ -1,0 +1,58 @@
+//! The fast renderer's two targets agree: rendering into RGBA8 (the encoding done per
+//! 8-pixel group as tiles are stored) gives exactly the bytes of the linear f32 image
+//! encoded afterwards by the format's rule, for every scene of the project in each
+//! shading mode, at 1 and 4 samples, in both encodings. This is what lets a PNG be
+//! rendered straight into bytes (`Renderer::render_rgba8`) with the same result.
+
+mod common;
+
+use machband::framebuffer::Target;
+use machband::render::{Prepared, Renderer};
+use machband::scene::{Encoding, Scene, Shading};
+
+#[test]
+fn rgba8_target_is_the_linear_image_encoded_by_the_rule() {
+    let mut r = Renderer::new(2).expect("pool");
+    let mut renders = 0;
+    for path in common::scene_files() {
+        let base = Scene::load(&path).expect("scene loads");
+        for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+            for samples in [1, 4] {
+                for encoding in [Encoding::Direct, Encoding::Srgb] {
+                    let mut scene = base.clone();
+                    scene.render.shading = shading;
+                    scene.output.samples = samples;
+                    scene.output.encoding = encoding;
+                    let k = (scene.output.width / 240).max(1);
+                    scene.output.width = (scene.output.width / k).max(1);
+                    scene.output.height = (scene.output.height / k).max(1);
+                    let p = Prepared::new(&scene).expect("prepares");
+                    let n = (scene.output.width * scene.output.height) as usize;
+                    let mut linear = vec![[0f32; 4]; n];
+                    r.render_prepared(&p, Target::Linear(&mut linear), None)
+                        .expect("renders");
+                    let mut bytes = vec![[0u8; 4]; n];
+                    r.render_prepared(&p, Target::Rgba8(&mut bytes, encoding), None)
+                        .expect("renders");
+                    let image = machband::Image {
+                        width: scene.output.width,
+                        height: scene.output.height,
+                        pixels: linear,
+                    };
+                    let want = common::encode_rgba8(&image, encoding);
+                    let got: Vec<u8> = bytes.iter().flatten().copied().collect();
+                    let diff =
+                        common::compare_rgba8(&want, &got, scene.output.width, scene.output.height);
+                    assert_eq!(
+                        diff.count,
+                        0,
+                        "{} {shading:?} {samples} spp {encoding:?}: {diff:?}",
+                        path.display()
+                    );
+                    renders += 1;
+                }
+            }
+        }
+    }
+    assert!(renders >= 100, "only {renders} renders compared");
+}
