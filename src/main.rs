@@ -411,10 +411,14 @@ fn render(args: &RenderArgs) -> Result<String, String> {
     }
 
     let tty = std::io::stderr().is_terminal();
-    let printer = match args.progress {
+    let printer = |label| match args.progress {
         ProgressArg::Never => None,
         ProgressArg::Auto if !tty => None,
-        mode => Some(ProgressPrinter::new(tty, mode == ProgressArg::Always)),
+        mode => Some(ProgressPrinter::new(
+            label,
+            tty,
+            mode == ProgressArg::Always,
+        )),
     };
     let start = Instant::now();
     let image = args
@@ -423,16 +427,32 @@ fn render(args: &RenderArgs) -> Result<String, String> {
             &scene,
             args.threads,
             is_png(&args.output),
-            printer.map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
+            printer("render").map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
         )
         .map_err(|e| error_line("cannot render", &e))?;
     let render_time = start.elapsed();
 
-    match &image {
-        Rendered::Linear(image) => {
-            machband::output::write_image(image, &args.output, scene.output.encoding)
+    // Writing a large EXR takes seconds: its progress too (the fraction compressed).
+    let write_printer = printer("write");
+    let write_start = Instant::now();
+    let mut write_progress = |f: f64| {
+        if let Some(p) = &write_printer {
+            let _ = p.report(Progress {
+                done: (f * 1000.0).round() as usize,
+                total: 1000,
+                unit: "",
+                elapsed: write_start.elapsed(),
+            });
         }
-        Rendered::Rgba8(image) => image.write_png(&args.output),
+    };
+    match &image {
+        Rendered::Linear(image) => machband::output::write_image_with_progress(
+            image,
+            &args.output,
+            scene.output.encoding,
+            &mut write_progress,
+        ),
+        Rendered::Rgba8(image) => image.write_png(&args.output).map(|()| write_progress(1.0)),
     }
     .map_err(|e| error_line("cannot write image", &e))?;
 
@@ -456,6 +476,8 @@ fn render(args: &RenderArgs) -> Result<String, String> {
 /// (with `always`, or once anything was printed). With `always` unset (a terminal, mode
 /// auto) nothing is printed in the first half second, so short renders stay quiet.
 struct ProgressPrinter {
+    /// What is reported: "render", "write".
+    label: &'static str,
     tty: bool,
     always: bool,
     /// (when the last line was printed, the `done` it showed).
@@ -463,8 +485,9 @@ struct ProgressPrinter {
 }
 
 impl ProgressPrinter {
-    fn new(tty: bool, always: bool) -> ProgressPrinter {
+    fn new(label: &'static str, tty: bool, always: bool) -> ProgressPrinter {
         ProgressPrinter {
+            label,
             tty,
             always,
             state: std::sync::Mutex::new(None),
@@ -488,14 +511,11 @@ impl ProgressPrinter {
             return ControlFlow::Continue(());
         }
         *state = Some((now, p.done));
-        let mut line = format!(
-            "render: {:3.0}% ({} of {} {}), {}",
-            100.0 * p.fraction(),
-            p.done,
-            p.total,
-            p.unit,
-            seconds(p.elapsed)
-        );
+        let mut line = format!("{}: {:3.0}%", self.label, 100.0 * p.fraction());
+        if !p.unit.is_empty() {
+            line += &format!(" ({} of {} {})", p.done, p.total, p.unit);
+        }
+        line += &format!(", {}", seconds(p.elapsed));
         if let Some(left) = p.remaining().filter(|_| !last) {
             line += &format!(", about {} left", seconds(left));
         }

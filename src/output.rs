@@ -246,6 +246,17 @@ fn file_kind(path: &Path) -> Result<FileKind> {
 /// the values as they are (unclamped HDR kept; `encoding` does not apply). Atomic: see
 /// [`write_atomically`].
 pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()> {
+    write_image_with_progress(image, path, encoding, &mut |_| {})
+}
+
+/// [`write_image`], reporting the fraction written to `progress` (EXR: as blocks are
+/// compressed; PNG: 1 at the end).
+pub fn write_image_with_progress(
+    image: &Image,
+    path: &Path,
+    encoding: Encoding,
+    progress: &mut dyn FnMut(f64),
+) -> Result<()> {
     let kind = file_kind(path)?;
     image.check_size(path)?;
     write_atomically(path, |w| match kind {
@@ -254,13 +265,15 @@ pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()>
                 file: path.to_path_buf(),
                 message: e.to_string(),
             })?;
-            png_bytes(w, path, &bytes, image.width, image.height)
+            png_bytes(w, path, &bytes, image.width, image.height)?;
+            progress(1.0);
+            Ok(())
         }
         FileKind::Exr => {
             // PIZ (lossless wavelet + Huffman, the usual choice for rendered images): at
-            // 15360 x 8640 a quarter of the uncompressed size (the write, fsync included,
-            // is mostly disk), blocks of 32 rows compressed on every core; the pixels
-            // are read in place, no copy of the image.
+            // 15360 x 8640 a quarter of the uncompressed size, and faster to write than
+            // the image crate's RLE; blocks of 32 rows compressed on every core; the
+            // pixels are read in place, no copy of the image.
             use exr::prelude::{
                 Blocks, Compression, Encoding as ExrEncoding, Image as ExrImage, LineOrder,
                 SpecificChannels, Vec2, WritableImage,
@@ -277,6 +290,7 @@ pub fn write_image(image: &Image, path: &Path, encoding: Encoding) -> Result<()>
             };
             ExrImage::from_encoded_channels((width, image.height as usize), encoding, channels)
                 .write()
+                .on_progress(progress)
                 .to_buffered(w)
                 .map_err(|e| Error::Encode {
                     file: path.to_path_buf(),

@@ -257,7 +257,8 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
 }
 
 /// `--progress always` prints progress lines on stderr (into a pipe: whole lines, the
-/// first at 0% and the last at 100%, `done` never going back), for both renderers;
+/// render's first at 0% and last at 100%, `done` never going back, then the write's
+/// end), for both renderers;
 /// `never` and the default `auto` (stderr not a terminal here) print nothing; the image is
 /// the same either way.
 #[test]
@@ -287,7 +288,13 @@ fn progress_lines_on_stderr_with_always_and_none_otherwise() {
             )
         };
         let (err, with) = run(&["--progress", "always"], "always.png");
-        let lines: Vec<&str> = err.lines().collect();
+        // The render's lines, then the write's (a PNG: only its end).
+        let all: Vec<&str> = err.lines().collect();
+        assert!(
+            all.last().is_some_and(|l| l.starts_with("write: 100%, ")),
+            "{renderer}: no final write line:\n{err}"
+        );
+        let lines: Vec<&str> = all[..all.len() - 1].to_vec();
         let unit = if renderer == "fast" {
             "of 4 tile rows"
         } else {
@@ -309,6 +316,14 @@ fn progress_lines_on_stderr_with_always_and_none_otherwise() {
         assert!(
             done.len() == lines.len() && done.windows(2).all(|w| w[0] < w[1]),
             "{renderer}: done not increasing: {done:?}\n{err}"
+        );
+        let (err, _) = run(&["--progress", "always"], "always.exr");
+        let write: Vec<&str> = err.lines().filter(|l| l.starts_with("write: ")).collect();
+        assert!(
+            !write.is_empty()
+                && write[0].starts_with("write:   0%")
+                && write[write.len() - 1].starts_with("write: 100%"),
+            "{renderer}: EXR write progress:\n{err}"
         );
         for mode in [&["--progress", "never"][..], &[][..]] {
             let (err, without) = run(mode, "quiet.png");
