@@ -77,12 +77,21 @@ pub fn decode(data: &[u8]) -> (String, String) {
         [0.0, 1e-3, 128.0, 1e4][usize::from(b.u8() % 4)],
         ["auto", "average", "face"][usize::from(b.u8() % 3)],
     );
+    // Read last, so that inputs written before it existed decode as they did (a byte past
+    // the end is 0: "direct", the format's default).
+    let encoding = ["direct", "srgb"][usize::from(b.u8() % 2)];
+    let text = text.replacen(
+        "[output]\n",
+        &format!("[output]\nencoding = \"{encoding}\"\n"),
+        1,
+    );
     (text, obj)
 }
 
 /// Decodes `data`, writes its OBJ into `dir` and renders the scene with `renderer`. A
 /// scene the loader refuses is fine (`Ok`); a scene that loads must render, with no NaN in
-/// the output and no infinity with clamping on. Panics are left to the caller's harness.
+/// the output and no infinity with clamping on, and its RGBA8 render must be the linear
+/// image encoded by the rule. Panics are left to the caller's harness.
 pub fn render_and_check(renderer: &mut Renderer, data: &[u8], dir: &Path) -> Result<(), String> {
     let (text, obj) = decode(data);
     if std::fs::write(dir.join("m.obj"), obj).is_err() {
@@ -105,6 +114,19 @@ pub fn render_and_check(renderer: &mut Renderer, data: &[u8], dir: &Path) -> Res
                 ));
             }
         }
+    }
+    // The RGBA8 target (what a PNG is rendered into) against the linear image encoded
+    // by the format's rule: the same bytes.
+    let bytes = renderer
+        .render_rgba8(&scene)
+        .map_err(|e| format!("render_rgba8 failed ({e}):\n{text}"))?;
+    let want = frame.image.to_rgba8(scene.output.encoding);
+    let got: Vec<u8> = bytes.pixels.iter().flatten().copied().collect();
+    if let Some(i) = (0..want.len()).find(|&i| want[i] != got[i]) {
+        return Err(format!(
+            "RGBA8 target byte {i} is {}, the linear image encoded gives {} ({:?} encoding), in\n{text}",
+            got[i], want[i], scene.output.encoding
+        ));
     }
     Ok(())
 }
