@@ -132,6 +132,61 @@ fn exr_round_trip_keeps_unclamped_values() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A rendered-size EXR (many PIZ blocks, compressed on several threads) is lossless to
+/// the bit, NaN and signed zero included, and its file bytes are the same every time
+/// (blocks are written in order however the threads finish).
+#[test]
+fn exr_is_lossless_to_the_bit_and_the_same_bytes_every_time() {
+    let dir = scratch("exr-piz");
+    let (w, h) = (301u32, 517u32);
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let pixels = (0..w * h)
+        .map(|i| {
+            let mut v = [0f32; 4];
+            for c in &mut v {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                // Smooth areas (a gradient) and noise (random bits), as renders have.
+                *c = if i % 7 < 4 {
+                    (i % w) as f32 / w as f32
+                } else {
+                    f32::from_bits(state as u32)
+                };
+            }
+            v
+        })
+        .collect();
+    let img = Image {
+        width: w,
+        height: h,
+        pixels,
+    };
+    let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
+    write_image(&img, &a, Encoding::Direct).expect("write exr");
+    write_image(&img, &b, Encoding::Direct).expect("write exr");
+    let (fa, fb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
+    assert!(
+        fa == fb,
+        "two writes of one image differ ({} and {} bytes)",
+        fa.len(),
+        fb.len()
+    );
+    let back = read_exr(&a).expect("read exr");
+    let differ = back
+        .pixels
+        .iter()
+        .zip(&img.pixels)
+        .filter(|(x, y)| x.map(f32::to_bits) != y.map(f32::to_bits))
+        .count();
+    assert_eq!(
+        (back.width, back.height, differ),
+        (w, h, 0),
+        "pixels read back differently"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn failed_writes_leave_the_previous_file_intact() {
     let dir = scratch("atomic");
