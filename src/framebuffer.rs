@@ -219,12 +219,14 @@ fn pack_srgb(c: V3) -> i32x8 {
 #[inline(always)]
 fn direct8x8(v: f32x8) -> i32x8 {
     let c = v.max(f32x8::ZERO).min(f32x8::ONE);
-    let b = (c * f32x8::splat(255.0) + f32x8::splat(0.5)).trunc_int();
-    // The f32 product can round up onto the boundary b - 0.5 from just below it (128
-    // values of [0, 1]); the sign of c * 255 - (b - 0.5), exact in one fused rounding,
-    // takes those back down a level.
-    let e = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5) - b.round_float());
-    b + cast::<f32x8, i32x8>(e.simd_lt(f32x8::ZERO))
+    // y: c * 255 + 0.5 rounded once; r: the sign of its rounding error (exact in one fused
+    // rounding). Where y rounded up, it steps down one ulp: that changes the truncation
+    // only where y rounded up onto an integer from below it (the 128 values of [0, 1] a
+    // plain f32 c * 255 + 0.5 gets one level too high), giving floor(c * 255 + 0.5).
+    let y = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5));
+    let r = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5) - y);
+    let down: i32x8 = cast(r.simd_lt(f32x8::ZERO));
+    cast::<i32x8, f32x8>(cast::<f32x8, i32x8>(y) + down).trunc_int()
 }
 
 /// [`srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.
