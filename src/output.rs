@@ -59,7 +59,7 @@ impl Rgba8Image {
                 ),
             });
         }
-        let bytes: &[u8] = wide::bytemuck::cast_slice(&self.pixels);
+        let bytes: &[u8] = self.pixels.as_flattened();
         write_atomically(path, |w| png_bytes(w, path, bytes, self.width, self.height))
     }
 }
