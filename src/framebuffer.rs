@@ -215,18 +215,44 @@ fn pack_srgb(c: V3) -> i32x8 {
 }
 
 /// round(clamp(c, 0, 1) * 255) per lane, of the exact product (as [`encode8`]); NaN lanes
-/// clamp to 0 (max/min pick the number), as the scalar rule does.
+/// clamp to 0 (max/min pick the number), as the scalar rule does. Exact in every build:
+/// with FMA instructions by [`direct8x8_fma`], without them (where `mul_add` rounds twice)
+/// through f64 lanes.
 #[inline(always)]
 fn direct8x8(v: f32x8) -> i32x8 {
+    #[cfg(target_feature = "fma")]
+    {
+        direct8x8_fma(v)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        direct8x8_f64(v)
+    }
+}
+
+/// [`direct8x8`] with fused multiply-adds. y: c * 255 + 0.5 rounded once; r: the sign of
+/// its rounding error (exact in one fused rounding). Where y rounded up, it steps down one
+/// ulp: that changes the truncation only where y rounded up onto an integer from below it
+/// (the 128 values of [0, 1] a plain f32 c * 255 + 0.5 gets one level too high), giving
+/// floor(c * 255 + 0.5). Only correct where `mul_add` is fused.
+#[cfg(target_feature = "fma")]
+#[inline(always)]
+fn direct8x8_fma(v: f32x8) -> i32x8 {
     let c = v.max(f32x8::ZERO).min(f32x8::ONE);
-    // y: c * 255 + 0.5 rounded once; r: the sign of its rounding error (exact in one fused
-    // rounding). Where y rounded up, it steps down one ulp: that changes the truncation
-    // only where y rounded up onto an integer from below it (the 128 values of [0, 1] a
-    // plain f32 c * 255 + 0.5 gets one level too high), giving floor(c * 255 + 0.5).
     let y = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5));
     let r = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5) - y);
     let down: i32x8 = cast(r.simd_lt(f32x8::ZERO));
     cast::<i32x8, f32x8>(cast::<f32x8, i32x8>(y) + down).trunc_int()
+}
+
+/// [`direct8x8`] lane by lane in f64, where c * 255 and + 0.5 are exact (the scalar rule).
+#[cfg_attr(target_feature = "fma", allow(dead_code))]
+#[inline(always)]
+fn direct8x8_f64(v: f32x8) -> i32x8 {
+    i32x8::new(
+        v.to_array()
+            .map(|c| i32::from(encode8(c, Encoding::Direct))),
+    )
 }
 
 /// [`srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.
@@ -319,19 +345,24 @@ mod tests {
 
     #[test]
     fn direct_encoding_is_the_exact_rule_for_every_f32_in_0_1() {
-        // Every f32 from 0 to 1 (2^30 values), scalar and 8 lanes; a plain f32
-        // round(c * 255 + 0.5) misses 128 of them.
+        // Every f32 from 0 to 1 (2^30 values), scalar and 8 lanes (the build's variant
+        // and the f64 one); a plain f32 round(c * 255 + 0.5) misses 128 of them, and so
+        // does the FMA variant where mul_add is not fused.
         let one = 1f32.to_bits();
         let mut bad = Vec::new();
         let mut b = 0u32;
         while b <= one {
             let v: [f32; 8] = std::array::from_fn(|l| f32::from_bits((b + l as u32).min(one)));
             let lanes = direct8x8(f32x8::new(v)).to_array();
+            let f64_lanes = direct8x8_f64(f32x8::new(v)).to_array();
             for l in 0..8 {
                 let c = v[l];
                 let exact = (f64::from(c) * 255.0).round() as u8;
                 let scalar = encode8(c, Encoding::Direct);
-                if scalar != exact || lanes[l] != i32::from(exact) {
+                if scalar != exact
+                    || lanes[l] != i32::from(exact)
+                    || f64_lanes[l] != i32::from(exact)
+                {
                     bad.push((c, exact, scalar, lanes[l]));
                 }
             }
