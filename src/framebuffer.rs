@@ -340,7 +340,11 @@ mod tests {
     /// The format's direct rule on the exact value: round(clamp(c, 0, 1) * 255), half away
     /// from zero, NaN 0.
     fn direct_rule(c: f32) -> u8 {
-        crate::output::Image::filled(1, 1, [c, 0.0, 0.0, 1.0]).to_rgba8(Encoding::Direct)[0]
+        if c.is_nan() {
+            0
+        } else {
+            (f64::from(c).clamp(0.0, 1.0) * 255.0).round() as u8
+        }
     }
 
     #[test]

@@ -119,19 +119,6 @@ pub fn srgb_encode(c: f64) -> f64 {
     }
 }
 
-/// One channel value to a byte: round(clamp(c, 0, 1) * 255), NaN to 0.
-fn to_byte(c: f64) -> u8 {
-    if c > 0.0 {
-        // round(x) for x in [0, 255], written out: `f64::round` is a libm call (no x86
-        // instruction rounds half away from zero), and x - trunc(x) is exact.
-        let x = c.min(1.0) * 255.0;
-        let t = x.trunc();
-        (t + if x - t >= 0.5 { 1.0 } else { 0.0 }) as u8
-    } else {
-        0
-    }
-}
-
 impl Image {
     /// An image of one colour.
     pub fn filled(width: u32, height: u32, colour: [f32; 4]) -> Image {
@@ -166,17 +153,15 @@ impl Image {
     }
 
     fn fill_rgba8(&self, encoding: Encoding, bytes: &mut [u8]) {
+        // The fast renderer's encoding, which is the format's rule exactly for every f32
+        // (the exhaustive tests in `framebuffer`): a table for sRGB, the exact product for
+        // direct.
+        use crate::framebuffer::encode8;
         for (o, p) in bytes.chunks_exact_mut(4).zip(&self.pixels) {
             for (o, &c) in o.iter_mut().zip(&p[..3]) {
-                *o = match encoding {
-                    Encoding::Direct => to_byte(f64::from(c)),
-                    // The format's rule, to_byte(srgb_encode(clamp(c))), read from its
-                    // table of thresholds (equal for every f32: the tests of
-                    // `framebuffer::srgb8`); a pow per channel took 2.7 s at 15360 x 8640.
-                    Encoding::Srgb => crate::framebuffer::srgb8(c),
-                };
+                *o = encode8(c, encoding);
             }
-            o[3] = to_byte(f64::from(p[3]));
+            o[3] = encode8(p[3], Encoding::Direct);
         }
     }
 
