@@ -624,20 +624,11 @@ fn oracle_case(
         idx.push([base, base + 1, base + 2]);
     }
     let scene = ortho_scene(w, h, samples, vec![window_mesh(w, h, &pts, idx)]);
-    let expected = oracle_counts(w, h, samples, &snapped_triangles(&scene));
-    let got = r.coverage_counts(&scene).expect("counts");
-    let bad: Vec<usize> = (0..got.len()).filter(|&i| got[i] != expected[i]).collect();
+    let (bad, first) = counts_against_oracle(r, &scene);
     prop_assert!(
-        bad.is_empty(),
-        "{} of {} samples differ from the oracle; first sample {} (pixel ({}, {})): renderer {} oracle {}; triangles {:?}",
-        bad.len(),
-        got.len(),
-        bad[0],
-        (bad[0] / samples as usize) % w as usize,
-        (bad[0] / samples as usize) / w as usize,
-        got[bad[0]],
-        expected[bad[0]],
-        tris
+        bad == 0,
+        "{bad} of {} samples differ from the oracle; {first}; triangles {tris:?}",
+        w * h * samples
     );
     Ok(())
 }
