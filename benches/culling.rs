@@ -10,9 +10,9 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use machband::Scene;
-use machband::framebuffer::Target;
-use machband::render::{Culling, Prepared, Renderer};
+use machband::Target;
 use machband::scene::Shading;
+use machband::{Culling, Prepared, Renderer};
 
 const CASES: &[(&str, Shading)] = &[
     ("offscreen", Shading::Gouraud),
@@ -53,7 +53,7 @@ fn culling(c: &mut Criterion) {
                 },
             ),
         ] {
-            prepared.plan.culling = setting;
+            prepared.set_culling(setting);
             g.bench_function(format!("{name}/{label}"), |b| {
                 b.iter(|| {
                     renderer

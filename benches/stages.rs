@@ -20,9 +20,9 @@ use criterion::{
     BenchmarkGroup, Criterion, criterion_group, criterion_main, measurement::WallTime,
 };
 use machband::Scene;
-use machband::framebuffer::Target;
-use machband::render::{Prepared, Renderer, StageTimes};
+use machband::Target;
 use machband::scene::Shading;
+use machband::{Prepared, Renderer, StageTimes};
 
 const CASES: &[(&str, &[Shading])] = &[
     ("sphere", &[Shading::Flat, Shading::Gouraud, Shading::Phong]),
@@ -64,7 +64,7 @@ fn group(c: &mut Criterion, title: &str, pick: Option<fn(&StageTimes) -> Duratio
                     .measurement_time(Duration::from_millis(1500));
             }
             g.warm_up_time(Duration::from_millis(300));
-            let id = format!("{name}/{}", machband::bench::mode_name(mode));
+            let id = format!("{name}/{}", mode.name());
             g.bench_function(id, |b| {
                 b.iter_custom(|iters| {
                     let mut total = Duration::ZERO;
@@ -102,15 +102,15 @@ fn ablation(c: &mut Criterion) {
     for name in ["directional-diffuse", "sphere", "bunny"] {
         let scene = scene(name, Shading::Phong);
         let mut prepared = Prepared::new(&scene).expect("prepare");
-        let base = prepared.plan.clone();
+        let base = prepared.plan().clone();
         let mut px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
         let enc = scene.output.encoding;
         g.sample_size(20)
             .measurement_time(Duration::from_millis(1500))
             .warm_up_time(Duration::from_millis(300));
-        for v in machband::bench::ablation_variants() {
-            prepared.plan = base.clone();
-            (v.apply)(&mut prepared.plan);
+        for v in machband::internals::ablation_variants() {
+            *prepared.plan_mut() = base.clone();
+            (v.apply)(prepared.plan_mut());
             g.bench_function(format!("{name}/{}", v.name.replace(' ', "-")), |b| {
                 b.iter(|| {
                     renderer

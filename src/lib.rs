@@ -1,36 +1,44 @@
 //! machband: a CPU rasterizer for lit triangle meshes.
 //!
-//! The crate has two renderers that share only the scene model ([`scene`]) and the scalar
-//! lighting equation ([`lighting`]):
-//! - the fast renderer ([`render`]): vertex -> clip -> setup -> binner -> raster -> shade ->
-//!   framebuffer, in structure-of-arrays batches over 8-wide SIMD lanes, tiles on threads;
-//! - the reference renderer ([`reference`]): the textbook scan-line form in f64, the oracle.
+//! The crate has two renderers over one scene model ([`scene`]) and one scalar lighting
+//! equation:
+//! - the fast renderer ([`Renderer`]): cull -> vertex -> clip -> setup -> binner ->
+//!   raster -> shade -> framebuffer, in structure-of-arrays batches over 8-wide SIMD
+//!   lanes, tiles on threads;
+//! - the reference renderer ([`reference`]): the textbook scan-line form in f64, the
+//!   oracle the fast renderer is tested against.
 //!
 //! Images leave through [`output`] (PNG, EXR).
 
-pub mod bench;
-pub mod binner;
-pub mod clip;
-pub mod cull;
 pub mod error;
-pub mod framebuffer;
-pub mod lighting;
-pub mod memory;
 pub mod output;
-pub mod plan;
 pub mod progress;
-pub mod raster;
 pub mod reference;
-pub mod render;
-pub mod report;
 pub mod scene;
-pub mod setup;
-pub mod shade;
-pub mod shadow;
-pub mod simd;
-pub mod vertex;
+
+mod encoding;
+mod fast;
+mod lighting;
+mod memory;
 
 pub use error::{Error, Result};
-pub use output::{Frame, Image};
+pub use fast::{CullStats, Culling, Pixel, Prepared, Renderer, StageTimes, Target};
+pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;
 pub use scene::Scene;
+
+/// Internals for the project's own tests, benches and command line: the plan, the SIMD
+/// lighting kernel's feature sets, the scalar lighting equation, frame-sized memory.
+/// Not part of the public API: anything here may change in any release.
+#[doc(hidden)]
+pub mod internals {
+    pub use crate::fast::internals::*;
+    /// The scalar f64 lighting equation, the oracle of every faster evaluation.
+    pub mod lighting {
+        pub use crate::lighting::*;
+    }
+    /// Frame-sized memory: fallible reservations checked against what is available.
+    pub mod memory {
+        pub use crate::memory::*;
+    }
+}

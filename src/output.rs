@@ -28,7 +28,7 @@ pub struct Image {
 }
 
 /// An encoded RGBA8 image (the scene's encoding applied), row 0 at the top: what the fast
-/// renderer draws straight into for a PNG ([`crate::render::Renderer::render_rgba8`]), a
+/// renderer draws straight into for a PNG ([`crate::Renderer::render_rgba8`]), a
 /// quarter of the linear image's memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rgba8Image {
@@ -156,7 +156,7 @@ impl Image {
         // The fast renderer's encoding, which is the format's rule exactly for every f32
         // (the exhaustive tests in `framebuffer`): a table for sRGB, the exact product for
         // direct.
-        use crate::framebuffer::encode8;
+        use crate::encoding::encode8;
         for (o, p) in bytes.chunks_exact_mut(4).zip(&self.pixels) {
             for (o, &c) in o.iter_mut().zip(&p[..3]) {
                 *o = encode8(c, encoding);

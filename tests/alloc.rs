@@ -13,9 +13,9 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use machband::Scene;
-use machband::framebuffer::Target;
-use machband::render::{Prepared, Renderer};
+use machband::Target;
 use machband::scene::Shading;
+use machband::{Prepared, Renderer};
 
 struct Counting;
 

@@ -10,12 +10,12 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
+use machband::CullStats;
 use machband::Scene;
-use machband::cull::CullStats;
-use machband::framebuffer::Target;
+use machband::Target;
 use machband::output::NO_TRIANGLE;
-use machband::render::{Culling, Prepared, Renderer};
 use machband::scene::{Cull, Projection, Shading};
+use machband::{Culling, Prepared, Renderer};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -32,7 +32,7 @@ fn frame(
     culling: Culling,
 ) -> (Vec<[u32; 4]>, Vec<u32>, Vec<u32>, CullStats) {
     let mut p = Prepared::new(scene).expect("prepare");
-    p.plan.culling = culling;
+    p.set_culling(culling);
     let n = scene.output.width as usize * scene.output.height as usize;
     let mut px = vec![[0f32; 4]; n];
     let mut cov = vec![NO_TRIANGLE; n * scene.output.samples as usize];

@@ -15,9 +15,9 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use glam::DVec4;
+use machband::Renderer;
 use machband::Scene;
 use machband::output::NO_TRIANGLE;
-use machband::render::Renderer;
 use machband::scene::Shading;
 
 const MEAN_ALLOWED: f64 = 0.05;

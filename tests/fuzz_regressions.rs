@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use machband::render::Renderer;
+use machband::Renderer;
 
 #[path = "fuzz/small_scene.rs"]
 mod small_scene;

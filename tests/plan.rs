@@ -6,10 +6,10 @@ mod common;
 
 use std::path::Path;
 
-use machband::framebuffer::Target;
-use machband::render::{Prepared, Renderer};
+use machband::Target;
+use machband::internals::features;
 use machband::scene::{Scene, Shading};
-use machband::shade::features;
+use machband::{Prepared, Renderer};
 
 /// Renders `scene` with its plan and with the general kernel; the linear pixels of both.
 fn plan_and_general(r: &mut Renderer, scene: &Scene) -> (u32, Vec<[f32; 4]>, Vec<[f32; 4]>) {
@@ -17,10 +17,11 @@ fn plan_and_general(r: &mut Renderer, scene: &Scene) -> (u32, Vec<[f32; 4]>, Vec
     let n = (scene.output.width * scene.output.height) as usize;
     let mut a = vec![[0f32; 4]; n];
     let mut b = vec![[0f32; 4]; n];
-    let features = p.plan.features;
+    let features = p.plan().features;
     r.render_prepared(&p, Target::Linear(&mut a), None)
         .expect("renders");
-    p.plan.features = p.plan.general_features;
+    let general = p.plan().general_features;
+    p.plan_mut().features = general;
     r.render_prepared(&p, Target::Linear(&mut b), None)
         .expect("renders");
     (features, a, b)
@@ -98,7 +99,7 @@ sphere = { radius = 1.5, segments = 16, rings = 8 }
 material = "m"
 "#;
 
-fn plan_of(subst: &[(&str, &str)], lights: &str) -> machband::plan::Plan {
+fn plan_of(subst: &[(&str, &str)], lights: &str) -> machband::internals::Plan {
     let mut text = BASE.to_string();
     for (k, v) in [
         ("SPEC", "blinn"),
@@ -111,7 +112,7 @@ fn plan_of(subst: &[(&str, &str)], lights: &str) -> machband::plan::Plan {
     }
     text += lights;
     let scene = Scene::from_str(&text, Path::new("plan.toml"), Path::new(".")).expect("parses");
-    Prepared::new(&scene).expect("prepares").plan
+    Prepared::new(&scene).expect("prepares").plan().clone()
 }
 
 const DIRECTIONAL: &str =
@@ -122,7 +123,7 @@ const SPOT: &str = "[[light]]\nposition = [0.0, 3.0, 3.0, 1.0]\nspot_direction =
 #[test]
 fn the_plan_leaves_out_what_the_scene_does_not_use() {
     use features::*;
-    let cases: Vec<(&str, machband::plan::Plan, u32)> = vec![
+    let cases: Vec<(&str, machband::internals::Plan, u32)> = vec![
         (
             "directional, no specular",
             plan_of(&[], DIRECTIONAL),

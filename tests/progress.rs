@@ -6,7 +6,7 @@
 use std::ops::ControlFlow;
 use std::sync::{Arc, Mutex};
 
-use machband::render::Renderer;
+use machband::Renderer;
 use machband::{Error, Progress, Scene};
 
 /// The default scene at 200 x 300 (5 rows of 64-pixel tiles), `samples` per pixel.

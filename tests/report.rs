@@ -1,85 +1,13 @@
-//! The report: its metrics on images with known answers (identical, a uniform one-level
-//! shift, one pixel off), and `machband report --quick` end to end on the default report
+//! The report, `machband report --quick` end to end (its metrics are unit-tested in
+//! `src/cli/report.rs`) on the default report
 //! scenes: the CSV parses with the expected rows, the images decode, the ground truth is
 //! cached, and a missing scene is a one-line error.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use machband::report::{CSV_HEADER, compare_rgba8, psnr_text};
-
-/// `n` RGBA8 pixels of a varied pattern (no channel at 255, so it can be shifted up).
-fn pattern(n: usize) -> Vec<u8> {
-    (0..n)
-        .flat_map(|i| {
-            let i = i as u32;
-            [
-                (i * 7 % 250) as u8,
-                (i * 13 % 250) as u8,
-                (i * 29 % 250) as u8,
-                255,
-            ]
-        })
-        .collect()
-}
-
-#[test]
-fn identical_images_have_zero_error_and_infinite_psnr() {
-    let a = pattern(1000);
-    let m = compare_rgba8(&a, &a).expect("same size");
-    assert_eq!(m.rmse, 0.0, "{m:?}");
-    assert_eq!(m.max_abs, 0.0, "{m:?}");
-    assert_eq!(m.off_by_more_than_2, 0, "{m:?}");
-    assert_eq!(m.pixels, 1000, "{m:?}");
-    assert!(m.psnr.is_infinite() && m.psnr > 0.0, "{m:?}");
-    assert_eq!(m.psnr_text(), "inf");
-    assert_eq!(psnr_text(f64::INFINITY), "inf");
-}
-
-#[test]
-fn a_one_level_shift_has_rmse_exactly_one_level() {
-    let a = pattern(777);
-    let b: Vec<u8> = a
-        .chunks_exact(4)
-        .flat_map(|p| [p[0] + 1, p[1] + 1, p[2] + 1, p[3]])
-        .collect();
-    let m = compare_rgba8(&a, &b).expect("same size");
-    assert_eq!(m.rmse, 1.0 / 255.0, "{m:?}");
-    assert_eq!(m.max_abs, 1.0 / 255.0, "{m:?}");
-    assert_eq!(m.off_by_more_than_2, 0, "{m:?}");
-    // 20 log10(255) = 48.13 dB.
-    let want = 20.0 * 255f64.log10();
-    assert!((m.psnr - want).abs() < 1e-9, "psnr {} want {want}", m.psnr);
-    assert_eq!(m.psnr_text(), "48.1");
-    // The shift is symmetric.
-    assert_eq!(compare_rgba8(&b, &a).expect("same size"), m);
-}
-
-#[test]
-fn one_pixel_off_by_three_counts_once_and_alpha_is_ignored() {
-    let a = pattern(4);
-    let mut b = a.clone();
-    b[4 + 1] += 3; // pixel 1, green
-    b[8 + 3] = 0; // pixel 2, alpha only
-    let m = compare_rgba8(&a, &b).expect("same size");
-    // 9 over 12 channels.
-    let want = (9.0f64 / 12.0).sqrt() / 255.0;
-    assert!((m.rmse - want).abs() < 1e-15, "rmse {} want {want}", m.rmse);
-    assert_eq!(m.max_abs, 3.0 / 255.0, "{m:?}");
-    assert_eq!(m.off_by_more_than_2, 1, "{m:?}");
-    // Two levels is not "more than 2".
-    let mut c = a.clone();
-    c[0] += 2;
-    let m2 = compare_rgba8(&a, &c).expect("same size");
-    assert_eq!(m2.off_by_more_than_2, 0, "{m2:?}");
-}
-
-#[test]
-fn images_of_different_sizes_are_an_error() {
-    let e = compare_rgba8(&pattern(4), &pattern(5)).expect_err("sizes differ");
-    let text = e.to_string();
-    assert!(text.contains("16") && text.contains("20"), "{text}");
-}
+/// The CSV's header line, as the format of `report.csv` promises it.
+const CSV_HEADER: &str = "scene,shading,tessellation,samples,triangles,width,height,frames,fast_ms,reference_ms,rmse,max_abs,psnr_db,pixels_off_gt_2,reference_rmse,reference_psnr_db,pareto";
 
 fn scratch(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("machband-report-{}-{test}", std::process::id()));

@@ -16,8 +16,8 @@
 use std::path::Path;
 
 use glam::{DVec3, DVec4};
+use machband::Renderer;
 use machband::Scene;
-use machband::render::Renderer;
 use machband::scene::{
     Camera, Cull, Encoding, Material, Mesh, Output, Projection, RenderOptions, Shading,
     SpecularModel,
@@ -1900,7 +1900,8 @@ fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
     std::fs::create_dir_all(&dir).expect("dir");
     std::fs::write(dir.join("tiny.toml"), TINY).expect("scene");
     let need_reference = 32u64 << 30;
-    let memory_short = machband::memory::available().is_some_and(|a| a / 8 * 7 < need_reference);
+    let memory_short =
+        machband::internals::memory::available().is_some_and(|a| a / 8 * 7 < need_reference);
     for (args, needle) in [
         ("--width 32768 --height 32768", "cannot render"),
         ("--width 32768 --height 32768 --samples 16", "cannot render"),
@@ -1993,7 +1994,7 @@ fn render_32768_rgba8() {
     scene.output.width = 1024;
     scene.output.height = 1024;
     let small = r.render_image(&scene).expect("1024");
-    let centre = <[u8; 4] as machband::framebuffer::Pixel>::from_linear(
+    let centre = <[u8; 4] as machband::Pixel>::from_linear(
         [
             small.pixel(512, 512)[0],
             small.pixel(512, 512)[1],
@@ -2003,15 +2004,12 @@ fn render_32768_rgba8() {
     );
     scene.output.width = 32768;
     scene.output.height = 32768;
-    let prepared = machband::render::Prepared::new(&scene).expect("prepare");
-    let mut px = machband::memory::alloc(32768 * 32768, [0u8; 4], "the test frame").expect("4 GiB");
+    let prepared = machband::Prepared::new(&scene).expect("prepare");
+    let mut px = machband::internals::memory::alloc(32768 * 32768, [0u8; 4], "the test frame")
+        .expect("4 GiB");
     let t = std::time::Instant::now();
-    r.render_prepared(
-        &prepared,
-        machband::framebuffer::Target::Rgba8(&mut px, enc),
-        None,
-    )
-    .expect("32768 x 32768 render");
+    r.render_prepared(&prepared, machband::Target::Rgba8(&mut px, enc), None)
+        .expect("32768 x 32768 render");
     let at = |x: usize, y: usize| px[y * 32768 + x];
     eprintln!(
         "32768 x 32768 RGBA8 in {:.1} s: corner {:?}, centre {:?} (1024: {centre:?})",

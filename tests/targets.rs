@@ -6,9 +6,9 @@
 
 mod common;
 
-use machband::framebuffer::Target;
-use machband::render::{Prepared, Renderer};
+use machband::Target;
 use machband::scene::{Encoding, Scene, Shading};
+use machband::{Prepared, Renderer};
 
 #[test]
 fn rgba8_target_is_the_linear_image_encoded_by_the_rule() {

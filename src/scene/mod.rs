@@ -65,11 +65,29 @@ pub struct Output {
     pub samples: u32,
 }
 
+/// The shading mode: where the lighting equation is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shading {
+    /// Once per triangle, at its centroid with its face normal.
     Flat,
+    /// At the vertices (averaged normals), colours interpolated.
     Gouraud,
+    /// At every pixel, with the interpolated normal.
     Phong,
+}
+
+impl Shading {
+    /// Every mode, in the order of the format's documentation.
+    pub const ALL: [Shading; 3] = [Shading::Flat, Shading::Gouraud, Shading::Phong];
+
+    /// The mode's name in the scene format (`render.shading`) and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shading::Flat => "flat",
+            Shading::Gouraud => "gouraud",
+            Shading::Phong => "phong",
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

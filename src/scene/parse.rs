@@ -252,11 +252,7 @@ fn parse_render(t: &Table) -> Result<RenderOptions> {
         shading: t.choice(
             "shading",
             Shading::Gouraud,
-            &[
-                ("flat", Shading::Flat),
-                ("gouraud", Shading::Gouraud),
-                ("phong", Shading::Phong),
-            ],
+            &Shading::ALL.map(|s| (s.name(), s)),
         )?,
         specular: t.choice(
             "specular",

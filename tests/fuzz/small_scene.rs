@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use machband::render::Renderer;
+use machband::Renderer;
 
 /// Reads the next byte-derived value (0 once the bytes run out).
 struct Bytes<'a>(&'a [u8]);

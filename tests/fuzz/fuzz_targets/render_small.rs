@@ -7,7 +7,7 @@
 use std::sync::{Mutex, OnceLock};
 
 use libfuzzer_sys::fuzz_target;
-use machband::render::Renderer;
+use machband::Renderer;
 
 #[path = "../small_scene.rs"]
 mod small_scene;

@@ -27,12 +27,10 @@
 use glam::{DMat3, DVec3, DVec4};
 use rayon::prelude::*;
 
-use crate::binner::CHUNK_TRIANGLES;
+use super::data::{
+    CHUNK_TRIANGLES, CLUSTER_TRIANGLES, Cluster, Clusters, CullStats, Geometry, VERTEX_CHUNK,
+};
 use crate::scene::{Camera, Cull};
-use crate::vertex::{self, Geometry};
-
-/// At most this many triangles per cluster.
-pub const CLUSTER_TRIANGLES: usize = 128;
 
 /// A cluster closes early for a normal far from its mean (see [`SPLIT_COS`]) only once it
 /// holds this many triangles: below that the test per cluster would cost more than the
@@ -59,44 +57,6 @@ const SCREEN_LIMIT: f64 = 1_048_576.0; // 2^20
 /// Largest difference of two snapped coordinates from their exact values' difference
 /// (units of 1/256 pixel): 2 x (1/2 snap + 1/100 rounding), with room to spare.
 const SNAP_D: f64 = 1.05;
-
-/// One run of consecutive triangles of one mesh, within one binner chunk.
-#[derive(Clone, Copy, Debug)]
-pub struct Cluster {
-    pub first_triangle: u32,
-    pub end_triangle: u32,
-    /// Global vertex range its triangles use: [first_vertex, end_vertex).
-    pub first_vertex: u32,
-    pub end_vertex: u32,
-    /// World-space box of its vertices: centre and half extents (rounded outwards).
-    pub center: DVec3,
-    pub half: DVec3,
-    /// Normal cone (unit axis, cosine and sine of the half angle), for facing culling;
-    /// `min_area2 > 0` only where every triangle has a reliable normal.
-    pub axis: DVec3,
-    pub cone_cos: f64,
-    pub cone_sin: f64,
-    /// Smallest |(p1 - p0) x (p2 - p0)| (twice the area) and longest edge of its triangles.
-    pub min_area2: f64,
-    pub max_edge: f64,
-}
-
-/// The clusters of a scene, built once ([`Clusters::new`]).
-#[derive(Clone, Debug, Default)]
-pub struct Clusters {
-    /// In submission order.
-    pub list: Vec<Cluster>,
-    /// Binner chunk `c` holds clusters `chunk_first[c] .. chunk_first[c + 1]`.
-    pub chunk_first: Vec<u32>,
-    /// Vertex chunk `k` ([`vertex::CHUNK`] vertices) is used by the clusters
-    /// `vchunk_list[vchunk_first[k] .. vchunk_first[k + 1]]`.
-    pub vchunk_first: Vec<u32>,
-    pub vchunk_list: Vec<u32>,
-    /// Boxes of clusters `GROUP k .. GROUP (k + 1)`: (centre, half extents).
-    pub groups: Vec<(DVec3, DVec3)>,
-    /// Whether cones were built (the scene culls a side).
-    pub cones: bool,
-}
 
 fn pos(geo: &Geometry, i: u32) -> DVec3 {
     let i = i as usize;
@@ -147,10 +107,10 @@ impl Clusters {
             );
         }
         // Vertex chunks -> clusters (CSR, by counting).
-        let vchunks = geo.vertex_count.div_ceil(vertex::CHUNK);
+        let vchunks = geo.vertex_count.div_ceil(VERTEX_CHUNK);
         let span = |k: &Cluster| {
-            let a = k.first_vertex as usize / vertex::CHUNK;
-            let b = (k.end_vertex as usize).saturating_sub(1) / vertex::CHUNK;
+            let a = k.first_vertex as usize / VERTEX_CHUNK;
+            let b = (k.end_vertex as usize).saturating_sub(1) / VERTEX_CHUNK;
             (a, b.max(a))
         };
         let mut count = vec![0u32; vchunks + 1];
@@ -199,20 +159,6 @@ impl Clusters {
             vchunk_list,
             cones,
         }
-    }
-
-    /// (visible, all) triangles after a classification into `vis` (for statistics).
-    pub fn triangles(&self, vis: &[u8]) -> (usize, usize) {
-        let mut seen = 0;
-        let mut all = 0;
-        for (k, &v) in self.list.iter().zip(vis) {
-            let n = (k.end_triangle - k.first_triangle) as usize;
-            all += n;
-            if v != 0 {
-                seen += n;
-            }
-        }
-        (seen, all)
     }
 }
 
@@ -524,15 +470,6 @@ impl View {
         };
         lhs * (1.0 - 1e-6) > 2.0 * e1 * SNAP_D + 2.0 * SNAP_D * SNAP_D
     }
-}
-
-/// Per-frame counts of the classification.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct CullStats {
-    pub clusters: usize,
-    /// Clusters dropped as outside the frustum, and as facing the culled way.
-    pub outside: usize,
-    pub facing: usize,
 }
 
 /// Groups per parallel job of [`classify`].

@@ -2,25 +2,55 @@
 //! framebuffer) on its own thread pool and keeps every buffer between frames, so a
 //! second frame of the same scene allocates nothing.
 
+// Shared by the stages: SIMD lanes, the data passed between stages, the shadow rays and
+// the SIMD lighting kernel (used by vertex, setup and shade).
+mod data;
+mod kernel;
+mod shadow;
+mod simd;
+
+// The stages, in frame order.
+mod binner;
+mod clip;
+mod cull;
+mod framebuffer;
+mod plan;
+mod raster;
+mod setup;
+mod shade;
+mod vertex;
+
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use crate::binner::{self, BinParams, CHUNK_TRIANGLES, SetupChunk};
-use crate::cull::{self, Clusters, CullStats};
-use crate::framebuffer::{Pixel, Target, TileScratch, fill, resolve};
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
-use crate::plan::Plan;
 use crate::progress::{Progress, ProgressFn};
-use crate::raster::{self, TILE, TILE_SHIFT, TileRect, decode};
 use crate::scene::{Cull, Encoding, Scene, Shading};
-use crate::setup::{Interp, SetupParams};
-use crate::shade::{self, LightKernel, MaterialF32, ShadeParams};
-use crate::shadow::Shadows;
-use crate::vertex::{self, Geometry, Needed, VertexBuffers, VertexParams};
 use crate::{Error, Result, memory};
+use binner::BinParams;
+use data::{
+    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SetupChunk, TILE,
+    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+};
+use framebuffer::{TileScratch, fill, resolve};
+use kernel::{LightKernel, MaterialF32, with_kernel};
+use plan::Plan;
+use setup::SetupParams;
+use shade::ShadeParams;
+use shadow::Shadows;
+use vertex::VertexParams;
+
+pub use data::CullStats;
+pub use framebuffer::{Pixel, Target};
+
+/// The door for the project's own tests and benches ([`crate::internals`]).
+pub mod internals {
+    pub use super::kernel::features;
+    pub use super::plan::{Plan, Variant, ablation_variants};
+}
 
 /// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
 /// entries used; a fixed array, so a frame allocates nothing.
@@ -38,23 +68,51 @@ pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
     crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)])
 }
 
-pub use crate::plan::Culling;
+pub use plan::Culling;
 
 /// A scene in the fast path's layout, built once and reused for every frame.
 pub struct Prepared<'a> {
-    pub scene: &'a Scene,
-    pub geometry: Geometry,
-    pub lighting: Lighting,
-    pub materials: Vec<MaterialF32>,
+    pub(crate) scene: &'a Scene,
+    pub(crate) geometry: Geometry,
+    pub(crate) lighting: Lighting,
+    pub(crate) materials: Vec<MaterialF32>,
     /// The shadow-ray BVH, when the scene asks for shadows.
-    pub shadows: Option<Shadows>,
+    pub(crate) shadows: Option<Shadows>,
     /// The triangles' clusters with their bounds, for culling.
-    pub clusters: Clusters,
-    /// What the frames run (kernel, interpolation steps, culling); see [`crate::plan`].
-    pub plan: Plan,
+    pub(crate) clusters: Clusters,
+    /// What the frames run (kernel, interpolation steps, culling); see [`plan`].
+    pub(crate) plan: Plan,
 }
 
 impl<'a> Prepared<'a> {
+    /// The scene this was prepared from.
+    pub fn scene(&self) -> &'a Scene {
+        self.scene
+    }
+
+    /// What the plan decided for this scene, one line per decision (`render --explain`).
+    pub fn explain(&self) -> String {
+        self.plan.explain()
+    }
+
+    /// The culls the frames run; both on by default. Turning one off changes no byte of
+    /// the image, only the time (for measurement).
+    pub fn set_culling(&mut self, culling: Culling) {
+        self.plan.culling = culling;
+    }
+
+    /// The plan, for the project's tests and benches ([`crate::internals`]).
+    #[doc(hidden)]
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// The plan, to change, for ablation ([`crate::internals::ablation_variants`]).
+    #[doc(hidden)]
+    pub fn plan_mut(&mut self) -> &mut Plan {
+        &mut self.plan
+    }
+
     pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
         let o = &scene.output;
         for (key, v) in [("output.width", o.width), ("output.height", o.height)] {
@@ -79,7 +137,7 @@ impl<'a> Prepared<'a> {
             )));
         }
         let lighting = Lighting::new(scene);
-        let ambient = scene.ambient + shade::folded_ambient(&lighting);
+        let ambient = scene.ambient + kernel::folded_ambient(&lighting);
         let materials: Vec<MaterialF32> = scene
             .materials
             .iter()
@@ -326,7 +384,7 @@ impl Renderer {
                 for (c, chunk) in chunks.iter().enumerate() {
                     for &(tile, i) in &chunk.coarse {
                         let last = &mut coarse_last[tile as usize];
-                        *last = (*last).max(raster::encode(c, i));
+                        *last = (*last).max(encode(c, i));
                     }
                 }
             } else {
@@ -342,7 +400,6 @@ impl Renderer {
                 shadows: p.shadows.as_ref(),
                 clamp: scene.render.clamp,
                 linear: p.plan.linear,
-                samples,
                 offsets: std::array::from_fn(|k| {
                     let o = sample_offsets(samples as u32)
                         .get(k)
@@ -479,7 +536,7 @@ impl Renderer {
                             &tile,
                             t,
                             &chunk.big,
-                            raster::encode(c, i),
+                            encode(c, i),
                             &offsets[..samples],
                             &mut sink,
                         );
@@ -640,17 +697,17 @@ struct TileJob<'a> {
 impl TileJob<'_> {
     /// Rasterizes tile `ti`'s triangles, in submission order, into `vis` (cleared).
     #[inline(never)]
-    fn raster(&self, tile: &TileRect, ti: usize, vis: &mut raster::Visibility) {
+    fn raster(&self, tile: &TileRect, ti: usize, vis: &mut Visibility) {
         vis.clear(self.samples);
         vis.coarse = self.coarse;
         vis.raise_before = self.coarse_last.get(ti).copied().unwrap_or(0);
         let (occluder, occ_z) = self.occluder(tile, ti);
         for (c, chunk) in self.shade.chunks.iter().enumerate() {
             for &i in &chunk.bins[ti] {
-                let id = raster::encode(c, i);
+                let id = encode(c, i);
                 let t = &chunk.tris[i as usize];
                 // Behind the occluder at every sample: never the nearest anywhere.
-                if occluder != raster::NONE
+                if occluder != NONE
                     && id != occluder
                     && raster::depth_bounds(tile, t, self.offsets).1 < occ_z
                 {
@@ -667,7 +724,7 @@ impl TileJob<'_> {
     /// visibility buffer ends up holding, per sample, the largest key and the first
     /// triangle with it, which such a triangle never is, wherever it is submitted.
     fn occluder(&self, tile: &TileRect, ti: usize) -> (u32, f64) {
-        let mut best = (raster::NONE, f64::NEG_INFINITY);
+        let mut best = (NONE, f64::NEG_INFINITY);
         if ti + 1 >= self.occ_first.len() {
             return best;
         }
@@ -746,7 +803,7 @@ impl TileJob<'_> {
                     Interp::Gouraud => {
                         shade::shade_groups::<0, { shade::GOURAUD }>(&tile, vis, sp, emit)
                     }
-                    Interp::Phong => crate::with_kernel!(self.features, F => {
+                    Interp::Phong => with_kernel!(self.features, F => {
                         shade::shade_groups::<F, { shade::PHONG }>(&tile, vis, sp, emit)
                     }),
                 }
@@ -754,7 +811,7 @@ impl TileJob<'_> {
                 shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
                 let shaded = &mut scratch.shaded;
                 shaded.clear();
-                let emit = |batch: &[shade::Request], c: crate::simd::V3| {
+                let emit = |batch: &[Request], c: simd::V3| {
                     let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
                     for l in 0..batch.len() {
                         shaded.push([r[l], g[l], b[l]]);
@@ -768,7 +825,7 @@ impl TileJob<'_> {
                     Interp::Gouraud => {
                         shade::shade_requests::<0, { shade::GOURAUD }>(&tile, reqs, sp, emit)
                     }
-                    Interp::Phong => crate::with_kernel!(self.features, F => {
+                    Interp::Phong => with_kernel!(self.features, F => {
                         shade::shade_requests::<F, { shade::PHONG }>(&tile, reqs, sp, emit)
                     }),
                 }
@@ -828,7 +885,7 @@ fn occluder_candidates(
         for &(tile, i) in chunk.large.iter().rev() {
             let slot = &mut first[tile as usize + 1];
             *slot -= 1;
-            list[*slot as usize] = raster::encode(c, i);
+            list[*slot as usize] = encode(c, i);
         }
     }
     first.copy_within(1.., 0);
@@ -848,7 +905,7 @@ fn write_coverage(
         for x in 0..tile.w as usize {
             for s in 0..samples {
                 let id = scratch.vis.ids[(s * TILE + y) * TILE + x];
-                let src = if id == raster::NONE {
+                let src = if id == NONE {
                     NO_TRIANGLE
                 } else {
                     let (c, i) = decode(id);

@@ -6,34 +6,7 @@
 //! guard band of |x|, |y| <= [`GUARD_BAND`] w (window coordinates below about 2^39
 //! pixels); only a triangle with a vertex beyond it is clipped against the band too.
 
-/// A vertex with everything the later stages interpolate.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ClipVertex {
-    pub clip: [f64; 4],
-    /// Orthographic depth key (z_eye), affine along an edge.
-    pub key: f64,
-    pub pos: [f32; 3],
-    pub normal: [f32; 3],
-    pub front: [f32; 3],
-    pub back: [f32; 3],
-}
-
-/// Half-width of the guard band in NDC units (2^24, as the reference renderer uses).
-pub const GUARD_BAND: f64 = 16_777_216.0;
-
-/// Outcode bits: behind the near plane, beyond the far plane, outside the guard band.
-pub const NEAR: u8 = 1;
-pub const FAR: u8 = 2;
-pub const GUARD: u8 = 4;
-
-/// Where a vertex lies against the near and far planes and the guard band.
-#[inline]
-pub fn outcode(clip: &[f64; 4]) -> u8 {
-    let (x, y, z, w) = (clip[0], clip[1], clip[2], clip[3]);
-    let g = GUARD_BAND * w;
-    let far_out = !(x.abs() <= g && y.abs() <= g);
-    u8::from(z < -w) | (u8::from(z > w) << 1) | (u8::from(far_out) << 2)
-}
+use super::data::{ClipVertex, Clipper, FAR, GUARD, GUARD_BAND, NEAR};
 
 /// In f64 with the f64 clip parameter: a parameter of 1 - 1e-9 (a far vertex clipped
 /// just off its end) rounded to f32 would be 1 and give the outside vertex's attributes.
@@ -96,13 +69,6 @@ fn clip_plane(
     }
 }
 
-/// Scratch polygons, reused.
-#[derive(Clone, Debug, Default)]
-pub struct Clipper {
-    a: Vec<ClipVertex>,
-    b: Vec<ClipVertex>,
-}
-
 impl Clipper {
     /// Clips triangle `tri` against the planes its vertices' `outcode`s name (near and
     /// far, and with [`GUARD`] the guard band); returns the polygon (fan from its first
@@ -155,6 +121,7 @@ impl Clipper {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fast::data::outcode;
 
     fn v(z: f64, w: f64) -> ClipVertex {
         ClipVertex {

@@ -5,6 +5,9 @@
 //! `machband report [SCENES...]` sweeps error against run time (`machband::report`). Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
 //! exit code 1. Argument parsing and printing only: the work is in the library.
 
+mod bench;
+mod report;
+
 use std::error::Error as StdError;
 use std::io::{IsTerminal, Write};
 use std::ops::ControlFlow;
@@ -161,7 +164,7 @@ impl Renderer {
     ) -> machband::Result<Rendered> {
         match self {
             Renderer::Fast => {
-                let mut r = machband::render::Renderer::new(threads)?;
+                let mut r = machband::Renderer::new(threads)?;
                 r.set_progress(progress);
                 if png {
                     r.render_rgba8(scene).map(Rendered::Rgba8)
@@ -248,9 +251,9 @@ fn report(args: &ReportArgs) -> Result<(), String> {
         args.scenes.clone()
     };
     let mut sweep = if args.quick {
-        machband::report::Sweep::quick()
+        crate::report::Sweep::quick()
     } else {
-        machband::report::Sweep::standard()
+        crate::report::Sweep::standard()
     };
     if let Some(n) = args.frames {
         sweep.frames = n as usize;
@@ -258,7 +261,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
     sweep.threads = args.threads;
     sweep.fresh = args.fresh;
     let mut out = std::io::stdout();
-    let done = machband::report::run(&scenes, &args.out, &sweep, &mut |line| {
+    let done = crate::report::run(&scenes, &args.out, &sweep, &mut |line| {
         let _ = writeln!(std::io::stdout(), "{line}");
     })
     .map_err(|e| error_line("report failed", &e))?;
@@ -293,14 +296,14 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
     } else {
         args.scenes.clone()
     };
-    let mut renderer = machband::render::Renderer::new(args.threads)
-        .map_err(|e| error_line("cannot start", &e))?;
+    let mut renderer =
+        machband::Renderer::new(args.threads).map_err(|e| error_line("cannot start", &e))?;
     let modes = match args.shading {
         Some(m) => vec![m.into()],
         None => vec![Shading::Flat, Shading::Gouraud, Shading::Phong],
     };
     let mut out = std::io::stdout();
-    let variants = machband::bench::ablation_variants();
+    let variants = machband::internals::ablation_variants();
     if !args.json {
         let _ = writeln!(
             out,
@@ -314,30 +317,25 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
             }
         );
         let header = if args.ablate {
-            machband::bench::AblationRow::header(&variants)
+            crate::bench::AblationRow::header(&variants)
         } else {
-            machband::bench::BenchRow::TABLE_HEADER.to_string()
+            crate::bench::BenchRow::TABLE_HEADER.to_string()
         };
         let _ = writeln!(out, "{header}");
     }
     for path in &scenes {
         let scene = Scene::load(path).map_err(|e| error_line("cannot load scene", &e))?;
-        let name = machband::bench::scene_name(path);
+        let name = crate::bench::scene_name(path);
         for &mode in &modes {
             if args.explain {
                 let mut s = scene.clone();
                 s.render.shading = mode;
-                let p = machband::render::Prepared::new(&s)
+                let p = machband::Prepared::new(&s)
                     .map_err(|e| error_line(&format!("{name}: cannot prepare"), &e))?;
-                let _ = write!(
-                    out,
-                    "plan for {name} ({}):\n{}",
-                    machband::bench::mode_name(mode),
-                    p.plan.explain()
-                );
+                let _ = write!(out, "plan for {name} ({}):\n{}", mode.name(), p.explain());
             }
             if args.ablate {
-                let row = machband::bench::ablate(
+                let row = crate::bench::ablate(
                     &mut renderer,
                     &name,
                     &scene,
@@ -349,14 +347,9 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
                 let _ = writeln!(out, "{}", row.table_row());
                 continue;
             }
-            let row = machband::bench::bench_scene(
-                &mut renderer,
-                &name,
-                &scene,
-                mode,
-                args.frames as usize,
-            )
-            .map_err(|e| error_line(&format!("{name}: cannot render"), &e))?;
+            let row =
+                crate::bench::bench_scene(&mut renderer, &name, &scene, mode, args.frames as usize)
+                    .map_err(|e| error_line(&format!("{name}: cannot render"), &e))?;
             let line = if args.json {
                 row.json()
             } else {
@@ -394,8 +387,8 @@ fn render(args: &RenderArgs) -> Result<String, String> {
     }
 
     if args.explain {
-        let p = machband::render::Prepared::new(&scene)
-            .map_err(|e| error_line("cannot prepare scene", &e))?;
+        let p =
+            machband::Prepared::new(&scene).map_err(|e| error_line("cannot prepare scene", &e))?;
         let mut out = std::io::stdout();
         let _ = write!(
             out,
@@ -406,7 +399,7 @@ fn render(args: &RenderArgs) -> Result<String, String> {
             } else {
                 ": the reference renderer evaluates every term; this is the fast renderer's plan"
             },
-            p.plan.explain()
+            p.explain()
         );
     }
 

@@ -4,9 +4,6 @@
 pub use wide::bytemuck::cast;
 pub use wide::{f32x8, f64x4, i32x8, i64x4};
 
-/// Lanes per batch everywhere in the fast path.
-pub const LANES: usize = 8;
-
 /// A 3-vector per lane: x[], y[], z[] (structure of arrays).
 #[derive(Clone, Copy, Debug)]
 pub struct V3 {

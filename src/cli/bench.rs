@@ -5,10 +5,10 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::Result;
-use crate::framebuffer::Target;
-use crate::render::{Prepared, Renderer, StageTimes};
-use crate::scene::{Scene, Shading};
+use machband::Result;
+use machband::Target;
+use machband::scene::{Scene, Shading};
+use machband::{Prepared, Renderer, StageTimes};
 
 /// One scene in one shading mode.
 #[derive(Clone, Debug)]
@@ -39,7 +39,7 @@ impl BenchRow {
     }
 
     pub fn mode_name(&self) -> &'static str {
-        mode_name(self.mode)
+        self.mode.name()
     }
 
     /// One JSON object (one line).
@@ -87,14 +87,6 @@ impl BenchRow {
     }
 }
 
-pub fn mode_name(m: Shading) -> &'static str {
-    match m {
-        Shading::Flat => "flat",
-        Shading::Gouraud => "gouraud",
-        Shading::Phong => "phong",
-    }
-}
-
 fn json_string(s: &str) -> String {
     let mut o = String::from("\"");
     for c in s.chars() {
@@ -139,8 +131,11 @@ pub struct Timed {
 pub fn time_frames(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<Timed> {
     let prepared = Prepared::new(scene)?;
     let n = scene.output.width as usize * scene.output.height as usize;
-    crate::memory::check(crate::memory::bytes_of::<[u8; 4]>(n), "the frame")?;
-    let mut pixels = crate::memory::zeroed::<[u8; 4]>(n, "the frame")?;
+    machband::internals::memory::check(
+        machband::internals::memory::bytes_of::<[u8; 4]>(n),
+        "the frame",
+    )?;
+    let mut pixels = machband::internals::memory::zeroed::<[u8; 4]>(n, "the frame")?;
     let enc = scene.output.encoding;
     renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
     let frames = frames.max(1);
@@ -213,35 +208,6 @@ pub fn scene_name(path: &Path) -> String {
     )
 }
 
-/// One way to run a scene's frames, for ablation: a change to its plan.
-#[derive(Clone, Copy)]
-pub struct Variant {
-    pub name: &'static str,
-    pub apply: fn(&mut crate::plan::Plan),
-}
-
-/// The variants `machband bench --ablate` compares with the scene's own plan (first).
-pub fn ablation_variants() -> Vec<Variant> {
-    vec![
-        Variant {
-            name: "plan",
-            apply: |_| {},
-        },
-        Variant {
-            name: "general kernel",
-            apply: |p| p.features = p.general_features,
-        },
-        Variant {
-            name: "no cluster culling",
-            apply: |p| p.culling.clusters = false,
-        },
-        Variant {
-            name: "no coarse depth",
-            apply: |p| p.culling.coarse_depth = false,
-        },
-    ]
-}
-
 /// A scene in one mode under every variant, timed in one run.
 #[derive(Clone, Debug)]
 pub struct AblationRow {
@@ -256,7 +222,7 @@ pub struct AblationRow {
 }
 
 impl AblationRow {
-    pub fn header(variants: &[Variant]) -> String {
+    pub fn header(variants: &[machband::internals::Variant]) -> String {
         let mut s = format!("{:<18} {:<8} {:<38}", "scene", "mode", "plan kernel");
         for v in variants {
             s += &format!(" {:>16}", format!("{} ms", v.name));
@@ -271,7 +237,7 @@ impl AblationRow {
         let mut s = format!(
             "{:<18} {:<8} {:<38}",
             self.scene,
-            mode_name(self.mode),
+            self.mode.name(),
             self.kernel
         );
         for m in &self.median_ms {
@@ -298,27 +264,29 @@ pub fn ablate(
     scene: &Scene,
     mode: Shading,
     frames: usize,
-    variants: &[Variant],
+    variants: &[machband::internals::Variant],
 ) -> Result<AblationRow> {
     let mut scene = scene.clone();
     scene.render.shading = mode;
     let mut prepared = Prepared::new(&scene)?;
-    let base = prepared.plan.clone();
+    let base = prepared.plan().clone();
     let n = scene.output.width as usize * scene.output.height as usize;
     let enc = scene.output.encoding;
-    crate::memory::check(
-        crate::memory::bytes_of::<[u8; 4]>(n) * variants.len() as u128,
+    machband::internals::memory::check(
+        machband::internals::memory::bytes_of::<[u8; 4]>(n) * variants.len() as u128,
         "the frames",
     )?;
     let mut images = Vec::with_capacity(variants.len());
     for _ in variants {
-        images.push(crate::memory::zeroed::<[u8; 4]>(n, "a frame")?);
+        images.push(machband::internals::memory::zeroed::<[u8; 4]>(
+            n, "a frame",
+        )?);
     }
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(frames); variants.len()];
     for round in 0..=frames.max(1) {
         for (k, v) in variants.iter().enumerate() {
-            prepared.plan = base.clone();
-            (v.apply)(&mut prepared.plan);
+            *prepared.plan_mut() = base.clone();
+            (v.apply)(prepared.plan_mut());
             let t = Instant::now();
             renderer.render_prepared(&prepared, Target::Rgba8(&mut images[k], enc), None)?;
             if round > 0 {
@@ -329,7 +297,7 @@ pub fn ablate(
     Ok(AblationRow {
         scene: name.to_string(),
         mode,
-        kernel: crate::shade::features::name(base.features),
+        kernel: machband::internals::features::name(base.features),
         median_ms: times.iter_mut().map(|t| median(t)).collect(),
         identical: images.iter().map(|px| *px == images[0]).collect(),
     })

@@ -10,25 +10,17 @@
 use glam::DMat4;
 use rayon::prelude::*;
 
-use crate::cull::Clusters;
+use super::data::{
+    Geometry, MeshRange, Needed, VERTEX_CHUNK, VertexBuffers, VertexOut, outcode, to_fixed,
+};
+use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
+use super::shadow::Shadows;
+use super::simd::{V3, f32x8, f64x4};
 use crate::scene::Scene;
-use crate::shade::{LightKernel, MatX8, MaterialF32};
-use crate::shadow::Shadows;
-use crate::simd::{V3, f32x8, f64x4};
 
-/// Vertices per parallel job.
-pub const CHUNK: usize = 4096;
-
-/// Which vertices of one [`CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
+/// Which vertices of one [`VERTEX_CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
 /// word `i / 64`, relative to the chunk's first vertex).
-type ChunkMask = [u64; CHUNK / 64];
-
-/// Cluster culling's verdict for the vertex stage: the clusters and which are visible.
-#[derive(Clone, Copy)]
-pub struct Needed<'a> {
-    pub clusters: &'a Clusters,
-    pub visible: &'a [u8],
-}
+type ChunkMask = [u64; VERTEX_CHUNK / 64];
 
 impl Needed<'_> {
     /// The vertices of chunk `c` (first vertex `start`, `len` of them) that visible
@@ -41,7 +33,7 @@ impl Needed<'_> {
         if users.iter().all(|&i| self.visible[i as usize] != 0) {
             return Some(None);
         }
-        let mut mask = [0u64; CHUNK / 64];
+        let mut mask = [0u64; VERTEX_CHUNK / 64];
         let mut any = false;
         for &i in users {
             if self.visible[i as usize] == 0 {
@@ -80,37 +72,6 @@ fn any_bits(mask: &ChunkMask, lo: usize, hi: usize) -> bool {
     (lo..hi).any(|i| mask[i / 64] >> (i % 64) & 1 != 0)
 }
 
-/// One mesh's slice of the geometry.
-#[derive(Clone, Copy, Debug)]
-pub struct MeshRange {
-    pub first_vertex: usize,
-    pub end_vertex: usize,
-    pub first_triangle: usize,
-    pub end_triangle: usize,
-    pub material: u32,
-    pub back_material: u32,
-}
-
-/// The scene's geometry in the fast path's layout, built once per scene.
-#[derive(Clone, Debug, Default)]
-pub struct Geometry {
-    /// World positions, f64 (exact transform), padded by 8 lanes.
-    pub px: Vec<f64>,
-    pub py: Vec<f64>,
-    pub pz: Vec<f64>,
-    /// World positions and unit normals, f32 (lighting), padded by 8 lanes.
-    pub wx: Vec<f32>,
-    pub wy: Vec<f32>,
-    pub wz: Vec<f32>,
-    pub nx: Vec<f32>,
-    pub ny: Vec<f32>,
-    pub nz: Vec<f32>,
-    /// Triangles with global vertex indices, in submission order.
-    pub triangles: Vec<[u32; 3]>,
-    pub meshes: Vec<MeshRange>,
-    pub vertex_count: usize,
-}
-
 impl Geometry {
     pub fn new(scene: &Scene) -> Geometry {
         let mut g = Geometry::default();
@@ -131,7 +92,6 @@ impl Geometry {
             g.triangles
                 .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base as u32)));
             g.meshes.push(MeshRange {
-                first_vertex: base,
                 end_vertex: g.px.len(),
                 first_triangle,
                 end_triangle: g.triangles.len(),
@@ -158,36 +118,6 @@ impl Geometry {
     }
 }
 
-/// A transformed vertex.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct VertexOut {
-    pub clip: [f64; 4],
-    /// Window position snapped to 1/256 pixel, in 1/256 pixel units (integer-valued).
-    pub sx: f64,
-    pub sy: f64,
-    /// `sx`, `sy` as integers (clamped to +-2^52; converted once per vertex, not per
-    /// triangle).
-    pub ix: i64,
-    pub iy: i64,
-    /// The window position before snapping, in 1/256 pixel units (the depth plane's,
-    /// [`crate::scene::camera::key_plane`]).
-    pub ux: f64,
-    pub uy: f64,
-    /// Depth key, larger is nearer: 1/w (perspective) or z_eye (orthographic).
-    pub key: f64,
-    /// [`crate::clip::outcode`] of `clip`.
-    pub code: u8,
-}
-
-/// Per-frame vertex stage output, reused across frames.
-#[derive(Clone, Debug, Default)]
-pub struct VertexBuffers {
-    pub verts: Vec<VertexOut>,
-    /// Gouraud: lit (and, when clamping, clamped) colour per vertex, front and back.
-    pub front: Vec<[f32; 4]>,
-    pub back: Vec<[f32; 4]>,
-}
-
 /// What the vertex stage needs to know about the frame.
 pub struct VertexParams<'a> {
     pub view_projection: DMat4,
@@ -201,7 +131,7 @@ pub struct VertexParams<'a> {
     pub clamp: bool,
     pub materials: &'a [MaterialF32],
     pub shadows: Option<&'a Shadows>,
-    /// The lighting kernel's feature set ([`crate::shade::features`]).
+    /// The lighting kernel's feature set ([`super::kernel::features`]).
     pub features: u32,
 }
 
@@ -216,7 +146,7 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
         .resize(if lit && params.two_sided { n } else { 0 }, [0.0; 4]);
     let (front, back) = (&mut out.front, &mut out.back);
     let job = |c: usize, v: &mut [VertexOut], f: &mut [[f32; 4]], b: &mut [[f32; 4]]| {
-        let start = c * CHUNK;
+        let start = c * VERTEX_CHUNK;
         let mask = match needed {
             Some(nd) => match nd.mask(c, start, v.len()) {
                 Some(m) => m,
@@ -227,10 +157,10 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
         let mask = mask.as_ref();
         match mask {
             Some(m) => transform::<true>(geo, params, start, v, m),
-            None => transform::<false>(geo, params, start, v, &[0; CHUNK / 64]),
+            None => transform::<false>(geo, params, start, v, &[0; VERTEX_CHUNK / 64]),
         }
         if let Some(kernel) = params.light {
-            crate::with_kernel!(params.features, F => {
+            with_kernel!(params.features, F => {
                 light::<F>(geo, params, kernel, start, f, false, mask);
                 if params.two_sided {
                     light::<F>(geo, params, kernel, start, b, true, mask);
@@ -242,20 +172,20 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
     match (lit, params.two_sided) {
         (true, true) => out
             .verts
-            .par_chunks_mut(CHUNK)
-            .zip(front.par_chunks_mut(CHUNK))
-            .zip(back.par_chunks_mut(CHUNK))
+            .par_chunks_mut(VERTEX_CHUNK)
+            .zip(front.par_chunks_mut(VERTEX_CHUNK))
+            .zip(back.par_chunks_mut(VERTEX_CHUNK))
             .enumerate()
             .for_each(|(c, ((v, f), b))| job(c, v, f, b)),
         (true, false) => out
             .verts
-            .par_chunks_mut(CHUNK)
-            .zip(front.par_chunks_mut(CHUNK))
+            .par_chunks_mut(VERTEX_CHUNK)
+            .zip(front.par_chunks_mut(VERTEX_CHUNK))
             .enumerate()
             .for_each(|(c, (v, f))| job(c, v, f, &mut [])),
         (false, _) => out
             .verts
-            .par_chunks_mut(CHUNK)
+            .par_chunks_mut(VERTEX_CHUNK)
             .enumerate()
             .for_each(|(c, v)| job(c, v, &mut [], &mut [])),
     }
@@ -317,12 +247,12 @@ fn transform<const MASKED: bool>(
                 clip: [cx[l], cy[l], cz[l], cw[l]],
                 sx: sx[l],
                 sy: sy[l],
-                ix: crate::setup::to_fixed(sx[l]),
-                iy: crate::setup::to_fixed(sy[l]),
+                ix: to_fixed(sx[l]),
+                iy: to_fixed(sy[l]),
                 ux: ux[l],
                 uy: uy[l],
                 key: key[l],
-                code: crate::clip::outcode(&[cx[l], cy[l], cz[l], cw[l]]),
+                code: outcode(&[cx[l], cy[l], cz[l], cw[l]]),
             };
         }
     }

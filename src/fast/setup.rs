@@ -12,60 +12,7 @@
 //! `px * ga + py * gb >= K`, `K = ceil((t - E(centre of pixel 0,0) - o.x ga - o.y gb) / 256)`
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
 
-use crate::clip::ClipVertex;
-
-/// Triangles whose bounding box is at most this many 1/256-pixel units on a side (32768
-/// pixels) use 32-bit edge steps: inside a 64-pixel tile an edge crossing it then stays
-/// below 2^31. Larger ones (rare) take the exact 128-bit path.
-pub const SMALL_EXTENT: i64 = 1 << 23;
-
-/// Edge data for the rare triangles beyond [`SMALL_EXTENT`].
-#[derive(Clone, Copy, Debug, Default)]
-pub struct BigEdges {
-    pub ga: [i64; 3],
-    pub gb: [i64; 3],
-    /// t - E(centre of pixel 0,0)
-    pub base: [i128; 3],
-}
-
-/// One rasterizable triangle.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct TriSetup {
-    pub ga: [i32; 3],
-    pub gb: [i32; 3],
-    /// t - E(centre of pixel 0,0), per edge.
-    pub base: [i64; 3],
-    /// Inclusive pixel bounds, clamped to the window.
-    pub x0: i32,
-    pub y0: i32,
-    pub x1: i32,
-    pub y1: i32,
-    /// Index into the chunk's [`BigEdges`], or u32::MAX for the 32-bit path.
-    pub big: u32,
-    /// Global submission index of the source triangle.
-    pub id: u32,
-    /// Material to light with (back material for a two-sided back face).
-    pub material: u32,
-    /// Back-facing and lit with -N (two-sided).
-    pub flip: bool,
-    /// Reference point of the attribute planes: the top-left corner of pixel (x0, y0).
-    pub rx: f32,
-    pub ry: f32,
-    /// Depth key plane (d/dx, d/dy per pixel, value at the top-left corner of pixel
-    /// (x0, y0)), in f64 ([`crate::scene::camera::key_plane`]); larger is nearer.
-    pub depth: [f64; 3],
-}
-
-/// The interpolation the frame needs, which fixes the planes per triangle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Interp {
-    /// [centroid, face normal] at setup, replaced by [colour, -] once lit.
-    Flat,
-    /// q, r, g, b (perspective: q = 1/w and colour / w; else q = 1 and colour).
-    Gouraud,
-    /// q, normal (3), position (3), face normal (constant).
-    Phong,
-}
+use super::data::{BigEdges, ClipVertex, Interp, SMALL_EXTENT, TriSetup};
 
 impl Interp {
     pub fn stride(self) -> usize {
@@ -125,14 +72,6 @@ fn pixel_range(lo: i64, hi: i64, margin: i64, size: i32) -> (i32, i32) {
     let b = (hi - 128 + margin).div_euclid(256).min(i64::from(size - 1));
     // Both are now within [-2^44, 2^44] or clamped to the window: i32 after clamping.
     (a.min(i64::from(i32::MAX)) as i32, b.max(-1) as i32)
-}
-
-/// A snapped window coordinate (integer-valued f64, 1/256 pixel) as an integer, clamped to
-/// +-2^52 (setup drops anything that far; the guard band keeps real geometry within 2^47).
-#[inline]
-pub fn to_fixed(v: f64) -> i64 {
-    const LIM: f64 = 4_503_599_627_370_496.0; // 2^52
-    v.clamp(-LIM, LIM) as i64
 }
 
 /// A colour plane. A lit colour can be infinite (infinite attenuation with

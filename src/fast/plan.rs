@@ -1,6 +1,6 @@
 //! Scene analysis: what a scene needs, decided once per scene, so that a frame does not
 //! pay for what the scene leaves out. The plan picks the lighting kernel (a const feature
-//! set of [`crate::shade::features`]) and the interpolation steps; `machband render
+//! set of [`super::kernel::features`]) and the interpolation steps; `machband render
 //! --explain` and `machband bench` print it, one line per decision.
 //!
 //! Every choice is exact: a specialised kernel gives the same bytes as the general one
@@ -8,19 +8,19 @@
 
 use std::fmt::Write as _;
 
+use super::kernel::{LightKernel, MaterialF32, features, folds_ambient};
 use crate::lighting::{Lighting, SampleKind};
 use crate::scene::{Cull, Scene, Shading, SpecularModel};
-use crate::shade::{LightKernel, MaterialF32, features, folds_ambient};
 
 /// Which of the work-saving culls a frame uses (both leave the image and the coverage
 /// unchanged; switching them off is for measurement).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Culling {
     /// Clusters of triangles outside the frustum or facing the culled way are dropped
-    /// before the vertex stage ([`crate::cull`]).
+    /// before the vertex stage ([`super::cull`]).
     pub clusters: bool,
     /// Per 8x8 block a conservative farthest depth; the raster skips the blocks of a
-    /// triangle that is behind it ([`crate::raster`]).
+    /// triangle that is behind it ([`super::raster`]).
     pub coarse_depth: bool,
 }
 
@@ -314,4 +314,33 @@ impl Plan {
         }
         s
     }
+}
+
+/// One way to run a scene's frames, for ablation: a change to its plan.
+#[derive(Clone, Copy)]
+pub struct Variant {
+    pub name: &'static str,
+    pub apply: fn(&mut Plan),
+}
+
+/// The variants `machband bench --ablate` compares with the scene's own plan (first).
+pub fn ablation_variants() -> Vec<Variant> {
+    vec![
+        Variant {
+            name: "plan",
+            apply: |_| {},
+        },
+        Variant {
+            name: "general kernel",
+            apply: |p| p.features = p.general_features,
+        },
+        Variant {
+            name: "no cluster culling",
+            apply: |p| p.culling.clusters = false,
+        },
+        Variant {
+            name: "no coarse depth",
+            apply: |p| p.culling.coarse_depth = false,
+        },
+    ]
 }

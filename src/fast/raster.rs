@@ -8,52 +8,13 @@
 //! edge with every sample inside is replaced by the constant "inside" edge, a triangle with
 //! an edge that excludes the whole box is skipped. A crossing edge's values within a
 //! 64-pixel tile are then bounded by 64 (|ga| + |gb|) < 2^31, which is what makes i32
-//! lanes exact (see [`crate::setup::SMALL_EXTENT`]).
+//! lanes exact (see [`super::setup::SMALL_EXTENT`]).
 
-use crate::setup::{BigEdges, TriSetup};
-use crate::simd::{cast, f32x8, f64x4, i32x8, i64x4, imask};
-
-/// Tile edge in pixels (a power of two). 64: a tile's depth and id buffers (32 KiB at one
-/// sample) stay in L1/L2 while each triangle of its bin is drawn, and bins stay short.
-pub const TILE_SHIFT: u32 = 6;
-pub const TILE: usize = 1 << TILE_SHIFT;
-
-/// A tile's place in the window.
-#[derive(Clone, Copy, Debug)]
-pub struct TileRect {
-    pub x: i32,
-    pub y: i32,
-    pub w: i32,
-    pub h: i32,
-}
-
-/// Per-sample visibility of one tile, sample-major: index `(s * TILE + y) * TILE + x`.
-#[derive(Clone, Debug, Default)]
-pub struct Visibility {
-    pub depth: Vec<f32>,
-    /// Encoded setup index ([`encode`]) or [`NONE`].
-    pub ids: Vec<u32>,
-    /// Tile rows [lo, hi) drawn into since the last clear.
-    rows: (u32, u32),
-    /// The coarse depth bound: with `coarse`, per sample plane and 8x8 block of the tile
-    /// (index `s * 64 + (y / 8) * 8 + x / 8`), a key no stored key of the block is below
-    /// (-inf until one triangle has covered the whole block). Stored keys only grow, so a
-    /// floor stays true as more is drawn; a triangle covering the block raises it to the
-    /// least key that triangle has there. A triangle whose keys over a block are all at or
-    /// below the floor cannot win a sample there (the depth test is strict).
-    pub coarse: bool,
-    floor: Vec<f32>,
-    /// Per sample plane, the blocks whose floor is above -inf.
-    floored: Vec<u64>,
-    /// The tile's last triangle (encoded id) that uses the coarse test; the ones before it
-    /// raise floors for it (0: none do).
-    pub raise_before: u32,
-}
+use super::data::{BigEdges, NONE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
+use super::simd::{cast, f32x8, f64x4, i32x8, i64x4, imask};
 
 /// Blocks (8x8 pixels) per tile side.
 const BLOCKS: usize = TILE / 8;
-
-pub const NONE: u32 = u32::MAX;
 
 /// Where rasterized fragments go: 8 consecutive samples of a tile row at buffer index
 /// `i` (multiple of 8), the lanes inside the triangle, their depth keys and the id.
@@ -160,17 +121,6 @@ impl Fragments for CoverageCount {
             *c += (bits >> l) & 1;
         }
     }
-}
-
-/// Encodes (chunk, index within chunk) into one id.
-#[inline]
-pub fn encode(chunk: usize, index: u32) -> u32 {
-    ((chunk as u32) << 16) | index
-}
-
-#[inline]
-pub fn decode(id: u32) -> (usize, usize) {
-    ((id >> 16) as usize, (id & 0xffff) as usize)
 }
 
 impl Visibility {
@@ -397,17 +347,6 @@ pub fn depth_bounds(tile: &TileRect, t: &TriSetup, offsets: &[(i32, i32)]) -> (f
         out = (out.0.min(lo), out.1.max(hi));
     }
     out
-}
-
-/// A triangle uses the coarse depth bound where its box in a tile has at least this many
-/// pixels (and 16 on each side): below, the tests per block would cost more than the
-/// groups they can skip.
-const COARSE_MIN_PIXELS: i32 = 2048;
-
-/// Whether a triangle whose box in a tile is `w` x `h` pixels uses the coarse depth test.
-#[inline(always)]
-pub fn uses_coarse(w: i32, h: i32) -> bool {
-    w >= 16 && h >= 16 && w * h >= COARSE_MIN_PIXELS
 }
 
 /// Draws triangle `t` (encoded id `id`) into the tile's visibility buffer. `offsets` are
@@ -703,7 +642,7 @@ fn coarse_test(
     hidden
 }
 
-/// The path for triangles larger than [`crate::setup::SMALL_EXTENT`] (rare, but a clipped
+/// The path for triangles larger than [`super::setup::SMALL_EXTENT`] (rare, but a clipped
 /// wall seen from inside can cover the whole window): each edge is classified on the
 /// triangle's box within the tile in i128; an edge that crosses the box then has values
 /// below 64 (|ga| + |gb|) < 2^62 there, so the 8-pixel groups run on two i64x4 halves,

@@ -5,34 +5,14 @@
 
 use rayon::prelude::*;
 
-use crate::clip::{ClipVertex, Clipper, FAR, NEAR};
-use crate::setup::{
-    BigEdges, SetupParams, SetupSink, SetupVertex, TriSetup, classify, setup, to_fixed,
+use super::data::{
+    CHUNK_TRIANGLES, ClipVertex, FAR, Geometry, NEAR, Needed, SetupChunk, VertexBuffers, VertexOut,
+    to_fixed, uses_coarse,
 };
-use crate::shade::{LightKernel, MatX8, MaterialF32};
-use crate::shadow::Shadows;
-use crate::simd::{V3, f32x8};
-use crate::vertex::{Geometry, Needed, VertexBuffers, VertexOut};
-
-/// Source triangles per chunk: with clipping's fans (at most 3 pieces each) a chunk's
-/// setups stay below 2^16, so an id is (chunk << 16 | index).
-pub const CHUNK_TRIANGLES: usize = 1 << 14;
-
-/// One chunk's setups, planes and tile lists, reused across frames.
-#[derive(Clone, Debug, Default)]
-pub struct SetupChunk {
-    pub tris: Vec<TriSetup>,
-    pub planes: Vec<[f32; 3]>,
-    pub big: Vec<BigEdges>,
-    pub bins: Vec<Vec<u32>>,
-    /// (tile, setup index) for every tile that a setup's pixel box holds whole: the
-    /// candidates for the tile's occluder (see `render`).
-    pub large: Vec<(u32, u32)>,
-    /// (tile, setup index) for every tile where a setup's box is large enough for the
-    /// coarse depth test ([`crate::raster::uses_coarse`]).
-    pub coarse: Vec<(u32, u32)>,
-    clipper: Clipper,
-}
+use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
+use super::setup::{SetupParams, SetupSink, SetupVertex, classify, setup};
+use super::shadow::Shadows;
+use super::simd::{V3, f32x8};
 
 /// Frame-wide inputs of the binning stage.
 pub struct BinParams<'a> {
@@ -46,7 +26,7 @@ pub struct BinParams<'a> {
     pub flat: Option<(&'a LightKernel, bool)>,
     pub materials: &'a [MaterialF32],
     pub shadows: Option<&'a Shadows>,
-    /// The lighting kernel's feature set ([`crate::shade::features`]).
+    /// The lighting kernel's feature set ([`super::kernel::features`]).
     pub features: u32,
 }
 
@@ -101,7 +81,7 @@ pub fn run(
             bin_range(geo, vb, p, chunk, t0, t1);
         }
         if let Some((kernel, clamp)) = p.flat {
-            crate::with_kernel!(p.features, F => light_flat::<F>(chunk, kernel, p.materials, clamp, p.shadows));
+            with_kernel!(p.features, F => light_flat::<F>(chunk, kernel, p.materials, clamp, p.shadows));
         }
     });
 }
@@ -261,7 +241,7 @@ fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
                 y1: t.y1,
             }
         };
-        if !crate::raster::uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
+        if !uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
             continue;
         }
         // The tiles where the box's part uses the coarse depth test.
@@ -269,7 +249,7 @@ fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
             let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
             for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
                 let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
-                if crate::raster::uses_coarse(bw, bh) {
+                if uses_coarse(bw, bh) {
                     chunk
                         .coarse
                         .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));

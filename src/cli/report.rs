@@ -26,15 +26,15 @@ use std::time::Instant;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::output::{Image, write_atomically};
-use crate::render::Renderer;
-use crate::scene::mesh::{self, MeshSource};
-use crate::scene::parse::parse_desc;
-use crate::scene::{Encoding, Scene, Shading};
-use crate::{Error, Result};
+use machband::Renderer;
+use machband::output::{Image, write_atomically};
+use machband::scene::mesh::{self, MeshSource};
+use machband::scene::parse::parse_desc;
+use machband::scene::{Encoding, Scene, Shading};
+use machband::{Error, Result};
 
-/// The font of the charts (DejaVu Sans, `assets/fonts/`, its license beside it).
-const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+/// The font of the charts (DejaVu Sans, `src/cli/fonts/`, its license beside it).
+const FONT: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
 
 /// Levels of 255 per unit of display value.
 const LEVELS: f64 = 255.0;
@@ -380,7 +380,7 @@ pub fn run(
                     scene.output.samples = samples;
                     let (fast_ms, fast_img) = time_fast(&mut renderer, &scene, sweep.frames)?;
                     let t0 = Instant::now();
-                    let reference = crate::reference::render(&scene)?;
+                    let reference = machband::reference::render(&scene)?;
                     let reference_ms = t0.elapsed().as_secs_f64() * 1e3;
                     let ref_img = reference.image.to_rgba8(enc);
                     let row = Row {
@@ -476,7 +476,7 @@ fn ground_truth(
     let file = cache.join(format!("{}-{:016x}.exr", src.name, fnv1a(key.as_bytes())));
     if !sweep.fresh
         && file.exists()
-        && let Ok(img) = crate::output::read_exr(&file)
+        && let Ok(img) = machband::output::read_exr(&file)
         && img.width == scene.output.width
         && img.height == scene.output.height
     {
@@ -488,8 +488,8 @@ fn ground_truth(
         return Ok(img.to_rgba8(scene.output.encoding));
     }
     let t0 = Instant::now();
-    let frame = crate::reference::render(&scene)?;
-    crate::output::write_image(&frame.image, &file, Encoding::Direct)?;
+    let frame = machband::reference::render(&scene)?;
+    machband::output::write_image(&frame.image, &file, Encoding::Direct)?;
     progress(&format!(
         "{}: ground truth (reference, phong, 16 samples, {} triangles) in {:.1} s, cached as {}",
         src.name,
@@ -545,10 +545,6 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
     })
 }
 
-fn mode_name(m: Shading) -> &'static str {
-    crate::bench::mode_name(m)
-}
-
 /// `report.csv`: [`CSV_HEADER`], then one line per row.
 pub fn csv_text(rows: &[Row]) -> String {
     let mut s = String::from(CSV_HEADER);
@@ -558,7 +554,7 @@ pub fn csv_text(rows: &[Row]) -> String {
             s,
             "{},{},{},{},{},{},{},{},{:.4},{:.3},{:.6},{:.6},{},{},{:.6},{},{}",
             r.scene,
-            mode_name(r.mode),
+            r.mode.name(),
             r.tess_text(),
             r.samples,
             r.triangles,
@@ -610,7 +606,7 @@ pub fn markdown_text(rows: &[Row], sweep: &Sweep, threads: usize) -> String {
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {:.3} | {:.1} | {:.2} | {:.0} | {} | {} | {:.2} | {} |",
-                mode_name(r.mode),
+                r.mode.name(),
                 r.tess_text(),
                 r.samples,
                 r.triangles,
@@ -633,7 +629,7 @@ pub fn markdown_text(rows: &[Row], sweep: &Sweep, threads: usize) -> String {
             .map(|r| {
                 format!(
                     "{} t{} x{} ({:.3} ms, RMSE {:.2})",
-                    mode_name(r.mode),
+                    r.mode.name(),
                     r.tess_text(),
                     r.samples,
                     r.fast_ms,
@@ -649,7 +645,7 @@ pub fn markdown_text(rows: &[Row], sweep: &Sweep, threads: usize) -> String {
             );
             s.push_str("| shading | RMSE <= 1 level | RMSE <= 2 levels | RMSE <= 4 levels |\n|---|---|---|---|\n");
             for mode in &sweep.modes {
-                let mut line = format!("| {} |", mode_name(*mode));
+                let mut line = format!("| {} |", mode.name());
                 for limit in [1.0, 2.0, 4.0] {
                     let hit = rs
                         .iter()
@@ -844,7 +840,7 @@ fn draw_legend(
     for mode in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
         if rs.iter().any(|r| r.mode == mode) {
             area.draw(&Circle::new((x, y), 6, mode_colour(mode).filled()))?;
-            area.draw(&Text::new(mode_name(mode), (x + 16, y - 8), font.clone()))?;
+            area.draw(&Text::new(mode.name(), (x + 16, y - 8), font.clone()))?;
             y += step;
         }
     }
@@ -910,7 +906,7 @@ fn write_rgb_png(rgb: &[u8], w: u32, h: u32, file: &Path) -> Result<()> {
         .flat_map(|p| [p[0], p[1], p[2], 255])
         .collect();
     let img = Image::from_rgba8(w, h, &rgba)?;
-    crate::output::write_image(&img, file, Encoding::Direct)
+    machband::output::write_image(&img, file, Encoding::Direct)
 }
 
 /// The heat map's full scale, levels: the colour runs over sqrt(error / HEAT_MAX).
@@ -977,7 +973,7 @@ fn draw_sheet(rows: &[SheetRow], file: &Path) -> Result<()> {
         };
         let rgb = |bytes: &[u8], i: usize| [bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2]];
         for (mode, img) in &row.modes {
-            let x = cell(mode_name(*mode).to_string(), &mut labels);
+            let x = cell(mode.name().to_string(), &mut labels);
             put(x, img_y, row.width, row.height, &|i| rgb(img, i));
         }
         let x = cell(
@@ -988,7 +984,7 @@ fn draw_sheet(rows: &[SheetRow], file: &Path) -> Result<()> {
         for (mode, img) in &row.modes {
             let m = compare_rgba8(img, &row.truth)?;
             let x = cell(
-                format!("{} error, RMSE {:.2}", mode_name(*mode), m.rmse * LEVELS),
+                format!("{} error, RMSE {:.2}", mode.name(), m.rmse * LEVELS),
                 &mut labels,
             );
             let truth = &row.truth;
@@ -1049,4 +1045,84 @@ fn draw_sheet(rows: &[SheetRow], file: &Path) -> Result<()> {
         root.present().map_err(|e| err(e.to_string()))?;
     }
     write_rgb_png(&buf, w, h, file)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The metrics on images with known answers: identical, a uniform one-level shift, one
+    //! pixel off.
+    use super::*;
+
+    /// `n` RGBA8 pixels of a varied pattern (no channel at 255, so it can be shifted up).
+    fn pattern(n: usize) -> Vec<u8> {
+        (0..n)
+            .flat_map(|i| {
+                let i = i as u32;
+                [
+                    (i * 7 % 250) as u8,
+                    (i * 13 % 250) as u8,
+                    (i * 29 % 250) as u8,
+                    255,
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn identical_images_have_zero_error_and_infinite_psnr() {
+        let a = pattern(1000);
+        let m = compare_rgba8(&a, &a).expect("same size");
+        assert_eq!(m.rmse, 0.0, "{m:?}");
+        assert_eq!(m.max_abs, 0.0, "{m:?}");
+        assert_eq!(m.off_by_more_than_2, 0, "{m:?}");
+        assert_eq!(m.pixels, 1000, "{m:?}");
+        assert!(m.psnr.is_infinite() && m.psnr > 0.0, "{m:?}");
+        assert_eq!(m.psnr_text(), "inf");
+        assert_eq!(psnr_text(f64::INFINITY), "inf");
+    }
+
+    #[test]
+    fn a_one_level_shift_has_rmse_exactly_one_level() {
+        let a = pattern(777);
+        let b: Vec<u8> = a
+            .chunks_exact(4)
+            .flat_map(|p| [p[0] + 1, p[1] + 1, p[2] + 1, p[3]])
+            .collect();
+        let m = compare_rgba8(&a, &b).expect("same size");
+        assert_eq!(m.rmse, 1.0 / 255.0, "{m:?}");
+        assert_eq!(m.max_abs, 1.0 / 255.0, "{m:?}");
+        assert_eq!(m.off_by_more_than_2, 0, "{m:?}");
+        // 20 log10(255) = 48.13 dB.
+        let want = 20.0 * 255f64.log10();
+        assert!((m.psnr - want).abs() < 1e-9, "psnr {} want {want}", m.psnr);
+        assert_eq!(m.psnr_text(), "48.1");
+        // The shift is symmetric.
+        assert_eq!(compare_rgba8(&b, &a).expect("same size"), m);
+    }
+
+    #[test]
+    fn one_pixel_off_by_three_counts_once_and_alpha_is_ignored() {
+        let a = pattern(4);
+        let mut b = a.clone();
+        b[4 + 1] += 3; // pixel 1, green
+        b[8 + 3] = 0; // pixel 2, alpha only
+        let m = compare_rgba8(&a, &b).expect("same size");
+        // 9 over 12 channels.
+        let want = (9.0f64 / 12.0).sqrt() / 255.0;
+        assert!((m.rmse - want).abs() < 1e-15, "rmse {} want {want}", m.rmse);
+        assert_eq!(m.max_abs, 3.0 / 255.0, "{m:?}");
+        assert_eq!(m.off_by_more_than_2, 1, "{m:?}");
+        // Two levels is not "more than 2".
+        let mut c = a.clone();
+        c[0] += 2;
+        let m2 = compare_rgba8(&a, &c).expect("same size");
+        assert_eq!(m2.off_by_more_than_2, 0, "{m2:?}");
+    }
+
+    #[test]
+    fn images_of_different_sizes_are_an_error() {
+        let e = compare_rgba8(&pattern(4), &pattern(5)).expect_err("sizes differ");
+        let text = e.to_string();
+        assert!(text.contains("16") && text.contains("20"), "{text}");
+    }
 }

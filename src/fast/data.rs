@@ -1,0 +1,329 @@
+//! The data that passes between the fast renderer's stages, in one place: every stage
+//! imports what it takes and gives from here, so a stage imports only this, the shared
+//! support modules and the stages before it. What each stage makes is built by that stage
+//! (its `impl` blocks live there); the types and the constants that tie stages together
+//! (chunk sizes, the tile size, outcodes, the fixed-point grid, setup ids) live here.
+
+use glam::DVec3;
+
+// ---- Scene geometry and its clusters (built once per scene) --------------------
+
+/// Vertices per parallel job.
+pub const VERTEX_CHUNK: usize = 4096;
+
+/// One mesh's slice of the geometry.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshRange {
+    pub end_vertex: usize,
+    pub first_triangle: usize,
+    pub end_triangle: usize,
+    pub material: u32,
+    pub back_material: u32,
+}
+
+/// The scene's geometry in the fast path's layout, built once per scene.
+#[derive(Clone, Debug, Default)]
+pub struct Geometry {
+    /// World positions, f64 (exact transform), padded by 8 lanes.
+    pub px: Vec<f64>,
+    pub py: Vec<f64>,
+    pub pz: Vec<f64>,
+    /// World positions and unit normals, f32 (lighting), padded by 8 lanes.
+    pub wx: Vec<f32>,
+    pub wy: Vec<f32>,
+    pub wz: Vec<f32>,
+    pub nx: Vec<f32>,
+    pub ny: Vec<f32>,
+    pub nz: Vec<f32>,
+    /// Triangles with global vertex indices, in submission order.
+    pub triangles: Vec<[u32; 3]>,
+    pub meshes: Vec<MeshRange>,
+    pub vertex_count: usize,
+}
+
+/// At most this many triangles per cluster.
+pub const CLUSTER_TRIANGLES: usize = 128;
+
+/// One run of consecutive triangles of one mesh, within one binner chunk.
+#[derive(Clone, Copy, Debug)]
+pub struct Cluster {
+    pub first_triangle: u32,
+    pub end_triangle: u32,
+    /// Global vertex range its triangles use: [first_vertex, end_vertex).
+    pub first_vertex: u32,
+    pub end_vertex: u32,
+    /// World-space box of its vertices: centre and half extents (rounded outwards).
+    pub center: DVec3,
+    pub half: DVec3,
+    /// Normal cone (unit axis, cosine and sine of the half angle), for facing culling;
+    /// `min_area2 > 0` only where every triangle has a reliable normal.
+    pub axis: DVec3,
+    pub cone_cos: f64,
+    pub cone_sin: f64,
+    /// Smallest |(p1 - p0) x (p2 - p0)| (twice the area) and longest edge of its triangles.
+    pub min_area2: f64,
+    pub max_edge: f64,
+}
+
+/// The clusters of a scene, built once ([`Clusters::new`]).
+#[derive(Clone, Debug, Default)]
+pub struct Clusters {
+    /// In submission order.
+    pub list: Vec<Cluster>,
+    /// Binner chunk `c` holds clusters `chunk_first[c] .. chunk_first[c + 1]`.
+    pub chunk_first: Vec<u32>,
+    /// Vertex chunk `k` ([`VERTEX_CHUNK`] vertices) is used by the clusters
+    /// `vchunk_list[vchunk_first[k] .. vchunk_first[k + 1]]`.
+    pub vchunk_first: Vec<u32>,
+    pub vchunk_list: Vec<u32>,
+    /// Boxes of clusters `GROUP k .. GROUP (k + 1)`: (centre, half extents).
+    pub groups: Vec<(DVec3, DVec3)>,
+    /// Whether cones were built (the scene culls a side).
+    pub cones: bool,
+}
+
+/// Per-frame counts of the classification.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CullStats {
+    pub clusters: usize,
+    /// Clusters dropped as outside the frustum, and as facing the culled way.
+    pub outside: usize,
+    pub facing: usize,
+}
+
+// ---- Vertex stage output ---------------------------------------------------------
+
+/// Cluster culling's verdict for the vertex stage: the clusters and which are visible.
+#[derive(Clone, Copy)]
+pub struct Needed<'a> {
+    pub clusters: &'a Clusters,
+    pub visible: &'a [u8],
+}
+
+/// A transformed vertex.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct VertexOut {
+    pub clip: [f64; 4],
+    /// Window position snapped to 1/256 pixel, in 1/256 pixel units (integer-valued).
+    pub sx: f64,
+    pub sy: f64,
+    /// `sx`, `sy` as integers (clamped to +-2^52; converted once per vertex, not per
+    /// triangle).
+    pub ix: i64,
+    pub iy: i64,
+    /// The window position before snapping, in 1/256 pixel units (the depth plane's,
+    /// [`crate::scene::camera::key_plane`]).
+    pub ux: f64,
+    pub uy: f64,
+    /// Depth key, larger is nearer: 1/w (perspective) or z_eye (orthographic).
+    pub key: f64,
+    /// [`outcode`] of `clip`.
+    pub code: u8,
+}
+
+/// Per-frame vertex stage output, reused across frames.
+#[derive(Clone, Debug, Default)]
+pub struct VertexBuffers {
+    pub verts: Vec<VertexOut>,
+    /// Gouraud: lit (and, when clamping, clamped) colour per vertex, front and back.
+    pub front: Vec<[f32; 4]>,
+    pub back: Vec<[f32; 4]>,
+}
+
+/// Half-width of the guard band in NDC units (2^24, as the reference renderer uses).
+pub const GUARD_BAND: f64 = 16_777_216.0;
+
+/// Outcode bits: behind the near plane, beyond the far plane, outside the guard band.
+pub const NEAR: u8 = 1;
+pub const FAR: u8 = 2;
+pub const GUARD: u8 = 4;
+
+/// Where a vertex lies against the near and far planes and the guard band.
+#[inline]
+pub fn outcode(clip: &[f64; 4]) -> u8 {
+    let (x, y, z, w) = (clip[0], clip[1], clip[2], clip[3]);
+    let g = GUARD_BAND * w;
+    let far_out = !(x.abs() <= g && y.abs() <= g);
+    u8::from(z < -w) | (u8::from(z > w) << 1) | (u8::from(far_out) << 2)
+}
+
+/// A vertex with everything the later stages interpolate.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClipVertex {
+    pub clip: [f64; 4],
+    /// Orthographic depth key (z_eye), affine along an edge.
+    pub key: f64,
+    pub pos: [f32; 3],
+    pub normal: [f32; 3],
+    pub front: [f32; 3],
+    pub back: [f32; 3],
+}
+
+/// Scratch polygons, reused.
+#[derive(Clone, Debug, Default)]
+pub struct Clipper {
+    /// Scratch polygons the clipper alternates between.
+    pub a: Vec<ClipVertex>,
+    pub b: Vec<ClipVertex>,
+}
+
+// ---- Setup and binning -----------------------------------------------------------
+
+/// A snapped window coordinate (integer-valued f64, 1/256 pixel) as an integer, clamped to
+/// +-2^52 (setup drops anything that far; the guard band keeps real geometry within 2^47).
+#[inline]
+pub fn to_fixed(v: f64) -> i64 {
+    const LIM: f64 = 4_503_599_627_370_496.0; // 2^52
+    v.clamp(-LIM, LIM) as i64
+}
+
+/// Triangles whose bounding box is at most this many 1/256-pixel units on a side (32768
+/// pixels) use 32-bit edge steps: inside a 64-pixel tile an edge crossing it then stays
+/// below 2^31. Larger ones (rare) take the exact 128-bit path.
+pub const SMALL_EXTENT: i64 = 1 << 23;
+
+/// Edge data for the rare triangles beyond [`SMALL_EXTENT`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BigEdges {
+    pub ga: [i64; 3],
+    pub gb: [i64; 3],
+    /// t - E(centre of pixel 0,0)
+    pub base: [i128; 3],
+}
+
+/// One rasterizable triangle.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TriSetup {
+    pub ga: [i32; 3],
+    pub gb: [i32; 3],
+    /// t - E(centre of pixel 0,0), per edge.
+    pub base: [i64; 3],
+    /// Inclusive pixel bounds, clamped to the window.
+    pub x0: i32,
+    pub y0: i32,
+    pub x1: i32,
+    pub y1: i32,
+    /// Index into the chunk's [`BigEdges`], or u32::MAX for the 32-bit path.
+    pub big: u32,
+    /// Global submission index of the source triangle.
+    pub id: u32,
+    /// Material to light with (back material for a two-sided back face).
+    pub material: u32,
+    /// Back-facing and lit with -N (two-sided).
+    pub flip: bool,
+    /// Reference point of the attribute planes: the top-left corner of pixel (x0, y0).
+    pub rx: f32,
+    pub ry: f32,
+    /// Depth key plane (d/dx, d/dy per pixel, value at the top-left corner of pixel
+    /// (x0, y0)), in f64 ([`crate::scene::camera::key_plane`]); larger is nearer.
+    pub depth: [f64; 3],
+}
+
+/// The interpolation the frame needs, which fixes the planes per triangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interp {
+    /// [centroid, face normal] at setup, replaced by [colour, -] once lit.
+    Flat,
+    /// q, r, g, b (perspective: q = 1/w and colour / w; else q = 1 and colour).
+    Gouraud,
+    /// q, normal (3), position (3), face normal (constant).
+    Phong,
+}
+
+/// Source triangles per chunk: with clipping's fans (at most 3 pieces each) a chunk's
+/// setups stay below 2^16, so an id is (chunk << 16 | index).
+pub const CHUNK_TRIANGLES: usize = 1 << 14;
+
+/// One chunk's setups, planes and tile lists, reused across frames.
+#[derive(Clone, Debug, Default)]
+pub struct SetupChunk {
+    pub tris: Vec<TriSetup>,
+    pub planes: Vec<[f32; 3]>,
+    pub big: Vec<BigEdges>,
+    pub bins: Vec<Vec<u32>>,
+    /// (tile, setup index) for every tile that a setup's pixel box holds whole: the
+    /// candidates for the tile's occluder (see `render`).
+    pub large: Vec<(u32, u32)>,
+    /// (tile, setup index) for every tile where a setup's box is large enough for the
+    /// coarse depth test ([`uses_coarse`]).
+    pub coarse: Vec<(u32, u32)>,
+    pub clipper: Clipper,
+}
+
+// ---- Raster: tiles and the visibility buffer --------------------------------------
+
+/// Tile edge in pixels (a power of two). 64: a tile's depth and id buffers (32 KiB at one
+/// sample) stay in L1/L2 while each triangle of its bin is drawn, and bins stay short.
+pub const TILE_SHIFT: u32 = 6;
+pub const TILE: usize = 1 << TILE_SHIFT;
+
+/// A tile's place in the window.
+#[derive(Clone, Copy, Debug)]
+pub struct TileRect {
+    pub x: i32,
+    pub y: i32,
+    pub w: i32,
+    pub h: i32,
+}
+
+/// Per-sample visibility of one tile, sample-major: index `(s * TILE + y) * TILE + x`.
+#[derive(Clone, Debug, Default)]
+pub struct Visibility {
+    pub depth: Vec<f32>,
+    /// Encoded setup index ([`encode`]) or [`NONE`].
+    pub ids: Vec<u32>,
+    /// Tile rows [lo, hi) drawn into since the last clear.
+    pub rows: (u32, u32),
+    /// The coarse depth bound: with `coarse`, per sample plane and 8x8 block of the tile
+    /// (index `s * 64 + (y / 8) * 8 + x / 8`), a key no stored key of the block is below
+    /// (-inf until one triangle has covered the whole block). Stored keys only grow, so a
+    /// floor stays true as more is drawn; a triangle covering the block raises it to the
+    /// least key that triangle has there. A triangle whose keys over a block are all at or
+    /// below the floor cannot win a sample there (the depth test is strict).
+    pub coarse: bool,
+    pub floor: Vec<f32>,
+    /// Per sample plane, the blocks whose floor is above -inf.
+    pub floored: Vec<u64>,
+    /// The tile's last triangle (encoded id) that uses the coarse test; the ones before it
+    /// raise floors for it (0: none do).
+    pub raise_before: u32,
+}
+
+/// A triangle uses the coarse depth bound where its box in a tile has at least this many
+/// pixels (and 16 on each side): below, the tests per block would cost more than the
+/// groups they can skip.
+const COARSE_MIN_PIXELS: i32 = 2048;
+
+/// Whether a triangle whose box in a tile is `w` x `h` pixels uses the coarse depth test.
+#[inline(always)]
+pub fn uses_coarse(w: i32, h: i32) -> bool {
+    w >= 16 && h >= 16 && w * h >= COARSE_MIN_PIXELS
+}
+
+/// No triangle: the id of an empty sample.
+pub const NONE: u32 = u32::MAX;
+
+/// Encodes (chunk, index within chunk) into one id.
+#[inline]
+pub fn encode(chunk: usize, index: u32) -> u32 {
+    ((chunk as u32) << 16) | index
+}
+
+/// The (chunk, index within chunk) of an id.
+#[inline]
+pub fn decode(id: u32) -> (usize, usize) {
+    ((id >> 16) as usize, (id & 0xffff) as usize)
+}
+
+// ---- Shade requests --------------------------------------------------------------
+
+/// One shading request: a tile pixel, a visible triangle there, and the fraction of the
+/// pixel's samples it owns.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Request {
+    pub pixel: u16,
+    /// The first of the pixel's samples that this triangle covers.
+    pub sample: u8,
+    pub id: u32,
+    pub weight: f32,
+}
