@@ -42,13 +42,9 @@ impl Shadows {
     /// Builds the BVH of every triangle of the scene.
     pub fn new(scene: &Scene) -> Shadows {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
-        let mut lo = DVec3::INFINITY;
-        let mut hi = DVec3::NEG_INFINITY;
         for mesh in &scene.meshes {
             for t in &mesh.triangles {
                 let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-                lo = lo.min(a).min(b).min(c);
-                hi = hi.max(a).max(b).max(c);
                 let v = |p: DVec3| Vec3A::new(p.x as f32, p.y as f32, p.z as f32);
                 triangles.push(Triangle {
                     v0: v(a),
@@ -57,11 +53,7 @@ impl Shadows {
                 });
             }
         }
-        let (centre, radius) = if triangles.is_empty() {
-            (DVec3::ZERO, 0.0)
-        } else {
-            ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
-        };
+        let (centre, radius) = scene.centre_and_radius();
         let mut build_time = std::time::Duration::ZERO;
         let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::fast_build(), &mut build_time);
         Shadows {

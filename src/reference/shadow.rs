@@ -40,13 +40,9 @@ pub struct Occluders {
 impl Occluders {
     pub fn new(scene: &Scene) -> Occluders {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
-        let mut lo = DVec3::INFINITY;
-        let mut hi = DVec3::NEG_INFINITY;
         for mesh in &scene.meshes {
             for t in &mesh.triangles {
                 let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-                lo = lo.min(a).min(b).min(c);
-                hi = hi.max(a).max(b).max(c);
                 triangles.push(Occluder {
                     p0: a,
                     e1: b - a,
@@ -54,11 +50,7 @@ impl Occluders {
                 });
             }
         }
-        let (centre, radius) = if triangles.is_empty() {
-            (DVec3::ZERO, 0.0)
-        } else {
-            ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
-        };
+        let (centre, radius) = scene.centre_and_radius();
         Occluders {
             triangles,
             centre,

@@ -2,17 +2,17 @@
 //! cube, teapot) and OBJ files, transformed (`T * Rz * Ry * Rx * S`, normals by the
 //! inverse transpose), copied by `array`, with the "auto", "average" and "face" normal rules.
 //!
-//! OBJ files go through a small reader of this module's own (`v`, `vn`, `f`, see [`build`])
-//! rather than `tobj`, which reads f32, renumbers vertices per `g`/`o`/`usemtl` group (so
-//! "average" could not see across groups), turns `l` lines into triangles and reports no
-//! line numbers; `tests/mesh.rs` checks the two agree on the bunny.
+//! Each source gives object-space [`Geometry`]: the procedural ones here, OBJ files
+//! through [`super::obj`].
 
-use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use glam::{DMat3, DVec3};
 
+pub use super::geometry::MAX_ELEMENTS;
+use super::geometry::{Geometry, check_counts, unit};
+use super::obj::load_obj;
 use crate::{Error, Result};
 
 /// A triangle mesh in world space.
@@ -102,19 +102,6 @@ impl Mesh {
     }
 }
 
-/// The most vertices, and the most triangles, one built mesh may hold: indices are `u32`
-/// and `u32::MAX` is the renderers' "no triangle" id.
-pub const MAX_ELEMENTS: u64 = u32::MAX as u64 - 1;
-
-/// Object-space geometry of one copy, before the transform.
-#[derive(Debug, Default)]
-struct Geometry {
-    positions: Vec<DVec3>,
-    /// The source's own unit normals (analytic, or the OBJ's per-corner ones), if any.
-    normals: Option<Vec<DVec3>>,
-    triangles: Vec<[u32; 3]>,
-}
-
 /// Builds the world-space mesh a `[[mesh]]` table describes (all its `array` copies).
 ///
 /// Steps, as `docs/scene-format.md` (Geometry, Normals) has them:
@@ -130,14 +117,7 @@ struct Geometry {
 /// 5. the `array` copies at `translate + (i*dx, j*dy, k*dz)`, x fastest, then y, then z,
 ///    concatenated (indices offset).
 ///
-/// OBJ: `v x y z` (an optional `w` or `r g b` after it is ignored), `vn x y z`, and `f`
-/// with 3 or more corners `v`, `v/vt`, `v//vn`, `v/vt/vn` (negative = relative to the
-/// elements defined so far; positive ones may point forward; `vt` is read as an index but
-/// not used); a polygon becomes the fan `(c0, ci, ci+1)`; every other statement and
-/// anything after `#` is ignored. Vertices are the file's `v` entries in file order (all
-/// of them, used or not). A file without faces gives an empty mesh. Errors name the file and
-/// line: bad or non-finite numbers, index 0 or out of range, faces of fewer than 3 corners,
-/// a zero-length normal that "auto" would use; an unreadable file is [`Error::Io`].
+/// OBJ: as [`super::obj`] reads it.
 ///
 /// The desc is checked again (sizes > 0 and finite, counts at their minimum, scale not
 /// zero): a violation is [`Error::Invalid`], as is a mesh of more than [`MAX_ELEMENTS`]
@@ -154,30 +134,7 @@ pub fn build(desc: &MeshDesc) -> Result<Mesh> {
         let v = if face_rule { 3 * t } else { v };
         check_counts(v * copies, t * copies)?;
     }
-    let mut geometry = match &desc.source {
-        MeshSource::Obj(path) => load_obj(path, desc.normals == NormalRule::Auto)?,
-        MeshSource::Sphere {
-            radius,
-            segments,
-            rings,
-        } => sphere(*radius, *segments, *rings)?,
-        MeshSource::Plane { size, subdivisions } => plane(*size, *subdivisions)?,
-        MeshSource::Torus {
-            major,
-            minor,
-            segments,
-            sides,
-        } => torus(*major, *minor, *segments, *sides)?,
-        MeshSource::Cube { size } => cube(*size)?,
-        MeshSource::Teapot { subdivisions } => {
-            let t = super::teapot::tessellate(*subdivisions)?;
-            Geometry {
-                positions: t.positions,
-                normals: Some(t.normals),
-                triangles: t.triangles,
-            }
-        }
-    };
+    let mut geometry = source_geometry(desc)?;
     let per_copy_vertices = if face_rule {
         3 * geometry.triangles.len()
     } else {
@@ -272,6 +229,34 @@ pub fn build(desc: &MeshDesc) -> Result<Mesh> {
         )));
     }
     Ok(mesh)
+}
+
+/// The object-space geometry of the desc's source, before the normal rule.
+fn source_geometry(desc: &MeshDesc) -> Result<Geometry> {
+    Ok(match &desc.source {
+        MeshSource::Obj(path) => load_obj(path, desc.normals == NormalRule::Auto)?,
+        MeshSource::Sphere {
+            radius,
+            segments,
+            rings,
+        } => sphere(*radius, *segments, *rings)?,
+        MeshSource::Plane { size, subdivisions } => plane(*size, *subdivisions)?,
+        MeshSource::Torus {
+            major,
+            minor,
+            segments,
+            sides,
+        } => torus(*major, *minor, *segments, *sides)?,
+        MeshSource::Cube { size } => cube(*size)?,
+        MeshSource::Teapot { subdivisions } => {
+            let t = super::teapot::tessellate(*subdivisions)?;
+            Geometry {
+                positions: t.positions,
+                normals: Some(t.normals),
+                triangles: t.triangles,
+            }
+        }
+    })
 }
 
 fn invalid(key: &str, message: String) -> Error {
@@ -379,31 +364,9 @@ fn procedural_counts(source: &MeshSource) -> Option<(u128, u128)> {
     })
 }
 
-fn check_counts(vertices: u128, triangles: u128) -> Result<()> {
-    let max = MAX_ELEMENTS as u128;
-    if vertices > max || triangles > max {
-        return Err(Error::Invalid(format!(
-            "mesh: {vertices} vertices and {triangles} triangles (with its array copies) are \
-             more than the {max} that u32 indices allow; use fewer subdivisions or copies"
-        )));
-    }
-    Ok(())
-}
-
 fn reserve<T>(v: &mut Vec<T>, n: usize, what: &str) -> Result<()> {
     v.try_reserve_exact(n)
         .map_err(|e| Error::Invalid(format!("mesh: cannot allocate {n} {what}: {e}")))
-}
-
-/// `v / |v|`, robust against overflow and underflow of `|v|`; `None` for a zero or
-/// non-finite `v`.
-fn unit(v: DVec3) -> Option<DVec3> {
-    let m = v.abs().max_element();
-    if !(m > 0.0 && m.is_finite()) {
-        return None;
-    }
-    let w = v / m;
-    Some(w / w.length())
 }
 
 /// The unit face normal, or `None` for a degenerate triangle (the same test as
@@ -572,227 +535,4 @@ fn cube(size: f64) -> Result<Geometry> {
     }
     g.normals = Some(normals);
     Ok(g)
-}
-
-/// One face corner: 0-based `v` and `vn` (range checked once the file is read).
-#[derive(Clone, Copy)]
-struct Corner {
-    v: u64,
-    vn: Option<u64>,
-}
-
-/// Reads an OBJ file (see [`build`] for what is read). With `corner_normals` and a normal
-/// on every face corner, vertices are the distinct (v, vn) pairs in order of first use and
-/// carry the normalised `vn`; otherwise they are the `v` entries and carry no normals.
-fn load_obj(path: &Path, corner_normals: bool) -> Result<Geometry> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    let err = |line: usize, message: String| Error::Mesh {
-        file: path.to_path_buf(),
-        line,
-        message,
-    };
-    let mut positions: Vec<DVec3> = Vec::new();
-    let mut normals: Vec<DVec3> = Vec::new();
-    let mut normal_lines: Vec<usize> = Vec::new();
-    let mut texcoords: u64 = 0;
-    let mut corners: Vec<Corner> = Vec::new();
-    // Per face: its first corner in `corners` and its line.
-    let mut faces: Vec<(usize, usize)> = Vec::new();
-
-    for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
-        let line = i + 1;
-        let raw = match raw.iter().position(|&b| b == b'#') {
-            Some(k) => &raw[..k],
-            None => raw,
-        };
-        let mut words = raw
-            .split(|b| b.is_ascii_whitespace())
-            .filter(|w| !w.is_empty());
-        let Some(keyword) = words.next() else {
-            continue;
-        };
-        if !matches!(keyword, b"v" | b"vn" | b"f" | b"vt") {
-            continue;
-        }
-        let words = words
-            .map(std::str::from_utf8)
-            .collect::<std::result::Result<Vec<&str>, _>>()
-            .map_err(|_| err(line, "not UTF-8 text".to_string()))?;
-        match keyword {
-            b"v" | b"vn" => {
-                let is_v = keyword == b"v";
-                let name = if is_v { "v" } else { "vn" };
-                let allowed: &[usize] = if is_v { &[3, 4, 6] } else { &[3] };
-                if !allowed.contains(&words.len()) {
-                    let expected = if is_v {
-                        "x y z (optionally followed by w, or by r g b)"
-                    } else {
-                        "x y z"
-                    };
-                    return Err(err(
-                        line,
-                        format!("{name}: expected {expected}, got {} values", words.len()),
-                    ));
-                }
-                let mut xyz = [0.0; 3];
-                for (k, w) in words.iter().enumerate() {
-                    let x: f64 = w
-                        .parse()
-                        .map_err(|_| err(line, format!("{name}: '{w}' is not a number")))?;
-                    if !x.is_finite() {
-                        return Err(err(line, format!("{name}: '{w}' is not finite")));
-                    }
-                    if k < 3 {
-                        xyz[k] = x;
-                    }
-                }
-                if is_v {
-                    positions.push(DVec3::from_array(xyz));
-                } else {
-                    normals.push(DVec3::from_array(xyz));
-                    normal_lines.push(line);
-                }
-            }
-            b"vt" => texcoords += 1,
-            _ => {
-                if words.len() < 3 {
-                    return Err(err(
-                        line,
-                        format!("f: a face needs at least 3 corners, got {}", words.len()),
-                    ));
-                }
-                faces.push((corners.len(), line));
-                for w in &words {
-                    corners.push(
-                        parse_corner(w, positions.len() as u64, texcoords, normals.len() as u64)
-                            .map_err(|m| err(line, format!("f: corner '{w}': {m}")))?,
-                    );
-                }
-            }
-        }
-    }
-
-    // Range checks (positive indices may point forward, so they wait for the whole file).
-    for (f, &(start, line)) in faces.iter().enumerate() {
-        let end = faces.get(f + 1).map_or(corners.len(), |x| x.0);
-        for c in &corners[start..end] {
-            if c.v >= positions.len() as u64 {
-                return Err(err(
-                    line,
-                    format!(
-                        "f: vertex index {} is out of range: the file has {} vertices (v)",
-                        c.v + 1,
-                        positions.len()
-                    ),
-                ));
-            }
-            if let Some(vn) = c.vn.filter(|&vn| vn >= normals.len() as u64) {
-                return Err(err(
-                    line,
-                    format!(
-                        "f: normal index {} is out of range: the file has {} normals (vn)",
-                        vn + 1,
-                        normals.len()
-                    ),
-                ));
-            }
-        }
-    }
-    check_counts(
-        positions.len() as u128,
-        (corners.len() - 2 * faces.len()) as u128,
-    )?;
-
-    let face_ranges = faces.iter().enumerate().map(|(f, &(start, line))| {
-        let end = faces.get(f + 1).map_or(corners.len(), |x| x.0);
-        (start..end, line)
-    });
-    let use_normals = corner_normals && !faces.is_empty() && corners.iter().all(|c| c.vn.is_some());
-    let mut g = Geometry::default();
-    if use_normals {
-        let mut ids: HashMap<(u64, u64), u32> = HashMap::new();
-        let mut vertex_normals = Vec::new();
-        let mut corner_ids = Vec::with_capacity(corners.len());
-        for (range, line) in face_ranges.clone() {
-            for c in &corners[range] {
-                let vn = c.vn.unwrap_or(0);
-                if ids.len() as u64 >= MAX_ELEMENTS {
-                    check_counts(ids.len() as u128 + 1, 0)?;
-                }
-                let next = ids.len() as u32;
-                let id = *ids.entry((c.v, vn)).or_insert(next);
-                if id == next {
-                    let n = unit(normals[vn as usize]).ok_or_else(|| {
-                        err(
-                            normal_lines[vn as usize],
-                            format!(
-                                "vn: normal {} has zero length (used by the face on line \
-                                 {line}); \"auto\" uses the file's normals",
-                                vn + 1
-                            ),
-                        )
-                    })?;
-                    g.positions.push(positions[c.v as usize]);
-                    vertex_normals.push(n);
-                }
-                corner_ids.push(id);
-            }
-        }
-        g.normals = Some(vertex_normals);
-        for (range, _) in face_ranges {
-            fan(&corner_ids[range], &mut g.triangles);
-        }
-    } else {
-        let ids: Vec<u32> = corners.iter().map(|c| c.v as u32).collect();
-        for (range, _) in face_ranges {
-            fan(&ids[range], &mut g.triangles);
-        }
-        g.positions = positions;
-    }
-    Ok(g)
-}
-
-/// The fan `(c0, ci, ci+1)` of a polygon.
-fn fan(ids: &[u32], out: &mut Vec<[u32; 3]>) {
-    for w in ids[1..].windows(2) {
-        out.push([ids[0], w[0], w[1]]);
-    }
-}
-
-/// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn` into 0-based indices, resolving negative ones
-/// against the counts so far.
-fn parse_corner(word: &str, nv: u64, nvt: u64, nvn: u64) -> std::result::Result<Corner, String> {
-    let parts: Vec<&str> = word.split('/').collect();
-    let index = |s: &str, what: &str, count: u64| -> std::result::Result<u64, String> {
-        let k: i64 = s
-            .parse()
-            .map_err(|_| format!("{what} index '{s}' is not an integer"))?;
-        match k {
-            0 => Err(format!(
-                "{what} index 0 is invalid (OBJ indices start at 1)"
-            )),
-            k if k > 0 => Ok(k as u64 - 1),
-            k => count.checked_sub(k.unsigned_abs()).ok_or_else(|| {
-                format!(
-                    "relative {what} index {k} reaches before the first one ({count} defined \
-                     before this line)"
-                )
-            }),
-        }
-    };
-    let (v, vt, vn) = match parts.as_slice() {
-        [v] => (*v, None, None),
-        [v, vt] => (*v, Some(*vt), None),
-        [v, vt, vn] => (*v, (!vt.is_empty()).then_some(*vt), Some(*vn)),
-        _ => return Err("expected v, v/vt, v//vn or v/vt/vn".to_string()),
-    };
-    let v = index(v, "vertex", nv)?;
-    if let Some(vt) = vt {
-        index(vt, "texture coordinate", nvt)?;
-    }
-    let vn = vn.map(|s| index(s, "normal", nvn)).transpose()?;
-    Ok(Corner { v, vn })
 }

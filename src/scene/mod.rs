@@ -3,13 +3,16 @@
 //!
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
-//! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files,
-//!   with transforms, `array` copies and the three normal rules;
+//! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files
+//!   (read by `obj`, both giving the object-space geometry of `geometry`), with
+//!   transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho).
 
 pub mod camera;
+mod geometry;
 pub mod mesh;
+mod obj;
 pub mod parse;
 pub mod teapot;
 
@@ -207,6 +210,25 @@ impl Scene {
             Path::new("<built-in default scene>"),
             Path::new("."),
         )
+    }
+
+    /// The centre and half-diagonal of the axis-aligned box around every triangle's
+    /// vertices (the shadow rule's c and r); (0, 0, 0) and 0 without triangles.
+    pub fn centre_and_radius(&self) -> (DVec3, f64) {
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
+        for mesh in &self.meshes {
+            for &i in mesh.triangles.iter().flatten() {
+                let p = mesh.positions[i as usize];
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        if lo.x > hi.x {
+            (DVec3::ZERO, 0.0)
+        } else {
+            ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
+        }
     }
 
     /// Total triangle count over all meshes.

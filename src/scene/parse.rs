@@ -593,79 +593,7 @@ fn parse_mesh(
         }
     };
 
-    // (source, vertices per copy, triangles per copy)
-    let (source, verts, tris): (MeshSource, u128, u128) = match source_key {
-        "obj" => {
-            let path = t.str_opt("obj")?.unwrap_or_default();
-            if path.is_empty() {
-                return Err(t.value_error("obj", "expected a non-empty path to an OBJ file"));
-            }
-            (MeshSource::Obj(dir.join(path)), 0, 0)
-        }
-        "sphere" => {
-            let s = t.table_required("sphere", &["radius", "segments", "rings"])?;
-            let radius = s.f64_in("radius", 1.0, |r| r > 0.0, "a radius > 0")?;
-            let segments = s.u32_in("segments", 32, 3, i64::from(u32::MAX))?;
-            let rings = s.u32_in("rings", 16, 2, i64::from(u32::MAX))?;
-            let (sg, rg) = (u128::from(segments), u128::from(rings));
-            (
-                MeshSource::Sphere {
-                    radius,
-                    segments,
-                    rings,
-                },
-                (rg + 1) * (sg + 1),
-                sg * (2 * rg - 2),
-            )
-        }
-        "plane" => {
-            let p = t.table_required("plane", &["size", "subdivisions"])?;
-            let size = p.numbers_or("size", [2.0, 2.0])?;
-            if let Some(i) = (0..2).find(|&i| size[i] <= 0.0) {
-                return Err(p.element_error("size", i, "plane sizes must each be > 0"));
-            }
-            let subdivisions = p.u32s_or("subdivisions", [1, 1], 1, u32::MAX)?;
-            let (nx, nz) = (u128::from(subdivisions[0]), u128::from(subdivisions[1]));
-            (
-                MeshSource::Plane { size, subdivisions },
-                (nx + 1) * (nz + 1),
-                2 * nx * nz,
-            )
-        }
-        "torus" => {
-            let s = t.table_required("torus", &["major", "minor", "segments", "sides"])?;
-            let major = s.f64_in("major", 1.0, |r| r > 0.0, "a radius > 0")?;
-            let minor = s.f64_in("minor", 0.25, |r| r > 0.0, "a radius > 0")?;
-            let segments = s.u32_in("segments", 48, 3, i64::from(u32::MAX))?;
-            let sides = s.u32_in("sides", 24, 3, i64::from(u32::MAX))?;
-            let (sg, sd) = (u128::from(segments), u128::from(sides));
-            (
-                MeshSource::Torus {
-                    major,
-                    minor,
-                    segments,
-                    sides,
-                },
-                (sg + 1) * (sd + 1),
-                2 * sg * sd,
-            )
-        }
-        "cube" => {
-            let c = t.table_required("cube", &["size"])?;
-            let size = c.f64_in("size", 1.0, |s| s > 0.0, "an edge length > 0")?;
-            (MeshSource::Cube { size }, 24, 12)
-        }
-        _ => {
-            let p = t.table_required("teapot", &["subdivisions"])?;
-            let subdivisions = p.u32_in("subdivisions", 8, 1, i64::from(u32::MAX))?;
-            let n = u128::from(subdivisions);
-            (
-                MeshSource::Teapot { subdivisions },
-                32 * (n + 1) * (n + 1),
-                64 * n * n,
-            )
-        }
-    };
+    let (source, verts, tris) = parse_source(t, source_key, dir)?;
 
     let material = match t.str_opt("material")? {
         None => 0,
@@ -729,6 +657,103 @@ fn parse_mesh(
             back_material,
         },
         tris * copies,
+    ))
+}
+
+/// A source, its vertices per copy and its triangles per copy (0 and 0 for files).
+type SourceCounts = (MeshSource, u128, u128);
+
+/// The `[[mesh]]`'s geometry source under `key` (one of [`SOURCE_KEYS`]).
+fn parse_source(t: &Table, key: &str, dir: &Path) -> Result<SourceCounts> {
+    match key {
+        "obj" => obj_source(t, dir),
+        "sphere" => sphere_source(t),
+        "plane" => plane_source(t),
+        "torus" => torus_source(t),
+        "cube" => cube_source(t),
+        _ => teapot_source(t),
+    }
+}
+
+/// `obj = ...`.
+fn obj_source(t: &Table, dir: &Path) -> Result<SourceCounts> {
+    let path = t.str_opt("obj")?.unwrap_or_default();
+    if path.is_empty() {
+        return Err(t.value_error("obj", "expected a non-empty path to an OBJ file"));
+    }
+    Ok((MeshSource::Obj(dir.join(path)), 0, 0))
+}
+
+/// `sphere = ...`.
+fn sphere_source(t: &Table) -> Result<SourceCounts> {
+    let s = t.table_required("sphere", &["radius", "segments", "rings"])?;
+    let radius = s.f64_in("radius", 1.0, |r| r > 0.0, "a radius > 0")?;
+    let segments = s.u32_in("segments", 32, 3, i64::from(u32::MAX))?;
+    let rings = s.u32_in("rings", 16, 2, i64::from(u32::MAX))?;
+    let (sg, rg) = (u128::from(segments), u128::from(rings));
+    Ok((
+        MeshSource::Sphere {
+            radius,
+            segments,
+            rings,
+        },
+        (rg + 1) * (sg + 1),
+        sg * (2 * rg - 2),
+    ))
+}
+
+/// `plane = ...`.
+fn plane_source(t: &Table) -> Result<SourceCounts> {
+    let p = t.table_required("plane", &["size", "subdivisions"])?;
+    let size = p.numbers_or("size", [2.0, 2.0])?;
+    if let Some(i) = (0..2).find(|&i| size[i] <= 0.0) {
+        return Err(p.element_error("size", i, "plane sizes must each be > 0"));
+    }
+    let subdivisions = p.u32s_or("subdivisions", [1, 1], 1, u32::MAX)?;
+    let (nx, nz) = (u128::from(subdivisions[0]), u128::from(subdivisions[1]));
+    Ok((
+        MeshSource::Plane { size, subdivisions },
+        (nx + 1) * (nz + 1),
+        2 * nx * nz,
+    ))
+}
+
+/// `torus = ...`.
+fn torus_source(t: &Table) -> Result<SourceCounts> {
+    let s = t.table_required("torus", &["major", "minor", "segments", "sides"])?;
+    let major = s.f64_in("major", 1.0, |r| r > 0.0, "a radius > 0")?;
+    let minor = s.f64_in("minor", 0.25, |r| r > 0.0, "a radius > 0")?;
+    let segments = s.u32_in("segments", 48, 3, i64::from(u32::MAX))?;
+    let sides = s.u32_in("sides", 24, 3, i64::from(u32::MAX))?;
+    let (sg, sd) = (u128::from(segments), u128::from(sides));
+    Ok((
+        MeshSource::Torus {
+            major,
+            minor,
+            segments,
+            sides,
+        },
+        (sg + 1) * (sd + 1),
+        2 * sg * sd,
+    ))
+}
+
+/// `cube = ...`.
+fn cube_source(t: &Table) -> Result<SourceCounts> {
+    let c = t.table_required("cube", &["size"])?;
+    let size = c.f64_in("size", 1.0, |s| s > 0.0, "an edge length > 0")?;
+    Ok((MeshSource::Cube { size }, 24, 12))
+}
+
+/// `teapot = ...`.
+fn teapot_source(t: &Table) -> Result<SourceCounts> {
+    let p = t.table_required("teapot", &["subdivisions"])?;
+    let subdivisions = p.u32_in("subdivisions", 8, 1, i64::from(u32::MAX))?;
+    let n = u128::from(subdivisions);
+    Ok((
+        MeshSource::Teapot { subdivisions },
+        32 * (n + 1) * (n + 1),
+        64 * n * n,
     ))
 }
 

@@ -1,0 +1,310 @@
+//! The Wavefront OBJ reader: takes an OBJ file's path, gives its object-space
+//! [`Geometry`] (positions, the per-corner normals where asked and present, triangles).
+//!
+//! Read: `v x y z` (an optional `w` or `r g b` after it is ignored), `vn x y z`, and `f`
+//! with 3 or more corners `v`, `v/vt`, `v//vn`, `v/vt/vn` (negative = relative to the
+//! elements defined so far; positive ones may point forward; `vt` is read as an index but
+//! not used); a polygon becomes the fan `(c0, ci, ci+1)`; every other statement and
+//! anything after `#` is ignored. Vertices are the file's `v` entries in file order (all
+//! of them, used or not). A file without faces gives an empty mesh. Errors name the file
+//! and line: bad or non-finite numbers, index 0 or out of range, faces of fewer than 3
+//! corners, a zero-length normal that "auto" would use; an unreadable file is
+//! [`Error::Io`].
+//!
+//! The reader is our own rather than `tobj`, which reads f32, renumbers vertices per
+//! `g`/`o`/`usemtl` group (so "average" could not see across groups), turns `l` lines
+//! into triangles and reports no line numbers; `tests/mesh.rs` checks the two agree on the
+//! bunny.
+
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::Path;
+
+use glam::DVec3;
+
+use super::geometry::{Geometry, MAX_ELEMENTS, check_counts, unit};
+use crate::{Error, Result};
+
+/// One face corner: 0-based `v` and `vn` (range checked once the file is read).
+#[derive(Clone, Copy)]
+struct Corner {
+    v: u64,
+    vn: Option<u64>,
+}
+
+/// The statements of an OBJ file that matter, as read, before any index is checked.
+#[derive(Default)]
+struct Statements {
+    positions: Vec<DVec3>,
+    normals: Vec<DVec3>,
+    /// The line of each normal (for the zero-length error).
+    normal_lines: Vec<usize>,
+    texcoords: u64,
+    corners: Vec<Corner>,
+    /// Per face: its first corner in `corners` and its line.
+    faces: Vec<(usize, usize)>,
+}
+
+/// Names the file in errors.
+struct Source<'a> {
+    path: &'a Path,
+}
+
+impl Source<'_> {
+    fn err(&self, line: usize, message: String) -> Error {
+        Error::Mesh {
+            file: self.path.to_path_buf(),
+            line,
+            message,
+        }
+    }
+}
+
+/// Reads an OBJ file (see the module's documentation for what is read). With
+/// `corner_normals` and a normal on every face corner, vertices are the distinct (v, vn)
+/// pairs in order of first use and carry the normalised `vn`; otherwise they are the `v`
+/// entries and carry no normals.
+pub(crate) fn load_obj(path: &Path, corner_normals: bool) -> Result<Geometry> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let src = Source { path };
+    let obj = read_statements(&src, &bytes)?;
+    obj.check_ranges(&src)?;
+    check_counts(
+        obj.positions.len() as u128,
+        (obj.corners.len() - 2 * obj.faces.len()) as u128,
+    )?;
+    let with_normals =
+        corner_normals && !obj.faces.is_empty() && obj.corners.iter().all(|c| c.vn.is_some());
+    if with_normals {
+        obj.split_by_normals(&src)
+    } else {
+        Ok(obj.by_position())
+    }
+}
+
+/// The lines of the file, parsed into [`Statements`].
+fn read_statements(src: &Source, bytes: &[u8]) -> Result<Statements> {
+    let mut obj = Statements::default();
+    for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        let line = i + 1;
+        let raw = match raw.iter().position(|&b| b == b'#') {
+            Some(k) => &raw[..k],
+            None => raw,
+        };
+        let mut words = raw
+            .split(|b| b.is_ascii_whitespace())
+            .filter(|w| !w.is_empty());
+        let Some(keyword) = words.next() else {
+            continue;
+        };
+        if !matches!(keyword, b"v" | b"vn" | b"f" | b"vt") {
+            continue;
+        }
+        let words = words
+            .map(std::str::from_utf8)
+            .collect::<std::result::Result<Vec<&str>, _>>()
+            .map_err(|_| src.err(line, "not UTF-8 text".to_string()))?;
+        match keyword {
+            b"v" => {
+                let xyz = read_xyz(&words, "v", &[3, 4, 6]).map_err(|m| src.err(line, m))?;
+                obj.positions.push(xyz);
+            }
+            b"vn" => {
+                let xyz = read_xyz(&words, "vn", &[3]).map_err(|m| src.err(line, m))?;
+                obj.normals.push(xyz);
+                obj.normal_lines.push(line);
+            }
+            b"vt" => obj.texcoords += 1,
+            _ => obj.read_face(&words, line).map_err(|m| src.err(line, m))?,
+        }
+    }
+    Ok(obj)
+}
+
+/// The first three numbers of a `v` or `vn` statement of `allowed` value counts.
+fn read_xyz(words: &[&str], name: &str, allowed: &[usize]) -> std::result::Result<DVec3, String> {
+    if !allowed.contains(&words.len()) {
+        let expected = if name == "v" {
+            "x y z (optionally followed by w, or by r g b)"
+        } else {
+            "x y z"
+        };
+        return Err(format!(
+            "{name}: expected {expected}, got {} values",
+            words.len()
+        ));
+    }
+    let mut xyz = [0.0; 3];
+    for (k, w) in words.iter().enumerate() {
+        let x: f64 = w
+            .parse()
+            .map_err(|_| format!("{name}: '{w}' is not a number"))?;
+        if !x.is_finite() {
+            return Err(format!("{name}: '{w}' is not finite"));
+        }
+        if k < 3 {
+            xyz[k] = x;
+        }
+    }
+    Ok(DVec3::from_array(xyz))
+}
+
+impl Statements {
+    /// Appends the corners of the `f` statement on `line`.
+    fn read_face(&mut self, words: &[&str], line: usize) -> std::result::Result<(), String> {
+        if words.len() < 3 {
+            return Err(format!(
+                "f: a face needs at least 3 corners, got {}",
+                words.len()
+            ));
+        }
+        let start = self.corners.len();
+        for w in words {
+            let c = parse_corner(
+                w,
+                self.positions.len() as u64,
+                self.texcoords,
+                self.normals.len() as u64,
+            )
+            .map_err(|m| format!("f: corner '{w}': {m}"))?;
+            self.corners.push(c);
+        }
+        self.faces.push((start, line));
+        Ok(())
+    }
+
+    /// Each face's range in `corners` and its line.
+    fn face_ranges(&self) -> impl Iterator<Item = (Range<usize>, usize)> + '_ {
+        self.faces.iter().enumerate().map(|(f, &(start, line))| {
+            let end = self.faces.get(f + 1).map_or(self.corners.len(), |x| x.0);
+            (start..end, line)
+        })
+    }
+
+    /// Range checks (positive indices may point forward, so they wait for the whole file).
+    fn check_ranges(&self, src: &Source) -> Result<()> {
+        for (range, line) in self.face_ranges() {
+            for c in &self.corners[range] {
+                if c.v >= self.positions.len() as u64 {
+                    return Err(src.err(
+                        line,
+                        format!(
+                            "f: vertex index {} is out of range: the file has {} vertices (v)",
+                            c.v + 1,
+                            self.positions.len()
+                        ),
+                    ));
+                }
+                if let Some(vn) = c.vn.filter(|&vn| vn >= self.normals.len() as u64) {
+                    return Err(src.err(
+                        line,
+                        format!(
+                            "f: normal index {} is out of range: the file has {} normals (vn)",
+                            vn + 1,
+                            self.normals.len()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Vertices are the `v` entries; no normals.
+    fn by_position(self) -> Geometry {
+        let ids: Vec<u32> = self.corners.iter().map(|c| c.v as u32).collect();
+        let mut triangles = Vec::new();
+        for (range, _) in self.face_ranges() {
+            fan(&ids[range], &mut triangles);
+        }
+        Geometry {
+            positions: self.positions,
+            normals: None,
+            triangles,
+        }
+    }
+
+    /// Vertices are the distinct (v, vn) pairs in order of first use, carrying the
+    /// normalised `vn` (every corner has one).
+    fn split_by_normals(&self, src: &Source) -> Result<Geometry> {
+        let mut g = Geometry::default();
+        let mut ids: HashMap<(u64, u64), u32> = HashMap::new();
+        let mut vertex_normals = Vec::new();
+        let mut corner_ids = Vec::with_capacity(self.corners.len());
+        for (range, line) in self.face_ranges() {
+            for c in &self.corners[range] {
+                let vn = c.vn.unwrap_or(0);
+                if ids.len() as u64 >= MAX_ELEMENTS {
+                    check_counts(ids.len() as u128 + 1, 0)?;
+                }
+                let next = ids.len() as u32;
+                let id = *ids.entry((c.v, vn)).or_insert(next);
+                if id == next {
+                    let n = unit(self.normals[vn as usize]).ok_or_else(|| {
+                        src.err(
+                            self.normal_lines[vn as usize],
+                            format!(
+                                "vn: normal {} has zero length (used by the face on line \
+                                 {line}); \"auto\" uses the file's normals",
+                                vn + 1
+                            ),
+                        )
+                    })?;
+                    g.positions.push(self.positions[c.v as usize]);
+                    vertex_normals.push(n);
+                }
+                corner_ids.push(id);
+            }
+        }
+        g.normals = Some(vertex_normals);
+        for (range, _) in self.face_ranges() {
+            fan(&corner_ids[range], &mut g.triangles);
+        }
+        Ok(g)
+    }
+}
+
+/// The fan `(c0, ci, ci+1)` of a polygon.
+fn fan(ids: &[u32], out: &mut Vec<[u32; 3]>) {
+    for w in ids[1..].windows(2) {
+        out.push([ids[0], w[0], w[1]]);
+    }
+}
+
+/// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn` into 0-based indices, resolving negative ones
+/// against the counts so far.
+fn parse_corner(word: &str, nv: u64, nvt: u64, nvn: u64) -> std::result::Result<Corner, String> {
+    let parts: Vec<&str> = word.split('/').collect();
+    let index = |s: &str, what: &str, count: u64| -> std::result::Result<u64, String> {
+        let k: i64 = s
+            .parse()
+            .map_err(|_| format!("{what} index '{s}' is not an integer"))?;
+        match k {
+            0 => Err(format!(
+                "{what} index 0 is invalid (OBJ indices start at 1)"
+            )),
+            k if k > 0 => Ok(k as u64 - 1),
+            k => count.checked_sub(k.unsigned_abs()).ok_or_else(|| {
+                format!(
+                    "relative {what} index {k} reaches before the first one ({count} defined \
+                     before this line)"
+                )
+            }),
+        }
+    };
+    let (v, vt, vn) = match parts.as_slice() {
+        [v] => (*v, None, None),
+        [v, vt] => (*v, Some(*vt), None),
+        [v, vt, vn] => (*v, (!vt.is_empty()).then_some(*vt), Some(*vn)),
+        _ => return Err("expected v, v/vt, v//vn or v/vt/vn".to_string()),
+    };
+    let v = index(v, "vertex", nv)?;
+    if let Some(vt) = vt {
+        index(vt, "texture coordinate", nvt)?;
+    }
+    let vn = vn.map(|s| index(s, "normal", nvn)).transpose()?;
+    Ok(Corner { v, vn })
+}
