@@ -4,6 +4,12 @@
 //! is shadowed at P when a triangle lies strictly between P and the light; a directional
 //! source when a triangle lies anywhere along +L from P.
 //!
+//! A triangle met from behind (its geometric normal along the ray) within [`NEAR_BACK`]
+//! times the scene's radius of the shading point does not block: that is the format's
+//! rule for the facets beside a shading point on a tessellated surface (a pixel centre
+//! extrapolated past its triangle's edge lies under the neighbouring facet of a convex
+//! surface, and would see it from behind).
+//!
 //! In f32 a shading point sits up to ~1e-7 of the scene's size off its own triangle, so
 //! hits closer than [`T_EPSILON`] of the segment (point lights) or [`RAY_EPSILON`] of the
 //! scene's size (directional lights) are ignored; the f64 reference renderer uses 1e-9.
@@ -17,7 +23,7 @@ use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::Ray;
 use obvhs::triangle::Triangle;
 
-use crate::scene::Scene;
+use crate::scene::{NEAR_BACK, Scene};
 
 /// Ignored fraction of a point-light segment at each end.
 pub const T_EPSILON: f32 = 1e-4;
@@ -64,27 +70,51 @@ impl Shadows {
         }
     }
 
-    fn miss(&self, ray: Ray) -> bool {
+    /// Whether no triangle blocks `ray` (see [`hit`]; `near` as there).
+    fn miss(&self, ray: Ray, near: f32) -> bool {
         if self.triangles.is_empty() {
             return true;
         }
         self.bvh.ray_traverse_miss(ray, |r, id| {
-            let tri = &self.triangles[self.bvh.primitive_indices[id] as usize];
-            tri.intersect(r)
+            hit(
+                &self.triangles[self.bvh.primitive_indices[id] as usize],
+                r,
+                near,
+            )
         })
+    }
+
+    /// The ray parameter below which a back-facing hit is ignored, for a ray direction of
+    /// length `len`.
+    fn near(&self, len: f32) -> f32 {
+        NEAR_BACK as f32 * self.radius / len
     }
 
     /// Whether the point light at `light` is blocked at `p`.
     pub fn point_blocked(&self, p: Vec3A, light: Vec3A) -> bool {
         let d = light - p;
-        !self.miss(Ray::new(p, d, T_EPSILON, 1.0 - T_EPSILON))
+        let near = self.near(d.length());
+        !self.miss(Ray::new(p, d, T_EPSILON, 1.0 - T_EPSILON), near)
     }
 
     /// Whether the directional light towards unit `l` is blocked at `p`.
     pub fn directional_blocked(&self, p: Vec3A, l: Vec3A) -> bool {
         let reach = 2.0 * ((p - self.centre).length() + self.radius) + 1.0;
         let eps = RAY_EPSILON * self.radius.max(f32::MIN_POSITIVE);
-        !self.miss(Ray::new(p, l, eps, reach))
+        !self.miss(Ray::new(p, l, eps, reach), self.near(1.0))
+    }
+}
+
+/// The ray parameter of `ray`'s blocking hit on `tri`, or infinity: a hit counts unless it
+/// meets the triangle from behind (the ray along its geometric normal
+/// (v1 - v0) x (v2 - v0)) below the parameter `near`.
+fn hit(tri: &Triangle, ray: &Ray, near: f32) -> f32 {
+    let t = tri.intersect(ray);
+    let from_behind = || (tri.v1 - tri.v0).cross(tri.v2 - tri.v0).dot(ray.direction) > 0.0;
+    if t <= near && from_behind() {
+        f32::INFINITY
+    } else {
+        t
     }
 }
 
@@ -120,11 +150,11 @@ plane = { size = [4.0, 4.0], subdivisions = [4, 4] }
         .expect("scene");
         let shadows = Shadows::new(&scene);
         let lighting = Lighting::new(&scene);
-        let brute = |ray: Ray| {
+        let brute = |ray: Ray, near: f32| {
             shadows
                 .triangles
                 .iter()
-                .any(|t| t.intersect(&ray) < ray.tmax)
+                .any(|t| hit(t, &ray, near) < ray.tmax)
         };
         let mut state = 12345u32;
         let mut rnd = || {
@@ -142,7 +172,10 @@ plane = { size = [4.0, 4.0], subdivisions = [4, 4] }
                         let l = Vec3A::new(l.x as f32, l.y as f32, l.z as f32);
                         (
                             shadows.point_blocked(p, l),
-                            brute(Ray::new(p, l - p, T_EPSILON, 1.0 - T_EPSILON)),
+                            brute(
+                                Ray::new(p, l - p, T_EPSILON, 1.0 - T_EPSILON),
+                                shadows.near((l - p).length()),
+                            ),
                         )
                     }
                     SampleKind::Directional(l) => {
@@ -151,7 +184,7 @@ plane = { size = [4.0, 4.0], subdivisions = [4, 4] }
                         let eps = RAY_EPSILON * shadows.radius;
                         (
                             shadows.directional_blocked(p, l),
-                            brute(Ray::new(p, l, eps, reach)),
+                            brute(Ray::new(p, l, eps, reach), shadows.near(1.0)),
                         )
                     }
                 };

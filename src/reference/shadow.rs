@@ -8,6 +8,11 @@
 //!   longer than any distance to the scene (c, r: centre and half-diagonal of the scene's
 //!   bounding box), is blocked by a hit with `t > EPSILON`.
 //!
+//! A hit on a triangle met from behind (d . ((p1 - p0) x (p2 - p0)) > 0) at a distance
+//! from P of at most `NEAR_BACK * r` does not block (the format's rule for the facets
+//! beside a shading point: a pixel centre extrapolated past its triangle's edge lies
+//! under the neighbouring facet of a convex surface).
+//!
 //! `EPSILON` (1e-9) is relative to the segment's length; it keeps a point from shadowing
 //! itself on its own triangle (whose hit lies at t ~ 1e-16 / cos(angle)) and from being
 //! shadowed by a light that sits on a surface. A hit on a triangle's edge or vertex counts
@@ -17,7 +22,7 @@
 use glam::DVec3;
 
 use crate::lighting::{LightSample, SampleKind};
-use crate::scene::Scene;
+use crate::scene::{NEAR_BACK, Scene};
 
 /// The relative epsilon along a shadow segment.
 pub const EPSILON: f64 = 1e-9;
@@ -69,8 +74,10 @@ impl Occluders {
         }
     }
 
-    /// Whether some triangle meets o + t d for EPSILON < t < t_max.
+    /// Whether some triangle meets o + t d for EPSILON < t < t_max, but for back-facing
+    /// hits within `NEAR_BACK * r` of o.
     fn blocked(&self, o: DVec3, d: DVec3, t_max: f64) -> bool {
+        let near = NEAR_BACK * self.radius / d.length();
         self.triangles.iter().any(|tri| {
             let pvec = d.cross(tri.e2);
             let det = tri.e1.dot(pvec);
@@ -89,7 +96,8 @@ impl Occluders {
                 return false;
             }
             let t = tri.e2.dot(qvec) * inv;
-            t > EPSILON && t < t_max
+            let from_behind = || d.dot(tri.e1.cross(tri.e2)) > 0.0;
+            t > EPSILON && t < t_max && !(t <= near && from_behind())
         })
     }
 }

@@ -25,6 +25,11 @@ pub use mesh::Mesh;
 
 use crate::Result;
 
+/// Shadows: a triangle met from behind by a shadow ray within this fraction of the
+/// scene's radius ([`Scene::centre_and_radius`]) of the shading point does not block
+/// (`docs/scene-format.md`, Lighting: the facets beside a shading point).
+pub const NEAR_BACK: f64 = 1e-3;
+
 /// The largest output width and height (the format's limit).
 pub const MAX_SIDE: u32 = 32768;
 
