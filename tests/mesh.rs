@@ -25,6 +25,7 @@ fn desc(source: MeshSource) -> MeshDesc {
         array_spacing: DVec3::ZERO,
         material: 0,
         back_material: 0,
+        file_materials: false,
     }
 }
 

@@ -4,7 +4,11 @@
 
 use glam::DVec3;
 
+use super::Material;
 use crate::{Error, Result};
+
+/// In [`Geometry::triangle_materials`]: the triangle takes the mesh's own material.
+pub(crate) const NO_MATERIAL: u32 = u32::MAX;
 
 /// The most vertices, and the most triangles, one built mesh may hold: indices are `u32`
 /// and `u32::MAX` is the renderers' "no triangle" id.
@@ -17,6 +21,11 @@ pub(crate) struct Geometry {
     /// The source's own unit normals (analytic, or the OBJ's per-corner ones), if any.
     pub normals: Option<Vec<DVec3>>,
     pub triangles: Vec<[u32; 3]>,
+    /// The source file's materials (an OBJ's `usemtl` ones), in order of first use.
+    pub materials: Vec<Material>,
+    /// Per triangle, its index into `materials` or [`NO_MATERIAL`]; empty where the file
+    /// gives no materials.
+    pub triangle_materials: Vec<u32>,
 }
 
 /// An error unless both counts fit [`MAX_ELEMENTS`].

@@ -11,7 +11,10 @@ use std::path::PathBuf;
 use glam::{DMat3, DVec3};
 
 pub use super::geometry::MAX_ELEMENTS;
-use super::geometry::{Geometry, check_counts, unit};
+use std::collections::HashMap;
+
+use super::Material;
+use super::geometry::{Geometry, NO_MATERIAL, check_counts, unit};
 use super::obj::load_obj;
 use crate::{Error, Result};
 
@@ -77,6 +80,9 @@ pub struct MeshDesc {
     pub array_spacing: DVec3,
     pub material: u32,
     pub back_material: u32,
+    /// Whether the source file's own materials (an OBJ's `usemtl`) replace `material` on
+    /// the triangles they cover: true when the `[[mesh]]` names no `material`.
+    pub file_materials: bool,
 }
 
 /// The face normal of the format: normalize((p1 - p0) x (p2 - p0)), (0, 0, 1) when degenerate.
@@ -123,6 +129,68 @@ impl Mesh {
 /// zero): a violation is [`Error::Invalid`], as is a mesh of more than [`MAX_ELEMENTS`]
 /// vertices or triangles, or a position that the transform takes out of f64's range.
 pub fn build(desc: &MeshDesc) -> Result<Mesh> {
+    Ok(build_world(desc, false)?.0)
+}
+
+/// [`build`], with the source file's materials where `desc.file_materials` (else as
+/// [`build`]): the mesh split into one mesh per run of consecutive triangles of one
+/// material (submission order kept; each part holds only the vertices it uses), and the
+/// file materials used, whose index `k` the parts name as `first_material + k`. A run of
+/// triangles without a file material keeps `desc.material`; a run with one takes it on
+/// both sides unless `desc.back_material` differs from `desc.material`.
+pub fn build_parts(desc: &MeshDesc, first_material: u32) -> Result<(Vec<Mesh>, Vec<Material>)> {
+    let (mesh, triangle_materials, materials) = build_world(desc, desc.file_materials)?;
+    if !desc.file_materials || triangle_materials.is_empty() {
+        return Ok((vec![mesh], Vec::new()));
+    }
+    let part_material = |k: u32| {
+        if k == NO_MATERIAL {
+            (desc.material, desc.back_material)
+        } else if desc.back_material != desc.material {
+            (first_material + k, desc.back_material)
+        } else {
+            (first_material + k, first_material + k)
+        }
+    };
+    let mut parts = Vec::new();
+    let mut start = 0;
+    while start < mesh.triangles.len() {
+        let k = triangle_materials[start];
+        let end = triangle_materials[start..]
+            .iter()
+            .position(|&m| m != k)
+            .map_or(mesh.triangles.len(), |n| start + n);
+        let (material, back_material) = part_material(k);
+        parts.push(sub_mesh(&mesh, start..end, material, back_material));
+        start = end;
+    }
+    Ok((parts, materials))
+}
+
+/// Triangles `range` of `mesh` with the vertices they use (in order of first use).
+fn sub_mesh(mesh: &Mesh, range: std::ops::Range<usize>, material: u32, back_material: u32) -> Mesh {
+    let mut ids: HashMap<u32, u32> = HashMap::new();
+    let mut part = Mesh {
+        material,
+        back_material,
+        ..Mesh::default()
+    };
+    for t in &mesh.triangles[range] {
+        let t = t.map(|i| {
+            *ids.entry(i).or_insert_with(|| {
+                part.positions.push(mesh.positions[i as usize]);
+                part.normals.push(mesh.normals[i as usize]);
+                part.positions.len() as u32 - 1
+            })
+        });
+        part.triangles.push(t);
+    }
+    part
+}
+
+/// The world-space mesh, its triangles' file materials (per triangle of every copy, or
+/// empty) and the file's materials (read only `with_materials`).
+fn build_world(desc: &MeshDesc, with_materials: bool) -> Result<(Mesh, Vec<u32>, Vec<Material>)> {
     check_desc(desc)?;
     let copies = desc
         .array_count
@@ -134,7 +202,9 @@ pub fn build(desc: &MeshDesc) -> Result<Mesh> {
         let v = if face_rule { 3 * t } else { v };
         check_counts(v * copies, t * copies)?;
     }
-    let mut geometry = source_geometry(desc)?;
+    let mut geometry = source_geometry(desc, with_materials)?;
+    let file_materials = std::mem::take(&mut geometry.materials);
+    let triangle_materials = std::mem::take(&mut geometry.triangle_materials);
     let per_copy_vertices = if face_rule {
         3 * geometry.triangles.len()
     } else {
@@ -228,13 +298,15 @@ pub fn build(desc: &MeshDesc) -> Result<Mesh> {
              spacing too large for the mesh's coordinates)"
         )));
     }
-    Ok(mesh)
+    let triangle_materials = triangle_materials.repeat(copies as usize);
+    Ok((mesh, triangle_materials, file_materials))
 }
 
-/// The object-space geometry of the desc's source, before the normal rule.
-fn source_geometry(desc: &MeshDesc) -> Result<Geometry> {
+/// The object-space geometry of the desc's source, before the normal rule (an OBJ's
+/// materials read only `with_materials`).
+fn source_geometry(desc: &MeshDesc, with_materials: bool) -> Result<Geometry> {
     Ok(match &desc.source {
-        MeshSource::Obj(path) => load_obj(path, desc.normals == NormalRule::Auto)?,
+        MeshSource::Obj(path) => load_obj(path, desc.normals == NormalRule::Auto, with_materials)?,
         MeshSource::Sphere {
             radius,
             segments,
@@ -254,6 +326,7 @@ fn source_geometry(desc: &MeshDesc) -> Result<Geometry> {
                 positions: t.positions,
                 normals: Some(t.normals),
                 triangles: t.triangles,
+                ..Geometry::default()
             }
         }
     })

@@ -4,7 +4,7 @@
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files
-//!   (read by `obj`, both giving the object-space geometry of `geometry`), with
+//!   (read by `obj`, its materials by `mtl`; both giving the object-space geometry of `geometry`), with
 //!   transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho).
@@ -12,6 +12,7 @@
 pub mod camera;
 mod geometry;
 pub mod mesh;
+mod mtl;
 mod obj;
 pub mod parse;
 pub mod teapot;

@@ -6,10 +6,14 @@
 //! elements defined so far; positive ones may point forward; `vt` is read as an index but
 //! not used); a polygon becomes the fan `(c0, ci, ci+1)`; every other statement and
 //! anything after `#` is ignored. Vertices are the file's `v` entries in file order (all
-//! of them, used or not). A file without faces gives an empty mesh. Errors name the file
+//! of them, used or not). Materials: `mtllib` names MTL files (paths relative to the
+//! OBJ's folder, read by [`super::mtl`]) and `usemtl name` gives the faces after it that
+//! material of those files (faces before the first `usemtl` get none: the mesh's own). A file without faces gives an empty mesh. Errors name the file
 //! and line: bad or non-finite numbers, index 0 or out of range, faces of fewer than 3
-//! corners, a zero-length normal that "auto" would use; an unreadable file is
-//! [`Error::Io`].
+//! corners, a zero-length normal that "auto" would use, a `usemtl` name that no
+//! `mtllib` file defines or a `usemtl` without any `mtllib`, an MTL file that cannot be
+//! read; an unreadable OBJ file is [`Error::Io`]; errors in an MTL file name that file
+//! and its line.
 //!
 //! The reader is our own rather than `tobj`, which reads f32, renumbers vertices per
 //! `g`/`o`/`usemtl` group (so "average" could not see across groups), turns `l` lines
@@ -22,7 +26,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::geometry::{Geometry, MAX_ELEMENTS, check_counts, unit};
+use super::Material;
+use super::geometry::{Geometry, MAX_ELEMENTS, NO_MATERIAL, check_counts, unit};
+use super::mtl::load_mtl;
 use crate::{Error, Result};
 
 /// One face corner: 0-based `v` and `vn` (range checked once the file is read).
@@ -43,6 +49,14 @@ struct Statements {
     corners: Vec<Corner>,
     /// Per face: its first corner in `corners` and its line.
     faces: Vec<(usize, usize)>,
+    /// `mtllib` file names and their lines, in file order.
+    libraries: Vec<(String, usize)>,
+    /// `usemtl` names (distinct, in order of first use) and the line of first use.
+    material_names: Vec<(String, usize)>,
+    /// Per face: its index into `material_names`, or [`NO_MATERIAL`].
+    face_materials: Vec<u32>,
+    /// The material of the faces being read.
+    current_material: u32,
 }
 
 /// Names the file in errors.
@@ -63,14 +77,20 @@ impl Source<'_> {
 /// Reads an OBJ file (see the module's documentation for what is read). With
 /// `corner_normals` and a normal on every face corner, vertices are the distinct (v, vn)
 /// pairs in order of first use and carry the normalised `vn`; otherwise they are the `v`
-/// entries and carry no normals.
-pub(crate) fn load_obj(path: &Path, corner_normals: bool) -> Result<Geometry> {
+/// entries and carry no normals. With `materials`, the `usemtl` materials are read from the
+/// `mtllib` files (else those statements are ignored and no MTL file is opened).
+pub(crate) fn load_obj(path: &Path, corner_normals: bool, materials: bool) -> Result<Geometry> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         file: path.to_path_buf(),
         source,
     })?;
     let src = Source { path };
     let obj = read_statements(&src, &bytes)?;
+    let materials = if materials {
+        obj.materials(&src)?
+    } else {
+        Vec::new()
+    };
     obj.check_ranges(&src)?;
     check_counts(
         obj.positions.len() as u128,
@@ -78,16 +98,24 @@ pub(crate) fn load_obj(path: &Path, corner_normals: bool) -> Result<Geometry> {
     )?;
     let with_normals =
         corner_normals && !obj.faces.is_empty() && obj.corners.iter().all(|c| c.vn.is_some());
-    if with_normals {
-        obj.split_by_normals(&src)
+    let mut g = if with_normals {
+        obj.split_by_normals(&src)?
     } else {
-        Ok(obj.by_position())
+        obj.by_position()
+    };
+    if materials.is_empty() {
+        g.triangle_materials.clear();
     }
+    g.materials = materials;
+    Ok(g)
 }
 
 /// The lines of the file, parsed into [`Statements`].
 fn read_statements(src: &Source, bytes: &[u8]) -> Result<Statements> {
-    let mut obj = Statements::default();
+    let mut obj = Statements {
+        current_material: NO_MATERIAL,
+        ..Statements::default()
+    };
     for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
         let line = i + 1;
         let raw = match raw.iter().position(|&b| b == b'#') {
@@ -100,7 +128,7 @@ fn read_statements(src: &Source, bytes: &[u8]) -> Result<Statements> {
         let Some(keyword) = words.next() else {
             continue;
         };
-        if !matches!(keyword, b"v" | b"vn" | b"f" | b"vt") {
+        if !matches!(keyword, b"v" | b"vn" | b"f" | b"vt" | b"mtllib" | b"usemtl") {
             continue;
         }
         let words = words
@@ -118,6 +146,15 @@ fn read_statements(src: &Source, bytes: &[u8]) -> Result<Statements> {
                 obj.normal_lines.push(line);
             }
             b"vt" => obj.texcoords += 1,
+            b"mtllib" => {
+                if words.is_empty() {
+                    return Err(src.err(line, "mtllib: expected a file name".to_string()));
+                }
+                // One or more names; a name with spaces cannot be told from two.
+                obj.libraries
+                    .extend(words.iter().map(|w| (w.to_string(), line)));
+            }
+            b"usemtl" => obj.use_material(&words.join(" "), line),
             _ => obj.read_face(&words, line).map_err(|m| src.err(line, m))?,
         }
     }
@@ -173,7 +210,76 @@ impl Statements {
             self.corners.push(c);
         }
         self.faces.push((start, line));
+        self.face_materials.push(self.current_material);
         Ok(())
+    }
+
+    /// `usemtl name` on `line`.
+    fn use_material(&mut self, name: &str, line: usize) {
+        let k = match self.material_names.iter().position(|(n, _)| n == name) {
+            Some(k) => k,
+            None => {
+                self.material_names.push((name.to_string(), line));
+                self.material_names.len() - 1
+            }
+        };
+        self.current_material = k as u32;
+    }
+
+    /// The materials that `usemtl` names, in order of first use, from the `mtllib` files
+    /// (the first file that defines a name wins); none without `usemtl`.
+    fn materials(&self, src: &Source) -> Result<Vec<Material>> {
+        if self.material_names.is_empty() {
+            return Ok(Vec::new());
+        }
+        let dir = src.path.parent().unwrap_or(Path::new("."));
+        let mut library: Vec<Material> = Vec::new();
+        for (name, line) in &self.libraries {
+            let file = dir.join(name);
+            match load_mtl(&file) {
+                Ok(ms) => library.extend(ms),
+                Err(Error::Io { source, .. }) => {
+                    return Err(src.err(
+                        *line,
+                        format!("mtllib: cannot read {}: {source}", file.display()),
+                    ));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        self.material_names
+            .iter()
+            .map(|(name, line)| {
+                library
+                    .iter()
+                    .find(|m| &m.name == name)
+                    .cloned()
+                    .ok_or_else(|| {
+                        let known = if self.libraries.is_empty() {
+                            "the file has no mtllib".to_string()
+                        } else {
+                            let names: Vec<&str> =
+                                library.iter().map(|m| m.name.as_str()).collect();
+                            format!("the mtllib files define: {}", names.join(", "))
+                        };
+                        src.err(
+                            *line,
+                            format!("usemtl: no material named {name:?}; {known}"),
+                        )
+                    })
+            })
+            .collect()
+    }
+
+    /// Per triangle (in fan order), its face's material.
+    fn triangle_materials(&self) -> Vec<u32> {
+        if self.material_names.is_empty() {
+            return Vec::new();
+        }
+        self.face_ranges()
+            .zip(&self.face_materials)
+            .flat_map(|((range, _), &m)| std::iter::repeat_n(m, range.len() - 2))
+            .collect()
     }
 
     /// Each face's range in `corners` and its line.
@@ -221,9 +327,11 @@ impl Statements {
             fan(&ids[range], &mut triangles);
         }
         Geometry {
+            triangle_materials: self.triangle_materials(),
             positions: self.positions,
             normals: None,
             triangles,
+            materials: Vec::new(),
         }
     }
 
@@ -263,6 +371,7 @@ impl Statements {
         for (range, _) in self.face_ranges() {
             fan(&corner_ids[range], &mut g.triangles);
         }
+        g.triangle_materials = self.triangle_materials();
         Ok(g)
     }
 }

@@ -50,7 +50,10 @@ pub fn parse_scene(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
     let SceneDesc { mut scene, meshes } = parse_desc(text, file, dir)?;
     scene.meshes.reserve(meshes.len());
     for desc in &meshes {
-        scene.meshes.push(mesh::build(desc)?);
+        let first = scene.materials.len() as u32;
+        let (parts, materials) = mesh::build_parts(desc, first)?;
+        scene.meshes.extend(parts);
+        scene.materials.extend(materials);
     }
     Ok(scene)
 }
@@ -595,6 +598,7 @@ fn parse_mesh(
 
     let (source, verts, tris) = parse_source(t, source_key, dir)?;
 
+    let file_materials = t.str_opt("material")?.is_none();
     let material = match t.str_opt("material")? {
         None => 0,
         Some(name) => lookup_material(t, "material", name, names)?,
@@ -655,6 +659,7 @@ fn parse_mesh(
             array_spacing,
             material,
             back_material,
+            file_materials,
         },
         tris * copies,
     ))
