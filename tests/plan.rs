@@ -175,7 +175,7 @@ fn the_plan_leaves_out_what_the_scene_does_not_use() {
         );
         // One line per decision, the kernel named last.
         let text = plan.explain();
-        assert_eq!(text.lines().count(), plan.decisions.len(), "{text}");
+        assert_eq!(text.lines().count(), plan.decisions().len(), "{text}");
         assert!(
             text.lines().last().is_some_and(|l| l.contains(&name(want))),
             "{what}: {text}"

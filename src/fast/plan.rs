@@ -8,6 +8,8 @@
 
 use std::fmt::Write as _;
 
+use glam::DVec3;
+
 use super::kernel::{LightKernel, MaterialF32, features, folds_ambient};
 use crate::lighting::{Lighting, SampleKind};
 use crate::scene::{Cull, Scene, Shading, SpecularModel};
@@ -33,11 +35,124 @@ impl Default for Culling {
     }
 }
 
-/// One decision of a plan: what, the choice, and why.
+/// One decision of a plan: what, and the choice with its reason.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Decision {
     pub what: &'static str,
     pub choice: String,
+}
+
+/// The facts of a scene that the plan's choices rest on, gathered once.
+#[derive(Clone, Debug)]
+struct Facts {
+    shading: Shading,
+    specular_model: SpecularModel,
+    local_viewer: bool,
+    /// Light samples by kind (directional, plain point, point with spot or attenuation).
+    dirs: usize,
+    points: usize,
+    extras: usize,
+    samples: usize,
+    area_lights: usize,
+    /// Some material in use has a specular coefficient; some light a specular colour.
+    specular_material: bool,
+    specular_light: bool,
+    /// Light samples whose ambient is folded into the material bases.
+    folded: usize,
+    attenuated: usize,
+    spots: usize,
+    shadows_asked: bool,
+    has_lights: bool,
+    point_lights: bool,
+    orthographic: bool,
+    perspective_correct: bool,
+    pixel_samples: u32,
+    clamp: bool,
+}
+
+impl Facts {
+    fn of(scene: &Scene, lighting: &Lighting, materials: &[MaterialF32]) -> Facts {
+        let r = &scene.render;
+        let mut kernel = LightKernel::default();
+        kernel.update(lighting);
+        let (dirs, points, extras) = kernel.counts();
+        // Materials that some mesh uses (front, and back where two-sided).
+        let mut used = vec![false; materials.len()];
+        for m in &scene.meshes {
+            let back = r.two_sided.then_some(m.back_material);
+            for k in std::iter::once(m.material).chain(back) {
+                if let Some(u) = used.get_mut(k as usize) {
+                    *u = true;
+                }
+            }
+        }
+        let s = &lighting.samples;
+        Facts {
+            shading: r.shading,
+            specular_model: r.specular,
+            local_viewer: r.local_viewer,
+            dirs,
+            points,
+            extras,
+            samples: s.len(),
+            area_lights: scene.lights.iter().filter(|l| l.area.is_some()).count(),
+            specular_material: materials
+                .iter()
+                .zip(&used)
+                .any(|(m, &u)| u && m.has_specular()),
+            specular_light: s.iter().any(|s| s.specular != DVec3::ZERO),
+            folded: s.iter().filter(|s| folds_ambient(s)).count(),
+            attenuated: s.iter().filter(|s| s.attenuation != DVec3::X).count(),
+            spots: s.iter().filter(|s| s.spot.is_some()).count(),
+            shadows_asked: r.shadows,
+            has_lights: !scene.lights.is_empty(),
+            point_lights: s.iter().any(|s| matches!(s.kind, SampleKind::Point(_))),
+            orthographic: scene.camera.is_orthographic(),
+            perspective_correct: r.perspective_correct,
+            pixel_samples: scene.output.samples,
+            clamp: r.clamp,
+        }
+    }
+
+    fn specular(&self) -> bool {
+        self.specular_material && self.specular_light
+    }
+
+    fn shadows(&self) -> bool {
+        self.shadows_asked && self.has_lights
+    }
+
+    /// The specular model and viewer flags of a kernel with a specular term.
+    fn modes(&self) -> u32 {
+        let blinn = self.specular_model == SpecularModel::Blinn;
+        (if blinn { features::BLINN } else { 0 })
+            | (if self.local_viewer {
+                features::LOCAL_VIEWER
+            } else {
+                0
+            })
+    }
+
+    /// The least kernel that evaluates every term the scene has.
+    fn features(&self) -> u32 {
+        if self.shadows() {
+            features::ALL | self.modes()
+        } else if self.specular() {
+            features::LIT | self.modes()
+        } else if self.point_lights {
+            features::DIFFUSE
+        } else {
+            features::DIRECTIONAL_DIFFUSE
+        }
+    }
+}
+
+/// The scene's clusters, for the explanation.
+#[derive(Clone, Copy, Debug)]
+struct ClusterCount {
+    clusters: usize,
+    triangles: usize,
+    cones: bool,
 }
 
 /// What a frame of one scene runs.
@@ -51,268 +166,223 @@ pub struct Plan {
     pub linear: bool,
     /// The work-saving culls (on by default).
     pub culling: Culling,
-    pub decisions: Vec<Decision>,
+    facts: Facts,
+    clusters: Option<ClusterCount>,
 }
 
 impl Plan {
     /// Analyses `scene` (with its expanded `lighting` and f32 `materials`).
     pub fn new(scene: &Scene, lighting: &Lighting, materials: &[MaterialF32]) -> Plan {
-        let r = &scene.render;
-        let mut kernel = LightKernel::default();
-        kernel.update(lighting);
-        let (dirs, points, extras) = kernel.counts();
-        let samples = lighting.samples.len();
+        let facts = Facts::of(scene, lighting, materials);
+        Plan {
+            features: facts.features(),
+            general_features: features::ALL | facts.modes(),
+            linear: facts.orthographic || !facts.perspective_correct,
+            culling: Culling::default(),
+            facts,
+            clusters: None,
+        }
+    }
+
+    /// Records the scene's clusters for the explanation: `clusters` clusters over
+    /// `triangles` triangles, culled by facing unless `cull` is none.
+    pub fn describe_culling(&mut self, clusters: usize, triangles: usize, cull: Cull) {
+        self.clusters = Some(ClusterCount {
+            clusters,
+            triangles,
+            cones: cull != Cull::None,
+        });
+    }
+
+    /// The decisions, one per line of [`Plan::explain`], the kernel last.
+    pub fn decisions(&self) -> Vec<Decision> {
+        let f = &self.facts;
         let mut d = Vec::new();
         let mut say = |what: &'static str, choice: String| d.push(Decision { what, choice });
-
-        say(
-            "shading",
-            match r.shading {
-                Shading::Flat => "flat: lit once per triangle, nothing interpolated".into(),
-                Shading::Gouraud => {
-                    "gouraud: lit once per vertex, colours interpolated (q, r, g, b)".into()
-                }
-                Shading::Phong => {
-                    "phong: normals (and positions if needed) interpolated, lit per pixel".into()
-                }
-            },
-        );
-        let area = scene.lights.iter().filter(|l| l.area.is_some()).count();
-        say(
-            "lights",
-            format!(
-                "{} light sample{} ({dirs} directional, {points} point, {extras} point with spot or attenuation){}",
-                samples,
-                if samples == 1 { "" } else { "s" },
-                if area > 0 {
-                    format!("; {area} area light(s) expanded into their point samples")
-                } else {
-                    String::new()
-                }
-            ),
-        );
-
-        // Materials that some mesh uses (front, and back where two-sided).
-        let mut used = vec![false; materials.len()];
-        for m in &scene.meshes {
-            used[m.material as usize] = true;
-            if r.two_sided {
-                used[m.back_material as usize] = true;
-            }
-        }
-        let spec_material = materials
-            .iter()
-            .zip(&used)
-            .any(|(m, &u)| u && m.has_specular());
-        let spec_light = lighting
-            .samples
-            .iter()
-            .any(|s| s.specular != glam::DVec3::ZERO);
-        let specular = spec_material && spec_light;
-        say(
-            "specular",
-            if specular {
-                match r.specular {
-                    SpecularModel::Blinn => "on: Blinn, (N.H)^n".into(),
-                    SpecularModel::Phong => "on: Phong, (R.V)^n".into(),
-                }
-            } else if !spec_material {
-                "left out: no material in use has a specular coefficient (or Schlick weight)".into()
-            } else {
-                "left out: no light has a specular colour".into()
-            },
-        );
-        say(
-            "viewer",
-            if !specular {
-                "irrelevant: V appears only in the specular term".into()
-            } else if r.local_viewer {
-                "local: V = normalize(eye - P) per point".into()
-            } else {
-                match r.specular {
-                    SpecularModel::Blinn => {
-                        "infinite: V constant; H of each directional light hoisted".into()
-                    }
-                    SpecularModel::Phong => {
-                        "infinite: V constant; N.V once per point, L.V per directional light hoisted"
-                            .into()
-                    }
-                }
-            },
-        );
-        let folded = lighting.samples.iter().filter(|s| folds_ambient(s)).count();
+        say("shading", shading_line(f.shading));
+        say("lights", lights_line(f));
+        say("specular", specular_line(f));
+        say("viewer", viewer_line(f));
         say(
             "light ambient",
             format!(
-                "{folded} of {samples} folded into the material bases (nothing scales them: no spot, no attenuation)"
+                "{} of {} folded into the material bases (nothing scales them: no spot, no attenuation)",
+                f.folded, f.samples
             ),
         );
-        let att = lighting
-            .samples
-            .iter()
-            .filter(|s| s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
-            .count();
-        let spots = lighting.samples.iter().filter(|s| s.spot.is_some()).count();
         say(
             "attenuation",
-            if att == 0 {
-                "left out: every point light has [1, 0, 0]".into()
-            } else {
-                format!("on for {att} sample(s)")
+            match f.attenuated {
+                0 => "left out: every point light has [1, 0, 0]".into(),
+                n => format!("on for {n} sample(s)"),
             },
         );
         say(
             "spot",
-            if spots == 0 {
-                "left out: no spot light".into()
-            } else {
-                format!("on for {spots} sample(s)")
+            match f.spots {
+                0 => "left out: no spot light".into(),
+                n => format!("on for {n} sample(s)"),
             },
         );
-        let shadows = r.shadows && !scene.lights.is_empty();
-        say(
-            "shadows",
-            if shadows {
-                "on: one ray per light sample per shaded point (BVH built once per scene)".into()
-            } else if r.shadows {
-                "left out: no lights".into()
-            } else {
-                "left out: render.shadows = false".into()
-            },
-        );
-
-        let modes = |spec: bool| {
-            let mut f = 0;
-            if spec && r.specular == SpecularModel::Blinn {
-                f |= features::BLINN;
-            }
-            if spec && r.local_viewer {
-                f |= features::LOCAL_VIEWER;
-            }
-            f
-        };
-        let point_lights = lighting
-            .samples
-            .iter()
-            .any(|s| matches!(s.kind, SampleKind::Point(_)));
-        let features = if shadows {
-            features::ALL | modes(true)
-        } else if specular {
-            features::LIT | modes(true)
-        } else if point_lights {
-            features::DIFFUSE
-        } else {
-            features::DIRECTIONAL_DIFFUSE
-        };
-        let general_features = features::ALL | modes(true);
-        if r.shading == Shading::Phong {
-            say(
-                "positions",
-                if features::needs_positions(features) {
-                    "interpolated per pixel (point lights, a local viewer or shadows need P)".into()
-                } else {
-                    "not interpolated: directional lights only, no local viewer, no shadows".into()
-                },
-            );
+        say("shadows", shadows_line(f));
+        if f.shading == Shading::Phong {
+            say("positions", positions_line(self.features));
         }
-        let linear = scene.camera.is_orthographic() || !r.perspective_correct;
-        say(
-            "perspective divide",
-            if r.shading == Shading::Flat {
-                "none: flat interpolates nothing".into()
-            } else if r.shading == Shading::Phong && !features::needs_positions(features) {
-                "none: only normals are interpolated, and normalising cancels 1/q".into()
-            } else if scene.camera.is_orthographic() {
-                "skipped: orthographic camera (q = 1)".into()
-            } else if !r.perspective_correct {
-                "skipped: perspective_correct = false (q = 1)".into()
-            } else {
-                "one 1/q per pixel and triangle".into()
-            },
-        );
-        let n = scene.output.samples;
-        say(
-            "samples",
-            if n == 1 {
-                "1: shaded straight from the visibility buffer, no resolve".into()
-            } else {
-                format!("{n}: one shading per (pixel, visible triangle), resolved with weights")
-            },
-        );
+        say("perspective divide", divide_line(f, self.features));
+        say("samples", samples_line(f.pixel_samples));
         say(
             "clamp",
-            if r.clamp {
+            if f.clamp {
                 "on: colours clamped to [0, 1]".into()
             } else {
                 "off: no clamping step (full range to EXR)".into()
             },
         );
-        say(
-            "kernel",
-            if features & features::GENERAL != 0 {
-                format!(
-                    "{} (shadow rays dominate; no specialised kernel with shadows)",
-                    features::name(features)
-                )
-            } else {
-                features::name(features)
-            },
-        );
-        Plan {
-            features,
-            general_features,
-            linear,
-            culling: Culling::default(),
-            decisions: d,
+        if let Some(c) = self.clusters {
+            say("clusters", clusters_line(c));
+            say(
+                "coarse depth",
+                "per 8x8 block a floor of the stored depths: large triangles skip blocks they cannot win; per tile an occluder drops what is wholly behind it".into(),
+            );
         }
-    }
-
-    /// Adds the culling decisions (before the kernel's line): `clusters` clusters over
-    /// `triangles` triangles.
-    pub fn describe_culling(&mut self, clusters: usize, triangles: usize, cull: Cull) {
-        let at = self.decisions.len().saturating_sub(1);
-        let cones = match cull {
-            Cull::None => "no normal cones (cull = \"none\")",
-            _ => "normal cones against the culled side",
-        };
-        self.decisions.insert(
-            at,
-            Decision {
-                what: "clusters",
-                choice: format!(
-                    "{clusters} clusters of consecutive triangles ({:.0} on average), built once; per frame: frustum test, {cones}; culled clusters skip the vertex stage and binning",
-                    triangles as f64 / clusters.max(1) as f64
-                ),
-            },
-        );
-        self.decisions.insert(
-            at + 1,
-            Decision {
-                what: "coarse depth",
-                choice: "per 8x8 block a floor of the stored depths: large triangles skip blocks they cannot win; per tile an occluder drops what is wholly behind it".into(),
-            },
-        );
-    }
-
-    /// The same plan with the general kernel (for ablation: same image, every term).
-    pub fn general(mut self) -> Plan {
-        self.features = self.general_features;
-        self
+        say("kernel", kernel_line(self.features));
+        d
     }
 
     /// The plan as text, one decision per line.
     pub fn explain(&self) -> String {
+        let decisions = self.decisions();
+        let width = decisions.iter().map(|d| d.what.len()).max().unwrap_or(0);
         let mut s = String::new();
-        let width = self
-            .decisions
-            .iter()
-            .map(|d| d.what.len())
-            .max()
-            .unwrap_or(0);
-        for d in &self.decisions {
+        for d in &decisions {
             let _ = writeln!(s, "  {:width$}  {}", d.what, d.choice);
         }
         s
+    }
+}
+
+fn shading_line(shading: Shading) -> String {
+    match shading {
+        Shading::Flat => "flat: lit once per triangle, nothing interpolated",
+        Shading::Gouraud => "gouraud: lit once per vertex, colours interpolated (q, r, g, b)",
+        Shading::Phong => "phong: normals (and positions if needed) interpolated, lit per pixel",
+    }
+    .into()
+}
+
+fn lights_line(f: &Facts) -> String {
+    let area = if f.area_lights > 0 {
+        format!(
+            "; {} area light(s) expanded into their point samples",
+            f.area_lights
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "{} light sample{} ({} directional, {} point, {} point with spot or attenuation){area}",
+        f.samples,
+        if f.samples == 1 { "" } else { "s" },
+        f.dirs,
+        f.points,
+        f.extras,
+    )
+}
+
+fn specular_line(f: &Facts) -> String {
+    if f.specular() {
+        match f.specular_model {
+            SpecularModel::Blinn => "on: Blinn, (N.H)^n",
+            SpecularModel::Phong => "on: Phong, (R.V)^n",
+        }
+    } else if !f.specular_material {
+        "left out: no material in use has a specular coefficient (or Schlick weight)"
+    } else {
+        "left out: no light has a specular colour"
+    }
+    .into()
+}
+
+fn viewer_line(f: &Facts) -> String {
+    if !f.specular() {
+        "irrelevant: V appears only in the specular term"
+    } else if f.local_viewer {
+        "local: V = normalize(eye - P) per point"
+    } else {
+        match f.specular_model {
+            SpecularModel::Blinn => "infinite: V constant; H of each directional light hoisted",
+            SpecularModel::Phong => {
+                "infinite: V constant; N.V once per point, L.V per directional light hoisted"
+            }
+        }
+    }
+    .into()
+}
+
+fn shadows_line(f: &Facts) -> String {
+    if f.shadows() {
+        "on: one ray per light sample per shaded point (BVH built once per scene)"
+    } else if f.shadows_asked {
+        "left out: no lights"
+    } else {
+        "left out: render.shadows = false"
+    }
+    .into()
+}
+
+fn positions_line(kernel: u32) -> String {
+    if features::needs_positions(kernel) {
+        "interpolated per pixel (point lights, a local viewer or shadows need P)"
+    } else {
+        "not interpolated: directional lights only, no local viewer, no shadows"
+    }
+    .into()
+}
+
+fn divide_line(f: &Facts, kernel: u32) -> String {
+    if f.shading == Shading::Flat {
+        "none: flat interpolates nothing"
+    } else if f.shading == Shading::Phong && !features::needs_positions(kernel) {
+        "none: only normals are interpolated, and normalising cancels 1/q"
+    } else if f.orthographic {
+        "skipped: orthographic camera (q = 1)"
+    } else if !f.perspective_correct {
+        "skipped: perspective_correct = false (q = 1)"
+    } else {
+        "one 1/q per pixel and triangle"
+    }
+    .into()
+}
+
+fn samples_line(n: u32) -> String {
+    if n == 1 {
+        "1: shaded straight from the visibility buffer, no resolve".into()
+    } else {
+        format!("{n}: one shading per (pixel, visible triangle), resolved with weights")
+    }
+}
+
+fn clusters_line(c: ClusterCount) -> String {
+    let cones = if c.cones {
+        "normal cones against the culled side"
+    } else {
+        "no normal cones (cull = \"none\")"
+    };
+    format!(
+        "{} clusters of consecutive triangles ({:.0} on average), built once; per frame: frustum test, {cones}; culled clusters skip the vertex stage and binning",
+        c.clusters,
+        c.triangles as f64 / c.clusters.max(1) as f64
+    )
+}
+
+fn kernel_line(kernel: u32) -> String {
+    if kernel & features::GENERAL != 0 {
+        format!(
+            "{} (shadow rays dominate; no specialised kernel with shadows)",
+            features::name(kernel)
+        )
+    } else {
+        features::name(kernel)
     }
 }
 
