@@ -5,7 +5,7 @@
 //! - the fast renderer ([`Renderer`]): cull -> vertex -> clip -> setup -> binner ->
 //!   raster -> shade -> framebuffer, in structure-of-arrays batches over 8-wide SIMD
 //!   lanes, tiles on threads;
-//! - the reference renderer ([`reference`]): the textbook scan-line form in f64, the
+//! - the reference renderer ([`reference`](mod@reference)): the textbook scan-line form in f64, the
 //!   oracle the fast renderer is tested against.
 //!
 //! Images leave through [`output`] (PNG, EXR).

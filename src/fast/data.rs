@@ -130,8 +130,7 @@ pub struct VertexBuffers {
     pub back: Vec<[f32; 4]>,
 }
 
-/// Half-width of the guard band in NDC units (2^24, as the reference renderer uses).
-pub const GUARD_BAND: f64 = 16_777_216.0;
+pub(crate) use crate::scene::camera::GUARD_BAND;
 
 /// Outcode bits: behind the near plane, beyond the far plane, outside the guard band.
 pub const NEAR: u8 = 1;

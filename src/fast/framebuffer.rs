@@ -115,7 +115,7 @@ fn pack_srgb(c: V3) -> i32x8 {
 
 /// round(clamp(c, 0, 1) * 255) per lane, of the exact product (as [`encode8`]); NaN lanes
 /// clamp to 0 (max/min pick the number), as the scalar rule does. Exact in every build:
-/// with FMA instructions by [`direct8x8_fma`], without them (where `mul_add` rounds twice)
+/// with FMA instructions by `direct8x8_fma`, without them (where `mul_add` rounds twice)
 /// through f64 lanes.
 #[inline(always)]
 fn direct8x8(v: f32x8) -> i32x8 {
@@ -154,7 +154,7 @@ fn direct8x8_f64(v: f32x8) -> i32x8 {
     )
 }
 
-/// [`srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.
+/// [`crate::encoding::srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.
 #[inline(always)]
 fn srgb8x8(c: f32x8) -> i32x8 {
     let first = f32x8::splat(SRGB_T[1]);

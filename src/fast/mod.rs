@@ -239,7 +239,7 @@ impl Renderer {
         self.threads
     }
 
-    /// Per cluster of the last frame's scene ([`Prepared::clusters`]): 1 where it was
+    /// Per cluster of the last frame's scene (its clusters): 1 where it was
     /// drawn, 0 where culling dropped it (stale with cluster culling off).
     pub fn visible(&self) -> &[u8] {
         &self.visible

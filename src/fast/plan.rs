@@ -19,10 +19,10 @@ use crate::scene::{Cull, Scene, Shading, SpecularModel};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Culling {
     /// Clusters of triangles outside the frustum or facing the culled way are dropped
-    /// before the vertex stage ([`super::cull`]).
+    /// before the vertex stage (the cull stage).
     pub clusters: bool,
     /// Per 8x8 block a conservative farthest depth; the raster skips the blocks of a
-    /// triangle that is behind it ([`super::raster`]).
+    /// triangle that is behind it (in the raster).
     pub coarse_depth: bool,
 }
 

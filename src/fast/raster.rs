@@ -8,7 +8,7 @@
 //! edge with every sample inside is replaced by the constant "inside" edge, a triangle with
 //! an edge that excludes the whole box is skipped. A crossing edge's values within a
 //! 64-pixel tile are then bounded by 64 (|ga| + |gb|) < 2^31, which is what makes i32
-//! lanes exact (see [`super::setup::SMALL_EXTENT`]).
+//! lanes exact (see [`super::data::SMALL_EXTENT`]).
 
 use super::data::{BigEdges, NONE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
 use super::simd::{cast, f32x8, f64x4, i32x8, i64x4, imask};
@@ -642,7 +642,7 @@ fn coarse_test(
     hidden
 }
 
-/// The path for triangles larger than [`super::setup::SMALL_EXTENT`] (rare, but a clipped
+/// The path for triangles larger than [`super::data::SMALL_EXTENT`] (rare, but a clipped
 /// wall seen from inside can cover the whole window): each edge is classified on the
 /// triangle's box within the tile in i128; an edge that crosses the box then has values
 /// below 64 (|ga| + |gb|) < 2^62 there, so the 8-pixel groups run on two i64x4 halves,

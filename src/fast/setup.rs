@@ -29,7 +29,7 @@ impl Interp {
 pub struct SetupVertex<'a> {
     pub sx: f64,
     pub sy: f64,
-    /// The same, as integers ([`to_fixed`]).
+    /// The same, as integers ([`super::data::to_fixed`]).
     pub ix: i64,
     pub iy: i64,
     /// The unsnapped window position (1/256 pixel), for the depth plane.

@@ -4,7 +4,7 @@
 //! 8-wide f32 batches. Chunks of vertices run on the thread pool.
 //!
 //! The transform runs in f64 with the operation order of glam's `DMat4 * DVec4` and of
-//! [`Camera::window`], so the snapped coordinates are bit-identical to the reference
+//! [`crate::scene::Camera::window`], so the snapped coordinates are bit-identical to the reference
 //! renderer's: coverage can then be compared exactly.
 
 use glam::DMat4;

@@ -19,16 +19,7 @@
 
 use glam::{DVec3, DVec4};
 
-/// The guard band half-width in NDC units: after clipping, |x/w| and |y/w| are at most
-/// about `GUARD_BAND`, so window coordinates stay within (G + 1)/2 * 32768 < 2^39 pixels
-/// and the snapped coordinates (x 256) within 2^47: exact in f64 and i64, and edge
-/// products exact in i128. Only triangles with a vertex beyond it are clipped to it; that
-/// moves their edges by the rounding of the new vertices (1/512 pixel where they are made,
-/// more than 2^37 pixels from the window). The crossing of an edge between two vertices
-/// of huge clip coordinates (c) carries their rounding, about c * 1e-16, so an edge that
-/// passes through the window from two such vertices is only as exact as the transform
-/// that made them.
-pub const GUARD_BAND: f64 = 16_777_216.0; // 2^24
+use crate::scene::camera::GUARD_BAND;
 
 /// A polygon vertex: clip position and barycentric weights over the original triangle.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -3,6 +3,18 @@
 
 use glam::{DMat4, DVec3, DVec4};
 
+/// The guard band half-width in NDC units, one for both renderers' clippers (the same
+/// triangles are clipped to it at the same planes, so their coverage stays identical): after clipping, |x/w| and |y/w| are at most
+/// about `GUARD_BAND`, so window coordinates stay within (G + 1)/2 * 32768 < 2^39 pixels
+/// and the snapped coordinates (x 256) within 2^47: exact in f64 and i64, and edge
+/// products exact in i128. Only triangles with a vertex beyond it are clipped to it; that
+/// moves their edges by the rounding of the new vertices (1/512 pixel where they are made,
+/// more than 2^37 pixels from the window). The crossing of an edge between two vertices
+/// of huge clip coordinates (c) carries their rounding, about c * 1e-16, so an edge that
+/// passes through the window from two such vertices is only as exact as the transform
+/// that made them.
+pub(crate) const GUARD_BAND: f64 = 16_777_216.0; // 2^24
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Projection {
     /// Vertical field of view in degrees, 0 < fovy < 180.
@@ -186,5 +198,98 @@ mod tests {
         let top = p + up * 7.0 * (22.5f64).to_radians().tan();
         let clip = vp * top.extend(1.0);
         assert!((clip.y / clip.w - 1.0).abs() < 1e-12, "{}", clip.y / clip.w);
+    }
+
+    /// The key at window point (x, y) (pixels) of the world plane through `tri`, found
+    /// without `key_plane` or the vertex keys: the eye ray through the point meets the
+    /// plane at distance t along the view axis; the key is 1/t (perspective: w = t) or -t
+    /// (orthographic: z_eye = -t).
+    fn ray_key(c: &Camera, w: u32, h: u32, tri: [DVec3; 3], x: f64, y: f64) -> f64 {
+        let aspect = f64::from(w) / f64::from(h);
+        let (xn, yn) = (2.0 * x / f64::from(w) - 1.0, 1.0 - 2.0 * y / f64::from(h));
+        let f = (c.target - c.eye).normalize();
+        let right = f.cross(c.up).normalize();
+        let up = right.cross(f);
+        let (origin, dir) = match c.projection {
+            Projection::Perspective { fovy_deg } => {
+                let t = (fovy_deg.to_radians() * 0.5).tan();
+                (c.eye, f + right * (xn * aspect * t) + up * (yn * t))
+            }
+            Projection::Orthographic { height } => (
+                c.eye + right * (xn * aspect * height * 0.5) + up * (yn * height * 0.5),
+                f,
+            ),
+        };
+        let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+        let t = n.dot(tri[0] - origin) / n.dot(dir);
+        if c.is_orthographic() { -t } else { 1.0 / t }
+    }
+
+    /// `key_plane` (shared by both renderers, so a bug in it would pass every comparison
+    /// of the two) against the ray-plane intersection above, at points inside random
+    /// triangles in both projections.
+    #[test]
+    fn key_plane_matches_the_eye_ray_through_the_triangle_plane() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (w, h) = (1280, 720);
+        let mut worst = 0f64;
+        for p in [
+            Projection::Perspective { fovy_deg: 50.0 },
+            Projection::Orthographic { height: 4.0 },
+        ] {
+            let c = cam(p);
+            let vp = c.view_projection(w, h);
+            let view = c.view();
+            let mut tested = 0;
+            while tested < 2000 {
+                let tri: [DVec3; 3] = std::array::from_fn(|_| {
+                    DVec3::new(next() * 4.0 - 2.0, next() * 3.0 - 1.0, next() * 4.0 - 2.0)
+                });
+                let clip = tri.map(|v| vp * v.extend(1.0));
+                let win = clip.map(|q| Camera::window(q, w, h));
+                let u = win.map(|(x, y)| (x * 256.0, y * 256.0));
+                let s = win.map(|(x, y)| (Camera::snap(x), Camera::snap(y)));
+                let area = ((u[1].0 - u[0].0) * (u[2].1 - u[0].1)
+                    - (u[2].0 - u[0].0) * (u[1].1 - u[0].1))
+                    .abs()
+                    / 65536.0;
+                if clip.iter().any(|q| q.w < c.near) || area < 4.0 {
+                    continue;
+                }
+                let keys: [f64; 3] = std::array::from_fn(|k| {
+                    if c.is_orthographic() {
+                        view.transform_point3(tri[k]).z
+                    } else {
+                        1.0 / clip[k].w
+                    }
+                });
+                let (b0, b1) = (next(), next());
+                let (b0, b1) = if b0 + b1 > 1.0 {
+                    (1.0 - b0, 1.0 - b1)
+                } else {
+                    (b0, b1)
+                };
+                let (x, y) = (
+                    win[0].0 + b0 * (win[1].0 - win[0].0) + b1 * (win[2].0 - win[0].0),
+                    win[0].1 + b0 * (win[1].1 - win[0].1) + b1 * (win[2].1 - win[0].1),
+                );
+                let got = key_plane(s, u, keys, (x * 256.0, y * 256.0))[2];
+                let want = ray_key(&c, w, h, tri, x, y);
+                let err = (got - want).abs() / want.abs().max(1e-3);
+                worst = worst.max(err);
+                assert!(
+                    err < 1e-10,
+                    "{p:?} triangle {tri:?} at ({x}, {y}): key_plane {got}, ray {want} (relative {err:e})"
+                );
+                tested += 1;
+            }
+        }
+        eprintln!("key_plane against the eye ray: worst relative error {worst:e}");
     }
 }
