@@ -854,7 +854,7 @@ fn extreme_far_vertices_1e6_1e12_1e30() {
     }
 }
 
-/// Regression (src/clip.rs `lerp`): the clip parameter of an edge from a vertex at
+/// Regression (src/fast/clip.rs `lerp`): the clip parameter of an edge from a vertex at
 /// z = -1e12 to one near the eye, clipped at far = 1000, is 1 - 1e-9; rounded to f32 it
 /// was 1, so the clipped vertex took the inside vertex's world position and normal and
 /// Phong lit the far end of the triangle as if it were near (109 levels off the
@@ -865,11 +865,11 @@ fn far_clip_parameter_rounded_to_f32_lost_the_clipped_position() {
     assert_both("far clip of a vertex at -1e12", &scene, 0, 2.0);
 }
 
-/// Regression (fixed: guard-band clipping in src/clip.rs): a triangle with a vertex whose
+/// Regression (fixed: guard-band clipping in src/fast/clip.rs): a triangle with a vertex whose
 /// window coordinate lies beyond 2^44 pixels
-/// (src/setup.rs `setup`: snapped values past 2^52 units) is dropped by the fast
+/// (src/fast/setup.rs `setup`: snapped values past 2^52 units) is dropped by the fast
 /// renderer, whereas the reference renderer clips it to its guard band and draws it; the
-/// fast path has no guard-band clipping (src/clip.rs clips near/far only). Here
+/// fast path has no guard-band clipping (src/fast/clip.rs clips near/far only). Here
 /// vertex (1e30, 1e30, 0): 736 of 4096 samples lose their triangle.
 #[test]
 fn fast_renderer_dropped_triangles_beyond_the_guard_band() {
@@ -1149,7 +1149,7 @@ fn bad_input_is_a_clear_error() {
     eprintln!("empty mesh: {c:?}");
 }
 
-/// Regression (fixed: spot lights normalise L exactly in src/shade.rs): a spot light with cutoff 0 lights only points exactly on
+/// Regression (fixed: spot lights normalise L exactly in src/fast/kernel.rs): a spot light with cutoff 0 lights only points exactly on
 /// its axis. The sphere's vertex (0, 0, 1) lies exactly on the axis of a spot at (0, 0, 3)
 /// pointing down -z: the reference lights it (-L.D = 1 exactly), the fast kernel's
 /// f32 reciprocal square root gives -L.D = 0.99999994 < cos 0 = 1 and leaves it unlit, so
@@ -1165,7 +1165,7 @@ fn spot_cutoff_0_missed_the_vertex_on_the_axis() {
     assert_both("spot cutoff 0, gouraud", &scene, 0, 2.0);
 }
 
-/// Regression (fixed: far point lights normalise a scaled L in src/shade.rs, src/shade.rs light kernel): a point light at 1e20 world units: the fast
+/// Regression (fixed: far point lights normalise a scaled L in src/fast/kernel.rs): a point light at 1e20 world units: the fast
 /// renderer forms |light - P|^2 = 3e40 in f32, which overflows to infinity, so L becomes
 /// 0 and N.L = 0: the sphere gets only its ambient term (0.04) where the reference lights
 /// it (up to 1.0, 245 levels). Directions to far lights need scaling (or f64) before the
@@ -1197,8 +1197,8 @@ fn point_light_at_1e20_overflowed_in_f32() {
     }
 }
 
-/// Regression (found by the `render_small` fuzz target, fixed in src/setup.rs and
-/// src/clip.rs): with attenuation [0, 0, 0] every lit colour is +infinity, and with
+/// Regression (found by the `render_small` fuzz target, fixed in src/fast/setup.rs and
+/// src/fast/clip.rs): with attenuation [0, 0, 0] every lit colour is +infinity, and with
 /// `clamp = false` the Gouraud colour planes through infinite vertex colours were
 /// inf - inf = NaN. Now an infinite channel interpolates as that infinity: in every mode,
 /// with 1 and 4 samples and a near-clipped mesh, no output value of either renderer is
@@ -1239,7 +1239,7 @@ fn infinite_gouraud_colours_interpolated_to_nan() {
     }
 }
 
-/// Regression (found by the `render_small` fuzz target; fixed in src/shade.rs): a
+/// Regression (found by the `render_small` fuzz target; fixed in src/fast/kernel.rs): a
 /// triangle with a vertex at 1e30 has its flat shading point near 3e29, where |light - P|^2
 /// overflows f32; the distance became inf * 0 = NaN and so did the (infinitely attenuated)
 /// colour. Distances whose square overflows now go through the scaled normalisation. No
@@ -1429,7 +1429,7 @@ fn coplanar_different_triangulations_first_submitted_wins() {
 }
 
 /// Regression (fixed: the depth key plane goes through the unsnapped positions and the
-/// fast raster evaluates it in f64, `key_plane` in src/scene/camera.rs, src/raster.rs): a
+/// fast raster evaluates it in f64, `key_plane` in src/scene/camera.rs, src/fast/raster.rs): a
 /// 2-triangle quad and a 32 x 32 grid over one tilted plane fought over their shared
 /// samples in both renderers: quad first, the grid took 85% of them (1 sample: 3200 and
 /// 3195 of 3747, fast and reference); grid first, the quad took 14%. Each triangle's depth
@@ -2025,7 +2025,7 @@ fn render_32768_rgba8() {
     );
 }
 
-/// Regression (found by the `render_small` fuzz target; fixed in src/shade.rs): a
+/// Regression (found by the `render_small` fuzz target; fixed in src/fast/kernel.rs): a
 /// shading point exactly at a point light (d = 0; the format: L = N) with attenuation
 /// [1, 0, 1] lit NaN in the fast renderer: the distance was d2 * rsqrt(d2) = 0 * inf. Here
 /// a triangle's vertex sits at the light and projects to the window centre, where
@@ -2109,7 +2109,7 @@ fn shading_point_at_a_point_light_lit_nan() {
     }
 }
 
-/// Regression (found by the `render_small` fuzz target; fixed in src/setup.rs,
+/// Regression (found by the `render_small` fuzz target; fixed in src/fast/setup.rs,
 /// src/scene/camera.rs `key_plane` and src/reference/mod.rs `draw_piece`): the planes of a
 /// triangle were taken from its first vertex. Where that vertex lies far outside the
 /// window (on the guard band, 5e8 pixels out, after clipping), the fast renderer's f32
