@@ -17,6 +17,9 @@ use super::simd::{V3, f32x8};
 /// Frame-wide inputs of the binning stage.
 pub struct BinParams<'a> {
     pub setup: SetupParams,
+    /// The tile grid: tiles of 2^tile_shift pixels, tiles_x a row, `tiles` in all.
+    pub tile_shift: u32,
+    pub tiles_x: i32,
     pub tiles: usize,
     pub perspective_correct: bool,
     pub orthographic: bool,
@@ -131,7 +134,6 @@ fn bin_range(
             tris: &mut chunk.tris,
             planes: &mut chunk.planes,
             big: &mut chunk.big,
-            bins: &mut chunk.bins,
         };
         if !needs_clip {
             let sv = |k: usize| SetupVertex {
@@ -210,6 +212,7 @@ fn bin_range(
             }
         }
         if chunk.tris.len() > from {
+            bin(chunk, from, p);
             note_large(chunk, from, p);
         }
     }
@@ -224,11 +227,24 @@ struct Box4 {
     y1: i32,
 }
 
+/// Appends setups `from ..` to the lists of the tiles their pixel boxes touch.
+#[inline(always)]
+fn bin(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
+    let s = p.tile_shift;
+    for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+        for ty in (t.y0 >> s)..=(t.y1 >> s) {
+            for tx in (t.x0 >> s)..=(t.x1 >> s) {
+                chunk.bins[(ty * p.tiles_x + tx) as usize].push(i as u32);
+            }
+        }
+    }
+}
+
 /// Records, for setups `from ..`, the tiles where they use the coarse depth test and
 /// the tiles that their pixel boxes hold whole.
 #[inline(always)]
 fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
-    let shift = p.setup.tile_shift;
+    let shift = p.tile_shift;
     let tile = 1i32 << shift;
     let (w, h) = (p.width as i32, p.height as i32);
     for i in from..chunk.tris.len() {
@@ -250,9 +266,7 @@ fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
             for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
                 let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
                 if uses_coarse(bw, bh) {
-                    chunk
-                        .coarse
-                        .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));
+                    chunk.coarse.push(((ty * p.tiles_x + tx) as u32, i as u32));
                 }
             }
         }
@@ -274,9 +288,7 @@ fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
         let (ty0, ty1) = span(t.y0, t.y1, h);
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
-                chunk
-                    .large
-                    .push(((ty * p.setup.tiles_x + tx) as u32, i as u32));
+                chunk.large.push(((ty * p.tiles_x + tx) as u32, i as u32));
             }
         }
     }

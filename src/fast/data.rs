@@ -315,6 +315,46 @@ pub fn decode(id: u32) -> (usize, usize) {
     ((id >> 16) as usize, (id & 0xffff) as usize)
 }
 
+// ---- Sample pattern --------------------------------------------------------------
+
+/// A frame's sample offsets from the pixel centre, the scene format's one table
+/// ([`crate::scene::sample_offsets`]) in the units the stages use: 1/256 pixel (the unit
+/// of snapped positions, for the raster) and pixels (for shading). Fixed arrays, so a
+/// frame allocates nothing.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleOffsets {
+    count: usize,
+    subpixel: [(i32, i32); 16],
+    pixels: [(f32, f32); 16],
+}
+
+impl SampleOffsets {
+    /// The pattern of `samples` per pixel (1, 4, 8 or 16; anything else: the centre).
+    pub fn new(samples: u32) -> SampleOffsets {
+        let table = crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)]);
+        let mut o = SampleOffsets {
+            count: table.len(),
+            subpixel: [(0, 0); 16],
+            pixels: [(0.0, 0.0); 16],
+        };
+        for (k, &(x, y)) in table.iter().enumerate() {
+            o.subpixel[k] = (x * 16, y * 16);
+            o.pixels[k] = (x as f32 / 16.0, y as f32 / 16.0);
+        }
+        o
+    }
+
+    /// The offsets in 1/256 pixel, one per sample.
+    pub fn subpixel(&self) -> &[(i32, i32)] {
+        &self.subpixel[..self.count]
+    }
+
+    /// Sample `s`'s offset in pixels.
+    pub fn pixel(&self, s: usize) -> (f32, f32) {
+        self.pixels[s]
+    }
+}
+
 // ---- Shade requests --------------------------------------------------------------
 
 /// One shading request: a tile pixel, a visible triangle there, and the fraction of the

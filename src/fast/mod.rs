@@ -32,8 +32,8 @@ use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SetupChunk, TILE,
-    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SampleOffsets, SetupChunk,
+    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
 use framebuffer::{TileScratch, fill, resolve};
 use kernel::{LightKernel, MaterialF32, with_kernel};
@@ -50,22 +50,6 @@ pub use framebuffer::{Pixel, Target};
 pub mod internals {
     pub use super::kernel::features;
     pub use super::plan::{Plan, Variant, ablation_variants};
-}
-
-/// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
-/// entries used; a fixed array, so a frame allocates nothing.
-fn subpixel_offsets(samples: usize) -> [(i32, i32); 16] {
-    let mut offsets = [(0i32, 0i32); 16];
-    for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
-        *o = (x * 16, y * 16);
-    }
-    offsets
-}
-
-/// Sample offsets from the pixel centre in 1/16 pixel (the standard patterns; 1 sample:
-/// the centre).
-pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
-    crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)])
 }
 
 pub use plan::Culling;
@@ -400,18 +384,11 @@ impl Renderer {
                 shadows: p.shadows.as_ref(),
                 clamp: scene.render.clamp,
                 linear: p.plan.linear,
-                offsets: std::array::from_fn(|k| {
-                    let o = sample_offsets(samples as u32)
-                        .get(k)
-                        .copied()
-                        .unwrap_or((0, 0));
-                    (o.0 as f32 / 16.0, o.1 as f32 / 16.0)
-                }),
+                offsets: SampleOffsets::new(samples as u32),
             };
             let bg = scene.output.background;
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
-            let offsets = subpixel_offsets(samples);
-            let offsets = &offsets[..samples];
+            let offsets = sparams.offsets.subpixel();
             let row_px = TILE * w as usize;
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
@@ -517,7 +494,7 @@ impl Renderer {
                 interp_of(scene.render.shading),
             )
         });
-        let offsets = subpixel_offsets(samples);
+        let offsets = SampleOffsets::new(samples as u32);
         let mut sink = raster::CoverageCount::default();
         for ty in 0..tiles_y {
             for tx in 0..tiles_x {
@@ -537,7 +514,7 @@ impl Renderer {
                             t,
                             &chunk.big,
                             encode(c, i),
-                            &offsets[..samples],
+                            offsets.subpixel(),
                             &mut sink,
                         );
                     }
@@ -621,9 +598,9 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
                 two_sided: scene.render.two_sided,
                 interp,
                 msaa: samples > 1,
-                tile_shift: TILE_SHIFT,
-                tiles_x: tiles_x as i32,
             },
+            tile_shift: TILE_SHIFT,
+            tiles_x: tiles_x as i32,
             tiles: tiles_x * tiles_y,
             perspective_correct: scene.render.perspective_correct,
             orthographic: ortho,

@@ -52,8 +52,6 @@ pub struct SetupParams {
     pub interp: Interp,
     /// Extra pixels of bounding box for multisample offsets.
     pub msaa: bool,
-    pub tile_shift: u32,
-    pub tiles_x: i32,
 }
 
 /// What setup appends to.
@@ -61,7 +59,6 @@ pub struct SetupSink<'a> {
     pub tris: &'a mut Vec<TriSetup>,
     pub planes: &'a mut Vec<[f32; 3]>,
     pub big: &'a mut Vec<BigEdges>,
-    pub bins: &'a mut [Vec<u32>],
 }
 
 /// Pixel range whose samples can lie in [lo, hi] (1/256 units), inclusive.
@@ -139,8 +136,8 @@ pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<(bool, [i
     (px0 <= px1 && py0 <= py1).then_some((front, [px0, py0, px1, py1]))
 }
 
-/// Sets up one triangle (vertices in submission order); appends it and bins it, or drops
-/// it (culled, zero area, off screen). Returns whether it was kept.
+/// Sets up one triangle (vertices in submission order); appends it, or drops it (culled,
+/// zero area, off screen). Returns whether it was kept.
 pub fn setup(
     p: &SetupParams,
     id: u32,
@@ -280,14 +277,6 @@ pub fn setup(
                 ]));
             }
             out.planes.push(face_normal(orig, t.flip));
-        }
-    }
-    // Bin.
-    let index = out.tris.len() as u32;
-    let s = p.tile_shift;
-    for ty in (py0 >> s)..=(py1 >> s) {
-        for tx in (px0 >> s)..=(px1 >> s) {
-            out.bins[(ty * p.tiles_x + tx) as usize].push(index);
         }
     }
     out.tris.push(t);

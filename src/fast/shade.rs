@@ -5,7 +5,9 @@
 //! once per group and merged by lane mask) or per (pixel, triangle) request (MSAA), lit by
 //! the [`LightKernel`] the plan chose.
 
-use super::data::{Interp, NONE, Request, SetupChunk, TILE, TileRect, Visibility, decode};
+use super::data::{
+    Interp, NONE, Request, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode,
+};
 use super::kernel::features::needs_positions;
 use super::kernel::{LightKernel, MatX8, MaterialF32};
 use super::shadow::Shadows;
@@ -35,8 +37,8 @@ pub struct ShadeParams<'a> {
     pub shadows: Option<&'a Shadows>,
     /// q = 1 everywhere (orthographic or `perspective_correct = false`): no divide.
     pub linear: bool,
-    /// Sample offsets from the pixel centre, in pixels.
-    pub offsets: [(f32, f32); 16],
+    /// The frame's sample offsets.
+    pub offsets: SampleOffsets,
 }
 
 /// Collects the visible (pixel, triangle) pairs of a tile.
@@ -177,7 +179,8 @@ pub fn shade_requests<const F: u32, const I: u8>(
         if behind.to_bitmask() != 0 {
             // The pixel centre, extrapolated outside a sliver, lies behind the eye
             // (1/w <= 0): shade at the triangle's first covered sample instead.
-            let o: [(f32, f32); 8] = std::array::from_fn(|l| p.offsets[req(l).sample as usize]);
+            let o: [(f32, f32); 8] =
+                std::array::from_fn(|l| p.offsets.pixel(req(l).sample as usize));
             fx = behind.select(fx + f32x8::new(o.map(|v| v.0)), fx);
             fy = behind.select(fy + f32x8::new(o.map(|v| v.1)), fy);
             q = pl[0][2] + pl[0][0] * fx + pl[0][1] * fy;
@@ -211,32 +214,16 @@ pub fn shade_requests<const F: u32, const I: u8>(
         } else {
             V3::splat([0.0; 3])
         };
-        let len = n.length();
-        let zero = len.simd_eq(f32x8::ZERO);
-        let mut n = n.scale(f32x8::ONE / len);
-        if let Some(flip) = flip {
-            n = V3::select(flip, -n, n);
-        }
-        // A zero interpolated normal takes the face normal (already flipped for back faces).
-        if zero.any() {
-            n = V3::select(
-                zero,
-                V3 {
-                    x: pl[7][0],
-                    y: pl[7][1],
-                    z: pl[7][2],
-                },
-                n,
-            );
-        }
+        let face = V3 {
+            x: pl[7][0],
+            y: pl[7][1],
+            z: pl[7][2],
+        };
         let m = MatX8::gather(p.materials, &mats);
-        let mut c = p
-            .kernel
-            .shade_with::<F>(&m, pos, n, p.shadows, (1u32 << lanes) - 1);
-        if p.clamp {
-            c = c.max(f32x8::ZERO).min(f32x8::ONE);
-        }
-        emit(batch, c);
+        emit(
+            batch,
+            phong_finish::<F>(p, n, pos, flip, face, &m, (1u32 << lanes) - 1),
+        );
     }
 }
 
@@ -374,18 +361,9 @@ pub fn shade_groups<const F: u32, const I: u8>(
                     y: a[4],
                     z: a[5],
                 };
-                let len = n.length();
-                let degenerate = len.simd_eq(zero);
-                let mut n = n.scale(f32x8::ONE / len);
-                if flip.to_bitmask() != 0 {
-                    n = V3::select(flip, -n, n);
-                }
-                // A zero interpolated normal takes the face normal (flipped for back faces).
-                if degenerate.to_bitmask() != 0 {
-                    n = V3::select(degenerate, face, n);
-                }
-                // Background lanes get a harmless normal.
-                n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
+                // Background lanes get a harmless normal (unit, not flipped).
+                let n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
+                let flip = (flip.to_bitmask() != 0).then_some(flip);
                 let fm = first_material.unwrap_or(0);
                 let mat = if uniform_material {
                     MatX8::splat(&p.materials[fm as usize])
@@ -397,15 +375,38 @@ pub fn shade_groups<const F: u32, const I: u8>(
                     }
                     MatX8::gather(p.materials, &mats)
                 };
-                let mut c = p
-                    .kernel
-                    .shade_with::<F>(&mat, pos, n, p.shadows, covered.to_bitmask());
-                if p.clamp {
-                    c = c.max(zero).min(f32x8::ONE);
-                }
-                c
+                phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask())
             };
             emit(y, gx, covered_f, colour);
         }
     }
+}
+
+/// The Phong finish of 8 lanes: the interpolated normal `n` normalised and negated on the
+/// `flip` lanes (back faces), the face normal `face` (already flipped) where `n` is zero,
+/// lit at `pos` with materials `m` on lanes `mask`, clamped if the scene asks.
+#[inline(always)]
+fn phong_finish<const F: u32>(
+    p: &ShadeParams,
+    n: V3,
+    pos: V3,
+    flip: Option<f32x8>,
+    face: V3,
+    m: &MatX8,
+    mask: u32,
+) -> V3 {
+    let len = n.length();
+    let zero = len.simd_eq(f32x8::ZERO);
+    let mut n = n.scale(f32x8::ONE / len);
+    if let Some(flip) = flip {
+        n = V3::select(flip, -n, n);
+    }
+    if zero.any() {
+        n = V3::select(zero, face, n);
+    }
+    let mut c = p.kernel.shade_with::<F>(m, pos, n, p.shadows, mask);
+    if p.clamp {
+        c = c.max(f32x8::ZERO).min(f32x8::ONE);
+    }
+    c
 }
