@@ -80,6 +80,9 @@ struct BenchArgs {
     /// Time only this shading mode.
     #[arg(long, value_enum)]
     shading: Option<ShadingArg>,
+    /// Override the scenes' samples per pixel: 1, 4, 8 or 16.
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    samples: Option<u32>,
     /// One JSON object per line per scene and mode instead of the table.
     #[arg(long)]
     json: bool,
@@ -307,13 +310,17 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
     if !args.json {
         let _ = writeln!(
             out,
-            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output",
+            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output{}",
             renderer.threads(),
             args.frames,
             if args.ablate {
                 " per variant, variants interleaved"
             } else {
                 ""
+            },
+            match args.samples {
+                Some(n) => format!(", {n} samples per pixel"),
+                None => String::new(),
             }
         );
         let header = if args.ablate {
@@ -324,7 +331,10 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
         let _ = writeln!(out, "{header}");
     }
     for path in &scenes {
-        let scene = Scene::load(path).map_err(|e| error_line("cannot load scene", &e))?;
+        let mut scene = Scene::load(path).map_err(|e| error_line("cannot load scene", &e))?;
+        if let Some(n) = args.samples {
+            scene.output.samples = n;
+        }
         let name = crate::bench::scene_name(path);
         for &mode in &modes {
             if args.explain {
