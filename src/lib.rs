@@ -14,6 +14,7 @@ pub mod error;
 pub mod output;
 pub mod progress;
 pub mod reference;
+pub mod region;
 pub mod scene;
 
 mod encoding;
@@ -25,6 +26,7 @@ pub use error::{Error, Result};
 pub use fast::{CullStats, Culling, Pixel, Prepared, Renderer, StageTimes, Target};
 pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;
+pub use region::Region;
 pub use scene::Scene;
 
 /// Internals for the project's own tests, benches and command line: the plan, the SIMD

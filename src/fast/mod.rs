@@ -28,6 +28,7 @@ use rayon::prelude::*;
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::progress::{Progress, ProgressFn};
+use crate::region::Region;
 use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
@@ -308,23 +309,46 @@ impl Renderer {
     pub fn render_prepared(
         &mut self,
         p: &Prepared,
+        target: Target,
+        coverage: Option<&mut [u32]>,
+    ) -> Result<()> {
+        let o = &p.scene.output;
+        self.render_region(p, Region::full(o.width, o.height), target, coverage)
+    }
+
+    /// Renders the pixels of `region` of a prepared scene's frame into `target`
+    /// (`region.width() * region.height()` pixels, row-major) and, if asked, their
+    /// coverage (`samples` per pixel): the same bytes as those pixels of the whole frame
+    /// ([`Renderer::render_prepared`]), whatever the region's edges, so regions rendered
+    /// apart put together give the frame. The geometry stages run for the whole frame;
+    /// only the tiles that meet the region are drawn. Allocates nothing after warm-up.
+    pub fn render_region(
+        &mut self,
+        p: &Prepared,
+        region: Region,
         mut target: Target,
         coverage: Option<&mut [u32]>,
     ) -> Result<()> {
         let frame_start = Instant::now();
         let scene = p.scene;
         let (w, h) = (scene.output.width, scene.output.height);
+        region.check(w, h)?;
         let samples = scene.output.samples as usize;
-        let npx = w as usize * h as usize;
+        let npx = region.pixels();
         let len = match &target {
             Target::Linear(px) => px.len(),
             Target::Rgba8(px, _) => px.len(),
         };
         if len != npx || coverage.as_ref().is_some_and(|c| c.len() != npx * samples) {
             return Err(Error::Invalid(format!(
-                "target buffers do not match the scene's {w}x{h} x {samples} samples"
+                "target buffers do not match the region {region} ({}x{}) x {samples} samples",
+                region.width(),
+                region.height()
             )));
         }
+        // The rows of tiles that meet the region.
+        let first_row = region.y0 as usize / TILE;
+        let region_rows = (region.y1 as usize - 1) / TILE + 1 - first_row;
         let interp = interp_of(scene.render.shading);
         self.kernel.update(&p.lighting);
         let Renderer {
@@ -362,14 +386,14 @@ impl Renderer {
                 match progress.map(|f| {
                     f(Progress {
                         done,
-                        total: tiles_y,
+                        total: region_rows,
                         unit: "tile rows",
                         elapsed: frame_start.elapsed(),
                     })
                 }) {
                     Some(std::ops::ControlFlow::Break(())) => Err(Error::Cancelled {
                         done,
-                        total: tiles_y,
+                        total: region_rows,
                         unit: "tile rows",
                     }),
                     _ => Ok(()),
@@ -391,7 +415,7 @@ impl Renderer {
                 occ_first.clear();
             }
             // Raster, shade, resolve: one job per row of tiles.
-            rows.resize_with(tiles_y, TileScratch::default);
+            rows.resize_with(region_rows, TileScratch::default);
             let sparams = ShadeParams {
                 chunks,
                 interp,
@@ -412,11 +436,11 @@ impl Renderer {
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
             let offsets = subpixel_offsets(samples);
             let offsets = &offsets[..samples];
-            let row_px = TILE * w as usize;
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
                 width: w as usize,
                 height: h as usize,
+                region,
                 tiles_x,
                 samples,
                 offsets,
@@ -443,7 +467,7 @@ impl Renderer {
             match &mut target {
                 Target::Linear(px) => {
                     let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
-                    rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
+                    rows_parallel(px, rows, coverage, region, samples, |ty, s, out, cov| {
                         if go_on() {
                             ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
                             row_done();
@@ -453,7 +477,7 @@ impl Renderer {
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
                     let bg = <[u8; 4]>::from_linear(background, enc);
-                    rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
+                    rows_parallel(px, rows, coverage, region, samples, |ty, s, out, cov| {
                         if go_on() {
                             ctx.run(ty, s, out, cov, bg, enc, background);
                             row_done();
@@ -466,7 +490,7 @@ impl Renderer {
             if cancelled.into_inner() {
                 return Err(Error::Cancelled {
                     done: rows_done.into_inner(),
-                    total: tiles_y,
+                    total: region_rows,
                     unit: "tile rows",
                 });
             }
@@ -650,28 +674,95 @@ fn interp_of(s: Shading) -> Interp {
     }
 }
 
-/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles in
-/// parallel, each on its own disjoint slices of the image (no locks, no unsafe).
+/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles
+/// that meets `region` in parallel, each on its own disjoint slices of the region's image
+/// (no locks, no unsafe): the first row's slice holds the region's rows down to the next
+/// tile row, each later one `TILE` rows (the last fewer).
 fn rows_parallel<T: Send>(
     px: &mut [T],
     scratch: &mut [TileScratch],
     coverage: Option<&mut [u32]>,
-    row_px: usize,
+    region: Region,
     samples: usize,
     f: impl Fn(usize, &mut TileScratch, &mut [T], Option<&mut [u32]>) + Sync,
 ) {
+    let (rw, y0) = (region.width() as usize, region.y0 as usize);
+    let first_row = y0 / TILE;
+    let first_rows = (TILE - y0 % TILE).min(region.height() as usize);
+    let (head, tail) = px.split_at_mut(first_rows * rw);
+    let rows = rayon::iter::once(head).chain(tail.par_chunks_mut(TILE * rw));
     match coverage {
-        Some(cov) => px
-            .par_chunks_mut(row_px)
+        Some(cov) => {
+            let (chead, ctail) = cov.split_at_mut(first_rows * rw * samples);
+            let cov_rows =
+                rayon::iter::once(chead).chain(ctail.par_chunks_mut(TILE * rw * samples));
+            rows.zip(scratch.par_iter_mut())
+                .zip(cov_rows)
+                .enumerate()
+                .for_each(|(k, ((p, s), c))| f(first_row + k, s, p, Some(c)))
+        }
+        None => rows
             .zip(scratch.par_iter_mut())
-            .zip(cov.par_chunks_mut(row_px * samples))
             .enumerate()
-            .for_each(|(ty, ((p, s), c))| f(ty, s, p, Some(c))),
-        None => px
-            .par_chunks_mut(row_px)
-            .zip(scratch.par_iter_mut())
-            .enumerate()
-            .for_each(|(ty, (p, s))| f(ty, s, p, None)),
+            .for_each(|(k, (p, s))| f(first_row + k, s, p, None)),
+    }
+}
+
+/// The part of a tile inside the region being drawn (in the tile's pixel coordinates,
+/// half-open) and where those pixels lie in the tile row's slice of the region's image.
+#[derive(Clone, Copy, Debug)]
+struct Clip {
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+    /// Index in the row's slice of pixel (x0, y0).
+    start: usize,
+    /// The region's width: one image row.
+    stride: usize,
+}
+
+impl Clip {
+    /// The part of `tile` inside `region`, or `None` where they do not meet.
+    fn new(tile: &TileRect, region: Region) -> Option<Clip> {
+        let (tx, ty) = (tile.x as usize, tile.y as usize);
+        let x0 = (region.x0 as usize).max(tx) - tx;
+        let y0 = (region.y0 as usize).max(ty) - ty;
+        let x1 = (region.x1 as usize)
+            .min(tx + tile.w as usize)
+            .saturating_sub(tx);
+        let y1 = (region.y1 as usize)
+            .min(ty + tile.h as usize)
+            .saturating_sub(ty);
+        (x0 < x1 && y0 < y1).then(|| Clip {
+            x0,
+            y0,
+            x1,
+            y1,
+            start: tx + x0 - region.x0 as usize,
+            stride: region.width() as usize,
+        })
+    }
+
+    /// The index of tile pixel (x, y) (inside the clip) in the row's slice.
+    #[inline(always)]
+    fn at(&self, x: usize, y: usize) -> usize {
+        (y - self.y0) * self.stride + x - self.x0 + self.start
+    }
+
+    #[inline(always)]
+    fn contains(&self, x: usize, y: usize) -> bool {
+        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
+    }
+
+    /// The clip as a rectangle at (0, 0), for [`fill`] from [`Clip::at`]`(x0, y0)`.
+    fn extent(&self) -> TileRect {
+        TileRect {
+            x: 0,
+            y: 0,
+            w: (self.x1 - self.x0) as i32,
+            h: (self.y1 - self.y0) as i32,
+        }
     }
 }
 
@@ -679,6 +770,8 @@ fn rows_parallel<T: Send>(
 struct TileJob<'a> {
     width: usize,
     height: usize,
+    /// The part of the frame drawn; the row jobs' slices are of its image.
+    region: Region,
     tiles_x: usize,
     samples: usize,
     offsets: &'a [(i32, i32)],
@@ -755,7 +848,8 @@ impl TileJob<'_> {
         best
     }
 
-    /// Rasterizes, shades and resolves the tiles of row `ty`.
+    /// Rasterizes, shades and resolves the tiles of row `ty` that meet the region, into
+    /// `out`, the row's slice of the region's image (and `cov`, of its coverage).
     #[allow(clippy::too_many_arguments)]
     fn run<T: Pixel>(
         &self,
@@ -768,34 +862,54 @@ impl TileJob<'_> {
         linear_background: [f32; 3],
     ) {
         let mut spent = Duration::ZERO;
-        for tx in 0..self.tiles_x {
+        let samples = self.samples;
+        let first_tx = self.region.x0 as usize / TILE;
+        let end_tx = (self.region.x1 as usize).div_ceil(TILE).min(self.tiles_x);
+        for tx in first_tx..end_tx {
             let tile = TileRect {
                 x: (tx * TILE) as i32,
                 y: (ty * TILE) as i32,
                 w: (self.width - tx * TILE).min(TILE) as i32,
                 h: (self.height - ty * TILE).min(TILE) as i32,
             };
+            let Some(clip) = Clip::new(&tile, self.region) else {
+                continue;
+            };
             let ti = ty * self.tiles_x + tx;
             if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
                 let r0 = Instant::now();
-                fill(&tile, background, out, self.width);
+                let start = clip.at(clip.x0, clip.y0);
+                fill(&clip.extent(), background, &mut out[start..], clip.stride);
                 spent += r0.elapsed();
                 if let Some(cov) = cov.as_deref_mut() {
-                    for y in 0..tile.h as usize {
-                        let row = (y * self.width + tile.x as usize) * self.samples;
-                        cov[row..row + tile.w as usize * self.samples].fill(NO_TRIANGLE);
+                    for y in clip.y0..clip.y1 {
+                        let row = clip.at(clip.x0, y) * samples;
+                        cov[row..row + (clip.x1 - clip.x0) * samples].fill(NO_TRIANGLE);
                     }
                 }
                 continue;
             }
             self.raster(&tile, ti, &mut scratch.vis);
-            let width = self.width;
-            if self.samples == 1 {
-                let x0 = tile.x as usize;
+            if samples == 1 {
                 let tw = tile.w as usize;
+                // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip
+                // are dropped (through a copy, only at the region's edges).
                 let emit = |y: usize, gx: usize, covered, c| {
-                    let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
-                    T::store_lanes(row, c, covered, background, enc);
+                    if !(clip.y0..clip.y1).contains(&y) {
+                        return;
+                    }
+                    let (a, b) = (gx.max(clip.x0), (gx + 8).min(tw).min(clip.x1));
+                    if a >= b {
+                        return;
+                    }
+                    let dst = &mut out[clip.at(a, y)..][..b - a];
+                    if a == gx {
+                        T::store_lanes(dst, c, covered, background, enc);
+                    } else {
+                        let mut lanes = [background; 8];
+                        T::store_lanes(&mut lanes[..b - gx], c, covered, background, enc);
+                        dst.copy_from_slice(&lanes[a - gx..b - gx]);
+                    }
                 };
                 let (vis, sp) = (&scratch.vis, self.shade);
                 match sp.interp {
@@ -808,7 +922,7 @@ impl TileJob<'_> {
                     }),
                 }
             } else {
-                shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
+                shade::requests(&tile, &scratch.vis, samples, &mut scratch.requests);
                 let shaded = &mut scratch.shaded;
                 shaded.clear();
                 let emit = |batch: &[Request], c: simd::V3| {
@@ -830,27 +944,21 @@ impl TileJob<'_> {
                     }),
                 }
                 let r0 = Instant::now();
-                let x0 = tile.x as usize;
                 resolve(
                     &tile,
                     &scratch.requests,
                     &scratch.shaded,
                     linear_background,
                     |x, y, c| {
-                        out[y * width + x0 + x] = T::from_linear(c, enc);
+                        if clip.contains(x, y) {
+                            out[clip.at(x, y)] = T::from_linear(c, enc);
+                        }
                     },
                 );
                 spent += r0.elapsed();
             }
             if let Some(cov) = cov.as_deref_mut() {
-                write_coverage(
-                    &tile,
-                    scratch,
-                    self.samples,
-                    self.shade.chunks,
-                    cov,
-                    self.width,
-                );
+                write_coverage(&clip, scratch, samples, self.shade.chunks, cov);
             }
         }
         self.resolve_ns
@@ -892,17 +1000,17 @@ fn occluder_candidates(
     first[tiles] = total;
 }
 
-/// Writes a tile's per-sample source triangle ids (pixel-major) into its coverage rows.
+/// Writes the per-sample source triangle ids (pixel-major) of a tile's clip into its
+/// coverage rows.
 fn write_coverage(
-    tile: &TileRect,
+    clip: &Clip,
     scratch: &TileScratch,
     samples: usize,
     chunks: &[SetupChunk],
     cov: &mut [u32],
-    width: usize,
 ) {
-    for y in 0..tile.h as usize {
-        for x in 0..tile.w as usize {
+    for y in clip.y0..clip.y1 {
+        for x in clip.x0..clip.x1 {
             for s in 0..samples {
                 let id = scratch.vis.ids[(s * TILE + y) * TILE + x];
                 let src = if id == NONE {
@@ -911,7 +1019,7 @@ fn write_coverage(
                     let (c, i) = decode(id);
                     chunks[c].tris[i].id
                 };
-                cov[(y * width + tile.x as usize + x) * samples + s] = src;
+                cov[clip.at(x, y) * samples + s] = src;
             }
         }
     }

@@ -1,0 +1,179 @@
+//! Regions and tiles of a frame (`Renderer::render_region`): every region's pixels, and
+//! their coverage, are byte for byte those pixels of the whole-frame render, for every
+//! scene of the project (shadows, multisampling, each shading mode) and regions whose
+//! edges fall anywhere (on tile edges, inside tiles, one pixel wide), in both targets;
+//! the tiles of `Region::tile` put together are the frame.
+
+mod common;
+
+use machband::scene::{Encoding, Scene, Shading};
+use machband::{Prepared, Region, Renderer, Target};
+
+/// The scene's frame, small enough for many regions (at most about 200 pixels wide).
+fn small(path: &std::path::Path, shading: Shading, samples: u32) -> Scene {
+    let mut scene = Scene::load(path).expect("scene loads");
+    scene.render.shading = shading;
+    scene.output.samples = samples;
+    let k = (scene.output.width / 200).max(1);
+    scene.output.width = (scene.output.width / k).max(1);
+    scene.output.height = (scene.output.height / k).max(1);
+    scene
+}
+
+/// The regions tried on a `w x h` frame: tile-aligned and not, thin, at the corners.
+fn regions(w: u32, h: u32) -> Vec<Region> {
+    let mut out = vec![Region::full(w, h)];
+    let cands = [
+        (0, 0, w.min(64), h.min(64)),
+        (w / 3, h / 5, w - w / 7, h - h / 9),
+        (w.saturating_sub(1), 0, w, h),
+        (0, h / 2, w, h / 2 + 1),
+        (5.min(w - 1), 3.min(h - 1), w.min(70), h.min(67)),
+        (w / 2, h / 2, w / 2 + 1, h / 2 + 1),
+    ];
+    for (x0, y0, x1, y1) in cands {
+        if let Ok(r) = Region::new(x0, y0, x1, y1, w, h) {
+            out.push(r);
+        }
+    }
+    for n in [2, 3, 7] {
+        for i in 0..n {
+            if let Ok(r) = Region::tile(i, n, w, h) {
+                out.push(r);
+            }
+        }
+    }
+    out
+}
+
+/// The pixels (with `per` values each) of `region` cut out of a whole frame `w` wide.
+fn cut<T: Copy>(whole: &[T], w: u32, per: usize, region: Region) -> Vec<T> {
+    let mut out = Vec::with_capacity(region.pixels() * per);
+    for y in region.y0..region.y1 {
+        let row = (y * w) as usize * per;
+        out.extend_from_slice(
+            &whole[row + region.x0 as usize * per..row + region.x1 as usize * per],
+        );
+    }
+    out
+}
+
+/// How many values differ, and the first (index in the region, whole, region).
+fn differences<T: PartialEq + Copy + std::fmt::Debug>(want: &[T], got: &[T]) -> String {
+    let bad: Vec<_> = (0..want.len()).filter(|&i| want[i] != got[i]).collect();
+    match bad.first() {
+        None => String::new(),
+        Some(&i) => format!(
+            "{} differ, first at {i}: {:?} vs {:?}",
+            bad.len(),
+            want[i],
+            got[i]
+        ),
+    }
+}
+
+#[test]
+fn every_region_is_the_same_bytes_as_the_whole_frame() {
+    let mut r = Renderer::new(2).expect("pool");
+    let mut compared = 0;
+    for path in common::scene_files() {
+        for (shading, samples) in [
+            (Shading::Phong, 1),
+            (Shading::Gouraud, 4),
+            (Shading::Flat, 16),
+        ] {
+            let scene = small(&path, shading, samples);
+            let (w, h) = (scene.output.width, scene.output.height);
+            let s = samples as usize;
+            let p = Prepared::new(&scene).expect("prepares");
+            let n = (w * h) as usize;
+            let mut linear = vec![[0f32; 4]; n];
+            let mut coverage = vec![0u32; n * s];
+            r.render_prepared(&p, Target::Linear(&mut linear), Some(&mut coverage))
+                .expect("renders");
+            let mut bytes = vec![[0u8; 4]; n];
+            r.render_prepared(&p, Target::Rgba8(&mut bytes, Encoding::Srgb), None)
+                .expect("renders");
+            for region in regions(w, h) {
+                let m = region.pixels();
+                let mut rl = vec![[0f32; 4]; m];
+                let mut rc = vec![0u32; m * s];
+                r.render_region(&p, region, Target::Linear(&mut rl), Some(&mut rc))
+                    .expect("region renders");
+                let mut rb = vec![[0u8; 4]; m];
+                r.render_region(&p, region, Target::Rgba8(&mut rb, Encoding::Srgb), None)
+                    .expect("region renders");
+                let bits =
+                    |v: &[[f32; 4]]| v.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+                let what = format!(
+                    "{} {shading:?} {samples} spp {w}x{h} region {region}",
+                    path.display()
+                );
+                let d = differences(&bits(&cut(&linear, w, 1, region)), &bits(&rl));
+                assert!(d.is_empty(), "{what}: linear pixels: {d}");
+                let d = differences(&cut(&coverage, w, s, region), &rc);
+                assert!(d.is_empty(), "{what}: coverage: {d}");
+                let d = differences(&cut(&bytes, w, 1, region), &rb);
+                assert!(d.is_empty(), "{what}: RGBA8 pixels: {d}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 200, "only {compared} regions compared");
+}
+
+#[test]
+fn regions_are_the_same_bytes_at_1_2_and_7_threads() {
+    let path = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/scenes/shadows.toml"
+    ));
+    let scene = small(path, Shading::Phong, 4);
+    let (w, h) = (scene.output.width, scene.output.height);
+    let region = Region::new(w / 5, h / 4, w - 3, h - 2, w, h).expect("region");
+    let p = Prepared::new(&scene).expect("prepares");
+    let mut first: Option<Vec<[u8; 4]>> = None;
+    for threads in [1, 2, 7] {
+        let mut r = Renderer::new(threads).expect("pool");
+        let mut px = vec![[0u8; 4]; region.pixels()];
+        r.render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
+            .expect("renders");
+        match &first {
+            None => first = Some(px),
+            Some(f) => assert!(f == &px, "{threads} threads: {}", differences(f, &px)),
+        }
+    }
+}
+
+#[test]
+fn a_bad_region_or_target_is_an_error_not_a_panic() {
+    let scene = small(&common::scene_files()[0], Shading::Phong, 1);
+    let (w, h) = (scene.output.width, scene.output.height);
+    let p = Prepared::new(&scene).expect("prepares");
+    let mut r = Renderer::new(1).expect("pool");
+    let outside = Region {
+        x0: 0,
+        y0: 0,
+        x1: w + 1,
+        y1: h,
+    };
+    let empty = Region {
+        x0: 3,
+        y0: 3,
+        x1: 3,
+        y1: 9,
+    };
+    for (region, want) in [(outside, "outside"), (empty, "empty")] {
+        let mut px = vec![[0u8; 4]; 64];
+        let e = r
+            .render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
+            .expect_err("bad region");
+        assert!(e.to_string().contains(want), "{e}");
+    }
+    let region = Region::new(0, 0, 10, 10, w, h).expect("region");
+    let mut px = vec![[0u8; 4]; 99];
+    let e = r
+        .render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
+        .expect_err("wrong target size");
+    assert!(e.to_string().contains("target"), "{e}");
+}
