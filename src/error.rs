@@ -37,9 +37,12 @@ pub enum Error {
     /// An image could not be encoded.
     #[error("{}: cannot encode image: {message}", file.display())]
     Encode { file: PathBuf, message: String },
-    /// A request that the renderer cannot honour (size, memory, option combination).
+    /// A request that the renderer cannot honour (size, option combination, region).
     #[error("{0}")]
     Invalid(String),
+    /// The memory a frame needs is not there (a retry elsewhere, or by regions, may help).
+    #[error("{0}")]
+    OutOfMemory(String),
     /// The progress callback asked to stop ([`crate::progress`]); the target is partly drawn.
     #[error("cancelled after {done} of {total} {unit}")]
     Cancelled {

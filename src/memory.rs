@@ -28,7 +28,7 @@ fn mib(bytes: u128) -> u128 {
 /// of the memory available (the rest of the render and other programs need some too).
 pub fn check(bytes: u128, what: &str) -> Result<()> {
     match available() {
-        Some(avail) if bytes > u128::from(avail) / 8 * 7 => Err(Error::Invalid(format!(
+        Some(avail) if bytes > u128::from(avail) / 8 * 7 => Err(Error::OutOfMemory(format!(
             "{what} needs {} MiB, but only {} MiB of memory are available",
             mib(bytes),
             mib(u128::from(avail))
@@ -47,7 +47,7 @@ pub fn bytes_of<T>(n: usize) -> u128 {
 pub fn with_capacity<T>(n: usize, what: &str) -> Result<Vec<T>> {
     let mut b = Vec::new();
     b.try_reserve_exact(n).map_err(|_| {
-        Error::Invalid(format!(
+        Error::OutOfMemory(format!(
             "cannot allocate {} MiB for {what}",
             mib(bytes_of::<T>(n))
         ))
@@ -88,7 +88,7 @@ unsafe impl<T: Zeroable, const N: usize> Zeroable for [T; N] {}
 pub fn zeroed<T: Zeroable>(n: usize, what: &str) -> Result<Vec<T>> {
     let size = std::mem::size_of::<T>();
     let too_big = || {
-        Error::Invalid(format!(
+        Error::OutOfMemory(format!(
             "cannot allocate {} MiB for {what}",
             mib(bytes_of::<T>(n))
         ))

@@ -7,16 +7,91 @@
 //! over the target only once it is complete ([`write_atomically`]), so a failed write never
 //! leaves a broken file behind nor replaces a good one. [`read_png`] and [`read_exr`] read
 //! images back (for golden-image tests).
+//!
+//! A tile of a frame (a [`Region`] rendered apart, for a farm) is written with its
+//! [`TileInfo`]: where it belongs and which render it is part of, as PNG `tEXt` chunks or
+//! EXR header text attributes (`machband.region`, `machband.frame`, `machband.scene`);
+//! [`read_tile_info`] reads them back, [`read_tile`] the pixels too, exactly as written.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use image::{ExtendedColorType, ImageFormat};
+use image::ImageFormat;
 
+use crate::region::Region;
 use crate::scene::Encoding;
 use crate::{Error, Result};
+
+/// Where a tile file belongs: its region of a `width x height` frame, and an identifier of
+/// the render it is part of (the command line's: a hash of the scene file and the options),
+/// so that tiles of different renders are not put together.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TileInfo {
+    pub region: Region,
+    pub width: u32,
+    pub height: u32,
+    pub scene: String,
+}
+
+/// The keys of a tile's text metadata (PNG tEXt keywords, EXR attribute names).
+const KEY_REGION: &str = "machband.region";
+const KEY_FRAME: &str = "machband.frame";
+const KEY_SCENE: &str = "machband.scene";
+
+impl TileInfo {
+    /// The (key, text) pairs stored in a file.
+    fn entries(&self) -> [(&'static str, String); 3] {
+        [
+            (KEY_REGION, self.region.to_string()),
+            (KEY_FRAME, format!("{}x{}", self.width, self.height)),
+            (KEY_SCENE, self.scene.clone()),
+        ]
+    }
+
+    /// From a file's text entries; an error naming the file where one is missing or bad.
+    fn from_entries(path: &Path, get: impl Fn(&str) -> Option<String>) -> Result<TileInfo> {
+        let bad =
+            |key: &str, what: String| Error::Invalid(format!("{}: {key}: {what}", path.display()));
+        let need = |key: &str| {
+            get(key).ok_or_else(|| {
+                bad(
+                    key,
+                    String::from("missing (not a tile of a machband render)"),
+                )
+            })
+        };
+        let region: Region = need(KEY_REGION)?
+            .parse()
+            .map_err(|e: Error| bad(KEY_REGION, e.to_string()))?;
+        let frame = need(KEY_FRAME)?;
+        let size = frame
+            .split_once('x')
+            .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
+        let Some((width, height)) = size else {
+            return Err(bad(KEY_FRAME, format!("'{frame}', expected WxH")));
+        };
+        region
+            .check(width, height)
+            .map_err(|e| bad(KEY_REGION, e.to_string()))?;
+        Ok(TileInfo {
+            region,
+            width,
+            height,
+            scene: need(KEY_SCENE)?,
+        })
+    }
+}
+
+/// A tile's pixels as its file holds them.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TilePixels {
+    /// A PNG's RGBA8 bytes.
+    Rgba8(Rgba8Image),
+    /// An EXR's linear f32 RGBA.
+    Linear(Image),
+}
 
 /// A linear-light RGBA image, row 0 at the top, f32 per channel.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,6 +117,11 @@ impl Rgba8Image {
     /// Writes the image as a PNG (atomically, as [`write_image`]); `path` must end in
     /// `.png`.
     pub fn write_png(&self, path: &Path) -> Result<()> {
+        self.write_png_tile(path, None)
+    }
+
+    /// [`Rgba8Image::write_png`], recording `tile` (where the image belongs) in the file.
+    pub fn write_png_tile(&self, path: &Path, tile: Option<&TileInfo>) -> Result<()> {
         if file_kind(path)? != FileKind::Png {
             return Err(Error::Encode {
                 file: path.to_path_buf(),
@@ -60,30 +140,39 @@ impl Rgba8Image {
             });
         }
         let bytes: &[u8] = self.pixels.as_flattened();
-        write_atomically(path, |w| png_bytes(w, path, bytes, self.width, self.height))
+        write_atomically(path, |w| {
+            png_bytes(w, path, bytes, self.width, self.height, tile)
+        })
     }
 }
 
-/// Encodes RGBA8 `bytes` as a PNG into `w`.
+/// Encodes RGBA8 `bytes` as a PNG into `w` (balanced compression, adaptive filters), with
+/// `tile`'s entries as tEXt chunks before the image data.
 fn png_bytes(
     w: &mut BufWriter<File>,
     path: &Path,
     bytes: &[u8],
     width: u32,
     height: u32,
+    tile: Option<&TileInfo>,
 ) -> Result<()> {
-    image::write_buffer_with_format(
-        w,
-        bytes,
-        width,
-        height,
-        ExtendedColorType::Rgba8,
-        ImageFormat::Png,
-    )
-    .map_err(|e| Error::Encode {
+    let encode_err = |e: png::EncodingError| Error::Encode {
         file: path.to_path_buf(),
         message: e.to_string(),
-    })
+    };
+    let mut encoder = png::Encoder::new(w, width, height);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Balanced);
+    encoder.set_filter(png::Filter::Adaptive);
+    for (key, text) in tile.iter().flat_map(|t| t.entries()) {
+        encoder
+            .add_text_chunk(key.to_owned(), text)
+            .map_err(encode_err)?;
+    }
+    let mut writer = encoder.write_header().map_err(encode_err)?;
+    writer.write_image_data(bytes).map_err(encode_err)?;
+    writer.finish().map_err(encode_err)
 }
 
 /// A rendered frame: the image and, for tests and debugging, which triangle owns each sample.
@@ -242,6 +331,17 @@ pub fn write_image_with_progress(
     encoding: Encoding,
     progress: &mut dyn FnMut(f64),
 ) -> Result<()> {
+    write_tile_with_progress(image, path, encoding, None, progress)
+}
+
+/// [`write_image_with_progress`], recording `tile` (where the image belongs) in the file.
+pub fn write_tile_with_progress(
+    image: &Image,
+    path: &Path,
+    encoding: Encoding,
+    tile: Option<&TileInfo>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<()> {
     let kind = file_kind(path)?;
     image.check_size(path)?;
     write_atomically(path, |w| match kind {
@@ -250,7 +350,7 @@ pub fn write_image_with_progress(
                 file: path.to_path_buf(),
                 message: e.to_string(),
             })?;
-            png_bytes(w, path, &bytes, image.width, image.height)?;
+            png_bytes(w, path, &bytes, image.width, image.height, tile)?;
             progress(1.0);
             Ok(())
         }
@@ -273,8 +373,17 @@ pub fn write_image_with_progress(
                 blocks: Blocks::ScanLines,
                 line_order: LineOrder::Increasing,
             };
-            ExrImage::from_encoded_channels((width, image.height as usize), encoding, channels)
-                .write()
+            let mut exr =
+                ExrImage::from_encoded_channels((width, image.height as usize), encoding, channels);
+            for (key, text) in tile.iter().flat_map(|t| t.entries()) {
+                exr.attributes.other.insert(
+                    exr::meta::attribute::Text::from(key),
+                    exr::meta::attribute::AttributeValue::Text(exr::meta::attribute::Text::from(
+                        text.as_str(),
+                    )),
+                );
+            }
+            exr.write()
                 .on_progress(progress)
                 .to_buffered(w)
                 .map_err(|e| Error::Encode {
@@ -364,4 +473,93 @@ pub fn read_exr(path: &Path) -> Result<Image> {
         height,
         pixels,
     })
+}
+
+/// The [`TileInfo`] a tile file records (PNG or EXR, by extension), read from its header
+/// only; an error naming the file where it is not a tile.
+pub fn read_tile_info(path: &Path) -> Result<TileInfo> {
+    match file_kind(path)? {
+        FileKind::Png => {
+            let reader = png_reader(path)?;
+            let text = &reader.info().uncompressed_latin1_text;
+            TileInfo::from_entries(path, |key| {
+                text.iter()
+                    .find(|c| c.keyword == key)
+                    .map(|c| c.text.clone())
+            })
+        }
+        FileKind::Exr => {
+            let meta =
+                exr::meta::MetaData::read_from_file(path, false).map_err(|e| Error::Encode {
+                    file: path.to_path_buf(),
+                    message: format!("cannot read the EXR header: {e}"),
+                })?;
+            // Written as image attributes; the reader files unknown ones under the layer.
+            let header = meta.headers.first();
+            TileInfo::from_entries(path, |key| {
+                let h = header?;
+                let key = exr::meta::attribute::Text::from(key);
+                let value = h
+                    .own_attributes
+                    .other
+                    .get(&key)
+                    .or_else(|| h.shared_attributes.other.get(&key))?;
+                match value {
+                    exr::meta::attribute::AttributeValue::Text(t) => Some(t.to_string()),
+                    _ => None,
+                }
+            })
+        }
+    }
+}
+
+/// A tile file's [`TileInfo`] and pixels (RGBA8 for a PNG, exactly its bytes; linear f32
+/// for an EXR, exactly its values); an error where the pixels do not match the region.
+pub fn read_tile(path: &Path) -> Result<(TileInfo, TilePixels)> {
+    let info = read_tile_info(path)?;
+    let pixels = match file_kind(path)? {
+        FileKind::Png => {
+            let img = decode(path, ImageFormat::Png)?.to_rgba8();
+            let (width, height) = img.dimensions();
+            let pixels = img
+                .as_raw()
+                .chunks_exact(4)
+                .map(|p| [p[0], p[1], p[2], p[3]])
+                .collect();
+            TilePixels::Rgba8(Rgba8Image {
+                width,
+                height,
+                pixels,
+            })
+        }
+        FileKind::Exr => TilePixels::Linear(read_exr(path)?),
+    };
+    let (w, h) = match &pixels {
+        TilePixels::Rgba8(i) => (i.width, i.height),
+        TilePixels::Linear(i) => (i.width, i.height),
+    };
+    if (w, h) != (info.region.width(), info.region.height()) {
+        return Err(Error::Invalid(format!(
+            "{}: a {w}x{h} image for the region {} ({}x{})",
+            path.display(),
+            info.region,
+            info.region.width(),
+            info.region.height()
+        )));
+    }
+    Ok((info, pixels))
+}
+
+/// A PNG decoder past the file's header chunks (its text included).
+fn png_reader(path: &Path) -> Result<png::Reader<BufReader<File>>> {
+    let file = File::open(path).map_err(|source| Error::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    png::Decoder::new(BufReader::new(file))
+        .read_info()
+        .map_err(|e| Error::Encode {
+            file: path.to_path_buf(),
+            message: format!("cannot decode: {e}"),
+        })
 }

@@ -46,14 +46,15 @@ fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// Asserts a failed run: exit code 1, exactly one line on stderr in the CLI's error form,
-/// containing every string of `needles`. Returns that line.
-fn assert_one_line_error(out: &Output, needles: &[&str]) -> String {
+/// Asserts a failed run: exit code `code` (2: bad input, 1: anything else, such as a file
+/// that cannot be read), exactly one line on stderr in the CLI's error form, containing
+/// every string of `needles`. Returns that line.
+fn assert_one_line_error(out: &Output, code: i32, needles: &[&str]) -> String {
     let err = stderr(out);
     assert_eq!(
         out.status.code(),
-        Some(1),
-        "expected exit code 1, got {:?}; stderr:\n{err}",
+        Some(code),
+        "expected exit code {code}, got {:?}; stderr:\n{err}",
         out.status
     );
     let lines: Vec<&str> = err.lines().collect();
@@ -81,7 +82,7 @@ fn assert_one_line_error(out: &Output, needles: &[&str]) -> String {
 fn missing_scene_file_fails_with_one_line_naming_it() {
     let dir = scratch("missing");
     let out = machband(&dir, &["render", "no-such-scene.toml", "-o", "out.png"]);
-    assert_one_line_error(&out, &["no-such-scene.toml"]);
+    assert_one_line_error(&out, 1, &["no-such-scene.toml"]);
     assert!(!dir.join("out.png").exists(), "an image was written anyway");
 }
 
@@ -102,7 +103,7 @@ fn bad_size_and_samples_are_clear_errors() {
     ];
     for (args, needles) in cases {
         let out = machband(&dir, args);
-        let line = assert_one_line_error(&out, needles);
+        let line = assert_one_line_error(&out, 2, needles);
         println!("{args:?} -> {line}");
     }
     assert!(!dir.join("out.png").exists(), "an image was written anyway");
@@ -113,7 +114,7 @@ fn unknown_image_extension_fails_before_rendering() {
     let dir = scratch("extension");
     std::fs::write(dir.join("tiny.toml"), TINY_SCENE).expect("write the scene");
     let out = machband(&dir, &["render", "tiny.toml", "-o", "out.jpg"]);
-    assert_one_line_error(&out, &["out.jpg", ".png or .exr"]);
+    assert_one_line_error(&out, 2, &["out.jpg", ".png or .exr"]);
     assert!(!dir.join("out.jpg").exists(), "an image was written anyway");
 }
 
@@ -196,7 +197,7 @@ fn a_failing_scene_leaves_an_existing_output_untouched() {
     std::fs::write(dir.join("bad.toml"), bad).expect("write the scene");
 
     let out = machband(&dir, &["render", "bad.toml", "-o", "out.png"]);
-    assert_one_line_error(&out, &["bad.toml", "widht"]);
+    assert_one_line_error(&out, 2, &["bad.toml", "widht"]);
     let after = std::fs::read(dir.join("out.png")).expect("read the old output");
     assert_eq!(after, before, "out.png changed although the scene failed");
 }

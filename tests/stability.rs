@@ -1866,17 +1866,24 @@ fn machband_limited(dir: &Path, limit_mib: u64, args: &str) -> std::process::Out
         .expect("run machband")
 }
 
-/// Asserts a clean failure: exit code 1 (not a signal: an abort is 134), one stderr line
-/// in the CLI's form containing `needle`, and no output file left behind.
-fn assert_clean_error(out: &std::process::Output, needle: &str, file: &Path, what: &str) {
+/// Asserts a clean failure: exit code `code` (2 bad input, 1 memory; not a signal: an
+/// abort is 134), one stderr line in the CLI's form containing `needle`, and no output
+/// file left behind.
+fn assert_clean_error(
+    out: &std::process::Output,
+    code: i32,
+    needle: &str,
+    file: &Path,
+    what: &str,
+) {
     let err = String::from_utf8_lossy(&out.stderr);
     eprintln!("{what}: {:?}: {}", out.status, err.trim());
     assert!(
-        out.status.code() == Some(1)
+        out.status.code() == Some(code)
             && err.lines().count() == 1
             && err.starts_with("machband: error: ")
             && err.contains(needle),
-        "{what}: expected exit 1 and one error line containing '{needle}', got {:?}: {err}",
+        "{what}: expected exit {code} and one error line containing '{needle}', got {:?}: {err}",
         out.status
     );
     assert!(!file.exists(), "{what}: {} was written", file.display());
@@ -1929,7 +1936,8 @@ fn outputs_of_32768_and_100000_pixels_are_a_clear_error_never_an_abort() {
             "out.exr"
         };
         let out = machband_limited(&dir, 8192, &format!("render tiny.toml {args} -o {file}"));
-        assert_clean_error(&out, needle, &dir.join(file), args);
+        let code = if args.contains("100000") { 2 } else { 1 };
+        assert_clean_error(&out, code, needle, &dir.join(file), args);
     }
     let mut scene = parse(TINY).expect("tiny");
     scene.output.width = 100_000;

@@ -2,11 +2,16 @@
 //! scene (or the built-in default scene), applies the size, shading and sample overrides,
 //! renders it, writes the image (PNG or EXR, by extension) and prints one summary line on
 //! stdout. `machband bench [SCENES...]` times the fast renderer frame by frame;
-//! `machband report [SCENES...]` sweeps error against run time (`machband::report`). Every error is one line on stderr (`machband: error: <what>: <cause>: ...`) and
-//! exit code 1. Argument parsing and printing only: the work is in the library.
+//! `machband report [SCENES...]` sweeps error against run time (`machband::report`);
+//! `machband stitch -o OUT TILES...` puts the tiles of a frame rendered apart
+//! (`render --tile I/N` or `--region`) together. Every error is one line on stderr
+//! (`machband: error: <what>: <cause>: ...`) and an exit code a scheduler can act on:
+//! 2 for bad input (scene, options, tiles: a retry cannot help), 1 for anything else (I/O,
+//! memory: a retry may). Argument parsing and printing only: the work is in the library.
 
 mod bench;
 mod report;
+mod tiles;
 
 use std::error::Error as StdError;
 use std::io::{IsTerminal, Write};
@@ -20,7 +25,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use machband::output::Rgba8Image;
 use machband::progress::ProgressFn;
 use machband::scene::Shading;
-use machband::{Image, Progress, Scene};
+use machband::{Image, Progress, Region, Scene};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -44,6 +49,20 @@ enum Command {
     /// scenes (default: assets/scenes/report/*.toml) and write report.csv, report.md,
     /// report.png and sheet.png.
     Report(ReportArgs),
+    /// Put the tiles of one frame (`render --tile` or `--region` files) together into the
+    /// image the whole-frame render writes, after checking that they cover the frame
+    /// exactly once and come from the same render.
+    Stitch(StitchArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct StitchArgs {
+    /// The whole image; .png from PNG tiles, .exr from EXR tiles.
+    #[arg(short, long, value_name = "FILE", required = true)]
+    output: PathBuf,
+    /// The tile files, in any order.
+    #[arg(required = true)]
+    tiles: Vec<PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -127,6 +146,14 @@ struct RenderArgs {
     /// most once a second and the last), never.
     #[arg(long, value_enum, default_value_t)]
     progress: ProgressArg,
+    /// Render only the pixels [X0, X1) x [Y0, Y1) of the frame (row 0 at the top) into a
+    /// tile file that records where it belongs (see `machband stitch`).
+    #[arg(long, value_name = "X0,Y0,X1,Y1", conflicts_with = "tile")]
+    region: Option<Region>,
+    /// Render tile I (from 0) of N of the frame (bands of rows from the top) into a tile
+    /// file that records where it belongs (see `machband stitch`).
+    #[arg(long, value_name = "I/N", value_parser = tiles::parse_tile)]
+    tile: Option<(u32, u32)>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -154,29 +181,53 @@ enum Renderer {
 }
 
 impl Renderer {
-    /// Renders `scene`; the fast renderer draws a PNG (`png`) straight into encoded bytes.
+    /// Renders `region` of `scene`'s frame; the fast renderer draws a PNG (`png`) straight
+    /// into encoded bytes, and only the region; the reference renderer draws the whole
+    /// frame and cuts the region out.
     fn render(
         self,
         scene: &Scene,
         threads: usize,
         png: bool,
+        region: Region,
         progress: Option<Box<ProgressFn>>,
     ) -> machband::Result<Rendered> {
         match self {
             Renderer::Fast => {
                 let mut r = machband::Renderer::new(threads)?;
                 r.set_progress(progress);
+                let p = machband::Prepared::new(scene)?;
+                let (w, h) = (region.width(), region.height());
+                let n = region.pixels();
+                use machband::internals::memory;
                 if png {
-                    r.render_rgba8(scene).map(Rendered::Rgba8)
+                    memory::check(memory::bytes_of::<[u8; 4]>(n), "the frame")?;
+                    let mut pixels = memory::zeroed::<[u8; 4]>(n, "the frame")?;
+                    let enc = scene.output.encoding;
+                    r.render_region(&p, region, machband::Target::Rgba8(&mut pixels, enc), None)?;
+                    Ok(Rendered::Rgba8(Rgba8Image {
+                        width: w,
+                        height: h,
+                        pixels,
+                    }))
                 } else {
-                    r.render_image(scene).map(Rendered::Linear)
+                    memory::check(memory::bytes_of::<[f32; 4]>(n), "the frame")?;
+                    let mut pixels = memory::zeroed::<[f32; 4]>(n, "the frame")?;
+                    r.render_region(&p, region, machband::Target::Linear(&mut pixels), None)?;
+                    Ok(Rendered::Linear(Image {
+                        width: w,
+                        height: h,
+                        pixels,
+                    }))
                 }
             }
-            Renderer::Reference => match progress {
-                Some(f) => machband::reference::render_with_progress(scene, &*f),
-                None => machband::reference::render(scene),
+            Renderer::Reference => {
+                let frame = match progress {
+                    Some(f) => machband::reference::render_with_progress(scene, &*f),
+                    None => machband::reference::render(scene),
+                }?;
+                Ok(Rendered::Linear(crop(frame.image, region)))
             }
-            .map(|f| Rendered::Linear(f.image)),
         }
     }
 
@@ -184,6 +235,54 @@ impl Renderer {
         self.to_possible_value()
             .map(|v| v.get_name().to_owned())
             .unwrap_or_default()
+    }
+}
+
+/// The pixels of `region` of `image`.
+fn crop(image: Image, region: Region) -> Image {
+    if region.is_full(image.width, image.height) {
+        return image;
+    }
+    let w = image.width as usize;
+    let pixels = (region.y0 as usize..region.y1 as usize)
+        .flat_map(|y| &image.pixels[y * w + region.x0 as usize..y * w + region.x1 as usize])
+        .copied()
+        .collect();
+    Image {
+        width: region.width(),
+        height: region.height(),
+        pixels,
+    }
+}
+
+/// Why the command failed: the one line for stderr and the exit code (2: bad input, a
+/// retry cannot help; 1: anything else, a retry may).
+pub struct Failure {
+    message: String,
+    code: u8,
+}
+
+impl Failure {
+    /// Bad input: a scene, option or tile that is wrong.
+    fn input(message: String) -> Failure {
+        Failure { message, code: 2 }
+    }
+
+    /// Any other failure (I/O, memory, a cancelled render).
+    fn other(message: String) -> Failure {
+        Failure { message, code: 1 }
+    }
+
+    /// A library error with its context, its code by its kind.
+    fn of(context: &str, err: &machband::Error) -> Failure {
+        use machband::Error as E;
+        let message = error_line(context, err);
+        match err {
+            E::Scene { .. } | E::Mesh { .. } | E::Invalid(_) => Failure::input(message),
+            E::Io { .. } | E::Encode { .. } | E::OutOfMemory(_) | E::Cancelled { .. } => {
+                Failure::other(message)
+            }
+        }
     }
 }
 
@@ -220,33 +319,34 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-            return fail("no command given (try 'machband render' or 'machband --help')");
+            return fail(Failure::input(String::from(
+                "no command given (try 'machband render' or 'machband --help')",
+            )));
         }
-        Err(e) => return fail(&clap_message(&e.to_string())),
+        Err(e) => return fail(Failure::input(clap_message(&e.to_string()))),
     };
-    match cli.command {
-        Command::Render(args) => match render(&args) {
-            Ok(summary) => {
-                let _ = writeln!(std::io::stdout(), "{summary}");
-                ExitCode::SUCCESS
+    let done = match cli.command {
+        Command::Render(args) => render(&args).map(Some),
+        Command::Bench(args) => bench(&args).map(|()| None),
+        Command::Report(args) => report(&args).map(|()| None),
+        Command::Stitch(args) => tiles::stitch(&args.output, &args.tiles).map(Some),
+    };
+    match done {
+        Ok(summary) => {
+            if let Some(line) = summary {
+                let _ = writeln!(std::io::stdout(), "{line}");
             }
-            Err(message) => fail(&message),
-        },
-        Command::Bench(args) => match bench(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(message) => fail(&message),
-        },
-        Command::Report(args) => match report(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(message) => fail(&message),
-        },
+            ExitCode::SUCCESS
+        }
+        Err(failure) => fail(failure),
     }
 }
 
 /// Runs the report sweep, printing progress and then the files it wrote.
-fn report(args: &ReportArgs) -> Result<(), String> {
+fn report(args: &ReportArgs) -> Result<(), Failure> {
     let scenes = if args.scenes.is_empty() {
-        toml_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/report"))?
+        toml_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/report"))
+            .map_err(Failure::other)?
     } else {
         args.scenes.clone()
     };
@@ -264,7 +364,7 @@ fn report(args: &ReportArgs) -> Result<(), String> {
     let done = crate::report::run(&scenes, &args.out, &sweep, &mut |line| {
         let _ = writeln!(std::io::stdout(), "{line}");
     })
-    .map_err(|e| error_line("report failed", &e))?;
+    .map_err(|e| Failure::of("report failed", &e))?;
     let _ = writeln!(
         out,
         "machband report: {} configurations in {:.1} s: {}, {}, {}, {}",
@@ -290,14 +390,15 @@ fn toml_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
 }
 
 /// Runs the benchmark and prints a row (or a JSON line) per scene and mode as it goes.
-fn bench(args: &BenchArgs) -> Result<(), String> {
+fn bench(args: &BenchArgs) -> Result<(), Failure> {
     let scenes = if args.scenes.is_empty() {
-        toml_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bench"))?
+        toml_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/bench"))
+            .map_err(Failure::other)?
     } else {
         args.scenes.clone()
     };
     let mut renderer =
-        machband::Renderer::new(args.threads).map_err(|e| error_line("cannot start", &e))?;
+        machband::Renderer::new(args.threads).map_err(|e| Failure::of("cannot start", &e))?;
     let modes = match args.shading {
         Some(m) => vec![m.into()],
         None => vec![Shading::Flat, Shading::Gouraud, Shading::Phong],
@@ -324,14 +425,14 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
         let _ = writeln!(out, "{header}");
     }
     for path in &scenes {
-        let scene = Scene::load(path).map_err(|e| error_line("cannot load scene", &e))?;
+        let scene = Scene::load(path).map_err(|e| Failure::of("cannot load scene", &e))?;
         let name = crate::bench::scene_name(path);
         for &mode in &modes {
             if args.explain {
                 let mut s = scene.clone();
                 s.render.shading = mode;
                 let p = machband::Prepared::new(&s)
-                    .map_err(|e| error_line(&format!("{name}: cannot prepare"), &e))?;
+                    .map_err(|e| Failure::of(&format!("{name}: cannot prepare"), &e))?;
                 let _ = write!(out, "plan for {name} ({}):\n{}", mode.name(), p.explain());
             }
             if args.ablate {
@@ -343,13 +444,13 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
                     args.frames as usize,
                     &variants,
                 )
-                .map_err(|e| error_line(&format!("{name}: cannot render"), &e))?;
+                .map_err(|e| Failure::of(&format!("{name}: cannot render"), &e))?;
                 let _ = writeln!(out, "{}", row.table_row());
                 continue;
             }
             let row =
                 crate::bench::bench_scene(&mut renderer, &name, &scene, mode, args.frames as usize)
-                    .map_err(|e| error_line(&format!("{name}: cannot render"), &e))?;
+                    .map_err(|e| Failure::of(&format!("{name}: cannot render"), &e))?;
             let line = if args.json {
                 row.json()
             } else {
@@ -361,16 +462,16 @@ fn bench(args: &BenchArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Loads, overrides, renders, writes; returns the summary line or the error line.
-fn render(args: &RenderArgs) -> Result<String, String> {
-    check_extension(&args.output)?;
+/// Loads, overrides, renders, writes; returns the summary line or the failure.
+fn render(args: &RenderArgs) -> Result<String, Failure> {
+    check_extension(&args.output).map_err(Failure::input)?;
 
     let start = Instant::now();
-    let loaded = match &args.scene {
-        Some(path) => Scene::load(path),
-        None => Scene::default_scene(),
+    let (loaded, source) = match &args.scene {
+        Some(path) => (Scene::load(path), std::fs::read(path).unwrap_or_default()),
+        None => (Scene::default_scene(), b"<built-in default scene>".to_vec()),
     };
-    let mut scene = loaded.map_err(|e| error_line("cannot load scene", &e))?;
+    let mut scene = loaded.map_err(|e| Failure::of("cannot load scene", &e))?;
     let load_time = start.elapsed();
 
     if let Some(w) = args.width {
@@ -385,10 +486,33 @@ fn render(args: &RenderArgs) -> Result<String, String> {
     if let Some(n) = args.samples {
         scene.output.samples = n;
     }
+    let (w, h) = (scene.output.width, scene.output.height);
+    let region = match (args.region, args.tile) {
+        (Some(r), _) => r.check(w, h).map(|()| r),
+        (None, Some((i, n))) => Region::tile(i, n, w, h),
+        (None, None) => Ok(Region::full(w, h)),
+    }
+    .map_err(|e| Failure::of("bad region", &e))?;
+    // A tile file records where it belongs and which render it is part of.
+    let tile = (args.region.is_some() || args.tile.is_some()).then(|| machband::output::TileInfo {
+        region,
+        width: w,
+        height: h,
+        scene: tiles::render_id(&[
+            &source,
+            format!(
+                "{w}x{h} samples {} {} {} renderer",
+                scene.output.samples,
+                scene.render.shading.name(),
+                args.renderer.name()
+            )
+            .as_bytes(),
+        ]),
+    });
 
     if args.explain {
         let p =
-            machband::Prepared::new(&scene).map_err(|e| error_line("cannot prepare scene", &e))?;
+            machband::Prepared::new(&scene).map_err(|e| Failure::of("cannot prepare scene", &e))?;
         let mut out = std::io::stdout();
         let _ = write!(
             out,
@@ -420,9 +544,10 @@ fn render(args: &RenderArgs) -> Result<String, String> {
             &scene,
             args.threads,
             is_png(&args.output),
+            region,
             printer("render").map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
         )
-        .map_err(|e| error_line("cannot render", &e))?;
+        .map_err(|e| Failure::of("cannot render", &e))?;
     let render_time = start.elapsed();
 
     // Writing a large EXR takes seconds: its progress too (the fraction compressed).
@@ -439,21 +564,28 @@ fn render(args: &RenderArgs) -> Result<String, String> {
         }
     };
     match &image {
-        Rendered::Linear(image) => machband::output::write_image_with_progress(
+        Rendered::Linear(image) => machband::output::write_tile_with_progress(
             image,
             &args.output,
             scene.output.encoding,
+            tile.as_ref(),
             &mut write_progress,
         ),
-        Rendered::Rgba8(image) => image.write_png(&args.output).map(|()| write_progress(1.0)),
+        Rendered::Rgba8(image) => image
+            .write_png_tile(&args.output, tile.as_ref())
+            .map(|()| write_progress(1.0)),
     }
-    .map_err(|e| error_line("cannot write image", &e))?;
+    .map_err(|e| Failure::of("cannot write image", &e))?;
 
     Ok(format!(
-        "{}: {}x{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
+        "{}: {}x{}{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
         args.output.display(),
-        scene.output.width,
-        scene.output.height,
+        w,
+        h,
+        match &tile {
+            Some(t) => format!(" region {}", t.region),
+            None => String::new(),
+        },
         scene.output.samples,
         if scene.output.samples == 1 { "" } else { "s" },
         scene.triangle_count(),
@@ -523,14 +655,14 @@ impl ProgressPrinter {
 }
 
 /// Whether the output is a PNG (its extension, any case; checked by [`check_extension`]).
-fn is_png(path: &Path) -> bool {
+pub fn is_png(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("png"))
 }
 
 /// The output's extension must name an encoding, checked before the (long) render.
-fn check_extension(path: &Path) -> Result<(), String> {
+pub fn check_extension(path: &Path) -> Result<(), String> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -580,9 +712,9 @@ fn clap_message(text: &str) -> String {
     line
 }
 
-fn fail(message: &str) -> ExitCode {
-    let _ = writeln!(std::io::stderr(), "machband: error: {message}");
-    ExitCode::from(1)
+fn fail(failure: Failure) -> ExitCode {
+    let _ = writeln!(std::io::stderr(), "machband: error: {}", failure.message);
+    ExitCode::from(failure.code)
 }
 
 fn seconds(d: Duration) -> String {

@@ -121,6 +121,10 @@ fn invalid(message: String) -> Error {
     Error::Invalid(format!("reference renderer: {message}"))
 }
 
+fn out_of_memory(e: Error) -> Error {
+    Error::OutOfMemory(format!("reference renderer: {e}"))
+}
+
 /// Checks what the renderer relies on, so that nothing below can panic on a hand-built
 /// scene.
 fn validate(scene: &Scene) -> Result<()> {
@@ -254,7 +258,7 @@ struct Framebuffer {
 }
 
 fn alloc<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
-    memory::alloc(n, value, what).map_err(|e| invalid(e.to_string()))
+    memory::alloc(n, value, what).map_err(out_of_memory)
 }
 
 impl Framebuffer {
@@ -270,8 +274,7 @@ impl Framebuffer {
         let pixels = n / samples;
         let drawing = memory::bytes_of::<[f32; 3]>(n) + memory::bytes_of::<u32>(n);
         let peak = drawing + memory::bytes_of::<f32>(n).max(memory::bytes_of::<[f32; 4]>(pixels));
-        memory::check(peak, "the frame (colour, depth, owners, image)")
-            .map_err(|e| invalid(e.to_string()))?;
+        memory::check(peak, "the frame (colour, depth, owners, image)").map_err(out_of_memory)?;
         Ok(Framebuffer {
             width: ctx.width,
             height: ctx.height,
