@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use machband::Scene;
 use machband::Target;
 use machband::scene::Shading;
-use machband::{Prepared, Renderer};
+use machband::{Prepared, Region, Renderer};
 
 struct Counting;
 
@@ -56,6 +56,17 @@ static ROWS_REPORTED: AtomicUsize = AtomicUsize::new(0);
 /// (allocations, largest allocation in bytes) over 20 frames after 3 warm-up frames; with
 /// `progress`, a progress callback (that allocates nothing itself) is set.
 fn frames_allocate(scene: &Scene, threads: usize, progress: bool) -> (usize, usize) {
+    let o = &scene.output;
+    frames_allocate_region(scene, Region::full(o.width, o.height), threads, progress)
+}
+
+/// [`frames_allocate`] of `region` of the frame.
+fn frames_allocate_region(
+    scene: &Scene,
+    region: Region,
+    threads: usize,
+    progress: bool,
+) -> (usize, usize) {
     let prepared = Prepared::new(scene).expect("prepare");
     let mut renderer = Renderer::new(threads).expect("pool");
     if progress {
@@ -64,12 +75,11 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool) -> (usize, usi
             std::ops::ControlFlow::Continue(())
         })));
     }
-    let n = (scene.output.width * scene.output.height) as usize;
-    let mut px = vec![[0u8; 4]; n];
+    let mut px = vec![[0u8; 4]; region.pixels()];
     let enc = scene.output.encoding;
     for _ in 0..3 {
         renderer
-            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+            .render_region(&prepared, region, Target::Rgba8(&mut px, enc), None)
             .expect("warm-up");
     }
     ALLOCATIONS.store(0, Ordering::SeqCst);
@@ -77,7 +87,7 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool) -> (usize, usi
     COUNTING.store(true, Ordering::SeqCst);
     for _ in 0..20 {
         renderer
-            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+            .render_region(&prepared, region, Target::Rgba8(&mut px, enc), None)
             .expect("frame");
     }
     COUNTING.store(false, Ordering::SeqCst);
@@ -116,4 +126,21 @@ fn frames_after_warm_up_allocate_nothing() {
         ROWS_REPORTED.load(Ordering::Relaxed) > 0,
         "the progress callback was never called"
     );
+}
+
+#[test]
+fn region_frames_after_warm_up_allocate_nothing() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
+    let base = Scene::load(&path).expect("scene");
+    let (w, h) = (base.output.width, base.output.height);
+    let region = Region::new(w / 5, h / 3, w - 7, h - 1, w, h).expect("region");
+    for samples in [1, 4] {
+        let mut s = base.clone();
+        s.output.samples = samples;
+        let (n, largest) = frames_allocate_region(&s, region, 2, false);
+        assert!(
+            n <= 4 && largest <= 4096,
+            "region {region}, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+        );
+    }
 }

@@ -257,9 +257,10 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
     );
 }
 
-/// `--progress always` prints progress lines on stderr (into a pipe: whole lines, the
-/// render's first at 0% and last at 100%, `done` never going back, then the write's
-/// end), for both renderers;
+/// `--progress always` prints progress lines on stderr (into a pipe: whole lines of the
+/// form a farm manager parses, `Progress: N% (...)`, N growing by each line from 0 to 100;
+/// the render's lines first, with the counted unit, its last at 90%, then the write's),
+/// for both renderers;
 /// `never` and the default `auto` (stderr not a terminal here) print nothing; the image is
 /// the same either way.
 #[test]
@@ -288,44 +289,47 @@ fn progress_lines_on_stderr_with_always_and_none_otherwise() {
                 std::fs::read(dir.join(png)).expect("the image"),
             )
         };
-        let (err, with) = run(&["--progress", "always"], "always.png");
-        // The render's lines, then the write's (a PNG: only its end).
-        let all: Vec<&str> = err.lines().collect();
-        assert!(
-            all.last().is_some_and(|l| l.starts_with("write: 100%, ")),
-            "{renderer}: no final write line:\n{err}"
-        );
-        let lines: Vec<&str> = all[..all.len() - 1].to_vec();
         let unit = if renderer == "fast" {
             "of 4 tile rows"
         } else {
             "triangles"
         };
-        assert!(
-            lines.len() >= 2
-                && lines
-                    .iter()
-                    .all(|l| l.starts_with("render: ") && l.contains(unit))
-                && lines[0].contains(" 0% (0 of")
-                && lines[lines.len() - 1].contains("100% ("),
-            "{renderer}: progress lines:\n{err}"
-        );
-        let done: Vec<usize> = lines
-            .iter()
-            .filter_map(|l| l.split('(').nth(1)?.split(' ').next()?.parse().ok())
-            .collect();
-        assert!(
-            done.len() == lines.len() && done.windows(2).all(|w| w[0] < w[1]),
-            "{renderer}: done not increasing: {done:?}\n{err}"
-        );
-        let (err, _) = run(&["--progress", "always"], "always.exr");
-        let write: Vec<&str> = err.lines().filter(|l| l.starts_with("write: ")).collect();
-        assert!(
-            !write.is_empty()
-                && write[0].starts_with("write:   0%")
-                && write[write.len() - 1].starts_with("write: 100%"),
-            "{renderer}: EXR write progress:\n{err}"
-        );
+        for file in ["always.png", "always.exr"] {
+            let (err, _) = run(&["--progress", "always"], file);
+            let lines: Vec<&str> = err.lines().collect();
+            let percent: Vec<i64> = lines
+                .iter()
+                .filter_map(|l| {
+                    l.strip_prefix("Progress: ")?
+                        .split('%')
+                        .next()?
+                        .parse()
+                        .ok()
+                })
+                .collect();
+            assert!(
+                percent.len() == lines.len()
+                    && percent.first() == Some(&0)
+                    && percent.last() == Some(&100)
+                    && percent.windows(2).all(|w| w[0] < w[1]),
+                "{renderer} {file}: percentages {percent:?}:\n{err}"
+            );
+            let render = lines.iter().take_while(|l| l.contains("(render ")).count();
+            assert!(
+                render >= 2
+                    && lines[..render].iter().all(|l| l.contains(unit))
+                    && lines[render - 1].starts_with("Progress: 90% (render 100%, ")
+                    && lines[render..].iter().all(|l| l.contains("(write ")),
+                "{renderer} {file}: the render's lines, then the write's:\n{err}"
+            );
+            if file.ends_with(".exr") {
+                assert!(
+                    lines.len() - render >= 2,
+                    "{renderer}: EXR write progress:\n{err}"
+                );
+            }
+        }
+        let (_, with) = run(&["--progress", "always"], "always.png");
         for mode in [&["--progress", "never"][..], &[][..]] {
             let (err, without) = run(mode, "quiet.png");
             assert!(err.is_empty(), "{renderer} {mode:?}: stderr:\n{err}");

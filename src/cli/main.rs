@@ -10,12 +10,12 @@
 //! memory: a retry may). Argument parsing and printing only: the work is in the library.
 
 mod bench;
+mod progress;
 mod report;
 mod tiles;
 
 use std::error::Error as StdError;
 use std::io::{IsTerminal, Write};
-use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -528,14 +528,16 @@ fn render(args: &RenderArgs) -> Result<String, Failure> {
     }
 
     let tty = std::io::stderr().is_terminal();
-    let printer = |label| match args.progress {
+    let run_progress = progress::RunProgress::new(tty, args.progress == ProgressArg::Always);
+    let frame = progress::FrameOf {
+        number: 0,
+        index: 0,
+        count: 1,
+    };
+    let printer = |write| match args.progress {
         ProgressArg::Never => None,
         ProgressArg::Auto if !tty => None,
-        mode => Some(ProgressPrinter::new(
-            label,
-            tty,
-            mode == ProgressArg::Always,
-        )),
+        _ => Some(run_progress.printer(write, frame)),
     };
     let start = Instant::now();
     let image = args
@@ -545,13 +547,13 @@ fn render(args: &RenderArgs) -> Result<String, Failure> {
             args.threads,
             is_png(&args.output),
             region,
-            printer("render").map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
+            printer(false).map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
         )
         .map_err(|e| Failure::of("cannot render", &e))?;
     let render_time = start.elapsed();
 
     // Writing a large EXR takes seconds: its progress too (the fraction compressed).
-    let write_printer = printer("write");
+    let write_printer = printer(true);
     let write_start = Instant::now();
     let mut write_progress = |f: f64| {
         if let Some(p) = &write_printer {
@@ -593,65 +595,6 @@ fn render(args: &RenderArgs) -> Result<String, Failure> {
         seconds(load_time),
         seconds(render_time),
     ))
-}
-
-/// Prints progress reports to stderr (from whichever render thread sends them): on a
-/// terminal one line rewritten in place at most 10 times a second, elsewhere a line at
-/// most once a second; never a report older than one printed; the last report always
-/// (with `always`, or once anything was printed). With `always` unset (a terminal, mode
-/// auto) nothing is printed in the first half second, so short renders stay quiet.
-struct ProgressPrinter {
-    /// What is reported: "render", "write".
-    label: &'static str,
-    tty: bool,
-    always: bool,
-    /// (when the last line was printed, the `done` it showed).
-    state: std::sync::Mutex<Option<(Instant, usize)>>,
-}
-
-impl ProgressPrinter {
-    fn new(label: &'static str, tty: bool, always: bool) -> ProgressPrinter {
-        ProgressPrinter {
-            label,
-            tty,
-            always,
-            state: std::sync::Mutex::new(None),
-        }
-    }
-
-    fn report(&self, p: Progress) -> ControlFlow<()> {
-        let Ok(mut state) = self.state.lock() else {
-            return ControlFlow::Continue(());
-        };
-        let now = Instant::now();
-        let last = p.done == p.total;
-        let due = match *state {
-            Some((_, shown)) if p.done <= shown => false,
-            Some((at, _)) => {
-                last || now - at >= Duration::from_millis(if self.tty { 100 } else { 1000 })
-            }
-            None => self.always || p.elapsed >= Duration::from_millis(500),
-        };
-        if !due {
-            return ControlFlow::Continue(());
-        }
-        *state = Some((now, p.done));
-        let mut line = format!("{}: {:3.0}%", self.label, 100.0 * p.fraction());
-        if !p.unit.is_empty() {
-            line += &format!(" ({} of {} {})", p.done, p.total, p.unit);
-        }
-        line += &format!(", {}", seconds(p.elapsed));
-        if let Some(left) = p.remaining().filter(|_| !last) {
-            line += &format!(", about {} left", seconds(left));
-        }
-        let mut err = std::io::stderr().lock();
-        let _ = if self.tty {
-            write!(err, "\r\x1b[K{line}{}", if last { "\n" } else { "" })
-        } else {
-            writeln!(err, "{line}")
-        };
-        ControlFlow::Continue(())
-    }
 }
 
 /// Whether the output is a PNG (its extension, any case; checked by [`check_extension`]).
