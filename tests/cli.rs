@@ -46,14 +46,15 @@ fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// Asserts a failed run: exit code 1, exactly one line on stderr in the CLI's error form,
-/// containing every string of `needles`. Returns that line.
-fn assert_one_line_error(out: &Output, needles: &[&str]) -> String {
+/// Asserts a failed run: exit code `code` (2: bad input, 1: anything else, such as a file
+/// that cannot be read), exactly one line on stderr in the CLI's error form, containing
+/// every string of `needles`. Returns that line.
+fn assert_one_line_error(out: &Output, code: i32, needles: &[&str]) -> String {
     let err = stderr(out);
     assert_eq!(
         out.status.code(),
-        Some(1),
-        "expected exit code 1, got {:?}; stderr:\n{err}",
+        Some(code),
+        "expected exit code {code}, got {:?}; stderr:\n{err}",
         out.status
     );
     let lines: Vec<&str> = err.lines().collect();
@@ -81,7 +82,7 @@ fn assert_one_line_error(out: &Output, needles: &[&str]) -> String {
 fn missing_scene_file_fails_with_one_line_naming_it() {
     let dir = scratch("missing");
     let out = machband(&dir, &["render", "no-such-scene.toml", "-o", "out.png"]);
-    assert_one_line_error(&out, &["no-such-scene.toml"]);
+    assert_one_line_error(&out, 1, &["no-such-scene.toml"]);
     assert!(!dir.join("out.png").exists(), "an image was written anyway");
 }
 
@@ -102,7 +103,7 @@ fn bad_size_and_samples_are_clear_errors() {
     ];
     for (args, needles) in cases {
         let out = machband(&dir, args);
-        let line = assert_one_line_error(&out, needles);
+        let line = assert_one_line_error(&out, 2, needles);
         println!("{args:?} -> {line}");
     }
     assert!(!dir.join("out.png").exists(), "an image was written anyway");
@@ -113,7 +114,7 @@ fn unknown_image_extension_fails_before_rendering() {
     let dir = scratch("extension");
     std::fs::write(dir.join("tiny.toml"), TINY_SCENE).expect("write the scene");
     let out = machband(&dir, &["render", "tiny.toml", "-o", "out.jpg"]);
-    assert_one_line_error(&out, &["out.jpg", ".png or .exr"]);
+    assert_one_line_error(&out, 2, &["out.jpg", ".png or .exr"]);
     assert!(!dir.join("out.jpg").exists(), "an image was written anyway");
 }
 
@@ -196,7 +197,7 @@ fn a_failing_scene_leaves_an_existing_output_untouched() {
     std::fs::write(dir.join("bad.toml"), bad).expect("write the scene");
 
     let out = machband(&dir, &["render", "bad.toml", "-o", "out.png"]);
-    assert_one_line_error(&out, &["bad.toml", "widht"]);
+    assert_one_line_error(&out, 2, &["bad.toml", "widht"]);
     let after = std::fs::read(dir.join("out.png")).expect("read the old output");
     assert_eq!(after, before, "out.png changed although the scene failed");
 }
@@ -256,9 +257,10 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
     );
 }
 
-/// `--progress always` prints progress lines on stderr (into a pipe: whole lines, the
-/// render's first at 0% and last at 100%, `done` never going back, then the write's
-/// end), for both renderers;
+/// `--progress always` prints progress lines on stderr (into a pipe: whole lines of the
+/// form a farm manager parses, `Progress: N% (...)`, N growing by each line from 0 to 100;
+/// the render's lines first, with the counted unit, its last at 90%, then the write's),
+/// for both renderers;
 /// `never` and the default `auto` (stderr not a terminal here) print nothing; the image is
 /// the same either way.
 #[test]
@@ -287,44 +289,47 @@ fn progress_lines_on_stderr_with_always_and_none_otherwise() {
                 std::fs::read(dir.join(png)).expect("the image"),
             )
         };
-        let (err, with) = run(&["--progress", "always"], "always.png");
-        // The render's lines, then the write's (a PNG: only its end).
-        let all: Vec<&str> = err.lines().collect();
-        assert!(
-            all.last().is_some_and(|l| l.starts_with("write: 100%, ")),
-            "{renderer}: no final write line:\n{err}"
-        );
-        let lines: Vec<&str> = all[..all.len() - 1].to_vec();
         let unit = if renderer == "fast" {
             "of 4 tile rows"
         } else {
             "triangles"
         };
-        assert!(
-            lines.len() >= 2
-                && lines
-                    .iter()
-                    .all(|l| l.starts_with("render: ") && l.contains(unit))
-                && lines[0].contains(" 0% (0 of")
-                && lines[lines.len() - 1].contains("100% ("),
-            "{renderer}: progress lines:\n{err}"
-        );
-        let done: Vec<usize> = lines
-            .iter()
-            .filter_map(|l| l.split('(').nth(1)?.split(' ').next()?.parse().ok())
-            .collect();
-        assert!(
-            done.len() == lines.len() && done.windows(2).all(|w| w[0] < w[1]),
-            "{renderer}: done not increasing: {done:?}\n{err}"
-        );
-        let (err, _) = run(&["--progress", "always"], "always.exr");
-        let write: Vec<&str> = err.lines().filter(|l| l.starts_with("write: ")).collect();
-        assert!(
-            !write.is_empty()
-                && write[0].starts_with("write:   0%")
-                && write[write.len() - 1].starts_with("write: 100%"),
-            "{renderer}: EXR write progress:\n{err}"
-        );
+        for file in ["always.png", "always.exr"] {
+            let (err, _) = run(&["--progress", "always"], file);
+            let lines: Vec<&str> = err.lines().collect();
+            let percent: Vec<i64> = lines
+                .iter()
+                .filter_map(|l| {
+                    l.strip_prefix("Progress: ")?
+                        .split('%')
+                        .next()?
+                        .parse()
+                        .ok()
+                })
+                .collect();
+            assert!(
+                percent.len() == lines.len()
+                    && percent.first() == Some(&0)
+                    && percent.last() == Some(&100)
+                    && percent.windows(2).all(|w| w[0] < w[1]),
+                "{renderer} {file}: percentages {percent:?}:\n{err}"
+            );
+            let render = lines.iter().take_while(|l| l.contains("(render ")).count();
+            assert!(
+                render >= 2
+                    && lines[..render].iter().all(|l| l.contains(unit))
+                    && lines[render - 1].starts_with("Progress: 90% (render 100%, ")
+                    && lines[render..].iter().all(|l| l.contains("(write ")),
+                "{renderer} {file}: the render's lines, then the write's:\n{err}"
+            );
+            if file.ends_with(".exr") {
+                assert!(
+                    lines.len() - render >= 2,
+                    "{renderer}: EXR write progress:\n{err}"
+                );
+            }
+        }
+        let (_, with) = run(&["--progress", "always"], "always.png");
         for mode in [&["--progress", "never"][..], &[][..]] {
             let (err, without) = run(mode, "quiet.png");
             assert!(err.is_empty(), "{renderer} {mode:?}: stderr:\n{err}");
