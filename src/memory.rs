@@ -20,20 +20,25 @@ pub fn available() -> Option<u64> {
     kib.checked_mul(1024)
 }
 
-fn mib(bytes: u128) -> u128 {
-    bytes >> 20
-}
-
 /// An error when `bytes` (the sum of the buffers `what` is about to allocate) exceed 7/8
 /// of the memory available (the rest of the render and other programs need some too).
 pub fn check(bytes: u128, what: &str) -> Result<()> {
     match available() {
-        Some(avail) if bytes > u128::from(avail) / 8 * 7 => Err(Error::Invalid(format!(
-            "{what} needs {} MiB, but only {} MiB of memory are available",
-            mib(bytes),
-            mib(u128::from(avail))
-        ))),
+        Some(avail) if bytes > u128::from(avail) / 8 * 7 => Err(Error::OutOfMemory {
+            what: what.to_owned(),
+            bytes,
+            available: Some(u128::from(avail)),
+        }),
         _ => Ok(()),
+    }
+}
+
+/// The error of an allocation of `n` values of `T` for `what` that failed.
+fn allocation_failed<T>(n: usize, what: &str) -> Error {
+    Error::OutOfMemory {
+        what: what.to_owned(),
+        bytes: bytes_of::<T>(n),
+        available: None,
     }
 }
 
@@ -46,12 +51,8 @@ pub fn bytes_of<T>(n: usize) -> u128 {
 /// memory is not there.
 pub fn with_capacity<T>(n: usize, what: &str) -> Result<Vec<T>> {
     let mut b = Vec::new();
-    b.try_reserve_exact(n).map_err(|_| {
-        Error::Invalid(format!(
-            "cannot allocate {} MiB for {what}",
-            mib(bytes_of::<T>(n))
-        ))
-    })?;
+    b.try_reserve_exact(n)
+        .map_err(|_| allocation_failed::<T>(n, what))?;
     Ok(b)
 }
 
@@ -87,12 +88,7 @@ unsafe impl<T: Zeroable, const N: usize> Zeroable for [T; N] {}
 /// fill on one thread, about a fifth of a 4-sample render of the default scene.
 pub fn zeroed<T: Zeroable>(n: usize, what: &str) -> Result<Vec<T>> {
     let size = std::mem::size_of::<T>();
-    let too_big = || {
-        Error::Invalid(format!(
-            "cannot allocate {} MiB for {what}",
-            mib(bytes_of::<T>(n))
-        ))
-    };
+    let too_big = || allocation_failed::<T>(n, what);
     if n == 0 || size == 0 {
         // SAFETY: zero bytes are a valid T (`Zeroable`).
         return alloc(n, unsafe { std::mem::zeroed::<T>() }, what);

@@ -114,27 +114,16 @@ impl<'a> Prepared<'a> {
     }
 
     pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
-        let o = &scene.output;
-        for (key, v) in [("output.width", o.width), ("output.height", o.height)] {
-            if !(1..=crate::scene::MAX_SIDE).contains(&v) {
-                return Err(Error::Invalid(format!(
-                    "{key} = {v}, expected 1 ..= {}",
-                    crate::scene::MAX_SIDE
-                )));
-            }
-        }
-        if crate::scene::sample_offsets(o.samples).is_none() {
-            return Err(Error::Invalid(format!(
-                "output.samples = {}, expected 1, 4, 8 or 16",
-                o.samples
-            )));
-        }
+        scene.validate()?;
         let tris = scene.triangle_count();
         if tris.div_ceil(CHUNK_TRIANGLES) >= 0xffff {
-            return Err(Error::Invalid(format!(
-                "{tris} triangles: the fast renderer takes at most {} per scene",
-                (0xffff - 1) * CHUNK_TRIANGLES
-            )));
+            return Err(Error::Size {
+                key: String::from("triangles"),
+                message: format!(
+                    "{tris} triangles; the fast renderer takes at most {} per scene, draw fewer",
+                    (0xffff - 1) * CHUNK_TRIANGLES
+                ),
+            });
         }
         let lighting = Lighting::new(scene);
         let ambient = scene.ambient + kernel::folded_ambient(&lighting);
@@ -207,7 +196,10 @@ impl Renderer {
             .num_threads(threads)
             .thread_name(|i| format!("machband-{i}"))
             .build()
-            .map_err(|e| Error::Invalid(format!("cannot start {threads} render threads: {e}")))?;
+            .map_err(|e| Error::Threads {
+                threads,
+                message: e.to_string(),
+            })?;
         // Start every worker now (threads start lazily), so that no frame pays for it
         // and frames after the first allocate nothing.
         pool.broadcast(|_| ());
@@ -321,7 +313,7 @@ impl Renderer {
             Target::Rgba8(px, _) => px.len(),
         };
         if len != npx || coverage.as_ref().is_some_and(|c| c.len() != npx * samples) {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Buffer(format!(
                 "target buffers do not match the scene's {w}x{h} x {samples} samples"
             )));
         }

@@ -24,6 +24,10 @@ pub const T_EPSILON: f32 = 1e-4;
 /// Ignored start of a directional ray, relative to the scene's bounding radius.
 pub const RAY_EPSILON: f32 = 1e-5;
 
+/// The largest coordinate of a triangle the BVH holds: its squares and sums over a
+/// million nodes stay far inside f32 (1e15^2 = 1e30 < 3.4e38).
+const MAX_COORDINATE: f32 = 1e15;
+
 /// The scene's triangles and their BVH.
 pub struct Shadows {
     bvh: CwBvh,
@@ -50,11 +54,20 @@ impl Shadows {
                 lo = lo.min(a).min(b).min(c);
                 hi = hi.max(a).max(b).max(c);
                 let v = |p: DVec3| Vec3A::new(p.x as f32, p.y as f32, p.z as f32);
-                triangles.push(Triangle {
+                let t = Triangle {
                     v0: v(a),
                     v1: v(b),
                     v2: v(c),
-                });
+                };
+                // Beyond MAX_COORDINATE the BVH builder's f32 surface areas overflow to
+                // infinity and it panics: such a triangle casts no shadow here (the
+                // reference renderer's f64 rays see it).
+                if [t.v0, t.v1, t.v2]
+                    .iter()
+                    .all(|p| p.abs().max_element() <= MAX_COORDINATE)
+                {
+                    triangles.push(t);
+                }
             }
         }
         let (centre, radius) = if triangles.is_empty() {

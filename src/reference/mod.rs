@@ -117,59 +117,19 @@ pub fn render_with_progress(scene: &Scene, progress: &ProgressFn) -> Result<Fram
     fb.resolve()
 }
 
-fn invalid(message: String) -> Error {
-    Error::Invalid(format!("reference renderer: {message}"))
-}
-
-/// Checks what the renderer relies on, so that nothing below can panic on a hand-built
-/// scene.
+/// Checks what the renderer relies on ([`Scene::validate`], and a triangle count its
+/// coverage ids can hold), so that nothing below can panic on a hand-built scene.
 fn validate(scene: &Scene) -> Result<()> {
-    let o = &scene.output;
-    for (key, v) in [("output.width", o.width), ("output.height", o.height)] {
-        if !(1..=MAX_SIDE).contains(&v) {
-            return Err(invalid(format!("{key} = {v}, expected 1 ..= {MAX_SIDE}")));
-        }
-    }
-    if sample_offsets(o.samples).is_none() {
-        return Err(invalid(format!(
-            "output.samples = {}, expected 1, 4, 8 or 16",
-            o.samples
-        )));
-    }
-    if scene.triangle_count() >= NO_TRIANGLE as usize {
-        return Err(invalid(format!(
-            "{} triangles, at most {} supported",
-            scene.triangle_count(),
-            NO_TRIANGLE - 1
-        )));
-    }
-    let nm = scene.materials.len();
-    for (i, m) in scene.meshes.iter().enumerate() {
-        if m.normals.len() != m.positions.len() {
-            return Err(invalid(format!(
-                "mesh[{i}]: {} normals for {} positions",
-                m.normals.len(),
-                m.positions.len()
-            )));
-        }
-        for (key, mat) in [("material", m.material), ("back_material", m.back_material)] {
-            if mat as usize >= nm {
-                return Err(invalid(format!(
-                    "mesh[{i}].{key} = {mat}, but the scene has {nm} materials"
-                )));
-            }
-        }
-        if let Some((t, tri)) = m
-            .triangles
-            .iter()
-            .enumerate()
-            .find(|(_, tri)| tri.iter().any(|&v| v as usize >= m.positions.len()))
-        {
-            return Err(invalid(format!(
-                "mesh[{i}].triangles[{t}] = {tri:?}, but the mesh has {} positions",
-                m.positions.len()
-            )));
-        }
+    scene.validate()?;
+    let n = scene.triangle_count();
+    if n >= NO_TRIANGLE as usize {
+        return Err(Error::Size {
+            key: String::from("triangles"),
+            message: format!(
+                "{n} triangles; the reference renderer takes at most {}, draw fewer",
+                NO_TRIANGLE - 1
+            ),
+        });
     }
     Ok(())
 }
@@ -193,12 +153,6 @@ impl<'a> Context<'a> {
         let (width, height) = (scene.output.width, scene.output.height);
         let view_proj = scene.camera.view_projection(width, height);
         let view = scene.camera.view();
-        if !view_proj.is_finite() || !view.is_finite() {
-            return Err(invalid(format!(
-                "the camera gives a non-finite view or projection: {:?}",
-                scene.camera
-            )));
-        }
         let offsets = sample_offsets(scene.output.samples)
             .unwrap_or(&[(0, 0)])
             .iter()
@@ -254,7 +208,7 @@ struct Framebuffer {
 }
 
 fn alloc<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
-    memory::alloc(n, value, what).map_err(|e| invalid(e.to_string()))
+    memory::alloc(n, value, &format!("the reference renderer's {what}"))
 }
 
 impl Framebuffer {
@@ -263,15 +217,20 @@ impl Framebuffer {
         let n = (ctx.width as usize)
             .checked_mul(ctx.height as usize)
             .and_then(|n| n.checked_mul(samples))
-            .ok_or_else(|| invalid(String::from("frame too large")))?;
+            .ok_or_else(|| Error::Size {
+                key: String::from("output"),
+                message: String::from("the frame's samples overflow the address space"),
+            })?;
         let bg = background.as_vec3().to_array();
         // The peak: colour, depth and owners while drawing; colour, owners and the image
         // while resolving (depth is dropped first).
         let pixels = n / samples;
         let drawing = memory::bytes_of::<[f32; 3]>(n) + memory::bytes_of::<u32>(n);
         let peak = drawing + memory::bytes_of::<f32>(n).max(memory::bytes_of::<[f32; 4]>(pixels));
-        memory::check(peak, "the frame (colour, depth, owners, image)")
-            .map_err(|e| invalid(e.to_string()))?;
+        memory::check(
+            peak,
+            "the reference renderer's frame (colour, depth, owners, image)",
+        )?;
         Ok(Framebuffer {
             width: ctx.width,
             height: ctx.height,

@@ -6,17 +6,23 @@
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files,
 //!   with transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
-//! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho).
+//! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
+//! - `build` makes scenes in code ([`Scene::new`], [`Mesh::from_triangles`]);
+//! - `validate` holds the checks of ranges, indices and counts that the parser and
+//!   [`Scene::validate`] share.
 
+mod build;
 pub mod camera;
 pub mod mesh;
 pub mod parse;
 pub mod teapot;
+mod validate;
 
 use std::path::Path;
 
 use glam::DVec3;
 
+pub use build::Normals;
 pub use camera::{Camera, Projection};
 pub use mesh::Mesh;
 

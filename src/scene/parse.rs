@@ -19,6 +19,10 @@ use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
 use super::mesh::{self, MeshDesc, MeshSource, NormalRule};
+use super::validate::{
+    self, FOVY_DEG, ORTHO_HEIGHT, SPOT_CUTOFF_DEG, SPOT_EXPONENT, check_area_samples,
+    check_attenuation, check_camera, check_shininess, robust_normalize,
+};
 use super::{
     Area, Camera, Cull, Encoding, Light, LightPosition, Material, Output, Projection,
     RenderOptions, Scene, Shading, SpecularModel, SpecularWeight,
@@ -33,8 +37,18 @@ pub const MAX_MESH_ELEMENTS: u64 = 1 << 28;
 /// The most triangles that the procedural meshes of one scene may make together.
 pub const MAX_SCENE_TRIANGLES: u64 = 1 << 28;
 
-/// The most point sources (nu * nv) one distributed light may have.
-pub const MAX_AREA_SAMPLES: u64 = 1 << 16;
+pub use validate::MAX_AREA_SAMPLES;
+
+/// A procedural mesh's radii.
+const RADIUS: validate::Limit = validate::Limit {
+    ok: |r| r > 0.0,
+    expected: "a radius > 0",
+};
+/// A cube's edge.
+const EDGE: validate::Limit = validate::Limit {
+    ok: |s| s > 0.0,
+    expected: "an edge length > 0",
+};
 
 /// A parsed and checked scene whose meshes are not yet built.
 #[derive(Clone, Debug)]
@@ -231,10 +245,7 @@ fn parse_output(t: &Table) -> Result<Output> {
         Some(v) => match integer(t.cx, &t.key("samples"), v)? {
             n @ (1 | 4 | 8 | 16) => n as u32,
             n => {
-                return Err(t.value_error(
-                    "samples",
-                    format!("expected 1, 4, 8 or 16 samples per pixel, got {n}"),
-                ));
+                return Err(t.value_error("samples", validate::samples_message(n)));
             }
         },
     };
@@ -303,100 +314,31 @@ fn parse_camera(t: &Table, output: &Output) -> Result<Camera> {
             ));
         }
         (None, Some(_)) => Projection::Orthographic {
-            height: t.f64_in("ortho_height", 4.0, |h| h > 0.0, "a height > 0")?,
+            height: t.f64_in("ortho_height", 4.0, ORTHO_HEIGHT)?,
         },
         _ => Projection::Perspective {
-            fovy_deg: t.f64_in(
-                "fovy_deg",
-                45.0,
-                |f| f > 0.0 && f < 180.0,
-                "an angle in degrees with 0 < fovy_deg < 180",
-            )?,
+            fovy_deg: t.f64_in("fovy_deg", 45.0, FOVY_DEG)?,
         },
     };
-
-    let near = t.f64_or("near", 0.1)?;
-    let far = t.f64_or("far", 100.0)?;
-    let perspective = matches!(projection, Projection::Perspective { .. });
-    if perspective && near <= 0.0 {
-        return Err(t.value_error(
-            "near",
-            format!("a perspective camera needs near > 0, got {near}"),
-        ));
-    }
-    if far <= near {
-        let key = if t.get("far").is_some() {
-            "far"
-        } else {
-            "near"
-        };
-        return Err(t.value_error(
-            key,
-            format!("expected near < far, got near = {near}, far = {far}"),
-        ));
-    }
-
-    let view_dir = target - eye;
-    let blame = |keys: &[&'static str]| {
-        keys.iter()
-            .copied()
-            .find(|k| t.get(k).is_some())
-            .unwrap_or(keys[0])
-    };
-    if view_dir == DVec3::ZERO || !view_dir.is_finite() {
-        let key = blame(&["target", "eye"]);
-        return Err(t.value_error(
-            key,
-            format!(
-                "target - eye must be a nonzero finite vector (eye = {eye}, target = {target})"
-            ),
-        ));
-    }
-    if up == DVec3::ZERO {
-        return Err(t.value_error("up", "up must be a nonzero vector"));
-    }
-    let sin = robust_normalize(view_dir)
-        .cross(robust_normalize(up))
-        .length();
-    if sin.is_nan() || sin <= 1e-12 {
-        let key = blame(&["up", "target", "eye"]);
-        return Err(t.value_error(
-            key,
-            format!(
-                "up {up} is parallel to the view direction target - eye = {view_dir}; \
-                 choose an up that is not along the view direction"
-            ),
-        ));
-    }
 
     let camera = Camera {
         eye,
         target,
         up,
         projection,
-        near,
-        far,
+        near: t.f64_or("near", 0.1)?,
+        far: t.f64_or("far", 100.0)?,
     };
-    if !camera.view().is_finite() {
-        let key = blame(&["up", "target", "eye"]);
-        return Err(t.value_error(
-            key,
-            "eye, target and up give a non-finite view matrix (values too large or too small)",
-        ));
-    }
-    if !camera
-        .view_projection(output.width, output.height)
-        .is_finite()
-    {
-        let key = blame(&["far", "near"]);
-        return Err(t.value_error(
-            key,
-            format!(
-                "near = {near} and far = {far} give a non-finite projection matrix \
-                 (values too large or too close)"
-            ),
-        ));
-    }
+    // The problem's first key the file sets is to blame (else the first: a default).
+    check_camera(&camera, output.width, output.height).map_err(|p| {
+        let key = p
+            .blame
+            .iter()
+            .copied()
+            .find(|k| t.get(k).is_some())
+            .unwrap_or(p.blame[0]);
+        t.value_error(key, p.message)
+    })?;
     Ok(camera)
 }
 
@@ -409,10 +351,7 @@ fn parse_light(t: &Table) -> Result<Light> {
 
     if w == 0.0 {
         if xyz == DVec3::ZERO {
-            return Err(t.value_error(
-                "position",
-                "a directional light (w = 0) needs a nonzero direction xyz",
-            ));
+            return Err(t.value_error("position", validate::DIRECTIONAL_ZERO));
         }
         for key in [
             "attenuation",
@@ -461,43 +400,18 @@ fn parse_light(t: &Table) -> Result<Light> {
     }
 
     let attenuation = t.vec3_or("attenuation", DVec3::X)?;
-    if let Some(i) = (0..3).find(|&i| attenuation[i] < 0.0) {
-        return Err(t.element_error(
-            "attenuation",
-            i,
-            "attenuation factors (constant, linear, quadratic) must each be >= 0",
-        ));
-    }
+    check_attenuation(attenuation).map_err(|(i, m)| t.element_error("attenuation", i, m))?;
     let dir = t.vec3_or("spot_direction", DVec3::NEG_Z)?;
     if dir == DVec3::ZERO {
         return Err(t.value_error("spot_direction", "spot_direction must be nonzero"));
     }
-    let spot_exponent = t.f64_in(
-        "spot_exponent",
-        0.0,
-        |e| (0.0..=10000.0).contains(&e),
-        "a number in 0 ..= 10000",
-    )?;
-    let spot_cutoff_deg = t.f64_in(
-        "spot_cutoff_deg",
-        180.0,
-        |c| c == 180.0 || (0.0..=90.0).contains(&c),
-        "180 (not a spot light) or an angle in 0 ..= 90 degrees",
-    )?;
+    let spot_exponent = t.f64_in("spot_exponent", 0.0, SPOT_EXPONENT)?;
+    let spot_cutoff_deg = t.f64_in("spot_cutoff_deg", 180.0, SPOT_CUTOFF_DEG)?;
     let area = match t.table("area", &["u", "v", "samples"])? {
         None => None,
         Some(a) => {
             let samples = a.u32s_or("samples", [4, 4], 1, u32::MAX)?;
-            let n = u64::from(samples[0]) * u64::from(samples[1]);
-            if n > MAX_AREA_SAMPLES {
-                return Err(a.value_error(
-                    "samples",
-                    format!(
-                        "{} x {} = {n} point sources; at most {MAX_AREA_SAMPLES} are allowed",
-                        samples[0], samples[1]
-                    ),
-                ));
-            }
+            check_area_samples(samples).map_err(|m| a.value_error("samples", m))?;
             Some(Area {
                 u: a.vec3_or("u", DVec3::X)?,
                 v: a.vec3_or("v", DVec3::Z)?,
@@ -530,16 +444,7 @@ fn parse_material(t: &Table) -> Result<Material> {
         })?
         .to_owned();
     let shininess = t.scalar_or_vec3("shininess", 0.0)?;
-    if let Some(i) = (0..3).find(|&i| !(0.0..=10000.0).contains(&shininess[i])) {
-        return Err(t.element_error(
-            "shininess",
-            i,
-            format!(
-                "shininess must be in 0 ..= 10000, got {}",
-                fmt_f64(shininess[i])
-            ),
-        ));
-    }
+    check_shininess(shininess).map_err(|(i, m)| t.element_error("shininess", i, m))?;
     Ok(Material {
         name,
         ambient: t.vec3_or("ambient", DVec3::splat(0.2))?,
@@ -604,7 +509,7 @@ fn parse_mesh(
         }
         "sphere" => {
             let s = t.table_required("sphere", &["radius", "segments", "rings"])?;
-            let radius = s.f64_in("radius", 1.0, |r| r > 0.0, "a radius > 0")?;
+            let radius = s.f64_in("radius", 1.0, RADIUS)?;
             let segments = s.u32_in("segments", 32, 3, i64::from(u32::MAX))?;
             let rings = s.u32_in("rings", 16, 2, i64::from(u32::MAX))?;
             let (sg, rg) = (u128::from(segments), u128::from(rings));
@@ -634,8 +539,8 @@ fn parse_mesh(
         }
         "torus" => {
             let s = t.table_required("torus", &["major", "minor", "segments", "sides"])?;
-            let major = s.f64_in("major", 1.0, |r| r > 0.0, "a radius > 0")?;
-            let minor = s.f64_in("minor", 0.25, |r| r > 0.0, "a radius > 0")?;
+            let major = s.f64_in("major", 1.0, RADIUS)?;
+            let minor = s.f64_in("minor", 0.25, RADIUS)?;
             let segments = s.u32_in("segments", 48, 3, i64::from(u32::MAX))?;
             let sides = s.u32_in("sides", 24, 3, i64::from(u32::MAX))?;
             let (sg, sd) = (u128::from(segments), u128::from(sides));
@@ -652,7 +557,7 @@ fn parse_mesh(
         }
         "cube" => {
             let c = t.table_required("cube", &["size"])?;
-            let size = c.f64_in("size", 1.0, |s| s > 0.0, "an edge length > 0")?;
+            let size = c.f64_in("size", 1.0, EDGE)?;
             (MeshSource::Cube { size }, 24, 12)
         }
         _ => {
@@ -751,22 +656,6 @@ fn lookup_material(
             Err(t.value_error(key, format!("no material named {name:?}; {known}")))
         }
     }
-}
-
-/// `v` scaled to unit length without overflow or underflow on the way (`v` nonzero, finite).
-fn robust_normalize(v: DVec3) -> DVec3 {
-    let len = v.length();
-    if (1e-150..=1e150).contains(&len) {
-        v / len
-    } else {
-        let m = v.abs().max_element();
-        (v / m).normalize()
-    }
-}
-
-/// A float for a message: short, with an exponent where that is shorter.
-fn fmt_f64(x: f64) -> String {
-    format!("{x:?}")
 }
 
 /// The text, for errors.
@@ -1016,21 +905,16 @@ impl<'a, 'i> Table<'a, 'i> {
         }
     }
 
-    fn f64_in(
-        &self,
-        k: &str,
-        default: f64,
-        ok: impl Fn(f64) -> bool,
-        expected: &str,
-    ) -> Result<f64> {
+    fn f64_in(&self, k: &str, default: f64, limit: validate::Limit) -> Result<f64> {
         let x = self.f64_or(k, default)?;
-        if ok(x) {
+        if (limit.ok)(x) {
             Ok(x)
         } else {
             Err(self.value_error(
                 k,
                 format!(
-                    "expected {expected}, got {}",
+                    "expected {}, got {}",
+                    limit.expected,
                     self.cx.snippet(&self.value_span(k))
                 ),
             ))
