@@ -281,10 +281,15 @@ impl Failure {
         use machband::Error as E;
         let message = error_line(context, err);
         match err {
-            E::Scene { .. } | E::Mesh { .. } | E::Invalid(_) => Failure::input(message),
-            E::Io { .. } | E::Encode { .. } | E::OutOfMemory(_) | E::Cancelled { .. } => {
-                Failure::other(message)
-            }
+            E::Scene { .. }
+            | E::InvalidScene { .. }
+            | E::Size { .. }
+            | E::Mesh { .. }
+            | E::Buffer(_)
+            | E::Invalid(_) => Failure::input(message),
+            // I/O, memory, threads, a cancelled render, and kinds added later: a retry
+            // (elsewhere) may help.
+            _ => Failure::other(message),
         }
     }
 }
