@@ -354,16 +354,3 @@ impl SampleOffsets {
         self.pixels[s]
     }
 }
-
-// ---- Shade requests --------------------------------------------------------------
-
-/// One shading request: a tile pixel, a visible triangle there, and the fraction of the
-/// pixel's samples it owns.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Request {
-    pub pixel: u16,
-    /// The first of the pixel's samples that this triangle covers.
-    pub sample: u8,
-    pub id: u32,
-    pub weight: f32,
-}

@@ -1,9 +1,9 @@
 //! Framebuffer: the final image the tiles resolve into (linear f32 RGBA, or RGBA8 encoded
 //! as the scene asks), split by rows of tiles so that each thread writes its own disjoint
-//! region without locks, and the per-tile scratch (visibility, requests, colour) reused
+//! region without locks, and the per-tile scratch (the visibility buffer) reused
 //! from frame to frame.
 
-use super::data::{Request, TILE, TileRect, Visibility};
+use super::data::{TileRect, Visibility};
 use super::simd::{V3, cast, f32x8, i32x8};
 use crate::encoding::{SRGB_BUCKET, SRGB_T, encode8};
 use crate::scene::Encoding;
@@ -20,9 +20,6 @@ pub enum Target<'a> {
 #[derive(Clone, Debug, Default)]
 pub struct TileScratch {
     pub vis: Visibility,
-    pub requests: Vec<Request>,
-    /// One colour per request.
-    pub shaded: Vec<[f32; 3]>,
 }
 
 /// A pixel of a target image, made from linear colour.
@@ -172,46 +169,6 @@ fn srgb8x8(c: f32x8) -> i32x8 {
     let below: i32x8 = cast(c.simd_ge(first));
     let top: i32x8 = cast(c.simd_ge(f32x8::ONE));
     top.select(i32x8::splat(255), below.select(byte, i32x8::ZERO))
-}
-
-/// Walks a tile's pixels in order with its requests (sorted by pixel) and their colours,
-/// handing `store(x, y, colour)` the resolved linear colour: the weighted sum of the
-/// pixel's requests plus the uncovered fraction of the background.
-#[inline]
-pub fn resolve(
-    tile: &TileRect,
-    reqs: &[Request],
-    shaded: &[[f32; 3]],
-    background: [f32; 3],
-    mut store: impl FnMut(usize, usize, [f32; 3]),
-) {
-    let mut r = 0;
-    for y in 0..tile.h as usize {
-        for x in 0..tile.w as usize {
-            let p = (y * TILE + x) as u16;
-            let mut c = [0f32; 3];
-            let mut covered = 0f32;
-            while r < reqs.len() && reqs[r].pixel == p {
-                let (w, s) = (reqs[r].weight, shaded[r]);
-                if w == 1.0 {
-                    c = s;
-                } else {
-                    c = [c[0] + w * s[0], c[1] + w * s[1], c[2] + w * s[2]];
-                }
-                covered += w;
-                r += 1;
-            }
-            if covered < 1.0 {
-                let k = 1.0 - covered;
-                c = [
-                    c[0] + k * background[0],
-                    c[1] + k * background[1],
-                    c[2] + k * background[2],
-                ];
-            }
-            store(x, y, c);
-        }
-    }
 }
 
 /// Fills a tile that no triangle touches with the background.

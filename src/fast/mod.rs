@@ -32,10 +32,10 @@ use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SampleOffsets, SetupChunk,
-    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, SampleOffsets, SetupChunk, TILE,
+    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
-use framebuffer::{TileScratch, fill, resolve};
+use framebuffer::{TileScratch, fill};
 use kernel::{LightKernel, MaterialF32, with_kernel};
 use plan::Plan;
 use setup::SetupParams;
@@ -785,39 +785,24 @@ impl TileJob<'_> {
                     }),
                 }
             } else {
-                shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
-                let shaded = &mut scratch.shaded;
-                shaded.clear();
-                let emit = |batch: &[Request], c: simd::V3| {
-                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-                    for l in 0..batch.len() {
-                        shaded.push([r[l], g[l], b[l]]);
-                    }
+                let x0 = tile.x as usize;
+                let tw = tile.w as usize;
+                let emit = |y: usize, gx: usize, covered, c| {
+                    let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
+                    T::store_lanes(row, c, covered, background, enc);
                 };
-                let (reqs, sp) = (&scratch.requests, self.shade);
+                let (vis, sp, n, bg) = (&scratch.vis, self.shade, self.samples, linear_background);
                 match sp.interp {
                     Interp::Flat => {
-                        shade::shade_requests::<0, { shade::FLAT }>(&tile, reqs, sp, emit)
+                        shade::shade_samples::<0, { shade::FLAT }>(&tile, vis, n, bg, sp, emit)
                     }
                     Interp::Gouraud => {
-                        shade::shade_requests::<0, { shade::GOURAUD }>(&tile, reqs, sp, emit)
+                        shade::shade_samples::<0, { shade::GOURAUD }>(&tile, vis, n, bg, sp, emit)
                     }
                     Interp::Phong => with_kernel!(self.features, F => {
-                        shade::shade_requests::<F, { shade::PHONG }>(&tile, reqs, sp, emit)
+                        shade::shade_samples::<F, { shade::PHONG }>(&tile, vis, n, bg, sp, emit)
                     }),
                 }
-                let r0 = Instant::now();
-                let x0 = tile.x as usize;
-                resolve(
-                    &tile,
-                    &scratch.requests,
-                    &scratch.shaded,
-                    linear_background,
-                    |x, y, c| {
-                        out[y * width + x0 + x] = T::from_linear(c, enc);
-                    },
-                );
-                spent += r0.elapsed();
             }
             if let Some(cov) = cov.as_deref_mut() {
                 write_coverage(
