@@ -10,6 +10,7 @@
 //! memory: a retry may). Argument parsing and printing only: the work is in the library.
 
 mod bench;
+mod frames;
 mod progress;
 mod report;
 mod tiles;
@@ -25,6 +26,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use machband::output::Rgba8Image;
 use machband::progress::ProgressFn;
 use machband::scene::Shading;
+use machband::scene::anim::Animated;
 use machband::{Image, Progress, Region, Scene};
 
 #[derive(Parser, Debug)]
@@ -154,6 +156,13 @@ struct RenderArgs {
     /// file that records where it belongs (see `machband stitch`).
     #[arg(long, value_name = "I/N", value_parser = tiles::parse_tile)]
     tile: Option<(u32, u32)>,
+    /// Render these frames of the scene's animation: 7, 1-100, 1-100x5 (every 5th),
+    /// 1,3,10-20; each run of # in the output name is the zero-padded frame number.
+    #[arg(long, value_name = "SPEC")]
+    frames: Option<String>,
+    /// Leave the frames whose output file exists (a restarted task resumes).
+    #[arg(long)]
+    skip_existing: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -181,20 +190,19 @@ enum Renderer {
 }
 
 impl Renderer {
-    /// Renders `region` of `scene`'s frame; the fast renderer draws a PNG (`png`) straight
-    /// into encoded bytes, and only the region; the reference renderer draws the whole
-    /// frame and cuts the region out.
+    /// Renders `region` of `scene`'s frame; the fast renderer (`fast`, kept from frame to
+    /// frame) draws a PNG (`png`) straight into encoded bytes, and only the region; the
+    /// reference renderer draws the whole frame and cuts the region out.
     fn render(
         self,
+        fast: Option<&mut machband::Renderer>,
         scene: &Scene,
-        threads: usize,
         png: bool,
         region: Region,
         progress: Option<Box<ProgressFn>>,
     ) -> machband::Result<Rendered> {
-        match self {
-            Renderer::Fast => {
-                let mut r = machband::Renderer::new(threads)?;
+        match (self, fast) {
+            (Renderer::Fast, Some(r)) => {
                 r.set_progress(progress);
                 let p = machband::Prepared::new(scene)?;
                 let (w, h) = (region.width(), region.height());
@@ -221,7 +229,7 @@ impl Renderer {
                     }))
                 }
             }
-            Renderer::Reference => {
+            _ => {
                 let frame = match progress {
                     Some(f) => machband::reference::render_with_progress(scene, &*f),
                     None => machband::reference::render(scene),
@@ -326,7 +334,7 @@ fn main() -> ExitCode {
         Err(e) => return fail(Failure::input(clap_message(&e.to_string()))),
     };
     let done = match cli.command {
-        Command::Render(args) => render(&args).map(Some),
+        Command::Render(args) => render(&args).map(|()| None),
         Command::Bench(args) => bench(&args).map(|()| None),
         Command::Report(args) => report(&args).map(|()| None),
         Command::Stitch(args) => tiles::stitch(&args.output, &args.tiles).map(Some),
@@ -462,18 +470,135 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Loads, overrides, renders, writes; returns the summary line or the failure.
-fn render(args: &RenderArgs) -> Result<String, Failure> {
+/// Loads the scene once, then renders and writes each frame asked for, printing a summary
+/// line for each as it is written.
+fn render(args: &RenderArgs) -> Result<(), Failure> {
     check_extension(&args.output).map_err(Failure::input)?;
 
     let start = Instant::now();
     let (loaded, source) = match &args.scene {
-        Some(path) => (Scene::load(path), std::fs::read(path).unwrap_or_default()),
-        None => (Scene::default_scene(), b"<built-in default scene>".to_vec()),
+        Some(path) => (
+            Animated::load(path),
+            std::fs::read(path).unwrap_or_default(),
+        ),
+        None => (
+            Animated::default_scene(),
+            b"<built-in default scene>".to_vec(),
+        ),
     };
-    let mut scene = loaded.map_err(|e| Failure::of("cannot load scene", &e))?;
+    let animated = loaded.map_err(|e| Failure::of("cannot load scene", &e))?;
     let load_time = start.elapsed();
+    let frames = match &args.frames {
+        Some(spec) => {
+            frames::parse_frames(spec, animated.animation.frames).map_err(Failure::input)?
+        }
+        None => vec![1],
+    };
+    if frames.len() > 1 && !frames::has_frame_number(&args.output) {
+        return Err(Failure::input(format!(
+            "{}: {} frames into one file name; put # where the frame number goes (out_####.png)",
+            args.output.display(),
+            frames.len()
+        )));
+    }
+    // Every frame's size and region checked before the first render.
+    let (w, h) = (
+        args.width.unwrap_or(animated.scene.output.width),
+        args.height.unwrap_or(animated.scene.output.height),
+    );
+    let region = match (args.region, args.tile) {
+        (Some(r), _) => r.check(w, h).map(|()| r),
+        (None, Some((i, n))) => Region::tile(i, n, w, h),
+        (None, None) => Ok(Region::full(w, h)),
+    }
+    .map_err(|e| Failure::of("bad region", &e))?;
 
+    let mut fast = match args.renderer {
+        Renderer::Fast => Some(
+            machband::Renderer::new(args.threads).map_err(|e| Failure::of("cannot start", &e))?,
+        ),
+        Renderer::Reference => None,
+    };
+    let tty = std::io::stderr().is_terminal();
+    let run_progress = progress::RunProgress::new(tty, args.progress == ProgressArg::Always);
+    let say = |line: String| {
+        let _ = writeln!(std::io::stdout(), "{line}");
+    };
+    for (index, &number) in frames.iter().enumerate() {
+        let output = frames::frame_path(&args.output, number);
+        if args.skip_existing && output.exists() {
+            say(format!("{}: exists, skipped", output.display()));
+            continue;
+        }
+        let mut scene = animated
+            .frame(number)
+            .map_err(|e| Failure::of("cannot make the frame", &e))?;
+        apply_overrides(args, &mut scene);
+        let frame = progress::FrameOf {
+            number: u64::from(number),
+            index,
+            count: frames.len(),
+        };
+        let printer = |write| match args.progress {
+            ProgressArg::Never => None,
+            ProgressArg::Auto if !tty => None,
+            _ => Some(run_progress.printer(write, frame)),
+        };
+        // A tile file records where it belongs and which render (and frame) it is part of.
+        let tile =
+            (args.region.is_some() || args.tile.is_some()).then(|| machband::output::TileInfo {
+                region,
+                width: w,
+                height: h,
+                scene: tiles::render_id(&[
+                    &source,
+                    format!(
+                        "{w}x{h} samples {} {} {} renderer frame {number}",
+                        scene.output.samples,
+                        scene.render.shading.name(),
+                        args.renderer.name()
+                    )
+                    .as_bytes(),
+                ]),
+            });
+        if args.explain && index == 0 {
+            explain(args, &scene)?;
+        }
+        let start = Instant::now();
+        let image = args
+            .renderer
+            .render(
+                fast.as_mut(),
+                &scene,
+                is_png(&output),
+                region,
+                printer(false).map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
+            )
+            .map_err(|e| Failure::of("cannot render", &e))?;
+        let render_time = start.elapsed();
+        write_frame(&image, &output, &scene, tile.as_ref(), printer(true))?;
+        say(format!(
+            "{}: {}x{}{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
+            output.display(),
+            w,
+            h,
+            match &tile {
+                Some(t) => format!(" region {}", t.region),
+                None => String::new(),
+            },
+            scene.output.samples,
+            if scene.output.samples == 1 { "" } else { "s" },
+            scene.triangle_count(),
+            args.renderer.name(),
+            seconds(load_time),
+            seconds(render_time),
+        ));
+    }
+    Ok(())
+}
+
+/// The command line's size, shading and sample overrides.
+fn apply_overrides(args: &RenderArgs, scene: &mut Scene) {
     if let Some(w) = args.width {
         scene.output.width = w;
     }
@@ -486,77 +611,37 @@ fn render(args: &RenderArgs) -> Result<String, Failure> {
     if let Some(n) = args.samples {
         scene.output.samples = n;
     }
-    let (w, h) = (scene.output.width, scene.output.height);
-    let region = match (args.region, args.tile) {
-        (Some(r), _) => r.check(w, h).map(|()| r),
-        (None, Some((i, n))) => Region::tile(i, n, w, h),
-        (None, None) => Ok(Region::full(w, h)),
-    }
-    .map_err(|e| Failure::of("bad region", &e))?;
-    // A tile file records where it belongs and which render it is part of.
-    let tile = (args.region.is_some() || args.tile.is_some()).then(|| machband::output::TileInfo {
-        region,
-        width: w,
-        height: h,
-        scene: tiles::render_id(&[
-            &source,
-            format!(
-                "{w}x{h} samples {} {} {} renderer",
-                scene.output.samples,
-                scene.render.shading.name(),
-                args.renderer.name()
-            )
-            .as_bytes(),
-        ]),
-    });
+}
 
-    if args.explain {
-        let p =
-            machband::Prepared::new(&scene).map_err(|e| Failure::of("cannot prepare scene", &e))?;
-        let mut out = std::io::stdout();
-        let _ = write!(
-            out,
-            "plan ({} renderer{}):\n{}",
-            args.renderer.name(),
-            if args.renderer == Renderer::Fast {
-                ""
-            } else {
-                ": the reference renderer evaluates every term; this is the fast renderer's plan"
-            },
-            p.explain()
-        );
-    }
+/// `--explain`: the fast renderer's plan for the scene.
+fn explain(args: &RenderArgs, scene: &Scene) -> Result<(), Failure> {
+    let p = machband::Prepared::new(scene).map_err(|e| Failure::of("cannot prepare scene", &e))?;
+    let _ = write!(
+        std::io::stdout(),
+        "plan ({} renderer{}):\n{}",
+        args.renderer.name(),
+        if args.renderer == Renderer::Fast {
+            ""
+        } else {
+            ": the reference renderer evaluates every term; this is the fast renderer's plan"
+        },
+        p.explain()
+    );
+    Ok(())
+}
 
-    let tty = std::io::stderr().is_terminal();
-    let run_progress = progress::RunProgress::new(tty, args.progress == ProgressArg::Always);
-    let frame = progress::FrameOf {
-        number: 0,
-        index: 0,
-        count: 1,
-    };
-    let printer = |write| match args.progress {
-        ProgressArg::Never => None,
-        ProgressArg::Auto if !tty => None,
-        _ => Some(run_progress.printer(write, frame)),
-    };
-    let start = Instant::now();
-    let image = args
-        .renderer
-        .render(
-            &scene,
-            args.threads,
-            is_png(&args.output),
-            region,
-            printer(false).map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
-        )
-        .map_err(|e| Failure::of("cannot render", &e))?;
-    let render_time = start.elapsed();
-
-    // Writing a large EXR takes seconds: its progress too (the fraction compressed).
-    let write_printer = printer(true);
+/// Writes a rendered frame (with its tile record, if a tile), reporting the progress of
+/// the write (an EXR: the fraction compressed).
+fn write_frame(
+    image: &Rendered,
+    output: &Path,
+    scene: &Scene,
+    tile: Option<&machband::output::TileInfo>,
+    printer: Option<progress::ProgressPrinter>,
+) -> Result<(), Failure> {
     let write_start = Instant::now();
     let mut write_progress = |f: f64| {
-        if let Some(p) = &write_printer {
+        if let Some(p) = &printer {
             let _ = p.report(Progress {
                 done: (f * 1000.0).round() as usize,
                 total: 1000,
@@ -565,36 +650,19 @@ fn render(args: &RenderArgs) -> Result<String, Failure> {
             });
         }
     };
-    match &image {
+    match image {
         Rendered::Linear(image) => machband::output::write_tile_with_progress(
             image,
-            &args.output,
+            output,
             scene.output.encoding,
-            tile.as_ref(),
+            tile,
             &mut write_progress,
         ),
         Rendered::Rgba8(image) => image
-            .write_png_tile(&args.output, tile.as_ref())
+            .write_png_tile(output, tile)
             .map(|()| write_progress(1.0)),
     }
-    .map_err(|e| Failure::of("cannot write image", &e))?;
-
-    Ok(format!(
-        "{}: {}x{}{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
-        args.output.display(),
-        w,
-        h,
-        match &tile {
-            Some(t) => format!(" region {}", t.region),
-            None => String::new(),
-        },
-        scene.output.samples,
-        if scene.output.samples == 1 { "" } else { "s" },
-        scene.triangle_count(),
-        args.renderer.name(),
-        seconds(load_time),
-        seconds(render_time),
-    ))
+    .map_err(|e| Failure::of("cannot write image", &e))
 }
 
 /// Whether the output is a PNG (its extension, any case; checked by [`check_extension`]).

@@ -6,8 +6,10 @@
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files,
 //!   with transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
-//! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho).
+//! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
+//! - [`anim`] gives the scene of each frame of an animated scene (`[animation]`).
 
+pub mod anim;
 pub mod camera;
 pub mod mesh;
 pub mod parse;
@@ -17,6 +19,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
+pub use anim::Animated;
 pub use camera::{Camera, Projection};
 pub use mesh::Mesh;
 
@@ -255,5 +258,42 @@ pub fn sample_offsets(samples: u32) -> Option<&'static [(i32, i32)]> {
         8 => Some(&SAMPLES_8),
         16 => Some(&SAMPLES_16),
         _ => None,
+    }
+}
+
+/// Loading an animated scene (here, beside [`Scene::load`], so that the animation model
+/// does not refer to the parser, which refers to it).
+impl Animated {
+    /// Loads a scene file with its animation (a file without `[animation]`: one frame).
+    pub fn load(path: &Path) -> Result<Animated> {
+        let text = std::fs::read_to_string(path).map_err(|source| crate::Error::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Animated::from_str(&text, path, dir)
+    }
+
+    /// [`Animated::load`] of scene text (`file` names it in errors, `dir` resolves paths).
+    pub fn from_str(text: &str, file: &Path, dir: &Path) -> Result<Animated> {
+        let desc = parse::parse_desc(text, file, dir)?;
+        let mut scene = desc.scene;
+        for d in &desc.meshes {
+            scene.meshes.push(mesh::build(d)?);
+        }
+        Ok(Animated {
+            scene,
+            meshes: desc.meshes,
+            animation: desc.animation,
+        })
+    }
+
+    /// The built-in default scene, a still.
+    pub fn default_scene() -> Result<Animated> {
+        Animated::from_str(
+            DEFAULT_SCENE,
+            Path::new("<built-in default scene>"),
+            Path::new("."),
+        )
     }
 }

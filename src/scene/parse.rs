@@ -18,6 +18,7 @@ use glam::DVec3;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
+use super::anim::{Animation, Channel, Track};
 use super::mesh::{self, MeshDesc, MeshSource, NormalRule};
 use super::{
     Area, Camera, Cull, Encoding, Light, LightPosition, Material, Output, Projection,
@@ -43,11 +44,15 @@ pub struct SceneDesc {
     pub scene: Scene,
     /// One description per `[[mesh]]`, in file order.
     pub meshes: Vec<MeshDesc>,
+    /// `[animation]` (a still without it).
+    pub animation: Animation,
 }
 
 /// Parses and checks scene text, then builds its meshes in file order.
 pub fn parse_scene(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
-    let SceneDesc { mut scene, meshes } = parse_desc(text, file, dir)?;
+    let SceneDesc {
+        mut scene, meshes, ..
+    } = parse_desc(text, file, dir)?;
     scene.meshes.reserve(meshes.len());
     for desc in &meshes {
         scene.meshes.push(mesh::build(desc)?);
@@ -92,7 +97,15 @@ pub fn parse_desc(text: &str, file: &Path, dir: &Path) -> Result<SceneDesc> {
         }
     }
     top.check_keys(&[
-        "format", "output", "render", "camera", "ambient", "light", "material", "mesh",
+        "format",
+        "output",
+        "render",
+        "camera",
+        "ambient",
+        "light",
+        "material",
+        "mesh",
+        "animation",
     ])?;
 
     let output = parse_output(&top.table_or("output", &empty, OUTPUT_KEYS)?)?;
@@ -146,18 +159,192 @@ pub fn parse_desc(text: &str, file: &Path, dir: &Path) -> Result<SceneDesc> {
         meshes.push(desc);
     }
 
+    let scene = Scene {
+        output,
+        render,
+        camera,
+        ambient,
+        lights,
+        materials,
+        meshes: Vec::new(),
+    };
+    let animation = match top.table("animation", ANIMATION_KEYS)? {
+        Some(t) => parse_animation(&t, &scene, meshes.len())?,
+        None => Animation::default(),
+    };
     Ok(SceneDesc {
-        scene: Scene {
-            output,
-            render,
-            camera,
-            ambient,
-            lights,
-            materials,
-            meshes: Vec::new(),
-        },
+        scene,
         meshes,
+        animation,
     })
+}
+
+const ANIMATION_KEYS: &[&str] = &["frames", "fps", "turntable", "key"];
+const KEY_KEYS: &[&str] = &["frame", "camera", "light", "mesh"];
+const KEY_CAMERA_KEYS: &[&str] = &["eye", "target", "up", "fovy_deg", "ortho_height"];
+const KEY_LIGHT_KEYS: &[&str] = &["index", "position", "ambient", "diffuse", "specular"];
+const KEY_MESH_KEYS: &[&str] = &["index", "translate", "rotate_deg", "scale"];
+
+/// `[animation]` and its `[[animation.key]]`s, checked against the still `scene` (with
+/// `meshes` meshes): frames in range, indices that exist, one key per value and frame,
+/// values of the kind the still has (a light keeps its w, a camera its projection).
+fn parse_animation(t: &Table, scene: &Scene, meshes: usize) -> Result<Animation> {
+    if t.get("frames").is_none() {
+        return Err(t.value_error(
+            "frames",
+            "missing `frames`, the frame count (frames 1 ..= frames)",
+        ));
+    }
+    let frames = t.u32_in("frames", 1, 1, 1_000_000)?;
+    let fps = t.f64_in("fps", 24.0, |x| x > 0.0 && x <= 1000.0, "0 < fps <= 1000")?;
+    let turntable = t.bool_or("turntable", false)?;
+    // Per channel: (frame, value, the key's path for errors).
+    type Keys = Vec<(u32, DVec3, String)>;
+    let mut tracks: Vec<(Channel, Keys)> = Vec::new();
+    let mut add = |channel: Channel, frame: u32, value: DVec3, path: String| match tracks
+        .iter_mut()
+        .find(|(c, _)| *c == channel)
+    {
+        Some((_, keys)) => keys.push((frame, value, path)),
+        None => tracks.push((channel, vec![(frame, value, path)])),
+    };
+    for k in t.tables("key", KEY_KEYS)? {
+        if k.get("frame").is_none() {
+            return Err(k.value_error("frame", "missing `frame`, the key's frame number"));
+        }
+        let frame = k.u32_in("frame", 1, 1, i64::from(frames))?;
+        if let Some(c) = k.table("camera", KEY_CAMERA_KEYS)? {
+            for (key, ch) in [
+                ("eye", Channel::Eye),
+                ("target", Channel::Target),
+                ("up", Channel::Up),
+            ] {
+                if c.get(key).is_some() {
+                    add(ch, frame, c.vec3_or(key, DVec3::ZERO)?, c.key(key));
+                }
+            }
+            let perspective = matches!(scene.camera.projection, Projection::Perspective { .. });
+            for (key, ch, valid, expected) in [
+                (
+                    "fovy_deg",
+                    Channel::FovyDeg,
+                    perspective,
+                    "0 < fovy_deg < 180",
+                ),
+                (
+                    "ortho_height",
+                    Channel::OrthoHeight,
+                    !perspective,
+                    "ortho_height > 0",
+                ),
+            ] {
+                if c.get(key).is_none() {
+                    continue;
+                }
+                if !valid {
+                    return Err(c.value_error(
+                        key,
+                        format!("{key} keyed, but the camera's projection is the other kind"),
+                    ));
+                }
+                let v = c.f64_in(
+                    key,
+                    1.0,
+                    |x| x > 0.0 && (x < 180.0 || key != "fovy_deg"),
+                    expected,
+                )?;
+                add(ch, frame, DVec3::splat(v), c.key(key));
+            }
+        }
+        for l in k.tables("light", KEY_LIGHT_KEYS)? {
+            let i = required_index(&l, scene.lights.len(), "light")?;
+            if l.get("position").is_some() {
+                let [x, y, z, w] = l.numbers_or("position", [0.0; 4])?;
+                let base_w = match scene.lights[i].position {
+                    LightPosition::Point(_) => 1.0,
+                    LightPosition::Directional(_) => 0.0,
+                };
+                if w != base_w {
+                    return Err(l.value_error(
+                        "position",
+                        format!(
+                            "w = {w}, but light[{i}] has w = {base_w}; a key keeps the light's kind"
+                        ),
+                    ));
+                }
+                add(
+                    Channel::LightPosition(i),
+                    frame,
+                    DVec3::new(x, y, z),
+                    l.key("position"),
+                );
+            }
+            for (key, ch) in [
+                ("ambient", Channel::LightAmbient(i)),
+                ("diffuse", Channel::LightDiffuse(i)),
+                ("specular", Channel::LightSpecular(i)),
+            ] {
+                if l.get(key).is_some() {
+                    add(ch, frame, l.vec3_or(key, DVec3::ZERO)?, l.key(key));
+                }
+            }
+        }
+        for m in k.tables("mesh", KEY_MESH_KEYS)? {
+            let i = required_index(&m, meshes, "mesh")?;
+            for (key, ch) in [
+                ("translate", Channel::MeshTranslate(i)),
+                ("rotate_deg", Channel::MeshRotateDeg(i)),
+            ] {
+                if m.get(key).is_some() {
+                    add(ch, frame, m.vec3_or(key, DVec3::ZERO)?, m.key(key));
+                }
+            }
+            if m.get("scale").is_some() {
+                let v = m.scalar_or_vec3("scale", 1.0)?;
+                if v.to_array().contains(&0.0) {
+                    return Err(m.value_error("scale", "a zero scale factor"));
+                }
+                add(Channel::MeshScale(i), frame, v, m.key("scale"));
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(tracks.len());
+    for (channel, mut keys) in tracks {
+        keys.sort_by_key(|k| k.0);
+        if let Some(w) = keys.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(Error::Invalid(format!(
+                "{}: {} and {} both key frame {}; one key per value and frame",
+                t.cx.file.display(),
+                w[0].2,
+                w[1].2,
+                w[0].0
+            )));
+        }
+        out.push(Track {
+            channel,
+            keys: keys.into_iter().map(|(f, v, _)| (f, v)).collect(),
+        });
+    }
+    Ok(Animation {
+        frames,
+        fps,
+        turntable,
+        tracks: out,
+    })
+}
+
+/// A key's `index` into the still's `count` lights or meshes.
+fn required_index(t: &Table, count: usize, what: &str) -> Result<usize> {
+    if t.get("index").is_none() {
+        return Err(t.value_error(
+            "index",
+            format!("missing `index`, the {what}'s place (from 0)"),
+        ));
+    }
+    if count == 0 {
+        return Err(t.value_error("index", format!("the scene has no {what}")));
+    }
+    Ok(t.u32_in("index", 0, 0, count as i64 - 1)? as usize)
 }
 
 const OUTPUT_KEYS: &[&str] = &["width", "height", "background", "encoding", "samples"];
