@@ -355,43 +355,134 @@ pub fn write_tile_with_progress(
             Ok(())
         }
         FileKind::Exr => {
-            // PIZ (lossless wavelet + Huffman, the usual choice for rendered images): at
-            // 15360 x 8640 a quarter of the uncompressed size, and faster to write than
-            // the image crate's RLE; blocks of 32 rows compressed on every core; the
-            // pixels are read in place, no copy of the image.
-            use exr::prelude::{
-                Blocks, Compression, Encoding as ExrEncoding, Image as ExrImage, LineOrder,
-                SpecificChannels, Vec2, WritableImage,
-            };
             let width = image.width as usize;
-            let channels = SpecificChannels::rgba(|p: Vec2<usize>| {
-                let v = image.pixels[p.y() * width + p.x()];
-                (v[0], v[1], v[2], v[3])
-            });
-            let encoding = ExrEncoding {
-                compression: Compression::PIZ,
-                blocks: Blocks::ScanLines,
-                line_order: LineOrder::Increasing,
-            };
-            let mut exr =
-                ExrImage::from_encoded_channels((width, image.height as usize), encoding, channels);
-            for (key, text) in tile.iter().flat_map(|t| t.entries()) {
-                exr.attributes.other.insert(
-                    exr::meta::attribute::Text::from(key),
-                    exr::meta::attribute::AttributeValue::Text(exr::meta::attribute::Text::from(
-                        text.as_str(),
-                    )),
-                );
-            }
-            exr.write()
-                .on_progress(progress)
-                .to_buffered(w)
-                .map_err(|e| Error::Encode {
-                    file: path.to_path_buf(),
-                    message: e.to_string(),
-                })
+            exr_bytes(
+                w,
+                path,
+                (image.width, image.height),
+                tile,
+                progress,
+                |x, y| image.pixels[y * width + x],
+            )
         }
     })
+}
+
+/// Encodes an EXR into `w` from `pixel(x, y)`, which the writer calls once per pixel in
+/// increasing rows (block by block).
+fn exr_bytes(
+    w: &mut BufWriter<File>,
+    path: &Path,
+    (width, height): (u32, u32),
+    tile: Option<&TileInfo>,
+    progress: &mut dyn FnMut(f64),
+    pixel: impl Fn(usize, usize) -> [f32; 4] + Sync,
+) -> Result<()> {
+    // PIZ (lossless wavelet + Huffman, the usual choice for rendered images): at
+    // 15360 x 8640 a quarter of the uncompressed size, and faster to write than the image
+    // crate's RLE; blocks of 32 rows compressed on every core; the pixels are read in
+    // place, no copy of the image.
+    use exr::meta::attribute::{AttributeValue, Text};
+    use exr::prelude::{
+        Blocks, Compression, Encoding as ExrEncoding, Image as ExrImage, LineOrder,
+        SpecificChannels, Vec2, WritableImage,
+    };
+    let channels = SpecificChannels::rgba(|p: Vec2<usize>| {
+        let v = pixel(p.x(), p.y());
+        (v[0], v[1], v[2], v[3])
+    });
+    let encoding = ExrEncoding {
+        compression: Compression::PIZ,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let size = (width as usize, height as usize);
+    let mut exr = ExrImage::from_encoded_channels(size, encoding, channels);
+    for (key, text) in tile.iter().flat_map(|t| t.entries()) {
+        exr.attributes.other.insert(
+            Text::from(key),
+            AttributeValue::Text(Text::from(text.as_str())),
+        );
+    }
+    exr.write()
+        .on_progress(progress)
+        .to_buffered(w)
+        .map_err(|e| Error::Encode {
+            file: path.to_path_buf(),
+            message: e.to_string(),
+        })
+}
+
+/// A band of a frame being rendered for [`write_exr_in_bands`]: rows `y0 .. y1`.
+struct Band {
+    y0: usize,
+    y1: usize,
+    pixels: Vec<[f32; 4]>,
+    error: Option<Error>,
+}
+
+/// Writes a `width x height` EXR (atomically, as [`write_image`]) whose pixels `render`
+/// draws `band_rows` rows at a time (into a region-sized buffer), as the writer asks for
+/// them: a frame that does not fit in memory, written with one band in memory. The bytes
+/// are those [`write_tile_with_progress`] writes of the whole image. An error of `render`
+/// is returned and nothing is written.
+pub fn write_exr_in_bands(
+    path: &Path,
+    (width, height): (u32, u32),
+    band_rows: u32,
+    tile: Option<&TileInfo>,
+    progress: &mut dyn FnMut(f64),
+    render: impl FnMut(Region, &mut [[f32; 4]]) -> Result<()> + Send,
+) -> Result<()> {
+    if file_kind(path)? != FileKind::Exr {
+        return Err(Error::Encode {
+            file: path.to_path_buf(),
+            message: String::from("an image rendered in bands is written as .exr only"),
+        });
+    }
+    let band_rows = band_rows.clamp(1, height.max(1)) as usize;
+    let (w, h) = (width as usize, height as usize);
+    let pixels = crate::memory::zeroed::<[f32; 4]>(w * band_rows, "a band of the frame")?;
+    let band = std::sync::Mutex::new((
+        Band {
+            y0: 0,
+            y1: 0,
+            pixels,
+            error: None,
+        },
+        render,
+    ));
+    let result = write_atomically(path, |out| {
+        exr_bytes(out, path, (width, height), tile, progress, |x, y| {
+            let Ok(mut guard) = band.lock() else {
+                return [0.0; 4];
+            };
+            let (b, render) = &mut *guard;
+            if !(b.y0..b.y1).contains(&y) && b.error.is_none() {
+                let y0 = y / band_rows * band_rows;
+                let y1 = (y0 + band_rows).min(h);
+                let region = Region::full(width, height);
+                let region = Region {
+                    y0: y0 as u32,
+                    y1: y1 as u32,
+                    ..region
+                };
+                (b.y0, b.y1) = (y0, y1);
+                if let Err(e) = render(region, &mut b.pixels[..(y1 - y0) * w]) {
+                    b.error = Some(e);
+                }
+            }
+            if b.error.is_some() {
+                return [0.0; 4];
+            }
+            b.pixels[(y - b.y0) * w + x]
+        })?;
+        match band.lock().ok().and_then(|mut g| g.0.error.take()) {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    });
+    result
 }
 
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);

@@ -141,6 +141,45 @@ fn stitched_tiles_are_the_whole_frames_bytes() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// An EXR rendered in bands as it is written (`--band-rows`, what a frame too large for
+/// the memory gets) is the whole render's bytes, for bands that cut the renderer's tiles,
+/// and for a tile rendered in bands.
+#[test]
+fn an_exr_rendered_in_bands_is_the_whole_renders_bytes() {
+    let dir = scratch("bands");
+    let base = [
+        "render",
+        SHADOWS,
+        "--samples",
+        "4",
+        "--width",
+        "333",
+        "--height",
+        "251",
+    ];
+    let run = |extra: &[&str], out: &str| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        args.extend(["-o", out]);
+        ok(&dir, &args);
+    };
+    run(&[], "whole.exr");
+    for rows in ["7", "64", "100", "251"] {
+        let out = format!("bands-{rows}.exr");
+        run(&["--band-rows", rows], &out);
+        same_file(&dir, "whole.exr", &out);
+    }
+    run(&["--tile", "0/2"], "t0.exr");
+    run(&["--tile", "1/2", "--band-rows", "40"], "t1.exr");
+    ok(&dir, &["stitch", "-o", "stitched.exr", "t0.exr", "t1.exr"]);
+    same_file(&dir, "whole.exr", "stitched.exr");
+    let mut args = base.to_vec();
+    args.extend(["--band-rows", "64", "-o", "no.png"]);
+    bad_input(&dir, &args, "only an EXR");
+    assert!(!dir.join("no.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bad_regions_tiles_and_stitches_fail_with_code_2_and_write_nothing() {
     let dir = scratch("bad");

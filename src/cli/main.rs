@@ -163,6 +163,11 @@ struct RenderArgs {
     /// Leave the frames whose output file exists (a restarted task resumes).
     #[arg(long)]
     skip_existing: bool,
+    /// EXR with the fast renderer: render the image ROWS rows at a time as the file is
+    /// written, one band in memory (the same bytes). Chosen automatically where the whole
+    /// linear frame does not fit in the memory available.
+    #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(1..=32768))]
+    band_rows: Option<u32>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -564,6 +569,34 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         if args.explain && index == 0 {
             explain(args, &scene)?;
         }
+        if let (Some(rows), Some(r)) = (band_rows(args, &output, region)?, fast.as_mut()) {
+            let start = Instant::now();
+            write_in_bands(
+                r,
+                &scene,
+                &output,
+                region,
+                rows,
+                tile.as_ref(),
+                printer(true),
+            )?;
+            say(format!(
+                "{}: {}x{}{}, {} sample{}, {} triangles, fast renderer in bands of {rows} rows, load {}, render and write {}",
+                output.display(),
+                w,
+                h,
+                match &tile {
+                    Some(t) => format!(" region {}", t.region),
+                    None => String::new(),
+                },
+                scene.output.samples,
+                if scene.output.samples == 1 { "" } else { "s" },
+                scene.triangle_count(),
+                seconds(load_time),
+                seconds(start.elapsed()),
+            ));
+            continue;
+        }
         let start = Instant::now();
         let image = args
             .renderer
@@ -595,6 +628,72 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         ));
     }
     Ok(())
+}
+
+/// The rows per band of an EXR rendered in bands (`--band-rows`, or where the region's
+/// linear frame does not fit in the memory available, bands of a sixteenth of it), or
+/// `None` to render the region whole.
+fn band_rows(args: &RenderArgs, output: &Path, region: Region) -> Result<Option<u32>, Failure> {
+    use machband::internals::memory;
+    let fits_bands = !is_png(output) && args.renderer == Renderer::Fast;
+    if let Some(rows) = args.band_rows {
+        return if fits_bands {
+            Ok(Some(rows))
+        } else {
+            Err(Failure::input(String::from(
+                "--band-rows: only an EXR from the fast renderer is rendered in bands",
+            )))
+        };
+    }
+    let row_bytes = memory::bytes_of::<[f32; 4]>(region.width() as usize);
+    if !fits_bands || memory::check(row_bytes * u128::from(region.height()), "the frame").is_ok() {
+        return Ok(None);
+    }
+    let avail = u128::from(memory::available().unwrap_or(0));
+    let rows = (avail / 16 / row_bytes.max(1)) as u32 / 64 * 64;
+    Ok(Some(rows.max(64)))
+}
+
+/// Renders `region` of `scene` band by band into the EXR `output` as it is written.
+fn write_in_bands(
+    r: &mut machband::Renderer,
+    scene: &Scene,
+    output: &Path,
+    region: Region,
+    rows: u32,
+    tile: Option<&machband::output::TileInfo>,
+    printer: Option<progress::ProgressPrinter>,
+) -> Result<(), Failure> {
+    let p = machband::Prepared::new(scene).map_err(|e| Failure::of("cannot prepare scene", &e))?;
+    r.set_progress(None);
+    let write_start = Instant::now();
+    let mut write_progress = |f: f64| {
+        if let Some(pr) = &printer {
+            let _ = pr.report(Progress {
+                done: (f * 1000.0).round() as usize,
+                total: 1000,
+                unit: "",
+                elapsed: write_start.elapsed(),
+            });
+        }
+    };
+    machband::output::write_exr_in_bands(
+        output,
+        (region.width(), region.height()),
+        rows,
+        tile,
+        &mut write_progress,
+        |band, px| {
+            let band = Region {
+                x0: region.x0,
+                x1: region.x1,
+                y0: region.y0 + band.y0,
+                y1: region.y0 + band.y1,
+            };
+            r.render_region(&p, band, machband::Target::Linear(px), None)
+        },
+    )
+    .map_err(|e| Failure::of("cannot render and write image", &e))
 }
 
 /// The command line's size, shading and sample overrides.
