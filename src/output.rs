@@ -452,7 +452,7 @@ pub fn write_exr_in_bands(
         },
         render,
     ));
-    let result = write_atomically(path, |out| {
+    write_atomically(path, |out| {
         exr_bytes(out, path, (width, height), tile, progress, |x, y| {
             let Ok(mut guard) = band.lock() else {
                 return [0.0; 4];
@@ -481,8 +481,7 @@ pub fn write_exr_in_bands(
             Some(e) => Err(e),
             None => Ok(()),
         }
-    });
-    result
+    })
 }
 
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
