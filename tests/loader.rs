@@ -848,7 +848,7 @@ fn mesh_needs_exactly_one_source() {
         4,
         Some(1),
         "mesh[1]",
-        "no geometry source; expected exactly one of obj, sphere, plane, torus, cube, teapot",
+        "no geometry source; expected exactly one of obj, gltf, sphere, plane, torus, cube, teapot",
     );
     fails(
         &with("[[mesh]]\nsphere = {}\nobj = \"a.obj\"\n"),

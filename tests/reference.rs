@@ -56,6 +56,7 @@ fn ortho_scene(width: u32, height: u32) -> Scene {
         lights: vec![],
         materials: vec![Material::default()],
         meshes: vec![],
+        warnings: vec![],
     }
 }
 

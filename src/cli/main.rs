@@ -507,6 +507,9 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         ),
     };
     let animated = loaded.map_err(|e| Failure::of("cannot load scene", &e))?;
+    for warning in &animated.scene.warnings {
+        eprintln!("warning: {warning}");
+    }
     let load_time = start.elapsed();
     let frames = match &args.frames {
         Some(spec) => {

@@ -304,7 +304,7 @@ fn retessellate(source: &mut MeshSource, t: u32) {
         }
         MeshSource::Plane { subdivisions, .. } => *subdivisions = [t, t],
         MeshSource::Teapot { subdivisions } => *subdivisions = (t / 8).max(1),
-        MeshSource::Obj(_) | MeshSource::Cube { .. } => {}
+        MeshSource::Obj(_) | MeshSource::Gltf(_) | MeshSource::Cube { .. } => {}
     }
 }
 

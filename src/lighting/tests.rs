@@ -51,6 +51,7 @@ fn scene() -> Scene {
         lights: Vec::new(),
         materials: vec![Material::default()],
         meshes: Vec::new(),
+        warnings: Vec::new(),
     }
 }
 

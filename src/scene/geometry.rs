@@ -26,6 +26,9 @@ pub(crate) struct Geometry {
     /// Per triangle, its index into `materials` or [`NO_MATERIAL`]; empty where the file
     /// gives no materials.
     pub triangle_materials: Vec<u32>,
+    /// One line per kind of thing the source skipped (a glTF's lines, skins, ...),
+    /// naming the file, for the user.
+    pub warnings: Vec<String>,
 }
 
 /// An error unless both counts fit [`MAX_ELEMENTS`].

@@ -37,6 +37,9 @@ pub struct Mesh {
 pub enum MeshSource {
     /// A Wavefront OBJ file (path already resolved against the scene's folder).
     Obj(PathBuf),
+    /// A glTF 2.0 file, `.gltf` or `.glb` (path already resolved); read only with the
+    /// `gltf` cargo feature.
+    Gltf(PathBuf),
     Sphere {
         radius: f64,
         segments: u32,
@@ -129,7 +132,35 @@ impl Mesh {
 /// zero): a violation is [`Error::Invalid`], as is a mesh of more than [`MAX_ELEMENTS`]
 /// vertices or triangles, or a position that the transform takes out of f64's range.
 pub fn build(desc: &MeshDesc) -> Result<Mesh> {
-    Ok(build_world(desc, false)?.0)
+    Ok(build_world(desc, false)?.mesh)
+}
+
+/// [`build`], with the source's warnings (one line per kind of thing a glTF file's
+/// reader skipped; empty for every other source).
+pub fn build_warned(desc: &MeshDesc) -> Result<(Mesh, Vec<String>)> {
+    let w = build_world(desc, false)?;
+    Ok((w.mesh, w.warnings))
+}
+
+/// What [`build_parts`] gives.
+#[derive(Debug, Default)]
+pub struct Parts {
+    /// The meshes, in submission order.
+    pub meshes: Vec<Mesh>,
+    /// The file materials the meshes name from `first_material` on.
+    pub materials: Vec<Material>,
+    /// One line per kind of thing the source's reader skipped (a glTF's lines, skins,
+    /// textures, ...), naming the file.
+    pub warnings: Vec<String>,
+}
+
+/// The world-space mesh of a desc with what its source said besides.
+struct World {
+    mesh: Mesh,
+    /// Per triangle of every copy, its file material, or empty.
+    triangle_materials: Vec<u32>,
+    materials: Vec<Material>,
+    warnings: Vec<String>,
 }
 
 /// [`build`], with the source file's materials where `desc.file_materials` (else as
@@ -138,10 +169,19 @@ pub fn build(desc: &MeshDesc) -> Result<Mesh> {
 /// file materials used, whose index `k` the parts name as `first_material + k`. A run of
 /// triangles without a file material keeps `desc.material`; a run with one takes it on
 /// both sides unless `desc.back_material` differs from `desc.material`.
-pub fn build_parts(desc: &MeshDesc, first_material: u32) -> Result<(Vec<Mesh>, Vec<Material>)> {
-    let (mesh, triangle_materials, materials) = build_world(desc, desc.file_materials)?;
+pub fn build_parts(desc: &MeshDesc, first_material: u32) -> Result<Parts> {
+    let World {
+        mesh,
+        triangle_materials,
+        materials,
+        warnings,
+    } = build_world(desc, desc.file_materials)?;
     if !desc.file_materials || triangle_materials.is_empty() {
-        return Ok((vec![mesh], Vec::new()));
+        return Ok(Parts {
+            meshes: vec![mesh],
+            materials: Vec::new(),
+            warnings,
+        });
     }
     let part_material = |k: u32| {
         if k == NO_MATERIAL {
@@ -164,7 +204,11 @@ pub fn build_parts(desc: &MeshDesc, first_material: u32) -> Result<(Vec<Mesh>, V
         parts.push(sub_mesh(&mesh, start..end, material, back_material));
         start = end;
     }
-    Ok((parts, materials))
+    Ok(Parts {
+        meshes: parts,
+        materials,
+        warnings,
+    })
 }
 
 /// Triangles `range` of `mesh` with the vertices they use (in order of first use).
@@ -190,7 +234,7 @@ fn sub_mesh(mesh: &Mesh, range: std::ops::Range<usize>, material: u32, back_mate
 
 /// The world-space mesh, its triangles' file materials (per triangle of every copy, or
 /// empty) and the file's materials (read only `with_materials`).
-fn build_world(desc: &MeshDesc, with_materials: bool) -> Result<(Mesh, Vec<u32>, Vec<Material>)> {
+fn build_world(desc: &MeshDesc, with_materials: bool) -> Result<World> {
     check_desc(desc)?;
     let copies = desc
         .array_count
@@ -299,7 +343,27 @@ fn build_world(desc: &MeshDesc, with_materials: bool) -> Result<(Mesh, Vec<u32>,
         )));
     }
     let triangle_materials = triangle_materials.repeat(copies as usize);
-    Ok((mesh, triangle_materials, file_materials))
+    Ok(World {
+        mesh,
+        triangle_materials,
+        materials: file_materials,
+        warnings: geometry.warnings,
+    })
+}
+
+/// A glTF file's geometry ([`super::gltf`]), or an error where the feature is off.
+#[cfg(feature = "gltf")]
+fn gltf_geometry(path: &std::path::Path, normals: bool, materials: bool) -> Result<Geometry> {
+    super::gltf::load_gltf(path, normals, materials)
+}
+
+/// A glTF file's geometry ([`super::gltf`]), or an error where the feature is off.
+#[cfg(not(feature = "gltf"))]
+fn gltf_geometry(path: &std::path::Path, _: bool, _: bool) -> Result<Geometry> {
+    Err(Error::Invalid(format!(
+        "{}: this machband was built without the `gltf` feature",
+        path.display()
+    )))
 }
 
 /// The object-space geometry of the desc's source, before the normal rule (an OBJ's
@@ -307,6 +371,9 @@ fn build_world(desc: &MeshDesc, with_materials: bool) -> Result<(Mesh, Vec<u32>,
 fn source_geometry(desc: &MeshDesc, with_materials: bool) -> Result<Geometry> {
     Ok(match &desc.source {
         MeshSource::Obj(path) => load_obj(path, desc.normals == NormalRule::Auto, with_materials)?,
+        MeshSource::Gltf(path) => {
+            gltf_geometry(path, desc.normals == NormalRule::Auto, with_materials)?
+        }
         MeshSource::Sphere {
             radius,
             segments,
@@ -353,7 +420,7 @@ fn check_desc(desc: &MeshDesc) -> Result<()> {
         }
     };
     match &desc.source {
-        MeshSource::Obj(_) => {}
+        MeshSource::Obj(_) | MeshSource::Gltf(_) => {}
         MeshSource::Sphere {
             radius,
             segments,
@@ -412,7 +479,7 @@ fn check_desc(desc: &MeshDesc) -> Result<()> {
 fn procedural_counts(source: &MeshSource) -> Option<(u128, u128)> {
     let w = |x: u32| x as u128;
     Some(match *source {
-        MeshSource::Obj(_) => return None,
+        MeshSource::Obj(_) | MeshSource::Gltf(_) => return None,
         MeshSource::Sphere {
             segments, rings, ..
         } => (

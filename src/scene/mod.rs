@@ -3,8 +3,8 @@
 //!
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
-//! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files
-//!   (read by `obj`, its materials by `mtl`; both giving the object-space geometry of `geometry`), with
+//! - [`mesh`] builds world-space triangle meshes from the procedural sources, OBJ files
+//!   (read by `obj`, its materials by `mtl`) and glTF files (read by `gltf`; both giving the object-space geometry of `geometry`), with
 //!   transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
@@ -17,6 +17,8 @@ pub mod anim;
 mod build;
 pub mod camera;
 mod geometry;
+#[cfg(feature = "gltf")]
+mod gltf;
 pub mod mesh;
 mod mtl;
 mod obj;
@@ -63,6 +65,10 @@ pub struct Scene {
     /// Meshes in file order; `array` copies of one `[[mesh]]` are concatenated into one
     /// [`Mesh`] in their submission order (x fastest, then y, then z).
     pub meshes: Vec<Mesh>,
+    /// What the mesh readers skipped, one line per kind and file (a glTF file's lines,
+    /// skins, textures, ...), for the user; the picture is what the format says without
+    /// them.
+    pub warnings: Vec<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -313,7 +319,9 @@ impl Animated {
         let desc = parse::parse_desc(text, file, dir)?;
         let mut scene = desc.scene;
         for d in &desc.meshes {
-            scene.meshes.push(mesh::build(d)?);
+            let (m, warnings) = mesh::build_warned(d)?;
+            scene.meshes.push(m);
+            scene.warnings.extend(warnings);
         }
         Ok(Animated {
             scene,

@@ -332,6 +332,7 @@ impl Statements {
             normals: None,
             triangles,
             materials: Vec::new(),
+            warnings: Vec::new(),
         }
     }
 

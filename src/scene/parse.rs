@@ -75,9 +75,10 @@ pub fn parse_scene(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
     scene.meshes.reserve(meshes.len());
     for desc in &meshes {
         let first = scene.materials.len() as u32;
-        let (parts, materials) = mesh::build_parts(desc, first)?;
-        scene.meshes.extend(parts);
-        scene.materials.extend(materials);
+        let parts = mesh::build_parts(desc, first)?;
+        scene.meshes.extend(parts.meshes);
+        scene.materials.extend(parts.materials);
+        scene.warnings.extend(parts.warnings);
     }
     Ok(scene)
 }
@@ -189,6 +190,7 @@ pub fn parse_desc(text: &str, file: &Path, dir: &Path) -> Result<SceneDesc> {
         lights,
         materials,
         meshes: Vec::new(),
+        warnings: Vec::new(),
     };
     let animation = match top.table("animation", ANIMATION_KEYS)? {
         Some(t) => parse_animation(&t, &scene, meshes.len())?,
@@ -399,9 +401,10 @@ const MATERIAL_KEYS: &[&str] = &[
     "shininess",
     "specular_weight",
 ];
-const SOURCE_KEYS: &[&str] = &["obj", "sphere", "plane", "torus", "cube", "teapot"];
+const SOURCE_KEYS: &[&str] = &["obj", "gltf", "sphere", "plane", "torus", "cube", "teapot"];
 const MESH_KEYS: &[&str] = &[
     "obj",
+    "gltf",
     "sphere",
     "plane",
     "torus",
@@ -759,6 +762,7 @@ type SourceCounts = (MeshSource, u128, u128);
 fn parse_source(t: &Table, key: &str, dir: &Path) -> Result<SourceCounts> {
     match key {
         "obj" => obj_source(t, dir),
+        "gltf" => gltf_source(t, dir),
         "sphere" => sphere_source(t),
         "plane" => plane_source(t),
         "torus" => torus_source(t),
@@ -774,6 +778,15 @@ fn obj_source(t: &Table, dir: &Path) -> Result<SourceCounts> {
         return Err(t.value_error("obj", "expected a non-empty path to an OBJ file"));
     }
     Ok((MeshSource::Obj(dir.join(path)), 0, 0))
+}
+
+/// `gltf = ...`.
+fn gltf_source(t: &Table, dir: &Path) -> Result<SourceCounts> {
+    let path = t.str_opt("gltf")?.unwrap_or_default();
+    if path.is_empty() {
+        return Err(t.value_error("gltf", "expected a non-empty path to a .gltf or .glb file"));
+    }
+    Ok((MeshSource::Gltf(dir.join(path)), 0, 0))
 }
 
 /// `sphere = ...`.

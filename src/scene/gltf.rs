@@ -1,0 +1,523 @@
+//! The glTF 2.0 reader: takes a `.gltf` (with its `.bin` buffers) or `.glb` file's path,
+//! gives its object-space [`Geometry`]: the triangles of every mesh its scene's node
+//! hierarchy places, in the file's space (node transforms applied), with the file's
+//! normals where every primitive has them, its materials mapped onto the lighting model
+//! (`docs/scene-format.md`, glTF), and one warning line per kind of thing skipped.
+//!
+//! Read: the default scene (else the first, else every root node), each node's matrix or
+//! TRS composed from the root down (a node whose transform mirrors reverses its
+//! triangles' order so faces stay counter-clockwise from the front), primitives of mode
+//! triangles, strip and fan, indexed or not, `POSITION` and `NORMAL` (float vec3), and
+//! the material factors. Skipped with a warning: points and lines, morph targets, skins
+//! (drawn in the bind pose), textures. Errors name the file and the JSON path or index:
+//! malformed JSON or GLB, a glTF that fails validation (the crate's JSON paths), a
+//! buffer that is missing, short or a data URI, an accessor whose bytes lie outside its
+//! buffer or of the wrong type, a sparse accessor, an index past the primitive's
+//! vertices, a non-finite value, a zero normal that "auto" would use, a node cycle.
+
+use std::path::Path;
+
+use glam::{DMat3, DMat4, DVec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::{Mode, Semantic};
+
+use super::geometry::{Geometry, NO_MATERIAL, check_counts, unit};
+use super::{Material, SpecularWeight};
+use crate::{Error, Result};
+
+/// Names the file in errors.
+struct Source<'a> {
+    path: &'a Path,
+}
+
+impl Source<'_> {
+    /// An error at `where_` (a JSON path such as `meshes[0].primitives[1].indices`).
+    fn err(&self, where_: &str, message: impl std::fmt::Display) -> Error {
+        Error::Mesh {
+            file: self.path.to_path_buf(),
+            line: 0,
+            message: format!("{where_}: {message}"),
+        }
+    }
+}
+
+/// What is gathered while walking the nodes.
+struct Walk<'a> {
+    src: Source<'a>,
+    buffers: Vec<Vec<u8>>,
+    corner_normals: bool,
+    geometry: Geometry,
+    normals: Vec<DVec3>,
+    /// Primitives drawn without a `NORMAL`.
+    without_normals: usize,
+    primitives: usize,
+    skipped_modes: Vec<&'static str>,
+    morph_targets: usize,
+    skins: usize,
+}
+
+/// Reads a glTF file (see the module's documentation). With `corner_normals` and a
+/// `NORMAL` on every triangle primitive, vertices carry the file's normals (transformed
+/// by the inverse transpose, normalised); otherwise none. With `materials`, each
+/// triangle names its primitive's material (mapped by [`material`]), or none.
+pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> Result<Geometry> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let src = Source { path };
+    let file = gltf::Gltf::from_slice(&bytes).map_err(|e| container_error(&src, e))?;
+    let buffers = read_buffers(&src, &file)?;
+    let doc = &file.document;
+    let mut walk = Walk {
+        src,
+        buffers,
+        corner_normals,
+        geometry: Geometry::default(),
+        normals: Vec::new(),
+        without_normals: 0,
+        primitives: 0,
+        skipped_modes: Vec::new(),
+        morph_targets: 0,
+        skins: 0,
+    };
+    for node in root_nodes(doc) {
+        walk.node(&node, DMat4::IDENTITY, &mut Vec::new())?;
+    }
+    let mut g = walk.finish(doc, materials)?;
+    if !materials {
+        g.triangle_materials.clear();
+    }
+    Ok(g)
+}
+
+/// The malformed-file error of the crate, with its JSON path or line.
+fn container_error(src: &Source, e: gltf::Error) -> Error {
+    match e {
+        gltf::Error::Validation(list) => {
+            let (path, what) = &list[0];
+            let more = match list.len() {
+                1 => String::new(),
+                n => format!(" (and {} more problems)", n - 1),
+            };
+            src.err(&path.to_string(), format!("{what}{more}"))
+        }
+        gltf::Error::Deserialize(j) => Error::Mesh {
+            file: src.path.to_path_buf(),
+            line: j.line(),
+            message: format!("malformed glTF JSON: {j}"),
+        },
+        gltf::Error::Binary(b) => src.err("GLB", format!("malformed GLB container: {b}")),
+        other => src.err("(file)", other),
+    }
+}
+
+/// Every buffer's bytes: the GLB's BIN chunk, or a file beside the glTF; each at least
+/// its declared length.
+fn read_buffers(src: &Source, file: &gltf::Gltf) -> Result<Vec<Vec<u8>>> {
+    let dir = src.path.parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    for buffer in file.document.buffers() {
+        let key = format!("buffers[{}]", buffer.index());
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => file
+                .blob
+                .clone()
+                .ok_or_else(|| src.err(&key, "refers to the GLB's BIN chunk, which is absent"))?,
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                return Err(src.err(
+                    &key,
+                    "data: URIs are not supported; write the buffer as a .bin file or a .glb",
+                ));
+            }
+            gltf::buffer::Source::Uri(uri) => {
+                let name = percent_decode(uri);
+                let file = dir.join(&name);
+                std::fs::read(&file).map_err(|e| {
+                    src.err(&format!("{key}.uri"), format!("{}: {e}", file.display()))
+                })?
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(src.err(
+                &format!("{key}.byteLength"),
+                format!(
+                    "is {}, but the buffer holds {} bytes",
+                    buffer.length(),
+                    data.len()
+                ),
+            ));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// A relative URI's `%XX` escapes decoded (as bytes; invalid escapes kept as they are).
+fn percent_decode(uri: &str) -> String {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        if b[i] == b'%' && i + 2 < b.len() {
+            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(b[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// The nodes to draw from: the default scene's, the first scene's, or every node that is
+/// no node's child.
+fn root_nodes(doc: &gltf::Document) -> Vec<gltf::Node<'_>> {
+    if let Some(scene) = doc.default_scene().or_else(|| doc.scenes().next()) {
+        return scene.nodes().collect();
+    }
+    let mut child = vec![false; doc.nodes().len()];
+    for n in doc.nodes() {
+        for c in n.children() {
+            child[c.index()] = true;
+        }
+    }
+    doc.nodes().filter(|n| !child[n.index()]).collect()
+}
+
+impl Walk<'_> {
+    /// Draws `node` and its children under `parent` (the transform above it); `path`
+    /// holds the nodes above it (for cycles).
+    fn node(&mut self, node: &gltf::Node, parent: DMat4, path: &mut Vec<usize>) -> Result<()> {
+        let key = format!("nodes[{}]", node.index());
+        if path.contains(&node.index()) {
+            return Err(self.src.err(&key, "the node hierarchy has a cycle"));
+        }
+        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+        if !local.is_finite() {
+            return Err(self.src.err(&key, "its matrix or TRS is not finite"));
+        }
+        let world = parent * local;
+        if node.skin().is_some() {
+            self.skins += 1;
+        }
+        if let Some(mesh) = node.mesh() {
+            for p in mesh.primitives() {
+                self.primitive(&mesh, &p, world)?;
+            }
+        }
+        path.push(node.index());
+        for child in node.children() {
+            self.node(&child, world, path)?;
+        }
+        path.pop();
+        Ok(())
+    }
+
+    /// Appends one primitive's triangles under `world`.
+    fn primitive(&mut self, mesh: &gltf::Mesh, p: &gltf::Primitive, world: DMat4) -> Result<()> {
+        let key = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
+        let mode = p.mode();
+        let mode_name = match mode {
+            Mode::Points => Some("points"),
+            Mode::Lines | Mode::LineLoop | Mode::LineStrip => Some("lines"),
+            _ => None,
+        };
+        if let Some(name) = mode_name {
+            if !self.skipped_modes.contains(&name) {
+                self.skipped_modes.push(name);
+            }
+            return Ok(());
+        }
+        if p.morph_targets().len() > 0 {
+            self.morph_targets += 1;
+        }
+        let positions_acc = p.get(&Semantic::Positions).ok_or_else(|| {
+            self.src
+                .err(&format!("{key}.attributes"), "has no POSITION")
+        })?;
+        let positions = self.vec3s(&positions_acc, &format!("{key}.attributes.POSITION"))?;
+        let n = positions.len();
+        let normals = match p.get(&Semantic::Normals) {
+            Some(acc) if self.corner_normals => {
+                let k = format!("{key}.attributes.NORMAL");
+                let v = self.vec3s(&acc, &k)?;
+                if v.len() != n {
+                    return Err(self
+                        .src
+                        .err(&k, format!("has {} elements, POSITION has {n}", v.len())));
+                }
+                Some((v, k))
+            }
+            _ => None,
+        };
+        let corners = self.indices(p, n, &key)?;
+        let mut triangles = assemble(mode, &corners);
+
+        let m3 = DMat3::from_mat4(world);
+        let mirrored = m3.determinant() < 0.0;
+        let normal_matrix = m3.inverse().transpose();
+        let base = self.geometry.positions.len() as u64;
+        check_counts(base as u128 + n as u128, 0)?;
+        for (i, &q) in positions.iter().enumerate() {
+            let w = world.transform_point3(q);
+            if !w.is_finite() {
+                return Err(self.src.err(
+                    &format!("{key}.attributes.POSITION"),
+                    format!("element {i} is not finite after its nodes' transforms"),
+                ));
+            }
+            self.geometry.positions.push(w);
+        }
+        self.primitives += 1;
+        match normals {
+            Some((v, k)) => {
+                for (i, &q) in v.iter().enumerate() {
+                    let u = unit(normal_matrix * q)
+                        .ok_or_else(|| self.src.err(&k, format!("element {i} is a zero vector")))?;
+                    self.normals.push(u);
+                }
+            }
+            None => {
+                self.without_normals += 1;
+                self.normals.extend(std::iter::repeat_n(DVec3::Z, n));
+            }
+        }
+        if mirrored {
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
+        let material = p.material().index().map_or(NO_MATERIAL, |i| i as u32);
+        for t in triangles {
+            self.geometry
+                .triangles
+                .push(t.map(|i| (base + u64::from(i)) as u32));
+            self.geometry.triangle_materials.push(material);
+        }
+        check_counts(0, self.geometry.triangles.len() as u128)
+    }
+
+    /// An accessor's float vec3 elements, checked finite.
+    fn vec3s(&self, acc: &gltf::Accessor, key: &str) -> Result<Vec<DVec3>> {
+        let key = format!("{key} (accessors[{}])", acc.index());
+        if acc.data_type() != DataType::F32 || acc.dimensions() != Dimensions::Vec3 {
+            return Err(self.src.err(&key, "expected float VEC3 elements"));
+        }
+        let bytes = self.accessor_bytes(acc, &key)?;
+        let stride = acc.view().and_then(|v| v.stride()).unwrap_or(12);
+        let mut out = Vec::with_capacity(acc.count());
+        for i in 0..acc.count() {
+            let e = &bytes[i * stride..i * stride + 12];
+            let f = |k: usize| f32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
+            let v = DVec3::new(f(0).into(), f(4).into(), f(8).into());
+            if !v.is_finite() {
+                return Err(self
+                    .src
+                    .err(&key, format!("element {i} is not finite: {v}")));
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    /// The bytes from an accessor's first element to the end of its last, checked to lie
+    /// in its buffer (strided elements each of `acc.size()` bytes).
+    fn accessor_bytes(&self, acc: &gltf::Accessor, key: &str) -> Result<&[u8]> {
+        if acc.sparse().is_some() {
+            return Err(self.src.err(key, "sparse accessors are not supported"));
+        }
+        let view = acc.view().ok_or_else(|| {
+            self.src
+                .err(key, "has no bufferView (all zeros is not supported)")
+        })?;
+        let size = acc.size();
+        let stride = view.stride().unwrap_or(size);
+        if stride < size {
+            return Err(self
+                .src
+                .err(key, format!("byteStride {stride} < element size {size}")));
+        }
+        let span = match acc.count() {
+            0 => 0,
+            c => (c - 1) as u128 * stride as u128 + size as u128,
+        };
+        let start = view.offset() as u128 + acc.offset() as u128;
+        let in_view = acc.offset() as u128 + span <= view.length() as u128;
+        let buffer = &self.buffers[view.buffer().index()];
+        let end = start + span;
+        if !in_view || end > buffer.len() as u128 {
+            return Err(self.src.err(
+                key,
+                format!(
+                    "its {} elements (bytes {start}..{end}) lie outside bufferViews[{}] or its \
+                     buffer of {} bytes",
+                    acc.count(),
+                    view.index(),
+                    buffer.len()
+                ),
+            ));
+        }
+        Ok(&buffer[start as usize..end as usize])
+    }
+
+    /// The primitive's vertex order: its indices (each checked < `n`), or 0..n.
+    fn indices(&self, p: &gltf::Primitive, n: usize, key: &str) -> Result<Vec<u32>> {
+        let Some(acc) = p.indices() else {
+            return Ok((0..n as u32).collect());
+        };
+        let key = format!("{key}.indices (accessors[{}])", acc.index());
+        let width = match acc.data_type() {
+            DataType::U8 => 1,
+            DataType::U16 => 2,
+            DataType::U32 => 4,
+            _ => 0,
+        };
+        if width == 0 || acc.dimensions() != Dimensions::Scalar {
+            return Err(self
+                .src
+                .err(&key, "expected unsigned integer SCALAR elements"));
+        }
+        let bytes = self.accessor_bytes(&acc, &key)?;
+        let stride = acc.view().and_then(|v| v.stride()).unwrap_or(width);
+        let mut out = Vec::with_capacity(acc.count());
+        for i in 0..acc.count() {
+            let e = &bytes[i * stride..i * stride + width];
+            let mut b = [0u8; 4];
+            b[..width].copy_from_slice(e);
+            let v = u32::from_le_bytes(b);
+            if v as usize >= n {
+                return Err(self.src.err(
+                    &key,
+                    format!("element {i} is {v}, past the primitive's {n} vertices"),
+                ));
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    /// The geometry with its normals (all the file's, or none), its materials, and the
+    /// warnings.
+    fn finish(mut self, doc: &gltf::Document, with_materials: bool) -> Result<Geometry> {
+        let mut g = std::mem::take(&mut self.geometry);
+        let warn = |g: &mut Geometry, m: String| {
+            g.warnings.push(format!("{}: {m}", self.src.path.display()))
+        };
+        if self.without_normals == 0 && self.corner_normals && self.primitives > 0 {
+            g.normals = Some(std::mem::take(&mut self.normals));
+        } else if self.corner_normals && self.without_normals < self.primitives {
+            warn(
+                &mut g,
+                format!(
+                    "{} of {} primitives have no NORMAL; every vertex gets the \"average\" \
+                     normal",
+                    self.without_normals, self.primitives
+                ),
+            );
+        }
+        for mode in &self.skipped_modes {
+            warn(
+                &mut g,
+                format!("{mode} primitives skipped (only triangles are drawn)"),
+            );
+        }
+        if self.morph_targets > 0 {
+            warn(
+                &mut g,
+                format!(
+                    "morph targets skipped on {} primitives (the base shape is drawn)",
+                    self.morph_targets
+                ),
+            );
+        }
+        if self.skins > 0 {
+            warn(
+                &mut g,
+                format!(
+                    "skins skipped on {} nodes (drawn in the bind pose)",
+                    self.skins
+                ),
+            );
+        }
+        if doc.textures().len() > 0 {
+            warn(
+                &mut g,
+                "textures skipped (the material factors are used)".into(),
+            );
+        }
+        if with_materials {
+            g.materials = doc
+                .materials()
+                .map(|m| material(&m, &self.src))
+                .collect::<Result<_>>()?;
+        }
+        Ok(g)
+    }
+}
+
+/// Triangles from a primitive's vertex order by its mode (triangles, strip or fan).
+fn assemble(mode: Mode, c: &[u32]) -> Vec<[u32; 3]> {
+    match mode {
+        Mode::TriangleStrip => (0..c.len().saturating_sub(2))
+            .map(|i| {
+                if i % 2 == 0 {
+                    [c[i], c[i + 1], c[i + 2]]
+                } else {
+                    [c[i + 1], c[i], c[i + 2]]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan => (1..c.len().saturating_sub(1))
+            .map(|i| [c[i], c[i + 1], c[0]])
+            .collect(),
+        _ => c.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+    }
+}
+
+/// The reflectance at normal incidence of a dielectric in the metallic-roughness model.
+const DIELECTRIC_F0: f64 = 0.04;
+
+/// The largest shininess the mapping gives (roughness 0: a mirror).
+const MAX_SHININESS: f64 = 10000.0;
+
+/// A glTF material on the lighting model (`docs/scene-format.md`, glTF materials):
+/// ambient = base colour, diffuse = (1 - metallic) * base colour, specular = the
+/// reflectance at normal incidence (0.04 for dielectrics, the base colour for metals,
+/// mixed by metallic) with Schlick's weight, shininess = 2 / alpha^2 - 2 with
+/// alpha = roughness^2 (the Blinn-Phong lobe of the same width), emission = the
+/// emissive factor.
+/// A non-finite factor is an error naming the material.
+fn material(m: &gltf::Material, src: &Source) -> Result<Material> {
+    let pbr = m.pbr_metallic_roughness();
+    let key = format!("materials[{}]", m.index().unwrap_or(0));
+    let factors = [pbr.base_color_factor().as_slice(), &m.emissive_factor()].concat();
+    if !factors.iter().all(|f| f.is_finite())
+        || !(pbr.metallic_factor().is_finite() && pbr.roughness_factor().is_finite())
+    {
+        return Err(src.err(&key, "a factor is not finite"));
+    }
+    let [r, g, b, _alpha] = pbr.base_color_factor();
+    let base = DVec3::new(r.into(), g.into(), b.into()).clamp(DVec3::ZERO, DVec3::ONE);
+    let metallic = f64::from(pbr.metallic_factor()).clamp(0.0, 1.0);
+    let roughness = f64::from(pbr.roughness_factor()).clamp(0.0, 1.0);
+    let alpha2 = roughness.powi(4);
+    let shininess = if alpha2 > 0.0 {
+        (2.0 / alpha2 - 2.0).clamp(0.0, MAX_SHININESS)
+    } else {
+        MAX_SHININESS
+    };
+    let emission = DVec3::from_array(m.emissive_factor().map(f64::from));
+    Ok(Material {
+        name: m.name().map_or(key, String::from),
+        ambient: base,
+        diffuse: (1.0 - metallic) * base,
+        specular: DVec3::splat(DIELECTRIC_F0) * (1.0 - metallic) + base * metallic,
+        emission: emission.max(DVec3::ZERO),
+        shininess: DVec3::splat(shininess),
+        specular_weight: SpecularWeight::Schlick,
+    })
+}

@@ -1,0 +1,193 @@
+//! glTF 2.0 meshes (`gltf = "..."` in a `[[mesh]]`): the files of `tests/data/gltf/`
+//! (written by `make.py` with pygltflib) loaded through scene text: node transforms
+//! (TRS, matrix, a mirroring scale), normals from the file or by the rule, the material
+//! mapping, one warning per kind of thing skipped.
+
+use std::path::{Path, PathBuf};
+
+use glam::{DMat4, DQuat, DVec3};
+use machband::Scene;
+use machband::scene::SpecularWeight;
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gltf")
+}
+
+/// A scene of one `[[mesh]]` naming `file` of tests/data/gltf, with `extra` keys.
+fn scene(file: &str, extra: &str) -> machband::Result<Scene> {
+    let text = format!(
+        "format = 1\n[[material]]\nname = \"grey\"\n[[mesh]]\ngltf = \"{file}\"\n{extra}\n"
+    );
+    Scene::from_str(&text, &data().join("scene.toml"), &data())
+}
+
+/// The cube of make.py: 24 vertices, 4 per face, the face's normal on each.
+fn cube_corner(i: usize) -> (DVec3, DVec3) {
+    let axis = i / 8;
+    let sign = if (i / 4) % 2 == 0 { 1.0 } else { -1.0 };
+    let mut n = DVec3::ZERO;
+    n[axis] = sign;
+    let (mut u, mut v) = (DVec3::ZERO, DVec3::ZERO);
+    u[(axis + 1) % 3] = 1.0;
+    v[(axis + 2) % 3] = 1.0;
+    if sign < 0.0 {
+        std::mem::swap(&mut u, &mut v);
+    }
+    let (a, b) = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)][i % 4];
+    (0.5 * (n + a * u + b * v), n)
+}
+
+/// The cube vertex behind corner `i` of make.py's non-indexed cube (triangles (0, 1, 2),
+/// (0, 2, 3) of each face's four).
+fn make_py_flat(i: usize) -> usize {
+    let face = i / 6;
+    4 * face + [0, 1, 2, 0, 2, 3][i % 6]
+}
+
+/// Every triangle's face normal points away from `centre` (the winding is CCW from
+/// outside), and every vertex normal is a unit vector on the triangle's side.
+fn assert_outward(scene: &Scene, centre: DVec3) {
+    for (k, mesh) in scene.meshes.iter().enumerate() {
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let n = mesh.face_normal(t);
+            let c = tri
+                .iter()
+                .map(|&i| mesh.positions[i as usize])
+                .sum::<DVec3>()
+                / 3.0;
+            assert!(
+                n.dot(c - centre) > 0.0,
+                "mesh {k} triangle {t}: face normal {n} points inwards (centroid {c})"
+            );
+            for &i in tri {
+                let vn = mesh.normals[i as usize];
+                assert!((vn.length() - 1.0).abs() < 1e-12, "normal {vn} is not unit");
+                assert!(vn.dot(n) > 0.5, "vertex normal {vn} against face {n}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_glb_node_trs_places_the_cube_and_keeps_its_normals() {
+    let s = scene("cube_trs.glb", "").expect("scene");
+    assert_eq!(s.meshes.len(), 1, "one material: one mesh");
+    let m = &s.meshes[0];
+    assert_eq!((m.positions.len(), m.triangles.len()), (24, 12));
+    let half = 30f64.to_radians() / 2.0;
+    let q = [0.0, half.sin() as f32, 0.0, half.cos() as f32].map(f64::from);
+    let world = DMat4::from_scale_rotation_translation(
+        DVec3::new(1.5, 1.0, 0.75),
+        DQuat::from_xyzw(q[0], q[1], q[2], q[3]),
+        DVec3::new(0.25, -0.5, 0.0),
+    );
+    let normal_matrix = glam::DMat3::from_mat4(world).inverse().transpose();
+    for i in 0..24 {
+        let (p, n) = cube_corner(i);
+        let want = world.transform_point3(p);
+        let want_n = (normal_matrix * n).normalize();
+        assert!(
+            (m.positions[i] - want).length() < 1e-6,
+            "vertex {i}: {} != {want}",
+            m.positions[i]
+        );
+        assert!(
+            (m.normals[i] - want_n).length() < 1e-6,
+            "normal {i}: {} != {want_n}",
+            m.normals[i]
+        );
+    }
+    assert_outward(&s, DVec3::new(0.25, -0.5, 0.0));
+    assert!(s.warnings.is_empty(), "warnings: {:?}", s.warnings);
+}
+
+#[test]
+fn the_material_mapping_of_the_docs() {
+    let s = scene("cube_trs.glb", "").expect("scene");
+    let mat = &s.materials[s.meshes[0].material as usize];
+    // base (0.75, 0.5, 0.25), metallic 0, roughness 0.5.
+    let base = DVec3::new(0.75, 0.5, 0.25);
+    assert_eq!(mat.name, "m0");
+    assert_eq!(mat.ambient, base);
+    assert_eq!(mat.diffuse, base, "(1 - metallic) * base");
+    assert_eq!(mat.specular, DVec3::splat(0.04), "a dielectric's F0");
+    assert_eq!(mat.shininess, DVec3::splat(30.0), "2 / r^4 - 2 at r = 0.5");
+    assert_eq!(mat.emission, DVec3::ZERO);
+    assert_eq!(mat.specular_weight, SpecularWeight::Schlick);
+    assert_eq!(s.meshes[0].back_material, s.meshes[0].material);
+
+    let s = scene("mirrored.gltf", "").expect("scene");
+    let mat = &s.materials[s.meshes[0].material as usize];
+    // base (0.25, 0.5, 1.0), metallic 1, roughness 0.25, emissive (0.0625, 0, 0).
+    let base = DVec3::new(0.25, 0.5, 1.0);
+    assert_eq!(mat.ambient, base);
+    assert_eq!(mat.diffuse, DVec3::ZERO, "a metal has no diffuse term");
+    assert_eq!(mat.specular, base, "a metal's F0 is its base colour");
+    assert_eq!(mat.shininess, DVec3::splat(2.0 / 0.25f64.powi(4) - 2.0));
+    assert_eq!(mat.emission, DVec3::new(0.0625, 0.0, 0.0));
+}
+
+#[test]
+fn a_scene_material_wins_over_the_files() {
+    let s = scene("cube_trs.glb", "material = \"grey\"").expect("scene");
+    assert_eq!(s.meshes.len(), 1);
+    assert_eq!(s.materials[s.meshes[0].material as usize].name, "grey");
+    assert_eq!(s.materials.len(), 2, "no file material added");
+}
+
+#[test]
+fn a_mirroring_child_node_reverses_the_winding_and_normals_follow_the_rule() {
+    // Parent: a matrix translating by (0.5, 0.25, -0.5); child: scale (-1, 1, 1);
+    // non-indexed triangles without NORMAL: "auto" averages (per vertex, unwelded: each
+    // vertex gets its own triangle's normal).
+    let s = scene("mirrored.gltf", "").expect("scene");
+    let m = &s.meshes[0];
+    assert_eq!((m.positions.len(), m.triangles.len()), (36, 12));
+    assert_outward(&s, DVec3::new(0.5, 0.25, -0.5));
+    let placed = |i: usize| {
+        let p = cube_corner(make_py_flat(i)).0;
+        DVec3::new(-p.x + 0.5, p.y + 0.25, p.z - 0.5)
+    };
+    // Triangle 0 (corners 0, 1, 2 of the file) reversed: 0, 2, 1.
+    let t0 = m.triangles[0].map(|i| m.positions[i as usize]);
+    assert_eq!(t0, [placed(0), placed(2), placed(1)], "reversed");
+    for t in 0..12 {
+        let n = m.face_normal(t);
+        for &i in &m.triangles[t] {
+            assert!((m.normals[i as usize] - n).length() < 1e-12);
+        }
+    }
+    // The mesh's own transform goes on top of the file's.
+    let moved = scene(
+        "mirrored.gltf",
+        "translate = [1.0, 0.0, 0.0]\nscale = [1.0, 1.0, -1.0]",
+    )
+    .expect("scene");
+    assert_outward(&moved, DVec3::new(1.5, 0.25, 0.5));
+}
+
+#[test]
+fn points_lines_morph_targets_and_skins_are_skipped_with_one_warning_each() {
+    let s = scene("skipped.glb", "").expect("scene");
+    assert_eq!(
+        s.triangle_count(),
+        12,
+        "only the triangle primitive is drawn"
+    );
+    let file = data().join("skipped.glb").display().to_string();
+    let w = &s.warnings;
+    assert_eq!(w.len(), 4, "warnings: {w:#?}");
+    for (line, what) in w.iter().zip(["points", "lines", "morph targets", "skins"]) {
+        assert!(
+            line.starts_with(&file) && line.contains(what),
+            "{line:?} should name {file} and {what}"
+        );
+    }
+    // The base shape: morph weights are not applied (the target moves y by 0.1).
+    let top = s.meshes[0]
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::MIN, f64::max);
+    assert_eq!(top, 0.5);
+}
