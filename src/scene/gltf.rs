@@ -66,7 +66,7 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
         source,
     })?;
     let src = Source { path };
-    let file = gltf::Gltf::from_slice(&bytes).map_err(|e| container_error(&src, e))?;
+    let file = parse(&src, &bytes)?;
     let buffers = read_buffers(&src, &file)?;
     let doc = &file.document;
     let mut walk = Walk {
@@ -89,6 +89,48 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
         g.triangle_materials.clear();
     }
     Ok(g)
+}
+
+/// The file's JSON and BIN chunk, validated (every index into the file's arrays in
+/// range, the schema's required keys present).
+fn parse(src: &Source, bytes: &[u8]) -> Result<gltf::Gltf> {
+    let file =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| container_error(src, e))?;
+    check_position_indices(src, file.document.as_json())?;
+    let mut errors = Vec::new();
+    gltf::json::validation::Validate::validate(
+        file.document.as_json(),
+        file.document.as_json(),
+        gltf::json::Path::new,
+        &mut |path, error| errors.push((path(), error)),
+    );
+    if !errors.is_empty() {
+        return Err(container_error(src, gltf::Error::Validation(errors)));
+    }
+    Ok(file)
+}
+
+/// An error where a `POSITION` names an accessor past the file's: gltf-json 1.4.1's
+/// validation indexes the accessors with it before it checks it (and panics).
+fn check_position_indices(src: &Source, root: &gltf::json::Root) -> Result<()> {
+    let positions = gltf::json::validation::Checked::Valid(Semantic::Positions);
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            if let Some(i) = prim.attributes.get(&positions)
+                && i.value() >= root.accessors.len()
+            {
+                return Err(src.err(
+                    &format!("meshes[{m}].primitives[{p}].attributes.POSITION"),
+                    format!(
+                        "accessor {} is past the file's {} accessors",
+                        i.value(),
+                        root.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The malformed-file error of the crate, with its JSON path or line.

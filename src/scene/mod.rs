@@ -4,7 +4,7 @@
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources, OBJ files
-//!   (read by `obj`, its materials by `mtl`) and glTF files (read by `gltf`; both giving the object-space geometry of `geometry`), with
+//!   (read by `obj`, its materials by `mtl`) and glTF files (read by `gltf`), each giving the object-space geometry of `geometry`,, with
 //!   transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
