@@ -3,6 +3,8 @@
 //! (TRS, matrix, a mirroring scale), normals from the file or by the rule, the material
 //! mapping, one warning per kind of thing skipped.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DQuat, DVec3};
@@ -190,4 +192,42 @@ fn points_lines_morph_targets_and_skins_are_skipped_with_one_warning_each() {
         .map(|p| p.y)
         .fold(f64::MIN, f64::max);
     assert_eq!(top, 0.5);
+}
+
+/// Renders scene file `name` of tests/data/gltf with the fast renderer (RGBA8).
+fn render(name: &str) -> (Vec<u8>, u32, u32) {
+    let s = Scene::load(&data().join(name)).expect(name);
+    let image = machband::Renderer::new(2)
+        .expect("pool")
+        .render_image(&s)
+        .expect("render");
+    (
+        image.to_rgba8(s.output.encoding),
+        s.output.width,
+        s.output.height,
+    )
+}
+
+/// Each pygltflib file renders as the same scene in the TOML format: its geometry as an
+/// OBJ, its node transform as translate/rotate_deg/scale, its material by the mapping of
+/// the docs (make.py writes both). `mirrored` (exact transforms) is byte-identical; the
+/// cube's rotation is an f32 quaternion against the format's f64 degrees (vertices
+/// differ by ~1e-8), so a few edge pixels may flip and colours move by a level.
+#[test]
+fn third_party_files_render_as_their_toml_scenes() {
+    for (name, max, mean) in [("mirrored", 0u8, 0.0), ("cube_trs", 2, 0.02)] {
+        let (want, w, h) = render(&format!("{name}-obj.toml"));
+        let (got, gw, gh) = render(&format!("{name}.toml"));
+        assert_eq!((w, h), (gw, gh));
+        let lit = want.chunks_exact(4).filter(|p| p[..3] != [0, 0, 0]).count();
+        assert!(
+            lit > 300,
+            "{name}: only {lit} lit pixels: the test sees nothing"
+        );
+        let d = common::assert_images_close(name, &want, &got, w, h, max, mean);
+        eprintln!(
+            "{name}: max {} mean {:.6} differing {}",
+            d.max, d.mean, d.count
+        );
+    }
 }

@@ -100,10 +100,10 @@ height = 72
 [render]
 shading = "phong"
 [camera]
-position = [2.5, 2.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
+eye = [2.5, 2.0, 4.0]
+target = [0.0, 0.0, 0.0]
 [[light]]
-position = [3.0, 4.0, 5.0]
+position = [3.0, 4.0, 5.0, 1.0]
 """
 
 
