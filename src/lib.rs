@@ -22,7 +22,9 @@ mod lighting;
 mod memory;
 
 pub use error::{Error, Result};
-pub use fast::{CullStats, Culling, Pixel, Prepared, Renderer, StageTimes, Target};
+pub use fast::{
+    ByteOrder, CullStats, Culling, Pixel, PixelLayout, Prepared, Renderer, StageTimes, Target,
+};
 pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;
 pub use scene::Scene;

@@ -1,6 +1,7 @@
 //! Rendering the same scene again allocates nothing: a counting global allocator watches
 //! 20 frames after warm-up frames, at 1 and 2 threads, in every shading mode and with
-//! multisampling, and with a progress callback set.
+//! multisampling, with a progress callback set, into a caller's strided BGRA8 and f32
+//! buffers, and on a rayon pool the caller owns.
 //!
 //! The allocations that are not ours: rayon's queues. A frame hands one job to its pool;
 //! the global injector allocates a new block (about 1.5 KiB) every 63 jobs, and a
@@ -15,7 +16,20 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use machband::Scene;
 use machband::Target;
 use machband::scene::Shading;
-use machband::{Prepared, Renderer};
+use machband::{ByteOrder, PixelLayout, Prepared, Renderer};
+
+/// Where the frames of [`frames_allocate`] go.
+#[derive(Clone, Copy, Debug)]
+enum Dest {
+    /// `render_prepared` into an RGBA8 target, on the renderer's own threads.
+    Rgba8,
+    /// `render_bytes`, BGRA with 16 bytes of padding per row.
+    StridedBgra,
+    /// `render_floats`, packed.
+    Floats,
+    /// `render_prepared` on a pool the test owns.
+    CallersPool,
+}
 
 struct Counting;
 
@@ -55,30 +69,52 @@ static ROWS_REPORTED: AtomicUsize = AtomicUsize::new(0);
 
 /// (allocations, largest allocation in bytes) over 20 frames after 3 warm-up frames; with
 /// `progress`, a progress callback (that allocates nothing itself) is set.
-fn frames_allocate(scene: &Scene, threads: usize, progress: bool) -> (usize, usize) {
+fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) -> (usize, usize) {
     let prepared = Prepared::new(scene).expect("prepare");
-    let mut renderer = Renderer::new(threads).expect("pool");
+    let mut renderer = match into {
+        Dest::CallersPool => Renderer::on_pool(std::sync::Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool"),
+        )),
+        _ => Renderer::new(threads).expect("pool"),
+    };
     if progress {
         renderer.set_progress(Some(Box::new(|p: machband::Progress| {
             ROWS_REPORTED.fetch_add(usize::from(p.done > 0), Ordering::Relaxed);
             std::ops::ControlFlow::Continue(())
         })));
     }
-    let n = (scene.output.width * scene.output.height) as usize;
+    let (w, h) = (scene.output.width, scene.output.height);
+    let n = (w * h) as usize;
     let mut px = vec![[0u8; 4]; n];
+    let stride = w as usize * 4 + 16;
+    let mut bytes = vec![0u8; stride * h as usize];
+    let mut floats = vec![0f32; n * 4];
     let enc = scene.output.encoding;
+    let mut frame = |r: &mut Renderer| match into {
+        Dest::Rgba8 | Dest::CallersPool => {
+            r.render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+        }
+        Dest::StridedBgra => {
+            let layout = PixelLayout {
+                width: w,
+                height: h,
+                stride,
+            };
+            r.render_bytes(&prepared, &mut bytes, layout, ByteOrder::Bgra, enc)
+        }
+        Dest::Floats => r.render_floats(&prepared, &mut floats, PixelLayout::packed(w, h, 16)),
+    };
     for _ in 0..3 {
-        renderer
-            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
-            .expect("warm-up");
+        frame(&mut renderer).expect("warm-up");
     }
     ALLOCATIONS.store(0, Ordering::SeqCst);
     LARGEST.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     for _ in 0..20 {
-        renderer
-            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
-            .expect("frame");
+        frame(&mut renderer).expect("frame");
     }
     COUNTING.store(false, Ordering::SeqCst);
     (
@@ -94,14 +130,21 @@ fn frames_after_warm_up_allocate_nothing() {
     let mut failures = Vec::new();
     for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
         for samples in [1, 4] {
-            for (threads, progress) in [(1, false), (2, false), (2, true)] {
+            for (threads, progress, into) in [
+                (1, false, Dest::Rgba8),
+                (2, false, Dest::Rgba8),
+                (2, true, Dest::Rgba8),
+                (2, false, Dest::StridedBgra),
+                (2, false, Dest::Floats),
+                (2, false, Dest::CallersPool),
+            ] {
                 let mut s = base.clone();
                 s.render.shading = shading;
                 s.output.samples = samples;
-                let (n, largest) = frames_allocate(&s, threads, progress);
+                let (n, largest) = frames_allocate(&s, threads, progress, into);
                 if n > 4 || largest > 4096 {
                     failures.push(format!(
-                        "{shading:?}, {samples} samples, {threads} threads, progress {progress}: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+                        "{shading:?}, {samples} samples, {threads} threads, progress {progress}, {into:?}: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
                     ));
                 }
             }

@@ -221,6 +221,16 @@ pub fn fill<T: Copy>(tile: &TileRect, value: T, rows: &mut [T], width: usize) {
     }
 }
 
+/// Swaps the red and blue bytes of the first `width` pixels of each of `rows` rows,
+/// `stride` pixels apart (RGBA8 to BGRA8 in place, the bytes between rows untouched).
+pub fn swap_red_blue(pixels: &mut [[u8; 4]], rows: usize, width: usize, stride: usize) {
+    for y in 0..rows {
+        for p in &mut pixels[y * stride..][..width] {
+            p.swap(0, 2);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,6 +20,7 @@ mod setup;
 mod shade;
 mod vertex;
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -35,7 +36,7 @@ use data::{
     CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SetupChunk, TILE,
     TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
-use framebuffer::{TileScratch, fill, resolve};
+use framebuffer::{TileScratch, fill, resolve, swap_red_blue};
 use kernel::{LightKernel, MaterialF32, with_kernel};
 use plan::Plan;
 use setup::SetupParams;
@@ -166,10 +167,31 @@ pub struct StageTimes {
     pub resolve: Duration,
 }
 
-/// The fast renderer with its thread pool and reusable buffers.
+/// The fast renderer with its threads and reusable buffers.
 pub struct Renderer {
-    pool: rayon::ThreadPool,
+    pool: Pool,
     threads: usize,
+    buffers: FrameBuffers,
+    /// Wall time of each stage of the last frame.
+    pub times: StageTimes,
+    /// What cluster culling dropped in the last frame (zero with it off).
+    pub cull_stats: CullStats,
+    /// Called as rows of tiles finish ([`crate::progress`]); `None`: no reports.
+    progress: Option<Box<ProgressFn>>,
+}
+
+/// The threads a [`Renderer`] runs its frames on.
+enum Pool {
+    /// Its own pool, or one the caller shares with it.
+    Pool(Arc<rayon::ThreadPool>),
+    /// Whatever rayon pool the calling thread is in (rayon's global pool outside any).
+    Current,
+}
+
+/// The per-frame buffers the stages fill, kept between frames: a repeated frame of a
+/// prepared scene allocates nothing.
+#[derive(Default)]
+struct FrameBuffers {
     kernel: LightKernel,
     vb: VertexBuffers,
     chunks: Vec<SetupChunk>,
@@ -182,15 +204,130 @@ pub struct Renderer {
     occ_list: Vec<u32>,
     /// Per tile, its last triangle that uses the coarse depth test (0: none).
     coarse_last: Vec<u32>,
-    pub times: StageTimes,
-    /// What cluster culling dropped in the last frame (zero with it off).
-    pub cull_stats: CullStats,
-    /// Called as rows of tiles finish ([`crate::progress`]); `None`: no reports.
-    progress: Option<Box<ProgressFn>>,
+}
+
+/// The order of the four bytes of a caller's 8-bit pixel ([`Renderer::render_bytes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ByteOrder {
+    /// Red, green, blue, alpha (PNG, most image libraries).
+    Rgba,
+    /// Blue, green, red, alpha (what `softbuffer`, `minifb` and most window surfaces take
+    /// as a little-endian `0xAARRGGBB` u32).
+    Bgra,
+}
+
+/// The shape of a caller's pixel buffer: `height` rows of `width` pixels, each row
+/// starting `stride` bytes after the one before (at least a row's bytes; a multiple of the
+/// pixel's size). The buffer holds at least `(height - 1) * stride` bytes plus one row;
+/// bytes between rows are left as they are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelLayout {
+    /// Pixels per row: the scene's `output.width`.
+    pub width: u32,
+    /// Rows: the scene's `output.height`.
+    pub height: u32,
+    /// Bytes from the start of one row to the start of the next.
+    pub stride: usize,
+}
+
+impl PixelLayout {
+    /// Rows of exactly `width` pixels of `pixel_bytes` each, no padding.
+    pub fn packed(width: u32, height: u32, pixel_bytes: usize) -> PixelLayout {
+        PixelLayout {
+            width,
+            height,
+            stride: width as usize * pixel_bytes,
+        }
+    }
+
+    /// The layout's stride in pixels of `pixel_bytes`, after checking it against the
+    /// scene's size and a buffer of `len` bytes.
+    fn stride_pixels(&self, scene: &Scene, pixel_bytes: usize, len: usize) -> Result<usize> {
+        let (w, h) = (scene.output.width, scene.output.height);
+        if (self.width, self.height) != (w, h) {
+            return Err(Error::Buffer(format!(
+                "the buffer is {}x{} pixels but the scene renders {w}x{h}; make the layout \
+                 the scene's output.width x output.height",
+                self.width, self.height
+            )));
+        }
+        let row = w as usize * pixel_bytes;
+        if self.stride < row || !self.stride.is_multiple_of(pixel_bytes) {
+            return Err(Error::Buffer(format!(
+                "a row stride of {} bytes for rows of {w} pixels of {pixel_bytes} bytes; use \
+                 a stride of at least {row} bytes and a multiple of {pixel_bytes}",
+                self.stride
+            )));
+        }
+        let need = (h as usize - 1) * self.stride + row;
+        if len < need {
+            return Err(Error::Buffer(format!(
+                "a buffer of {len} bytes for {h} rows {} bytes apart; it needs at least \
+                 {need} bytes",
+                self.stride
+            )));
+        }
+        Ok(self.stride / pixel_bytes)
+    }
+}
+
+/// Where a frame's pixels go: image rows `stride` pixels apart.
+struct Dest<'a> {
+    target: Target<'a>,
+    stride: usize,
+    order: ByteOrder,
+}
+
+/// The pixel buffers [`Renderer::render_new`] allocates for a frame.
+trait Owned: memory::Zeroable + Send {
+    fn target(pixels: &mut [Self], encoding: Encoding) -> Target<'_>;
+}
+
+impl Owned for [f32; 4] {
+    fn target(pixels: &mut [Self], _: Encoding) -> Target<'_> {
+        Target::Linear(pixels)
+    }
+}
+
+impl Owned for [u8; 4] {
+    fn target(pixels: &mut [Self], encoding: Encoding) -> Target<'_> {
+        Target::Rgba8(pixels, encoding)
+    }
 }
 
 impl Renderer {
-    /// A renderer on `threads` worker threads (0: one per core).
+    /// A renderer that runs its frames on `pool`, a rayon pool the caller owns and may
+    /// share with other work and other renderers (no threads of its own).
+    pub fn on_pool(pool: Arc<rayon::ThreadPool>) -> Renderer {
+        Renderer::with_pool(pool.current_num_threads(), Pool::Pool(pool))
+    }
+
+    /// A renderer that runs its frames on whatever rayon pool calls it (rayon's global
+    /// pool when called from outside any): for an application that already runs rayon.
+    pub fn on_current_pool() -> Renderer {
+        Renderer::with_pool(rayon::current_num_threads(), Pool::Current)
+    }
+
+    fn with_pool(threads: usize, pool: Pool) -> Renderer {
+        Renderer {
+            threads,
+            pool,
+            buffers: FrameBuffers::default(),
+            times: StageTimes::default(),
+            cull_stats: CullStats::default(),
+            progress: None,
+        }
+    }
+
+    /// Runs `f` on the renderer's threads.
+    fn install<R: Send>(pool: &Pool, f: impl FnOnce() -> R + Send) -> R {
+        match pool {
+            Pool::Pool(p) => p.install(f),
+            Pool::Current => f(),
+        }
+    }
+
+    /// A renderer on `threads` worker threads of its own (0: one per core).
     pub fn new(threads: usize) -> Result<Renderer> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -203,21 +340,7 @@ impl Renderer {
         // Start every worker now (threads start lazily), so that no frame pays for it
         // and frames after the first allocate nothing.
         pool.broadcast(|_| ());
-        Ok(Renderer {
-            threads: pool.current_num_threads(),
-            pool,
-            kernel: LightKernel::default(),
-            vb: VertexBuffers::default(),
-            chunks: Vec::new(),
-            rows: Vec::new(),
-            visible: Vec::new(),
-            occ_first: Vec::new(),
-            occ_list: Vec::new(),
-            coarse_last: Vec::new(),
-            times: StageTimes::default(),
-            cull_stats: CullStats::default(),
-            progress: None,
-        })
+        Ok(Renderer::on_pool(Arc::new(pool)))
     }
 
     /// Reports the progress of every later frame to `f` (once the geometry is binned, then
@@ -234,29 +357,20 @@ impl Renderer {
     /// Per cluster of the last frame's scene ([`Prepared::clusters`]): 1 where it was
     /// drawn, 0 where culling dropped it (stale with cluster culling off).
     pub fn visible(&self) -> &[u8] {
-        &self.visible
+        &self.buffers.visible
     }
 
     /// Renders a scene to a linear image with its coverage (convenience: prepares the scene
     /// each call; use [`Renderer::render_prepared`] for repeated frames).
     pub fn render(&mut self, scene: &Scene) -> Result<Frame> {
-        let prepared = Prepared::new(scene)?;
-        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        let samples = scene.output.samples as usize;
-        memory::check(
-            memory::bytes_of::<[f32; 4]>(w * h) + memory::bytes_of::<u32>(w * h * samples),
-            "the frame and its coverage",
-        )?;
-        let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
-        let mut coverage = memory::alloc(w * h * samples, NO_TRIANGLE, "the coverage")?;
-        self.render_prepared(&prepared, Target::Linear(&mut pixels), Some(&mut coverage))?;
+        let (pixels, coverage) = self.render_new::<[f32; 4]>(scene, true)?;
         Ok(Frame {
             image: Image {
-                width: w as u32,
-                height: h as u32,
+                width: scene.output.width,
+                height: scene.output.height,
                 pixels,
             },
-            samples: samples as u32,
+            samples: scene.output.samples,
             coverage,
         })
     }
@@ -265,14 +379,10 @@ impl Renderer {
     /// offline render wants: at 16384 x 16384 x 16 samples the coverage alone would be
     /// 16 GiB).
     pub fn render_image(&mut self, scene: &Scene) -> Result<Image> {
-        let prepared = Prepared::new(scene)?;
-        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        memory::check(memory::bytes_of::<[f32; 4]>(w * h), "the frame")?;
-        let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
-        self.render_prepared(&prepared, Target::Linear(&mut pixels), None)?;
+        let (pixels, _) = self.render_new::<[f32; 4]>(scene, false)?;
         Ok(Image {
-            width: w as u32,
-            height: h as u32,
+            width: scene.output.width,
+            height: scene.output.height,
             pixels,
         })
     }
@@ -282,17 +392,93 @@ impl Renderer {
     /// afterwards; the bytes are those of the linear image encoded by the format's rule
     /// (`tests/targets.rs`).
     pub fn render_rgba8(&mut self, scene: &Scene) -> Result<Rgba8Image> {
-        let prepared = Prepared::new(scene)?;
-        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        memory::check(memory::bytes_of::<[u8; 4]>(w * h), "the frame")?;
-        let mut pixels = memory::zeroed::<[u8; 4]>(w * h, "the frame")?;
-        let enc = scene.output.encoding;
-        self.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+        let (pixels, _) = self.render_new::<[u8; 4]>(scene, false)?;
         Ok(Rgba8Image {
-            width: w as u32,
-            height: h as u32,
+            width: scene.output.width,
+            height: scene.output.height,
             pixels,
         })
+    }
+
+    /// The one path behind [`Renderer::render`], [`Renderer::render_image`] and
+    /// [`Renderer::render_rgba8`]: prepare, check the memory, allocate the pixels (and the
+    /// coverage, if asked), render.
+    fn render_new<T: Owned>(
+        &mut self,
+        scene: &Scene,
+        coverage: bool,
+    ) -> Result<(Vec<T>, Vec<u32>)> {
+        let prepared = Prepared::new(scene)?;
+        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
+        let samples = if coverage {
+            scene.output.samples as usize
+        } else {
+            0
+        };
+        memory::check(
+            memory::bytes_of::<T>(w * h) + memory::bytes_of::<u32>(w * h * samples),
+            if coverage {
+                "the frame and its coverage"
+            } else {
+                "the frame"
+            },
+        )?;
+        let mut pixels = memory::zeroed::<T>(w * h, "the frame")?;
+        let mut ids = memory::alloc(w * h * samples, NO_TRIANGLE, "the coverage")?;
+        let target = T::target(&mut pixels, scene.output.encoding);
+        self.render_prepared(&prepared, target, coverage.then_some(&mut ids[..]))?;
+        Ok((pixels, ids))
+    }
+
+    /// Renders one frame of a prepared scene into a caller's buffer of 8-bit pixels:
+    /// `layout` rows (its width and height the scene's), bytes in `order`, encoded by
+    /// `encoding` (the scene's `output.encoding`, or another). Only the pixels are written,
+    /// not the bytes between rows. A buffer too small for the layout, or a stride below a
+    /// row or not a multiple of 4, is an [`Error::Buffer`].
+    pub fn render_bytes(
+        &mut self,
+        p: &Prepared,
+        bytes: &mut [u8],
+        layout: PixelLayout,
+        order: ByteOrder,
+        encoding: Encoding,
+    ) -> Result<()> {
+        let stride = layout.stride_pixels(p.scene, 4, bytes.len())?;
+        let (pixels, _) = bytes.as_chunks_mut::<4>();
+        let target = Target::Rgba8(pixels, encoding);
+        self.render_dest(
+            p,
+            Dest {
+                target,
+                stride,
+                order,
+            },
+            None,
+        )
+    }
+
+    /// Renders one frame of a prepared scene into a caller's buffer of linear RGBA f32
+    /// (alpha 1), 16 bytes a pixel, `layout.stride` bytes (a multiple of 16) from row to
+    /// row; errors as [`Renderer::render_bytes`].
+    pub fn render_floats(
+        &mut self,
+        p: &Prepared,
+        floats: &mut [f32],
+        layout: PixelLayout,
+    ) -> Result<()> {
+        let stride = layout.stride_pixels(p.scene, 16, std::mem::size_of_val(floats))?;
+        let (pixels, _) = floats.as_chunks_mut::<4>();
+        let target = Target::Linear(pixels);
+        let order = ByteOrder::Rgba;
+        self.render_dest(
+            p,
+            Dest {
+                target,
+                stride,
+                order,
+            },
+            None,
+        )
     }
 
     /// Renders one frame of a prepared scene into `target` (width * height pixels) and,
@@ -300,10 +486,9 @@ impl Renderer {
     pub fn render_prepared(
         &mut self,
         p: &Prepared,
-        mut target: Target,
+        target: Target,
         coverage: Option<&mut [u32]>,
     ) -> Result<()> {
-        let frame_start = Instant::now();
         let scene = p.scene;
         let (w, h) = (scene.output.width, scene.output.height);
         let samples = scene.output.samples as usize;
@@ -314,13 +499,75 @@ impl Renderer {
         };
         if len != npx || coverage.as_ref().is_some_and(|c| c.len() != npx * samples) {
             return Err(Error::Buffer(format!(
-                "target buffers do not match the scene's {w}x{h} x {samples} samples"
+                "target buffers do not match the scene's {w}x{h} x {samples} samples; give \
+                 {npx} pixels and {} coverage ids",
+                npx * samples
             )));
         }
-        let interp = interp_of(scene.render.shading);
-        self.kernel.update(&p.lighting);
+        let stride = w as usize;
+        let order = ByteOrder::Rgba;
+        self.render_dest(
+            p,
+            Dest {
+                target,
+                stride,
+                order,
+            },
+            coverage,
+        )
+    }
+
+    /// Renders one frame into `dest` (checked against the scene's size by the caller).
+    fn render_dest(
+        &mut self,
+        p: &Prepared,
+        dest: Dest,
+        coverage: Option<&mut [u32]>,
+    ) -> Result<()> {
         let Renderer {
             pool,
+            threads,
+            buffers,
+            times,
+            cull_stats,
+            progress,
+        } = self;
+        let clocks = Clocks {
+            times,
+            cull_stats,
+            threads: *threads,
+        };
+        let progress = progress.as_deref();
+        // One job into the pool per frame (rayon's injector allocates a block per 63).
+        Renderer::install(pool, || buffers.frame(p, dest, coverage, clocks, progress))
+    }
+}
+
+/// What a frame reports besides its pixels.
+struct Clocks<'a> {
+    times: &'a mut StageTimes,
+    cull_stats: &'a mut CullStats,
+    /// The threads the frame runs on (for the resolve time per thread).
+    threads: usize,
+}
+
+impl FrameBuffers {
+    /// One frame of `p` into `dest` and `coverage`, on the current rayon pool.
+    fn frame(
+        &mut self,
+        p: &Prepared,
+        dest: Dest,
+        coverage: Option<&mut [u32]>,
+        clocks: Clocks,
+        progress: Option<&ProgressFn>,
+    ) -> Result<()> {
+        let frame_start = Instant::now();
+        let scene = p.scene;
+        let (w, h) = (scene.output.width, scene.output.height);
+        let samples = scene.output.samples as usize;
+        let interp = interp_of(scene.render.shading);
+        self.kernel.update(&p.lighting);
+        let FrameBuffers {
             kernel,
             vb,
             chunks,
@@ -329,15 +576,19 @@ impl Renderer {
             occ_first,
             occ_list,
             coarse_last,
+        } = self;
+        let Clocks {
             times,
             cull_stats,
             threads,
-            progress,
-        } = self;
+        } = clocks;
         let kernel = &*kernel;
-        let progress = progress.as_deref();
-        // One job into the pool per frame (rayon's injector allocates a block per 63).
-        pool.install(|| -> Result<()> {
+        let Dest {
+            mut target,
+            stride,
+            order,
+        } = dest;
+        {
             let (tiles_x, tiles_y) = front(
                 kernel,
                 FrontBuffers {
@@ -404,10 +655,11 @@ impl Renderer {
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
             let offsets = subpixel_offsets(samples);
             let offsets = &offsets[..samples];
-            let row_px = TILE * w as usize;
+            let row_px = TILE * stride;
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
                 width: w as usize,
+                stride,
                 height: h as usize,
                 tiles_x,
                 samples,
@@ -432,9 +684,12 @@ impl Renderer {
                     }
                 }
             };
+            // The image's extent in the target: up to the last pixel of the last row.
+            let extent = (h as usize - 1) * stride + w as usize;
             match &mut target {
                 Target::Linear(px) => {
                     let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
+                    let px = &mut px[..extent];
                     rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
                         if go_on() {
                             ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
@@ -445,16 +700,21 @@ impl Renderer {
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
                     let bg = <[u8; 4]>::from_linear(background, enc);
+                    let px = &mut px[..extent];
                     rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
                         if go_on() {
                             ctx.run(ty, s, out, cov, bg, enc, background);
+                            if order == ByteOrder::Bgra {
+                                let rows = (h as usize - ty * TILE).min(TILE);
+                                swap_red_blue(out, rows, w as usize, stride);
+                            }
                             row_done();
                         }
                     })
                 }
             }
             times.raster_shade = t2.elapsed();
-            times.resolve = Duration::from_nanos(resolve_ns.into_inner() / *threads as u64);
+            times.resolve = Duration::from_nanos(resolve_ns.into_inner() / threads as u64);
             if cancelled.into_inner() {
                 return Err(Error::Cancelled {
                     done: rows_done.into_inner(),
@@ -463,9 +723,11 @@ impl Renderer {
                 });
             }
             Ok(())
-        })
+        }
     }
+}
 
+impl Renderer {
     /// Debug output: how many triangles cover each sample (pixel-major, `samples` per
     /// pixel), after culling and before any depth test. A watertight mesh covers each
     /// sample of its interior exactly once.
@@ -484,18 +746,22 @@ impl Renderer {
             "the coverage counts",
         )?;
         let mut out = memory::zeroed::<u32>(w * h * samples, "the coverage counts")?;
-        self.kernel.update(&p.lighting);
         let Renderer {
             pool,
-            kernel,
-            vb,
-            chunks,
-            visible,
+            buffers,
             times,
             cull_stats,
             ..
         } = self;
-        let (tiles_x, tiles_y) = pool.install(|| {
+        buffers.kernel.update(&p.lighting);
+        let FrameBuffers {
+            kernel,
+            vb,
+            chunks,
+            visible,
+            ..
+        } = buffers;
+        let (tiles_x, tiles_y) = Renderer::install(pool, || {
             front(
                 kernel,
                 FrontBuffers {
@@ -670,6 +936,8 @@ fn rows_parallel<T: Send>(
 /// What every row-of-tiles job shares.
 struct TileJob<'a> {
     width: usize,
+    /// Pixels from one image row to the next in the target (the width or more).
+    stride: usize,
     height: usize,
     tiles_x: usize,
     samples: usize,
@@ -770,7 +1038,7 @@ impl TileJob<'_> {
             let ti = ty * self.tiles_x + tx;
             if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
                 let r0 = Instant::now();
-                fill(&tile, background, out, self.width);
+                fill(&tile, background, out, self.stride);
                 spent += r0.elapsed();
                 if let Some(cov) = cov.as_deref_mut() {
                     for y in 0..tile.h as usize {
@@ -781,12 +1049,12 @@ impl TileJob<'_> {
                 continue;
             }
             self.raster(&tile, ti, &mut scratch.vis);
-            let width = self.width;
+            let stride = self.stride;
             if self.samples == 1 {
                 let x0 = tile.x as usize;
                 let tw = tile.w as usize;
                 let emit = |y: usize, gx: usize, covered, c| {
-                    let row = &mut out[y * width + x0 + gx..][..(tw - gx).min(8)];
+                    let row = &mut out[y * stride + x0 + gx..][..(tw - gx).min(8)];
                     T::store_lanes(row, c, covered, background, enc);
                 };
                 let (vis, sp) = (&scratch.vis, self.shade);
@@ -829,7 +1097,7 @@ impl TileJob<'_> {
                     &scratch.shaded,
                     linear_background,
                     |x, y, c| {
-                        out[y * width + x0 + x] = T::from_linear(c, enc);
+                        out[y * stride + x0 + x] = T::from_linear(c, enc);
                     },
                 );
                 spent += r0.elapsed();
@@ -924,7 +1192,7 @@ mod tests {
         r.render_prepared(&p, Target::Rgba8(&mut px, Encoding::Direct), None)
             .expect("frame");
         let mut kept = vec![false; scene.triangle_count()];
-        for chunk in &r.chunks {
+        for chunk in &r.buffers.chunks {
             for t in &chunk.tris {
                 kept[t.id as usize] = true;
             }
@@ -951,7 +1219,8 @@ mod tests {
                     // Stronger than needed, and what the margin promises: no snapped
                     // triangle of the cluster has the kept orientation, whether or not it
                     // covers a sample.
-                    let v = p.geometry.triangles[t as usize].map(|i| &r.vb.verts[i as usize]);
+                    let v =
+                        p.geometry.triangles[t as usize].map(|i| &r.buffers.vb.verts[i as usize]);
                     let area = i128::from(v[1].ix - v[0].ix) * i128::from(v[2].iy - v[0].iy)
                         - i128::from(v[1].iy - v[0].iy) * i128::from(v[2].ix - v[0].ix);
                     let kept_side = match scene.render.cull {
