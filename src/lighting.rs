@@ -131,6 +131,12 @@ impl Lighting {
         }
     }
 
+    /// Takes the eye and the backward axis of `camera` (the only camera-dependent state).
+    pub fn set_camera(&mut self, camera: &crate::scene::Camera) {
+        self.eye = camera.eye;
+        self.backward = camera.backward();
+    }
+
     /// The view vector V at P: towards the eye (local viewer) or the camera's backward
     /// axis. At the eye itself (no direction), the backward axis.
     pub fn view_dir(&self, p: DVec3) -> DVec3 {

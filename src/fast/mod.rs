@@ -29,7 +29,7 @@ use rayon::prelude::*;
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::progress::{Progress, ProgressFn};
-use crate::scene::{Cull, Encoding, Scene, Shading};
+use crate::scene::{Camera, Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
@@ -71,9 +71,12 @@ pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
 
 pub use plan::Culling;
 
-/// A scene in the fast path's layout, built once and reused for every frame.
+/// A scene in the fast path's layout, built once and reused for every frame; its camera
+/// may change between frames ([`Prepared::set_camera`]) without preparing again.
 pub struct Prepared<'a> {
     pub(crate) scene: &'a Scene,
+    /// The camera the frames use: the scene's, or the last [`Prepared::set_camera`].
+    pub(crate) camera: Camera,
     pub(crate) geometry: Geometry,
     pub(crate) lighting: Lighting,
     pub(crate) materials: Vec<MaterialF32>,
@@ -86,9 +89,38 @@ pub struct Prepared<'a> {
 }
 
 impl<'a> Prepared<'a> {
-    /// The scene this was prepared from.
+    /// The scene this was prepared from (with its own camera; the frames use
+    /// [`Prepared::camera`]).
     pub fn scene(&self) -> &'a Scene {
         self.scene
+    }
+
+    /// The camera the next frame uses.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Moves the camera for the next frames: checked as [`Scene::validate`] checks a
+    /// scene's camera (an [`Error::InvalidScene`] naming `camera.KEY`), then only what
+    /// depends on it is recomputed (the eye and view axis of the lighting, a few
+    /// numbers); geometry, clusters, the shadow BVH and the plan are kept. The projection
+    /// kind (perspective or orthographic) is part of the plan and must stay the scene's;
+    /// the frame is exactly the frame of the scene with this camera.
+    pub fn set_camera(&mut self, camera: Camera) -> Result<()> {
+        if camera.is_orthographic() != self.scene.camera.is_orthographic() {
+            return Err(Error::InvalidScene {
+                key: String::from("camera"),
+                message: String::from(
+                    "a prepared scene keeps its projection kind (perspective or \
+                     orthographic); prepare the scene again to change it",
+                ),
+            });
+        }
+        let o = &self.scene.output;
+        crate::scene::validate::validate_camera(&camera, o.width, o.height)?;
+        self.lighting.set_camera(&camera);
+        self.camera = camera;
+        Ok(())
     }
 
     /// What the plan decided for this scene, one line per decision (`render --explain`).
@@ -143,6 +175,7 @@ impl<'a> Prepared<'a> {
         );
         Ok(Prepared {
             scene,
+            camera: scene.camera,
             clusters,
             plan,
             geometry,
@@ -836,7 +869,7 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
     let scene = p.scene;
     let (w, h) = (scene.output.width, scene.output.height);
     let samples = scene.output.samples as usize;
-    let cam = &scene.camera;
+    let cam = &p.camera;
     let ortho = cam.is_orthographic();
     let tiles_x = (w as usize).div_ceil(TILE);
     let tiles_y = (h as usize).div_ceil(TILE);

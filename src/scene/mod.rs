@@ -16,7 +16,7 @@ pub mod camera;
 pub mod mesh;
 pub mod parse;
 pub mod teapot;
-mod validate;
+pub(crate) mod validate;
 
 use std::path::Path;
 

@@ -268,7 +268,7 @@ impl Scene {
     }
 }
 
-fn validate_camera(c: &Camera, width: u32, height: u32) -> Result<()> {
+pub(crate) fn validate_camera(c: &Camera, width: u32, height: u32) -> Result<()> {
     for (key, v) in [
         ("camera.eye", c.eye),
         ("camera.target", c.target),
