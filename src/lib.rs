@@ -1,5 +1,46 @@
 //! machband: a CPU rasterizer for lit triangle meshes.
 //!
+//! Load a scene (or build one in code), render it, save it:
+//!
+//! ```
+//! use machband::{Prepared, Renderer, Scene};
+//!
+//! # fn main() -> machband::Result<()> {
+//! let mut scene = Scene::default_scene()?; // or Scene::load(path)?
+//! scene.output.width = 160;
+//! scene.output.height = 90;
+//! let mut renderer = Renderer::new(0)?; // 0: a thread per core
+//! let image = renderer.render_rgba8(&scene)?;
+//! # let dir = std::env::temp_dir().join(format!("machband-doc-{}", std::process::id()));
+//! # std::fs::create_dir_all(&dir).unwrap();
+//! image.write_png(&dir.join("default.png"))?;
+//!
+//! // Frames of a moving camera into your own buffer (here BGRA for a window surface),
+//! // without preparing the scene again or allocating per frame:
+//! let mut prepared = Prepared::new(&scene)?;
+//! let layout = machband::PixelLayout::packed(160, 90, 4);
+//! let mut pixels = vec![0u8; layout.stride * 90];
+//! for k in 0..3 {
+//!     let mut camera = *prepared.camera();
+//!     camera.eye.x += 0.5 * k as f64;
+//!     prepared.set_camera(camera)?;
+//!     renderer.render_bytes(&prepared, &mut pixels, layout, machband::ByteOrder::Bgra,
+//!                           scene.output.encoding)?;
+//! }
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! Every entry point checks the scene first ([`Scene::validate`]) and returns an
+//! [`Error`] a caller can match (bad scene value with its key, size, memory, buffer, I/O
+//! with the path, cancelled); nothing in the public API panics on bad input.
+//!
+//! Threads: `Scene` and `Prepared` are `Send + Sync`, so one prepared scene may be shared
+//! by renderers on several threads; a `Renderer` is `Send` (it holds the frame's buffers:
+//! one per thread that renders). A renderer runs on its own threads
+//! ([`Renderer::new`]), on a rayon pool you own ([`Renderer::on_pool`]) or on the current
+//! one ([`Renderer::on_current_pool`]). The bytes do not depend on which.
+//!
 //! The crate has two renderers over one scene model ([`scene`]) and one scalar lighting
 //! equation:
 //! - the fast renderer ([`Renderer`]): cull -> vertex -> clip -> setup -> binner ->
@@ -9,6 +50,8 @@
 //!   oracle the fast renderer is tested against.
 //!
 //! Images leave through [`output`] (PNG, EXR).
+
+#![warn(missing_docs)]
 
 pub mod error;
 pub mod output;
