@@ -61,7 +61,15 @@ pub mod scene;
 
 mod encoding;
 mod fast;
+#[allow(
+    missing_docs,
+    reason = "internal: public only through the #[doc(hidden)] internals module"
+)]
 mod lighting;
+#[allow(
+    missing_docs,
+    reason = "internal: public only through the #[doc(hidden)] internals module"
+)]
 mod memory;
 
 pub use error::{Error, Result};

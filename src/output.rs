@@ -21,7 +21,9 @@ use crate::{Error, Result};
 /// A linear-light RGBA image, row 0 at the top, f32 per channel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Pixels per row.
     pub width: u32,
+    /// Rows.
     pub height: u32,
     /// `width * height` pixels, row-major.
     pub pixels: Vec<[f32; 4]>,
@@ -32,7 +34,9 @@ pub struct Image {
 /// quarter of the linear image's memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rgba8Image {
+    /// Pixels per row.
     pub width: u32,
+    /// Rows.
     pub height: u32,
     /// `width * height` pixels, row-major.
     pub pixels: Vec<[u8; 4]>,
@@ -89,6 +93,7 @@ fn png_bytes(
 /// A rendered frame: the image and, for tests and debugging, which triangle owns each sample.
 #[derive(Clone, Debug)]
 pub struct Frame {
+    /// The linear image.
     pub image: Image,
     /// Samples per pixel (1, 4, 8 or 16).
     pub samples: u32,

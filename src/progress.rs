@@ -17,6 +17,7 @@ use std::time::Duration;
 pub struct Progress {
     /// Units finished, of `total`.
     pub done: usize,
+    /// Units in the whole frame.
     pub total: usize,
     /// What is counted: "tile rows" (fast renderer) or "triangles" (reference renderer).
     pub unit: &'static str,

@@ -85,9 +85,11 @@ pub struct Clusters {
 /// Per-frame counts of the classification.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct CullStats {
+    /// Clusters classified.
     pub clusters: usize,
     /// Clusters dropped as outside the frustum, and as facing the culled way.
     pub outside: usize,
+    /// Dropped as facing the culled way.
     pub facing: usize,
 }
 

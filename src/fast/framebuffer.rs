@@ -27,6 +27,7 @@ pub struct TileScratch {
 
 /// A pixel of a target image, made from linear colour.
 pub trait Pixel: Copy + Send + Sync {
+    /// The pixel of a linear colour.
     fn from_linear(c: [f32; 3], enc: Encoding) -> Self;
     /// Eight pixels from eight lanes.
     fn from_lanes(c: V3, enc: Encoding) -> [Self; 8];

@@ -146,6 +146,9 @@ impl<'a> Prepared<'a> {
         &mut self.plan
     }
 
+    /// Prepares `scene` for the fast renderer: checks it ([`Scene::validate`] and the
+    /// renderer's triangle limit), then builds its geometry, clusters, lighting, plan and
+    /// shadow BVH.
     pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
         scene.validate()?;
         let tris = scene.triangle_count();
@@ -190,8 +193,11 @@ impl<'a> Prepared<'a> {
 /// Wall time of each stage of the last frame.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StageTimes {
+    /// Cluster culling and the vertex stage.
     pub vertex: Duration,
+    /// Clipping, setup and binning.
     pub setup_bin: Duration,
+    /// Rasterization, shading and the resolve into the image.
     pub raster_shade: Duration,
     /// Part of `raster_shade` spent resolving into the image apart from shading: empty
     /// tiles filled with the background and, with multisampling, the per-pixel resolve
@@ -383,6 +389,7 @@ impl Renderer {
         self.progress = f;
     }
 
+    /// The worker threads frames run on.
     pub fn threads(&self) -> usize {
         self.threads
     }

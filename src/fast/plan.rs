@@ -51,6 +51,7 @@ pub struct Plan {
     pub linear: bool,
     /// The work-saving culls (on by default).
     pub culling: Culling,
+    /// What was decided, in order (`render --explain`).
     pub decisions: Vec<Decision>,
 }
 
@@ -319,7 +320,9 @@ impl Plan {
 /// One way to run a scene's frames, for ablation: a change to its plan.
 #[derive(Clone, Copy)]
 pub struct Variant {
+    /// The variant's name.
     pub name: &'static str,
+    /// Changes a plan into the variant.
     pub apply: fn(&mut Plan),
 }
 

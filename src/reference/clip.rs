@@ -33,7 +33,9 @@ pub const GUARD_BAND: f64 = 16_777_216.0; // 2^24
 /// A polygon vertex: clip position and barycentric weights over the original triangle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClipVertex {
+    /// Clip-space position.
     pub clip: DVec4,
+    /// Barycentric weights of the source triangle's vertices (for its attributes).
     pub bary: DVec3,
 }
 

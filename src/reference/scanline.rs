@@ -21,7 +21,9 @@
 /// A snapped window position, in 1/256 pixel units, row 0 at the top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Snapped {
+    /// x in 1/256 pixel.
     pub x: i64,
+    /// y in 1/256 pixel (down).
     pub y: i64,
 }
 

@@ -38,6 +38,7 @@ pub struct Occluders {
 }
 
 impl Occluders {
+    /// Collects every triangle of the scene as an occluder.
     pub fn new(scene: &Scene) -> Occluders {
         let mut triangles = Vec::with_capacity(scene.triangle_count());
         let mut lo = DVec3::INFINITY;

@@ -3,21 +3,35 @@
 
 use glam::{DMat4, DVec3, DVec4};
 
+/// The projection (`camera.fovy_deg` or `camera.ortho_height`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Projection {
     /// Vertical field of view in degrees, 0 < fovy < 180.
-    Perspective { fovy_deg: f64 },
+    Perspective {
+        /// The vertical field of view in degrees, 0 < fovy_deg < 180.
+        fovy_deg: f64,
+    },
     /// Height of the orthographic view volume; its width is height * aspect.
-    Orthographic { height: f64 },
+    Orthographic {
+        /// The height of the view volume in world units, > 0.
+        height: f64,
+    },
 }
 
+/// The camera: gluLookAt and gluPerspective or glOrtho.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// Where the camera is.
     pub eye: DVec3,
+    /// The point it looks at.
     pub target: DVec3,
+    /// The up direction (not along the view).
     pub up: DVec3,
+    /// Perspective or orthographic.
     pub projection: Projection,
+    /// The near plane's distance (> 0 for perspective).
     pub near: f64,
+    /// The far plane's distance (> near).
     pub far: f64,
 }
 
@@ -86,6 +100,7 @@ impl Camera {
         (v * 256.0).round_ties_even()
     }
 
+    /// Whether the projection is orthographic.
     pub fn is_orthographic(&self) -> bool {
         matches!(self.projection, Projection::Orthographic { .. })
     }

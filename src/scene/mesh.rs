@@ -18,6 +18,7 @@ use crate::{Error, Result};
 /// A triangle mesh in world space.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
+    /// World-space vertex positions.
     pub positions: Vec<DVec3>,
     /// Unit vertex normals, one per position.
     pub normals: Vec<DVec3>,
@@ -34,48 +35,76 @@ pub struct Mesh {
 pub enum MeshSource {
     /// A Wavefront OBJ file (path already resolved against the scene's folder).
     Obj(PathBuf),
+    /// A UV sphere.
     Sphere {
+        /// Radius, > 0.
         radius: f64,
+        /// Segments around, >= 3.
         segments: u32,
+        /// Rings from pole to pole, >= 2.
         rings: u32,
     },
+    /// A plane in x-z, centred at the origin, normal +y.
     Plane {
+        /// Size along x and z.
         size: [f64; 2],
+        /// Quads along x and z, >= 1.
         subdivisions: [u32; 2],
     },
+    /// A torus around y.
     Torus {
+        /// Radius of the ring.
         major: f64,
+        /// Radius of the tube.
         minor: f64,
+        /// Segments around the ring, >= 3.
         segments: u32,
+        /// Sides around the tube, >= 3.
         sides: u32,
     },
+    /// An axis-aligned cube centred at the origin.
     Cube {
+        /// Edge length, > 0.
         size: f64,
     },
+    /// Newell's teapot.
     Teapot {
+        /// Subdivisions per patch side, >= 1.
         subdivisions: u32,
     },
 }
 
+/// The format's normal rules (`mesh.normals`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NormalRule {
+    /// The file's normals where it has them, else `Average`.
     Auto,
+    /// Per vertex, the normalised sum of its triangles' face normals.
     Average,
+    /// Per triangle, its face normal (vertices split).
     Face,
 }
 
 /// A `[[mesh]]` table, parsed and checked, not yet built.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeshDesc {
+    /// Where the triangles come from.
     pub source: MeshSource,
+    /// How the vertex normals are made.
     pub normals: NormalRule,
+    /// Translation (applied last).
     pub translate: DVec3,
+    /// Rotation in degrees about x, then y, then z.
     pub rotate_deg: DVec3,
     /// Per-axis scale factors, none zero.
     pub scale: DVec3,
+    /// Copies along x, y and z (`array.count`).
     pub array_count: [u32; 3],
+    /// Spacing of the copies (`array.spacing`).
     pub array_spacing: DVec3,
+    /// Index into `Scene::materials`.
     pub material: u32,
+    /// Index into `Scene::materials` for back faces.
     pub back_material: u32,
 }
 

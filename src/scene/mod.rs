@@ -38,8 +38,11 @@ pub const DEFAULT_SCENE: &str = include_str!("../../assets/scenes/default.toml")
 /// submission order.
 #[derive(Clone, Debug)]
 pub struct Scene {
+    /// Size, background, encoding, samples (`[output]`).
     pub output: Output,
+    /// Shading, culling, shadows and the other switches (`[render]`).
     pub render: RenderOptions,
+    /// The camera (`[camera]`).
     pub camera: Camera,
     /// Global ambient intensity `I_a` (`[ambient] color`).
     pub ambient: DVec3,
@@ -53,6 +56,7 @@ pub struct Scene {
     pub meshes: Vec<Mesh>,
 }
 
+/// How linear colour becomes bytes (`output.encoding`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Encoding {
     /// byte = round(clamp(c, 0, 1) * 255)
@@ -61,11 +65,16 @@ pub enum Encoding {
     Srgb,
 }
 
+/// `[output]`: the image's size, background, encoding and samples per pixel.
 #[derive(Clone, Debug)]
 pub struct Output {
+    /// Pixels per row, 1 ..= 32768.
     pub width: u32,
+    /// Rows, 1 ..= 32768.
     pub height: u32,
+    /// Linear RGB of pixels no triangle covers.
     pub background: DVec3,
+    /// How the 8-bit outputs encode linear colour.
     pub encoding: Encoding,
     /// 1, 4, 8 or 16.
     pub samples: u32,
@@ -96,6 +105,7 @@ impl Shading {
     }
 }
 
+/// The specular term's S (`render.specular`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SpecularModel {
     /// S = N.H, H = normalize(L + V)
@@ -104,25 +114,39 @@ pub enum SpecularModel {
     Phong,
 }
 
+/// Which faces are dropped (`render.cull`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Cull {
+    /// Back faces (clockwise on the screen).
     Back,
+    /// Front faces (counter-clockwise on the screen).
     Front,
+    /// No face.
     None,
 }
 
+/// `[render]`: the switches of the pipeline.
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
+    /// Where the lighting is evaluated.
     pub shading: Shading,
+    /// Blinn (N.H) or Phong (R.V).
     pub specular: SpecularModel,
+    /// V towards the eye (true) or the camera's backward axis.
     pub local_viewer: bool,
+    /// Back faces lit with -N and the back material.
     pub two_sided: bool,
+    /// Faces dropped before rasterization.
     pub cull: Cull,
+    /// Attributes interpolated perspective-correctly.
     pub perspective_correct: bool,
+    /// Shadow rays to every light.
     pub shadows: bool,
+    /// Lit colours clamped to [0, 1].
     pub clamp: bool,
 }
 
+/// Where a light is (`light.position`, its w).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightPosition {
     /// w = 1: a point source at this world position.
@@ -134,43 +158,62 @@ pub enum LightPosition {
 /// A distributed (area) source: `samples[0] * samples[1]` point sources on a rectangle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Area {
+    /// One side of the rectangle (world units).
     pub u: DVec3,
+    /// The other side.
     pub v: DVec3,
     /// [nu, nv], each >= 1.
     pub samples: [u32; 2],
 }
 
+/// A `[[light]]`: a point, spot, directional or distributed source.
 #[derive(Clone, Debug)]
 pub struct Light {
+    /// A point (w = 1) or a direction (w = 0).
     pub position: LightPosition,
+    /// Ambient intensity.
     pub ambient: DVec3,
+    /// Diffuse intensity.
     pub diffuse: DVec3,
+    /// Specular intensity.
     pub specular: DVec3,
     /// [kc, kl, kq]; [1, 0, 0] for directional lights.
     pub attenuation: DVec3,
     /// Unit vector (normalised on load).
     pub spot_direction: DVec3,
+    /// The spot's falloff exponent, 0 ..= 10000.
     pub spot_exponent: f64,
     /// 180 means "not a spot light"; else 0 ..= 90.
     pub spot_cutoff_deg: f64,
+    /// A distributed source's rectangle and sample counts; `None` for one point.
     pub area: Option<Area>,
 }
 
+/// The weight W of the specular term (`material.specular_weight`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SpecularWeight {
+    /// W = the material's specular colour.
     Constant,
+    /// Schlick's Fresnel approximation with F0 = the specular colour.
     Schlick,
 }
 
+/// A `[[material]]`: the coefficients of the lighting equation.
 #[derive(Clone, Debug)]
 pub struct Material {
+    /// The name meshes refer to it by (unique in a file).
     pub name: String,
+    /// Ambient reflectance.
     pub ambient: DVec3,
+    /// Diffuse reflectance.
     pub diffuse: DVec3,
+    /// Specular reflectance.
     pub specular: DVec3,
+    /// Emitted colour.
     pub emission: DVec3,
     /// Per channel n_s (a scalar in the file is copied to all three).
     pub shininess: DVec3,
+    /// Constant or Schlick.
     pub specular_weight: SpecularWeight,
 }
 
@@ -224,6 +267,7 @@ impl Scene {
 /// Direct3D / Vulkan standard sample positions, in 1/16 pixel from the pixel centre
 /// (x right, y down).
 pub const SAMPLES_4: [(i32, i32); 4] = [(-2, -6), (6, -2), (-6, 2), (2, 6)];
+/// The 8-sample pattern (Direct3D / Vulkan standard).
 pub const SAMPLES_8: [(i32, i32); 8] = [
     (1, -3),
     (-1, 3),
@@ -234,6 +278,7 @@ pub const SAMPLES_8: [(i32, i32); 8] = [
     (3, 7),
     (7, -7),
 ];
+/// The 16-sample pattern (Direct3D / Vulkan standard).
 pub const SAMPLES_16: [(i32, i32); 16] = [
     (1, 1),
     (-1, -3),

@@ -44,20 +44,25 @@ pub const PATCH_COUNT: usize = 32;
 /// y up, oriented so that `du x dv` points out of the teapot.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Patch {
+    /// The 4 x 4 control points.
     pub points: [[DVec3; 4]; 4],
 }
 
 /// Point and partial derivatives of a patch at `(u, v)`.
 #[derive(Clone, Copy, Debug)]
 pub struct PatchSample {
+    /// The point.
     pub p: DVec3,
+    /// The derivative along u.
     pub du: DVec3,
+    /// The derivative along v.
     pub dv: DVec3,
 }
 
 /// A tessellated teapot, object space (see the module comment for the layout).
 #[derive(Clone, Debug, Default)]
 pub struct Tessellation {
+    /// The vertex positions.
     pub positions: Vec<DVec3>,
     /// Unit normals, one per position, pointing out of the teapot.
     pub normals: Vec<DVec3>,
