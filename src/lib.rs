@@ -46,7 +46,7 @@
 //! - the fast renderer ([`Renderer`]): cull -> vertex -> clip -> setup -> binner ->
 //!   raster -> shade -> framebuffer, in structure-of-arrays batches over 8-wide SIMD
 //!   lanes, tiles on threads;
-//! - the reference renderer ([`reference`]): the textbook scan-line form in f64, the
+//! - the reference renderer ([`reference`](mod@reference)): the textbook scan-line form in f64, the
 //!   oracle the fast renderer is tested against.
 //!
 //! Images leave through [`output`] (PNG, EXR).
@@ -57,6 +57,7 @@ pub mod error;
 pub mod output;
 pub mod progress;
 pub mod reference;
+pub mod region;
 pub mod scene;
 
 mod encoding;
@@ -78,6 +79,7 @@ pub use fast::{
 };
 pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;
+pub use region::Region;
 pub use scene::Scene;
 
 /// Internals for the project's own tests, benches and command line: the plan, the SIMD

@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use machband::Scene;
 use machband::Target;
 use machband::scene::Shading;
-use machband::{ByteOrder, PixelLayout, Prepared, Renderer};
+use machband::{ByteOrder, PixelLayout, Prepared, Region, Renderer};
 
 /// Where the frames of [`frames_allocate`] go.
 #[derive(Clone, Copy, Debug)]
@@ -29,6 +29,8 @@ enum Dest {
     Floats,
     /// `render_prepared` on a pool the test owns.
     CallersPool,
+    /// `render_region` of this region, on the renderer's own threads.
+    Region(Region),
 }
 
 struct Counting;
@@ -89,6 +91,10 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
     let (w, h) = (scene.output.width, scene.output.height);
     let n = (w * h) as usize;
     let mut px = vec![[0u8; 4]; n];
+    let mut region_px = match into {
+        Dest::Region(region) => vec![[0u8; 4]; region.pixels()],
+        _ => Vec::new(),
+    };
     let stride = w as usize * 4 + 16;
     let mut bytes = vec![0u8; stride * h as usize];
     let mut floats = vec![0f32; n * 4];
@@ -106,6 +112,9 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
             r.render_bytes(&prepared, &mut bytes, layout, ByteOrder::Bgra, enc)
         }
         Dest::Floats => r.render_floats(&prepared, &mut floats, PixelLayout::packed(w, h, 16)),
+        Dest::Region(region) => {
+            r.render_region(&prepared, region, Target::Rgba8(&mut region_px, enc), None)
+        }
     };
     for _ in 0..3 {
         frame(&mut renderer).expect("warm-up");
@@ -159,4 +168,21 @@ fn frames_after_warm_up_allocate_nothing() {
         ROWS_REPORTED.load(Ordering::Relaxed) > 0,
         "the progress callback was never called"
     );
+}
+
+#[test]
+fn region_frames_after_warm_up_allocate_nothing() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
+    let base = Scene::load(&path).expect("scene");
+    let (w, h) = (base.output.width, base.output.height);
+    let region = Region::new(w / 5, h / 3, w - 7, h - 1, w, h).expect("region");
+    for samples in [1, 4] {
+        let mut s = base.clone();
+        s.output.samples = samples;
+        let (n, largest) = frames_allocate(&s, 2, false, Dest::Region(region));
+        assert!(
+            n <= 4 && largest <= 4096,
+            "region {region}, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+        );
+    }
 }

@@ -29,12 +29,13 @@ use rayon::prelude::*;
 use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::progress::{Progress, ProgressFn};
+use crate::region::Region;
 use crate::scene::{Camera, Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SetupChunk, TILE,
-    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SampleOffsets, SetupChunk,
+    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
 use framebuffer::{TileScratch, fill, resolve, swap_red_blue};
 use kernel::{LightKernel, MaterialF32, with_kernel};
@@ -51,22 +52,6 @@ pub use framebuffer::{Pixel, Target};
 pub mod internals {
     pub use super::kernel::features;
     pub use super::plan::{Plan, Variant, ablation_variants};
-}
-
-/// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
-/// entries used; a fixed array, so a frame allocates nothing.
-fn subpixel_offsets(samples: usize) -> [(i32, i32); 16] {
-    let mut offsets = [(0i32, 0i32); 16];
-    for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
-        *o = (x * 16, y * 16);
-    }
-    offsets
-}
-
-/// Sample offsets from the pixel centre in 1/16 pixel (the standard patterns; 1 sample:
-/// the centre).
-pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
-    crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)])
 }
 
 pub use plan::Culling;
@@ -394,7 +379,7 @@ impl Renderer {
         self.threads
     }
 
-    /// Per cluster of the last frame's scene ([`Prepared::clusters`]): 1 where it was
+    /// Per cluster of the last frame's scene (its clusters): 1 where it was
     /// drawn, 0 where culling dropped it (stale with cluster culling off).
     pub fn visible(&self) -> &[u8] {
         &self.buffers.visible
@@ -486,8 +471,10 @@ impl Renderer {
         let stride = layout.stride_pixels(p.scene, 4, bytes.len())?;
         let (pixels, _) = bytes.as_chunks_mut::<4>();
         let target = Target::Rgba8(pixels, encoding);
+        let full = Region::full(p.scene.output.width, p.scene.output.height);
         self.render_dest(
             p,
+            full,
             Dest {
                 target,
                 stride,
@@ -510,8 +497,10 @@ impl Renderer {
         let (pixels, _) = floats.as_chunks_mut::<4>();
         let target = Target::Linear(pixels);
         let order = ByteOrder::Rgba;
+        let full = Region::full(p.scene.output.width, p.scene.output.height);
         self.render_dest(
             p,
+            full,
             Dest {
                 target,
                 stride,
@@ -529,25 +518,44 @@ impl Renderer {
         target: Target,
         coverage: Option<&mut [u32]>,
     ) -> Result<()> {
+        let o = &p.scene.output;
+        self.render_region(p, Region::full(o.width, o.height), target, coverage)
+    }
+
+    /// Renders the pixels of `region` of a prepared scene's frame into `target`
+    /// (`region.width() * region.height()` pixels, row-major) and, if asked, their
+    /// coverage (`samples` per pixel): the same bytes as those pixels of the whole frame
+    /// ([`Renderer::render_prepared`]), whatever the region's edges, so regions rendered
+    /// apart put together give the frame. The geometry stages run for the whole frame;
+    /// only the tiles that meet the region are drawn. Allocates nothing after warm-up.
+    pub fn render_region(
+        &mut self,
+        p: &Prepared,
+        region: Region,
+        target: Target,
+        coverage: Option<&mut [u32]>,
+    ) -> Result<()> {
         let scene = p.scene;
         let (w, h) = (scene.output.width, scene.output.height);
+        region.check(w, h)?;
         let samples = scene.output.samples as usize;
-        let npx = w as usize * h as usize;
+        let npx = region.pixels();
         let len = match &target {
             Target::Linear(px) => px.len(),
             Target::Rgba8(px, _) => px.len(),
         };
         if len != npx || coverage.as_ref().is_some_and(|c| c.len() != npx * samples) {
             return Err(Error::Buffer(format!(
-                "target buffers do not match the scene's {w}x{h} x {samples} samples; give \
-                 {npx} pixels and {} coverage ids",
-                npx * samples
+                "target buffers do not match the region {region} ({}x{}) x {samples} samples",
+                region.width(),
+                region.height()
             )));
         }
-        let stride = w as usize;
+        let stride = region.width() as usize;
         let order = ByteOrder::Rgba;
         self.render_dest(
             p,
+            region,
             Dest {
                 target,
                 stride,
@@ -557,10 +565,11 @@ impl Renderer {
         )
     }
 
-    /// Renders one frame into `dest` (checked against the scene's size by the caller).
+    /// Renders `region` of a frame into `dest` (checked against the region by the caller).
     fn render_dest(
         &mut self,
         p: &Prepared,
+        region: Region,
         dest: Dest,
         coverage: Option<&mut [u32]>,
     ) -> Result<()> {
@@ -579,7 +588,9 @@ impl Renderer {
         };
         let progress = progress.as_deref();
         // One job into the pool per frame (rayon's injector allocates a block per 63).
-        Renderer::install(pool, || buffers.frame(p, dest, coverage, clocks, progress))
+        Renderer::install(pool, || {
+            buffers.frame(p, region, dest, coverage, clocks, progress)
+        })
     }
 }
 
@@ -592,10 +603,11 @@ struct Clocks<'a> {
 }
 
 impl FrameBuffers {
-    /// One frame of `p` into `dest` and `coverage`, on the current rayon pool.
+    /// `region` of one frame of `p` into `dest` and `coverage`, on the current rayon pool.
     fn frame(
         &mut self,
         p: &Prepared,
+        region: Region,
         dest: Dest,
         coverage: Option<&mut [u32]>,
         clocks: Clocks,
@@ -605,6 +617,9 @@ impl FrameBuffers {
         let scene = p.scene;
         let (w, h) = (scene.output.width, scene.output.height);
         let samples = scene.output.samples as usize;
+        // The rows of tiles that meet the region.
+        let first_row = region.y0 as usize / TILE;
+        let region_rows = (region.y1 as usize - 1) / TILE + 1 - first_row;
         let interp = interp_of(scene.render.shading);
         self.kernel.update(&p.lighting);
         let FrameBuffers {
@@ -645,14 +660,14 @@ impl FrameBuffers {
                 match progress.map(|f| {
                     f(Progress {
                         done,
-                        total: tiles_y,
+                        total: region_rows,
                         unit: "tile rows",
                         elapsed: frame_start.elapsed(),
                     })
                 }) {
                     Some(std::ops::ControlFlow::Break(())) => Err(Error::Cancelled {
                         done,
-                        total: tiles_y,
+                        total: region_rows,
                         unit: "tile rows",
                     }),
                     _ => Ok(()),
@@ -674,7 +689,7 @@ impl FrameBuffers {
                 occ_first.clear();
             }
             // Raster, shade, resolve: one job per row of tiles.
-            rows.resize_with(tiles_y, TileScratch::default);
+            rows.resize_with(region_rows, TileScratch::default);
             let sparams = ShadeParams {
                 chunks,
                 interp,
@@ -683,24 +698,17 @@ impl FrameBuffers {
                 shadows: p.shadows.as_ref(),
                 clamp: scene.render.clamp,
                 linear: p.plan.linear,
-                offsets: std::array::from_fn(|k| {
-                    let o = sample_offsets(samples as u32)
-                        .get(k)
-                        .copied()
-                        .unwrap_or((0, 0));
-                    (o.0 as f32 / 16.0, o.1 as f32 / 16.0)
-                }),
+                offsets: SampleOffsets::new(samples as u32),
             };
             let bg = scene.output.background;
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
-            let offsets = subpixel_offsets(samples);
-            let offsets = &offsets[..samples];
-            let row_px = TILE * stride;
+            let offsets = sparams.offsets.subpixel();
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
                 width: w as usize,
-                stride,
+                px_stride: stride,
                 height: h as usize,
+                region,
                 tiles_x,
                 samples,
                 offsets,
@@ -724,33 +732,51 @@ impl FrameBuffers {
                     }
                 }
             };
-            // The image's extent in the target: up to the last pixel of the last row.
-            let extent = (h as usize - 1) * stride + w as usize;
+            // The region's extent in the target: up to its last pixel.
+            let extent = (region.height() as usize - 1) * stride + region.width() as usize;
             match &mut target {
                 Target::Linear(px) => {
                     let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
                     let px = &mut px[..extent];
-                    rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
-                        if go_on() {
-                            ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
-                            row_done();
-                        }
-                    })
+                    rows_parallel(
+                        px,
+                        rows,
+                        coverage,
+                        region,
+                        stride,
+                        samples,
+                        |ty, s, out, cov| {
+                            if go_on() {
+                                ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
+                                row_done();
+                            }
+                        },
+                    )
                 }
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
                     let bg = <[u8; 4]>::from_linear(background, enc);
                     let px = &mut px[..extent];
-                    rows_parallel(px, rows, coverage, row_px, samples, |ty, s, out, cov| {
-                        if go_on() {
-                            ctx.run(ty, s, out, cov, bg, enc, background);
-                            if order == ByteOrder::Bgra {
-                                let rows = (h as usize - ty * TILE).min(TILE);
-                                swap_red_blue(out, rows, w as usize, stride);
+                    rows_parallel(
+                        px,
+                        rows,
+                        coverage,
+                        region,
+                        stride,
+                        samples,
+                        |ty, s, out, cov| {
+                            if go_on() {
+                                ctx.run(ty, s, out, cov, bg, enc, background);
+                                if order == ByteOrder::Bgra {
+                                    let top = (ty * TILE).max(region.y0 as usize);
+                                    let end = ((ty + 1) * TILE).min(region.y1 as usize);
+                                    let rw = region.width() as usize;
+                                    swap_red_blue(out, end - top, rw, stride);
+                                }
+                                row_done();
                             }
-                            row_done();
-                        }
-                    })
+                        },
+                    )
                 }
             }
             times.raster_shade = t2.elapsed();
@@ -758,7 +784,7 @@ impl FrameBuffers {
             if cancelled.into_inner() {
                 return Err(Error::Cancelled {
                     done: rows_done.into_inner(),
-                    total: tiles_y,
+                    total: region_rows,
                     unit: "tile rows",
                 });
             }
@@ -815,7 +841,7 @@ impl Renderer {
                 interp_of(scene.render.shading),
             )
         });
-        let offsets = subpixel_offsets(samples);
+        let offsets = SampleOffsets::new(samples as u32);
         let mut sink = raster::CoverageCount::default();
         for ty in 0..tiles_y {
             for tx in 0..tiles_x {
@@ -835,7 +861,7 @@ impl Renderer {
                             t,
                             &chunk.big,
                             encode(c, i),
-                            &offsets[..samples],
+                            offsets.subpixel(),
                             &mut sink,
                         );
                     }
@@ -919,9 +945,9 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
                 two_sided: scene.render.two_sided,
                 interp,
                 msaa: samples > 1,
-                tile_shift: TILE_SHIFT,
-                tiles_x: tiles_x as i32,
             },
+            tile_shift: TILE_SHIFT,
+            tiles_x: tiles_x as i32,
             tiles: tiles_x * tiles_y,
             perspective_correct: scene.render.perspective_correct,
             orthographic: ortho,
@@ -948,37 +974,119 @@ fn interp_of(s: Shading) -> Interp {
     }
 }
 
-/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles in
-/// parallel, each on its own disjoint slices of the image (no locks, no unsafe).
+/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles
+/// that meets `region` in parallel, each on its own disjoint slices of the region's image
+/// (no locks, no unsafe): the first row's slice holds the region's rows down to the next
+/// tile row, each later one `TILE` rows (the last fewer).
+#[allow(clippy::too_many_arguments)]
 fn rows_parallel<T: Send>(
     px: &mut [T],
     scratch: &mut [TileScratch],
     coverage: Option<&mut [u32]>,
-    row_px: usize,
+    region: Region,
+    px_stride: usize,
     samples: usize,
     f: impl Fn(usize, &mut TileScratch, &mut [T], Option<&mut [u32]>) + Sync,
 ) {
+    let (rw, y0) = (region.width() as usize, region.y0 as usize);
+    let first_row = y0 / TILE;
+    let first_rows = (TILE - y0 % TILE).min(region.height() as usize);
+    let split = (first_rows * px_stride).min(px.len());
+    let (head, tail) = px.split_at_mut(split);
+    let rows = rayon::iter::once(head).chain(tail.par_chunks_mut(TILE * px_stride));
     match coverage {
-        Some(cov) => px
-            .par_chunks_mut(row_px)
+        Some(cov) => {
+            let (chead, ctail) = cov.split_at_mut(first_rows * rw * samples);
+            let cov_rows =
+                rayon::iter::once(chead).chain(ctail.par_chunks_mut(TILE * rw * samples));
+            rows.zip(scratch.par_iter_mut())
+                .zip(cov_rows)
+                .enumerate()
+                .for_each(|(k, ((p, s), c))| f(first_row + k, s, p, Some(c)))
+        }
+        None => rows
             .zip(scratch.par_iter_mut())
-            .zip(cov.par_chunks_mut(row_px * samples))
             .enumerate()
-            .for_each(|(ty, ((p, s), c))| f(ty, s, p, Some(c))),
-        None => px
-            .par_chunks_mut(row_px)
-            .zip(scratch.par_iter_mut())
-            .enumerate()
-            .for_each(|(ty, (p, s))| f(ty, s, p, None)),
+            .for_each(|(k, (p, s))| f(first_row + k, s, p, None)),
+    }
+}
+
+/// The part of a tile inside the region being drawn (in the tile's pixel coordinates,
+/// half-open) and where those pixels lie in the tile row's slice of the region's image.
+#[derive(Clone, Copy, Debug)]
+struct Clip {
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+    /// Index in the row's slice of pixel (x0, y0).
+    start: usize,
+    /// The region's width: one image row of the coverage.
+    stride: usize,
+    /// Pixels from one image row to the next in the target (the region's width or more).
+    px_stride: usize,
+}
+
+impl Clip {
+    /// The part of `tile` inside `region`, or `None` where they do not meet.
+    fn new(tile: &TileRect, region: Region, px_stride: usize) -> Option<Clip> {
+        let (tx, ty) = (tile.x as usize, tile.y as usize);
+        let x0 = (region.x0 as usize).max(tx) - tx;
+        let y0 = (region.y0 as usize).max(ty) - ty;
+        let x1 = (region.x1 as usize)
+            .min(tx + tile.w as usize)
+            .saturating_sub(tx);
+        let y1 = (region.y1 as usize)
+            .min(ty + tile.h as usize)
+            .saturating_sub(ty);
+        (x0 < x1 && y0 < y1).then(|| Clip {
+            x0,
+            y0,
+            x1,
+            y1,
+            start: tx + x0 - region.x0 as usize,
+            stride: region.width() as usize,
+            px_stride,
+        })
+    }
+
+    /// The index of tile pixel (x, y) (inside the clip) in the row's coverage slice
+    /// (times the samples).
+    #[inline(always)]
+    fn at(&self, x: usize, y: usize) -> usize {
+        (y - self.y0) * self.stride + x - self.x0 + self.start
+    }
+
+    /// The index of tile pixel (x, y) (inside the clip) in the row's pixel slice.
+    #[inline(always)]
+    fn px(&self, x: usize, y: usize) -> usize {
+        (y - self.y0) * self.px_stride + x - self.x0 + self.start
+    }
+
+    #[inline(always)]
+    fn contains(&self, x: usize, y: usize) -> bool {
+        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
+    }
+
+    /// The clip as a rectangle at (0, 0), for [`fill`] from [`Clip::at`]`(x0, y0)`.
+    fn extent(&self) -> TileRect {
+        TileRect {
+            x: 0,
+            y: 0,
+            w: (self.x1 - self.x0) as i32,
+            h: (self.y1 - self.y0) as i32,
+        }
     }
 }
 
 /// What every row-of-tiles job shares.
 struct TileJob<'a> {
     width: usize,
-    /// Pixels from one image row to the next in the target (the width or more).
-    stride: usize,
+    /// Pixels from one image row to the next in the target.
+    px_stride: usize,
     height: usize,
+    /// The part of the frame drawn; the row jobs' slices are of its image.
+    region: Region,
     tiles_x: usize,
     samples: usize,
     offsets: &'a [(i32, i32)],
@@ -1055,7 +1163,8 @@ impl TileJob<'_> {
         best
     }
 
-    /// Rasterizes, shades and resolves the tiles of row `ty`.
+    /// Rasterizes, shades and resolves the tiles of row `ty` that meet the region, into
+    /// `out`, the row's slice of the region's image (and `cov`, of its coverage).
     #[allow(clippy::too_many_arguments)]
     fn run<T: Pixel>(
         &self,
@@ -1068,34 +1177,59 @@ impl TileJob<'_> {
         linear_background: [f32; 3],
     ) {
         let mut spent = Duration::ZERO;
-        for tx in 0..self.tiles_x {
+        let samples = self.samples;
+        let first_tx = self.region.x0 as usize / TILE;
+        let end_tx = (self.region.x1 as usize).div_ceil(TILE).min(self.tiles_x);
+        for tx in first_tx..end_tx {
             let tile = TileRect {
                 x: (tx * TILE) as i32,
                 y: (ty * TILE) as i32,
                 w: (self.width - tx * TILE).min(TILE) as i32,
                 h: (self.height - ty * TILE).min(TILE) as i32,
             };
+            let Some(clip) = Clip::new(&tile, self.region, self.px_stride) else {
+                continue;
+            };
             let ti = ty * self.tiles_x + tx;
             if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
                 let r0 = Instant::now();
-                fill(&tile, background, out, self.stride);
+                let start = clip.px(clip.x0, clip.y0);
+                fill(
+                    &clip.extent(),
+                    background,
+                    &mut out[start..],
+                    clip.px_stride,
+                );
                 spent += r0.elapsed();
                 if let Some(cov) = cov.as_deref_mut() {
-                    for y in 0..tile.h as usize {
-                        let row = (y * self.width + tile.x as usize) * self.samples;
-                        cov[row..row + tile.w as usize * self.samples].fill(NO_TRIANGLE);
+                    for y in clip.y0..clip.y1 {
+                        let row = clip.at(clip.x0, y) * samples;
+                        cov[row..row + (clip.x1 - clip.x0) * samples].fill(NO_TRIANGLE);
                     }
                 }
                 continue;
             }
             self.raster(&tile, ti, &mut scratch.vis);
-            let stride = self.stride;
-            if self.samples == 1 {
-                let x0 = tile.x as usize;
+            if samples == 1 {
                 let tw = tile.w as usize;
+                // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip
+                // are dropped (through a copy, only at the region's edges).
                 let emit = |y: usize, gx: usize, covered, c| {
-                    let row = &mut out[y * stride + x0 + gx..][..(tw - gx).min(8)];
-                    T::store_lanes(row, c, covered, background, enc);
+                    if !(clip.y0..clip.y1).contains(&y) {
+                        return;
+                    }
+                    let (a, b) = (gx.max(clip.x0), (gx + 8).min(tw).min(clip.x1));
+                    if a >= b {
+                        return;
+                    }
+                    let dst = &mut out[clip.px(a, y)..][..b - a];
+                    if a == gx {
+                        T::store_lanes(dst, c, covered, background, enc);
+                    } else {
+                        let mut lanes = [background; 8];
+                        T::store_lanes(&mut lanes[..b - gx], c, covered, background, enc);
+                        dst.copy_from_slice(&lanes[a - gx..b - gx]);
+                    }
                 };
                 let (vis, sp) = (&scratch.vis, self.shade);
                 match sp.interp {
@@ -1108,7 +1242,7 @@ impl TileJob<'_> {
                     }),
                 }
             } else {
-                shade::requests(&tile, &scratch.vis, self.samples, &mut scratch.requests);
+                shade::requests(&tile, &scratch.vis, samples, &mut scratch.requests);
                 let shaded = &mut scratch.shaded;
                 shaded.clear();
                 let emit = |batch: &[Request], c: simd::V3| {
@@ -1130,27 +1264,21 @@ impl TileJob<'_> {
                     }),
                 }
                 let r0 = Instant::now();
-                let x0 = tile.x as usize;
                 resolve(
                     &tile,
                     &scratch.requests,
                     &scratch.shaded,
                     linear_background,
                     |x, y, c| {
-                        out[y * stride + x0 + x] = T::from_linear(c, enc);
+                        if clip.contains(x, y) {
+                            out[clip.px(x, y)] = T::from_linear(c, enc);
+                        }
                     },
                 );
                 spent += r0.elapsed();
             }
             if let Some(cov) = cov.as_deref_mut() {
-                write_coverage(
-                    &tile,
-                    scratch,
-                    self.samples,
-                    self.shade.chunks,
-                    cov,
-                    self.width,
-                );
+                write_coverage(&clip, scratch, samples, self.shade.chunks, cov);
             }
         }
         self.resolve_ns
@@ -1192,17 +1320,17 @@ fn occluder_candidates(
     first[tiles] = total;
 }
 
-/// Writes a tile's per-sample source triangle ids (pixel-major) into its coverage rows.
+/// Writes the per-sample source triangle ids (pixel-major) of a tile's clip into its
+/// coverage rows.
 fn write_coverage(
-    tile: &TileRect,
+    clip: &Clip,
     scratch: &TileScratch,
     samples: usize,
     chunks: &[SetupChunk],
     cov: &mut [u32],
-    width: usize,
 ) {
-    for y in 0..tile.h as usize {
-        for x in 0..tile.w as usize {
+    for y in clip.y0..clip.y1 {
+        for x in clip.x0..clip.x1 {
             for s in 0..samples {
                 let id = scratch.vis.ids[(s * TILE + y) * TILE + x];
                 let src = if id == NONE {
@@ -1211,7 +1339,7 @@ fn write_coverage(
                     let (c, i) = decode(id);
                     chunks[c].tris[i].id
                 };
-                cov[(y * width + tile.x as usize + x) * samples + s] = src;
+                cov[clip.at(x, y) * samples + s] = src;
             }
         }
     }
