@@ -16,9 +16,13 @@ const BAND_ALIGN: u32 = 64;
 /// A half-open rectangle of pixels of a frame, row 0 at the top.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Region {
+    /// Left edge (inclusive).
     pub x0: u32,
+    /// Top edge (inclusive).
     pub y0: u32,
+    /// Right edge (exclusive).
     pub x1: u32,
+    /// Bottom edge (exclusive).
     pub y1: u32,
 }
 
@@ -87,10 +91,12 @@ impl Region {
         Ok(())
     }
 
+    /// Pixels per row.
     pub fn width(&self) -> u32 {
         self.x1 - self.x0
     }
 
+    /// Rows.
     pub fn height(&self) -> u32 {
         self.y1 - self.y0
     }

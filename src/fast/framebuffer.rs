@@ -24,6 +24,7 @@ pub struct TileScratch {
 
 /// A pixel of a target image, made from linear colour.
 pub trait Pixel: Copy + Send + Sync {
+    /// The pixel of a linear colour.
     fn from_linear(c: [f32; 3], enc: Encoding) -> Self;
     /// Eight pixels from eight lanes.
     fn from_lanes(c: V3, enc: Encoding) -> [Self; 8];
@@ -175,6 +176,16 @@ fn srgb8x8(c: f32x8) -> i32x8 {
 pub fn fill<T: Copy>(tile: &TileRect, value: T, rows: &mut [T], width: usize) {
     for y in 0..tile.h as usize {
         rows[y * width + tile.x as usize..][..tile.w as usize].fill(value);
+    }
+}
+
+/// Swaps the red and blue bytes of the first `width` pixels of each of `rows` rows,
+/// `stride` pixels apart (RGBA8 to BGRA8 in place, the bytes between rows untouched).
+pub fn swap_red_blue(pixels: &mut [[u8; 4]], rows: usize, width: usize, stride: usize) {
+    for y in 0..rows {
+        for p in &mut pixels[y * stride..][..width] {
+            p.swap(0, 2);
+        }
     }
 }
 

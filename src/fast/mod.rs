@@ -20,6 +20,7 @@ mod setup;
 mod shade;
 mod vertex;
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -29,14 +30,14 @@ use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::progress::{Progress, ProgressFn};
 use crate::region::Region;
-use crate::scene::{Cull, Encoding, Scene, Shading};
+use crate::scene::{Camera, Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
     CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, SampleOffsets, SetupChunk, TILE,
     TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
-use framebuffer::{TileScratch, fill};
+use framebuffer::{TileScratch, fill, swap_red_blue};
 use kernel::{LightKernel, MaterialF32, with_kernel};
 use plan::Plan;
 use setup::SetupParams;
@@ -55,9 +56,12 @@ pub mod internals {
 
 pub use plan::Culling;
 
-/// A scene in the fast path's layout, built once and reused for every frame.
+/// A scene in the fast path's layout, built once and reused for every frame; its camera
+/// may change between frames ([`Prepared::set_camera`]) without preparing again.
 pub struct Prepared<'a> {
     pub(crate) scene: &'a Scene,
+    /// The camera the frames use: the scene's, or the last [`Prepared::set_camera`].
+    pub(crate) camera: Camera,
     pub(crate) geometry: Geometry,
     pub(crate) lighting: Lighting,
     pub(crate) materials: Vec<MaterialF32>,
@@ -70,9 +74,38 @@ pub struct Prepared<'a> {
 }
 
 impl<'a> Prepared<'a> {
-    /// The scene this was prepared from.
+    /// The scene this was prepared from (with its own camera; the frames use
+    /// [`Prepared::camera`]).
     pub fn scene(&self) -> &'a Scene {
         self.scene
+    }
+
+    /// The camera the next frame uses.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Moves the camera for the next frames: checked as [`Scene::validate`] checks a
+    /// scene's camera (an [`Error::InvalidScene`] naming `camera.KEY`), then only what
+    /// depends on it is recomputed (the eye and view axis of the lighting, a few
+    /// numbers); geometry, clusters, the shadow BVH and the plan are kept. The projection
+    /// kind (perspective or orthographic) is part of the plan and must stay the scene's;
+    /// the frame is exactly the frame of the scene with this camera.
+    pub fn set_camera(&mut self, camera: Camera) -> Result<()> {
+        if camera.is_orthographic() != self.scene.camera.is_orthographic() {
+            return Err(Error::InvalidScene {
+                key: String::from("camera"),
+                message: String::from(
+                    "a prepared scene keeps its projection kind (perspective or \
+                     orthographic); prepare the scene again to change it",
+                ),
+            });
+        }
+        let o = &self.scene.output;
+        crate::scene::validate::validate_camera(&camera, o.width, o.height)?;
+        self.lighting.set_camera(&camera);
+        self.camera = camera;
+        Ok(())
     }
 
     /// What the plan decided for this scene, one line per decision (`render --explain`).
@@ -98,6 +131,9 @@ impl<'a> Prepared<'a> {
         &mut self.plan
     }
 
+    /// Prepares `scene` for the fast renderer: checks it ([`Scene::validate`] and the
+    /// renderer's triangle limit), then builds its geometry, clusters, lighting, plan and
+    /// shadow BVH.
     pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
         scene.validate()?;
         let tris = scene.triangle_count();
@@ -127,6 +163,7 @@ impl<'a> Prepared<'a> {
         );
         Ok(Prepared {
             scene,
+            camera: scene.camera,
             clusters,
             plan,
             geometry,
@@ -141,8 +178,11 @@ impl<'a> Prepared<'a> {
 /// Wall time of each stage of the last frame.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StageTimes {
+    /// Cluster culling and the vertex stage.
     pub vertex: Duration,
+    /// Clipping, setup and binning.
     pub setup_bin: Duration,
+    /// Rasterization, shading and the resolve into the image.
     pub raster_shade: Duration,
     /// Part of `raster_shade` spent resolving into the image apart from shading: empty
     /// tiles filled with the background and, with multisampling, the per-pixel resolve
@@ -151,10 +191,31 @@ pub struct StageTimes {
     pub resolve: Duration,
 }
 
-/// The fast renderer with its thread pool and reusable buffers.
+/// The fast renderer with its threads and reusable buffers.
 pub struct Renderer {
-    pool: rayon::ThreadPool,
+    pool: Pool,
     threads: usize,
+    buffers: FrameBuffers,
+    /// Wall time of each stage of the last frame.
+    pub times: StageTimes,
+    /// What cluster culling dropped in the last frame (zero with it off).
+    pub cull_stats: CullStats,
+    /// Called as rows of tiles finish ([`crate::progress`]); `None`: no reports.
+    progress: Option<Box<ProgressFn>>,
+}
+
+/// The threads a [`Renderer`] runs its frames on.
+enum Pool {
+    /// Its own pool, or one the caller shares with it.
+    Pool(Arc<rayon::ThreadPool>),
+    /// Whatever rayon pool the calling thread is in (rayon's global pool outside any).
+    Current,
+}
+
+/// The per-frame buffers the stages fill, kept between frames: a repeated frame of a
+/// prepared scene allocates nothing.
+#[derive(Default)]
+struct FrameBuffers {
     kernel: LightKernel,
     vb: VertexBuffers,
     chunks: Vec<SetupChunk>,
@@ -167,15 +228,130 @@ pub struct Renderer {
     occ_list: Vec<u32>,
     /// Per tile, its last triangle that uses the coarse depth test (0: none).
     coarse_last: Vec<u32>,
-    pub times: StageTimes,
-    /// What cluster culling dropped in the last frame (zero with it off).
-    pub cull_stats: CullStats,
-    /// Called as rows of tiles finish ([`crate::progress`]); `None`: no reports.
-    progress: Option<Box<ProgressFn>>,
+}
+
+/// The order of the four bytes of a caller's 8-bit pixel ([`Renderer::render_bytes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ByteOrder {
+    /// Red, green, blue, alpha (PNG, most image libraries).
+    Rgba,
+    /// Blue, green, red, alpha (what `softbuffer`, `minifb` and most window surfaces take
+    /// as a little-endian `0xAARRGGBB` u32).
+    Bgra,
+}
+
+/// The shape of a caller's pixel buffer: `height` rows of `width` pixels, each row
+/// starting `stride` bytes after the one before (at least a row's bytes; a multiple of the
+/// pixel's size). The buffer holds at least `(height - 1) * stride` bytes plus one row;
+/// bytes between rows are left as they are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelLayout {
+    /// Pixels per row: the scene's `output.width`.
+    pub width: u32,
+    /// Rows: the scene's `output.height`.
+    pub height: u32,
+    /// Bytes from the start of one row to the start of the next.
+    pub stride: usize,
+}
+
+impl PixelLayout {
+    /// Rows of exactly `width` pixels of `pixel_bytes` each, no padding.
+    pub fn packed(width: u32, height: u32, pixel_bytes: usize) -> PixelLayout {
+        PixelLayout {
+            width,
+            height,
+            stride: width as usize * pixel_bytes,
+        }
+    }
+
+    /// The layout's stride in pixels of `pixel_bytes`, after checking it against the
+    /// scene's size and a buffer of `len` bytes.
+    fn stride_pixels(&self, scene: &Scene, pixel_bytes: usize, len: usize) -> Result<usize> {
+        let (w, h) = (scene.output.width, scene.output.height);
+        if (self.width, self.height) != (w, h) {
+            return Err(Error::Buffer(format!(
+                "the buffer is {}x{} pixels but the scene renders {w}x{h}; make the layout \
+                 the scene's output.width x output.height",
+                self.width, self.height
+            )));
+        }
+        let row = w as usize * pixel_bytes;
+        if self.stride < row || !self.stride.is_multiple_of(pixel_bytes) {
+            return Err(Error::Buffer(format!(
+                "a row stride of {} bytes for rows of {w} pixels of {pixel_bytes} bytes; use \
+                 a stride of at least {row} bytes and a multiple of {pixel_bytes}",
+                self.stride
+            )));
+        }
+        let need = (h as usize - 1) * self.stride + row;
+        if len < need {
+            return Err(Error::Buffer(format!(
+                "a buffer of {len} bytes for {h} rows {} bytes apart; it needs at least \
+                 {need} bytes",
+                self.stride
+            )));
+        }
+        Ok(self.stride / pixel_bytes)
+    }
+}
+
+/// Where a frame's pixels go: image rows `stride` pixels apart.
+struct Dest<'a> {
+    target: Target<'a>,
+    stride: usize,
+    order: ByteOrder,
+}
+
+/// The pixel buffers [`Renderer::render_new`] allocates for a frame.
+trait Owned: memory::Zeroable + Send {
+    fn target(pixels: &mut [Self], encoding: Encoding) -> Target<'_>;
+}
+
+impl Owned for [f32; 4] {
+    fn target(pixels: &mut [Self], _: Encoding) -> Target<'_> {
+        Target::Linear(pixels)
+    }
+}
+
+impl Owned for [u8; 4] {
+    fn target(pixels: &mut [Self], encoding: Encoding) -> Target<'_> {
+        Target::Rgba8(pixels, encoding)
+    }
 }
 
 impl Renderer {
-    /// A renderer on `threads` worker threads (0: one per core).
+    /// A renderer that runs its frames on `pool`, a rayon pool the caller owns and may
+    /// share with other work and other renderers (no threads of its own).
+    pub fn on_pool(pool: Arc<rayon::ThreadPool>) -> Renderer {
+        Renderer::with_pool(pool.current_num_threads(), Pool::Pool(pool))
+    }
+
+    /// A renderer that runs its frames on whatever rayon pool calls it (rayon's global
+    /// pool when called from outside any): for an application that already runs rayon.
+    pub fn on_current_pool() -> Renderer {
+        Renderer::with_pool(rayon::current_num_threads(), Pool::Current)
+    }
+
+    fn with_pool(threads: usize, pool: Pool) -> Renderer {
+        Renderer {
+            threads,
+            pool,
+            buffers: FrameBuffers::default(),
+            times: StageTimes::default(),
+            cull_stats: CullStats::default(),
+            progress: None,
+        }
+    }
+
+    /// Runs `f` on the renderer's threads.
+    fn install<R: Send>(pool: &Pool, f: impl FnOnce() -> R + Send) -> R {
+        match pool {
+            Pool::Pool(p) => p.install(f),
+            Pool::Current => f(),
+        }
+    }
+
+    /// A renderer on `threads` worker threads of its own (0: one per core).
     pub fn new(threads: usize) -> Result<Renderer> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -188,21 +364,7 @@ impl Renderer {
         // Start every worker now (threads start lazily), so that no frame pays for it
         // and frames after the first allocate nothing.
         pool.broadcast(|_| ());
-        Ok(Renderer {
-            threads: pool.current_num_threads(),
-            pool,
-            kernel: LightKernel::default(),
-            vb: VertexBuffers::default(),
-            chunks: Vec::new(),
-            rows: Vec::new(),
-            visible: Vec::new(),
-            occ_first: Vec::new(),
-            occ_list: Vec::new(),
-            coarse_last: Vec::new(),
-            times: StageTimes::default(),
-            cull_stats: CullStats::default(),
-            progress: None,
-        })
+        Ok(Renderer::on_pool(Arc::new(pool)))
     }
 
     /// Reports the progress of every later frame to `f` (once the geometry is binned, then
@@ -212,6 +374,7 @@ impl Renderer {
         self.progress = f;
     }
 
+    /// The worker threads frames run on.
     pub fn threads(&self) -> usize {
         self.threads
     }
@@ -219,29 +382,20 @@ impl Renderer {
     /// Per cluster of the last frame's scene (its clusters): 1 where it was
     /// drawn, 0 where culling dropped it (stale with cluster culling off).
     pub fn visible(&self) -> &[u8] {
-        &self.visible
+        &self.buffers.visible
     }
 
     /// Renders a scene to a linear image with its coverage (convenience: prepares the scene
     /// each call; use [`Renderer::render_prepared`] for repeated frames).
     pub fn render(&mut self, scene: &Scene) -> Result<Frame> {
-        let prepared = Prepared::new(scene)?;
-        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        let samples = scene.output.samples as usize;
-        memory::check(
-            memory::bytes_of::<[f32; 4]>(w * h) + memory::bytes_of::<u32>(w * h * samples),
-            "the frame and its coverage",
-        )?;
-        let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
-        let mut coverage = memory::alloc(w * h * samples, NO_TRIANGLE, "the coverage")?;
-        self.render_prepared(&prepared, Target::Linear(&mut pixels), Some(&mut coverage))?;
+        let (pixels, coverage) = self.render_new::<[f32; 4]>(scene, true)?;
         Ok(Frame {
             image: Image {
-                width: w as u32,
-                height: h as u32,
+                width: scene.output.width,
+                height: scene.output.height,
                 pixels,
             },
-            samples: samples as u32,
+            samples: scene.output.samples,
             coverage,
         })
     }
@@ -250,14 +404,10 @@ impl Renderer {
     /// offline render wants: at 16384 x 16384 x 16 samples the coverage alone would be
     /// 16 GiB).
     pub fn render_image(&mut self, scene: &Scene) -> Result<Image> {
-        let prepared = Prepared::new(scene)?;
-        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        memory::check(memory::bytes_of::<[f32; 4]>(w * h), "the frame")?;
-        let mut pixels = memory::zeroed::<[f32; 4]>(w * h, "the frame")?;
-        self.render_prepared(&prepared, Target::Linear(&mut pixels), None)?;
+        let (pixels, _) = self.render_new::<[f32; 4]>(scene, false)?;
         Ok(Image {
-            width: w as u32,
-            height: h as u32,
+            width: scene.output.width,
+            height: scene.output.height,
             pixels,
         })
     }
@@ -267,17 +417,97 @@ impl Renderer {
     /// afterwards; the bytes are those of the linear image encoded by the format's rule
     /// (`tests/targets.rs`).
     pub fn render_rgba8(&mut self, scene: &Scene) -> Result<Rgba8Image> {
-        let prepared = Prepared::new(scene)?;
-        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
-        memory::check(memory::bytes_of::<[u8; 4]>(w * h), "the frame")?;
-        let mut pixels = memory::zeroed::<[u8; 4]>(w * h, "the frame")?;
-        let enc = scene.output.encoding;
-        self.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+        let (pixels, _) = self.render_new::<[u8; 4]>(scene, false)?;
         Ok(Rgba8Image {
-            width: w as u32,
-            height: h as u32,
+            width: scene.output.width,
+            height: scene.output.height,
             pixels,
         })
+    }
+
+    /// The one path behind [`Renderer::render`], [`Renderer::render_image`] and
+    /// [`Renderer::render_rgba8`]: prepare, check the memory, allocate the pixels (and the
+    /// coverage, if asked), render.
+    fn render_new<T: Owned>(
+        &mut self,
+        scene: &Scene,
+        coverage: bool,
+    ) -> Result<(Vec<T>, Vec<u32>)> {
+        let prepared = Prepared::new(scene)?;
+        let (w, h) = (scene.output.width as usize, scene.output.height as usize);
+        let samples = if coverage {
+            scene.output.samples as usize
+        } else {
+            0
+        };
+        memory::check(
+            memory::bytes_of::<T>(w * h) + memory::bytes_of::<u32>(w * h * samples),
+            if coverage {
+                "the frame and its coverage"
+            } else {
+                "the frame"
+            },
+        )?;
+        let mut pixels = memory::zeroed::<T>(w * h, "the frame")?;
+        let mut ids = memory::alloc(w * h * samples, NO_TRIANGLE, "the coverage")?;
+        let target = T::target(&mut pixels, scene.output.encoding);
+        self.render_prepared(&prepared, target, coverage.then_some(&mut ids[..]))?;
+        Ok((pixels, ids))
+    }
+
+    /// Renders one frame of a prepared scene into a caller's buffer of 8-bit pixels:
+    /// `layout` rows (its width and height the scene's), bytes in `order`, encoded by
+    /// `encoding` (the scene's `output.encoding`, or another). Only the pixels are written,
+    /// not the bytes between rows. A buffer too small for the layout, or a stride below a
+    /// row or not a multiple of 4, is an [`Error::Buffer`].
+    pub fn render_bytes(
+        &mut self,
+        p: &Prepared,
+        bytes: &mut [u8],
+        layout: PixelLayout,
+        order: ByteOrder,
+        encoding: Encoding,
+    ) -> Result<()> {
+        let stride = layout.stride_pixels(p.scene, 4, bytes.len())?;
+        let (pixels, _) = bytes.as_chunks_mut::<4>();
+        let target = Target::Rgba8(pixels, encoding);
+        let full = Region::full(p.scene.output.width, p.scene.output.height);
+        self.render_dest(
+            p,
+            full,
+            Dest {
+                target,
+                stride,
+                order,
+            },
+            None,
+        )
+    }
+
+    /// Renders one frame of a prepared scene into a caller's buffer of linear RGBA f32
+    /// (alpha 1), 16 bytes a pixel, `layout.stride` bytes (a multiple of 16) from row to
+    /// row; errors as [`Renderer::render_bytes`].
+    pub fn render_floats(
+        &mut self,
+        p: &Prepared,
+        floats: &mut [f32],
+        layout: PixelLayout,
+    ) -> Result<()> {
+        let stride = layout.stride_pixels(p.scene, 16, std::mem::size_of_val(floats))?;
+        let (pixels, _) = floats.as_chunks_mut::<4>();
+        let target = Target::Linear(pixels);
+        let order = ByteOrder::Rgba;
+        let full = Region::full(p.scene.output.width, p.scene.output.height);
+        self.render_dest(
+            p,
+            full,
+            Dest {
+                target,
+                stride,
+                order,
+            },
+            None,
+        )
     }
 
     /// Renders one frame of a prepared scene into `target` (width * height pixels) and,
@@ -302,10 +532,9 @@ impl Renderer {
         &mut self,
         p: &Prepared,
         region: Region,
-        mut target: Target,
+        target: Target,
         coverage: Option<&mut [u32]>,
     ) -> Result<()> {
-        let frame_start = Instant::now();
         let scene = p.scene;
         let (w, h) = (scene.output.width, scene.output.height);
         region.check(w, h)?;
@@ -322,13 +551,78 @@ impl Renderer {
                 region.height()
             )));
         }
+        let stride = region.width() as usize;
+        let order = ByteOrder::Rgba;
+        self.render_dest(
+            p,
+            region,
+            Dest {
+                target,
+                stride,
+                order,
+            },
+            coverage,
+        )
+    }
+
+    /// Renders `region` of a frame into `dest` (checked against the region by the caller).
+    fn render_dest(
+        &mut self,
+        p: &Prepared,
+        region: Region,
+        dest: Dest,
+        coverage: Option<&mut [u32]>,
+    ) -> Result<()> {
+        let Renderer {
+            pool,
+            threads,
+            buffers,
+            times,
+            cull_stats,
+            progress,
+        } = self;
+        let clocks = Clocks {
+            times,
+            cull_stats,
+            threads: *threads,
+        };
+        let progress = progress.as_deref();
+        // One job into the pool per frame (rayon's injector allocates a block per 63).
+        Renderer::install(pool, || {
+            buffers.frame(p, region, dest, coverage, clocks, progress)
+        })
+    }
+}
+
+/// What a frame reports besides its pixels.
+struct Clocks<'a> {
+    times: &'a mut StageTimes,
+    cull_stats: &'a mut CullStats,
+    /// The threads the frame runs on (for the resolve time per thread).
+    threads: usize,
+}
+
+impl FrameBuffers {
+    /// `region` of one frame of `p` into `dest` and `coverage`, on the current rayon pool.
+    fn frame(
+        &mut self,
+        p: &Prepared,
+        region: Region,
+        dest: Dest,
+        coverage: Option<&mut [u32]>,
+        clocks: Clocks,
+        progress: Option<&ProgressFn>,
+    ) -> Result<()> {
+        let frame_start = Instant::now();
+        let scene = p.scene;
+        let (w, h) = (scene.output.width, scene.output.height);
+        let samples = scene.output.samples as usize;
         // The rows of tiles that meet the region.
         let first_row = region.y0 as usize / TILE;
         let region_rows = (region.y1 as usize - 1) / TILE + 1 - first_row;
         let interp = interp_of(scene.render.shading);
         self.kernel.update(&p.lighting);
-        let Renderer {
-            pool,
+        let FrameBuffers {
             kernel,
             vb,
             chunks,
@@ -337,15 +631,19 @@ impl Renderer {
             occ_first,
             occ_list,
             coarse_last,
+        } = self;
+        let Clocks {
             times,
             cull_stats,
             threads,
-            progress,
-        } = self;
+        } = clocks;
         let kernel = &*kernel;
-        let progress = progress.as_deref();
-        // One job into the pool per frame (rayon's injector allocates a block per 63).
-        pool.install(|| -> Result<()> {
+        let Dest {
+            mut target,
+            stride,
+            order,
+        } = dest;
+        {
             let (tiles_x, tiles_y) = front(
                 kernel,
                 FrontBuffers {
@@ -408,6 +706,7 @@ impl Renderer {
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
                 width: w as usize,
+                px_stride: stride,
                 height: h as usize,
                 region,
                 tiles_x,
@@ -433,29 +732,55 @@ impl Renderer {
                     }
                 }
             };
+            // The region's extent in the target: up to its last pixel.
+            let extent = (region.height() as usize - 1) * stride + region.width() as usize;
             match &mut target {
                 Target::Linear(px) => {
                     let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
-                    rows_parallel(px, rows, coverage, region, samples, |ty, s, out, cov| {
-                        if go_on() {
-                            ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
-                            row_done();
-                        }
-                    })
+                    let px = &mut px[..extent];
+                    rows_parallel(
+                        px,
+                        rows,
+                        coverage,
+                        region,
+                        stride,
+                        samples,
+                        |ty, s, out, cov| {
+                            if go_on() {
+                                ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
+                                row_done();
+                            }
+                        },
+                    )
                 }
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
                     let bg = <[u8; 4]>::from_linear(background, enc);
-                    rows_parallel(px, rows, coverage, region, samples, |ty, s, out, cov| {
-                        if go_on() {
-                            ctx.run(ty, s, out, cov, bg, enc, background);
-                            row_done();
-                        }
-                    })
+                    let px = &mut px[..extent];
+                    rows_parallel(
+                        px,
+                        rows,
+                        coverage,
+                        region,
+                        stride,
+                        samples,
+                        |ty, s, out, cov| {
+                            if go_on() {
+                                ctx.run(ty, s, out, cov, bg, enc, background);
+                                if order == ByteOrder::Bgra {
+                                    let top = (ty * TILE).max(region.y0 as usize);
+                                    let end = ((ty + 1) * TILE).min(region.y1 as usize);
+                                    let rw = region.width() as usize;
+                                    swap_red_blue(out, end - top, rw, stride);
+                                }
+                                row_done();
+                            }
+                        },
+                    )
                 }
             }
             times.raster_shade = t2.elapsed();
-            times.resolve = Duration::from_nanos(resolve_ns.into_inner() / *threads as u64);
+            times.resolve = Duration::from_nanos(resolve_ns.into_inner() / threads as u64);
             if cancelled.into_inner() {
                 return Err(Error::Cancelled {
                     done: rows_done.into_inner(),
@@ -464,9 +789,11 @@ impl Renderer {
                 });
             }
             Ok(())
-        })
+        }
     }
+}
 
+impl Renderer {
     /// Debug output: how many triangles cover each sample (pixel-major, `samples` per
     /// pixel), after culling and before any depth test. A watertight mesh covers each
     /// sample of its interior exactly once.
@@ -485,18 +812,22 @@ impl Renderer {
             "the coverage counts",
         )?;
         let mut out = memory::zeroed::<u32>(w * h * samples, "the coverage counts")?;
-        self.kernel.update(&p.lighting);
         let Renderer {
             pool,
-            kernel,
-            vb,
-            chunks,
-            visible,
+            buffers,
             times,
             cull_stats,
             ..
         } = self;
-        let (tiles_x, tiles_y) = pool.install(|| {
+        buffers.kernel.update(&p.lighting);
+        let FrameBuffers {
+            kernel,
+            vb,
+            chunks,
+            visible,
+            ..
+        } = buffers;
+        let (tiles_x, tiles_y) = Renderer::install(pool, || {
             front(
                 kernel,
                 FrontBuffers {
@@ -571,7 +902,7 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
     let scene = p.scene;
     let (w, h) = (scene.output.width, scene.output.height);
     let samples = scene.output.samples as usize;
-    let cam = &scene.camera;
+    let cam = &p.camera;
     let ortho = cam.is_orthographic();
     let tiles_x = (w as usize).div_ceil(TILE);
     let tiles_y = (h as usize).div_ceil(TILE);
@@ -647,19 +978,22 @@ fn interp_of(s: Shading) -> Interp {
 /// that meets `region` in parallel, each on its own disjoint slices of the region's image
 /// (no locks, no unsafe): the first row's slice holds the region's rows down to the next
 /// tile row, each later one `TILE` rows (the last fewer).
+#[allow(clippy::too_many_arguments)]
 fn rows_parallel<T: Send>(
     px: &mut [T],
     scratch: &mut [TileScratch],
     coverage: Option<&mut [u32]>,
     region: Region,
+    px_stride: usize,
     samples: usize,
     f: impl Fn(usize, &mut TileScratch, &mut [T], Option<&mut [u32]>) + Sync,
 ) {
     let (rw, y0) = (region.width() as usize, region.y0 as usize);
     let first_row = y0 / TILE;
     let first_rows = (TILE - y0 % TILE).min(region.height() as usize);
-    let (head, tail) = px.split_at_mut(first_rows * rw);
-    let rows = rayon::iter::once(head).chain(tail.par_chunks_mut(TILE * rw));
+    let split = (first_rows * px_stride).min(px.len());
+    let (head, tail) = px.split_at_mut(split);
+    let rows = rayon::iter::once(head).chain(tail.par_chunks_mut(TILE * px_stride));
     match coverage {
         Some(cov) => {
             let (chead, ctail) = cov.split_at_mut(first_rows * rw * samples);
@@ -687,13 +1021,15 @@ struct Clip {
     y1: usize,
     /// Index in the row's slice of pixel (x0, y0).
     start: usize,
-    /// The region's width: one image row.
+    /// The region's width: one image row of the coverage.
     stride: usize,
+    /// Pixels from one image row to the next in the target (the region's width or more).
+    px_stride: usize,
 }
 
 impl Clip {
     /// The part of `tile` inside `region`, or `None` where they do not meet.
-    fn new(tile: &TileRect, region: Region) -> Option<Clip> {
+    fn new(tile: &TileRect, region: Region, px_stride: usize) -> Option<Clip> {
         let (tx, ty) = (tile.x as usize, tile.y as usize);
         let x0 = (region.x0 as usize).max(tx) - tx;
         let y0 = (region.y0 as usize).max(ty) - ty;
@@ -710,13 +1046,21 @@ impl Clip {
             y1,
             start: tx + x0 - region.x0 as usize,
             stride: region.width() as usize,
+            px_stride,
         })
     }
 
-    /// The index of tile pixel (x, y) (inside the clip) in the row's slice.
+    /// The index of tile pixel (x, y) (inside the clip) in the row's coverage slice
+    /// (times the samples).
     #[inline(always)]
     fn at(&self, x: usize, y: usize) -> usize {
         (y - self.y0) * self.stride + x - self.x0 + self.start
+    }
+
+    /// The index of tile pixel (x, y) (inside the clip) in the row's pixel slice.
+    #[inline(always)]
+    fn px(&self, x: usize, y: usize) -> usize {
+        (y - self.y0) * self.px_stride + x - self.x0 + self.start
     }
 
     /// The clip as a rectangle at (0, 0), for [`fill`] from [`Clip::at`]`(x0, y0)`.
@@ -733,6 +1077,8 @@ impl Clip {
 /// What every row-of-tiles job shares.
 struct TileJob<'a> {
     width: usize,
+    /// Pixels from one image row to the next in the target.
+    px_stride: usize,
     height: usize,
     /// The part of the frame drawn; the row jobs' slices are of its image.
     region: Region,
@@ -836,14 +1182,19 @@ impl TileJob<'_> {
                 w: (self.width - tx * TILE).min(TILE) as i32,
                 h: (self.height - ty * TILE).min(TILE) as i32,
             };
-            let Some(clip) = Clip::new(&tile, self.region) else {
+            let Some(clip) = Clip::new(&tile, self.region, self.px_stride) else {
                 continue;
             };
             let ti = ty * self.tiles_x + tx;
             if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
                 let r0 = Instant::now();
-                let start = clip.at(clip.x0, clip.y0);
-                fill(&clip.extent(), background, &mut out[start..], clip.stride);
+                let start = clip.px(clip.x0, clip.y0);
+                fill(
+                    &clip.extent(),
+                    background,
+                    &mut out[start..],
+                    clip.px_stride,
+                );
                 spent += r0.elapsed();
                 if let Some(cov) = cov.as_deref_mut() {
                     for y in clip.y0..clip.y1 {
@@ -865,7 +1216,7 @@ impl TileJob<'_> {
                 if a >= b {
                     return;
                 }
-                let dst = &mut out[clip.at(a, y)..][..b - a];
+                let dst = &mut out[clip.px(a, y)..][..b - a];
                 if a == gx {
                     T::store_lanes(dst, c, covered, background, enc);
                 } else {
@@ -982,7 +1333,7 @@ mod tests {
         r.render_prepared(&p, Target::Rgba8(&mut px, Encoding::Direct), None)
             .expect("frame");
         let mut kept = vec![false; scene.triangle_count()];
-        for chunk in &r.chunks {
+        for chunk in &r.buffers.chunks {
             for t in &chunk.tris {
                 kept[t.id as usize] = true;
             }
@@ -1009,7 +1360,8 @@ mod tests {
                     // Stronger than needed, and what the margin promises: no snapped
                     // triangle of the cluster has the kept orientation, whether or not it
                     // covers a sample.
-                    let v = p.geometry.triangles[t as usize].map(|i| &r.vb.verts[i as usize]);
+                    let v =
+                        p.geometry.triangles[t as usize].map(|i| &r.buffers.vb.verts[i as usize]);
                     let area = i128::from(v[1].ix - v[0].ix) * i128::from(v[2].iy - v[0].iy)
                         - i128::from(v[1].iy - v[0].iy) * i128::from(v[2].ix - v[0].ix);
                     let kept_side = match scene.render.cull {

@@ -389,7 +389,9 @@ fn kernel_line(kernel: u32) -> String {
 /// One way to run a scene's frames, for ablation: a change to its plan.
 #[derive(Clone, Copy)]
 pub struct Variant {
+    /// The variant's name.
     pub name: &'static str,
+    /// Changes a plan into the variant.
     pub apply: fn(&mut Plan),
 }
 

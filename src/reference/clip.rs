@@ -24,7 +24,9 @@ use crate::scene::camera::GUARD_BAND;
 /// A polygon vertex: clip position and barycentric weights over the original triangle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClipVertex {
+    /// Clip-space position.
     pub clip: DVec4,
+    /// Barycentric weights of the source triangle's vertices (for its attributes).
     pub bary: DVec3,
 }
 

@@ -19,18 +19,29 @@ use crate::{Error, Result};
 /// What a track animates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Channel {
+    /// `camera.eye`.
     Eye,
+    /// `camera.target`.
     Target,
+    /// `camera.up`.
     Up,
+    /// `camera.fovy_deg` (a perspective camera).
     FovyDeg,
+    /// `camera.ortho_height` (an orthographic camera).
     OrthoHeight,
     /// Light `i`'s position (xyz; its w is the light's own).
     LightPosition(usize),
+    /// Light `i`'s ambient colour.
     LightAmbient(usize),
+    /// Light `i`'s diffuse colour.
     LightDiffuse(usize),
+    /// Light `i`'s specular colour.
     LightSpecular(usize),
+    /// Mesh `i`'s (the `i`-th `[[mesh]]`) translation.
     MeshTranslate(usize),
+    /// Mesh `i`'s rotation in degrees about x, y, z.
     MeshRotateDeg(usize),
+    /// Mesh `i`'s scale.
     MeshScale(usize),
 }
 
@@ -38,7 +49,9 @@ pub enum Channel {
 /// (scalars in `.x`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track {
+    /// The value it animates.
     pub channel: Channel,
+    /// `(frame, value)`, frames increasing.
     pub keys: Vec<(u32, DVec3)>,
 }
 
@@ -64,12 +77,14 @@ impl Track {
 /// A scene file's `[animation]`: frames `1 ..= frames`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Animation {
+    /// The number of frames, numbered from 1.
     pub frames: u32,
     /// Frames per second (for whoever encodes the frames into a video).
     pub fps: f64,
     /// The eye orbits the target once over the frames, about the camera's up axis:
     /// frame `f` turns it by 360 * (f - 1) / frames degrees (after the keys).
     pub turntable: bool,
+    /// The keyed values.
     pub tracks: Vec<Track>,
 }
 
@@ -89,9 +104,11 @@ impl Default for Animation {
 /// built) and what each frame changes.
 #[derive(Clone, Debug)]
 pub struct Animated {
+    /// The scene as the file states it.
     pub scene: Scene,
     /// One per `[[mesh]]`, to build a mesh again where a frame changes its transform.
     pub meshes: Vec<MeshDesc>,
+    /// What each frame changes.
     pub animation: Animation,
 }
 
