@@ -5,7 +5,7 @@
 //! - the fast renderer ([`Renderer`]): cull -> vertex -> clip -> setup -> binner ->
 //!   raster -> shade -> framebuffer, in structure-of-arrays batches over 8-wide SIMD
 //!   lanes, tiles on threads;
-//! - the reference renderer ([`reference`]): the textbook scan-line form in f64, the
+//! - the reference renderer ([`reference`](mod@reference)): the textbook scan-line form in f64, the
 //!   oracle the fast renderer is tested against.
 //!
 //! Images leave through [`output`] (PNG, EXR).
@@ -14,6 +14,7 @@ pub mod error;
 pub mod output;
 pub mod progress;
 pub mod reference;
+pub mod region;
 pub mod scene;
 
 mod encoding;
@@ -25,6 +26,7 @@ pub use error::{Error, Result};
 pub use fast::{CullStats, Culling, Pixel, Prepared, Renderer, StageTimes, Target};
 pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;
+pub use region::Region;
 pub use scene::Scene;
 
 /// Internals for the project's own tests, benches and command line: the plan, the SIMD
