@@ -101,9 +101,12 @@ fn fewer_normals_than_positions_is_an_error_naming_it() {
     assert_invalid(&s, "mesh[0].normals", "3 normals for 4 positions");
 }
 
+/// A change that breaks a scene, the key the error names and words of its message.
+type Breakage = (fn(&mut Scene), &'static str, &'static str);
+
 #[test]
 fn values_out_of_range_are_errors_with_the_parsers_words() {
-    let cases: [(fn(&mut Scene), &str, &str); 6] = [
+    let cases: [Breakage; 6] = [
         (|s| s.camera.near = -1.0, "camera.near", "needs near > 0"),
         (
             |s| s.camera.up = DVec3::new(0.0, 0.0, -1.0),

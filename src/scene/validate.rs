@@ -130,7 +130,7 @@ pub(crate) fn check_camera(
 
 /// The index of the first negative attenuation factor, with the message.
 pub(crate) fn check_attenuation(a: DVec3) -> std::result::Result<(), (usize, &'static str)> {
-    match (0..3).find(|&i| !(a[i] >= 0.0)) {
+    match (0..3).find(|&i| a[i].is_nan() || a[i] < 0.0) {
         Some(i) => Err((
             i,
             "attenuation factors (constant, linear, quadratic) must each be >= 0",
