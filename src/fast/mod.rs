@@ -854,8 +854,8 @@ impl TileJob<'_> {
             }
             self.raster(&tile, ti, &mut scratch.vis);
             let tw = tile.w as usize;
-            // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip
-            // are dropped (through a copy, only at the region's edges).
+            // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip are
+            // dropped (through a copy, only at the region's edges).
             let emit = |y: usize, gx: usize, covered, c| {
                 if !(clip.y0..clip.y1).contains(&y) {
                     return;
@@ -873,8 +873,8 @@ impl TileJob<'_> {
                     dst.copy_from_slice(&lanes[a - gx..b - gx]);
                 }
             };
+            let (vis, sp) = (&scratch.vis, self.shade);
             if samples == 1 {
-                let (vis, sp) = (&scratch.vis, self.shade);
                 match sp.interp {
                     Interp::Flat => shade::shade_groups::<0, { shade::FLAT }>(&tile, vis, sp, emit),
                     Interp::Gouraud => {
@@ -885,16 +885,16 @@ impl TileJob<'_> {
                     }),
                 }
             } else {
-                let (vis, sp, bg) = (&scratch.vis, self.shade, linear_background);
+                let (n, bg) = (samples, linear_background);
                 match sp.interp {
-                    Interp::Flat => shade::shade_samples::<0, { shade::FLAT }>(
-                        &tile, vis, samples, bg, sp, emit,
-                    ),
-                    Interp::Gouraud => shade::shade_samples::<0, { shade::GOURAUD }>(
-                        &tile, vis, samples, bg, sp, emit,
-                    ),
+                    Interp::Flat => {
+                        shade::shade_samples::<0, { shade::FLAT }>(&tile, vis, n, bg, sp, emit)
+                    }
+                    Interp::Gouraud => {
+                        shade::shade_samples::<0, { shade::GOURAUD }>(&tile, vis, n, bg, sp, emit)
+                    }
                     Interp::Phong => with_kernel!(self.features, F => {
-                        shade::shade_samples::<F, { shade::PHONG }>(&tile, vis, samples, bg, sp, emit)
+                        shade::shade_samples::<F, { shade::PHONG }>(&tile, vis, n, bg, sp, emit)
                     }),
                 }
             }

@@ -4,18 +4,21 @@
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files
-//!   (read by `obj`, both giving the object-space geometry of `geometry`), with
+//!   (read by `obj`, its materials by `mtl`; both giving the object-space geometry of `geometry`), with
 //!   transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
 //! - `build` makes scenes in code ([`Scene::new`], [`Mesh::from_triangles`]);
 //! - `validate` holds the checks of ranges, indices and counts that the parser and
-//!   [`Scene::validate`] share.
+//!   [`Scene::validate`] share;
+//! - [`anim`] gives the scene of each frame of an animated scene (`[animation]`).
 
+pub mod anim;
 mod build;
 pub mod camera;
 mod geometry;
 pub mod mesh;
+mod mtl;
 mod obj;
 pub mod parse;
 pub mod teapot;
@@ -25,11 +28,17 @@ use std::path::Path;
 
 use glam::DVec3;
 
+pub use anim::Animated;
 pub use build::Normals;
 pub use camera::{Camera, Projection};
 pub use mesh::Mesh;
 
 use crate::Result;
+
+/// Shadows: a triangle met from behind by a shadow ray within this fraction of the
+/// scene's radius ([`Scene::centre_and_radius`]) of the shading point does not block
+/// (`docs/scene-format.md`, Lighting: the facets beside a shading point).
+pub const NEAR_BACK: f64 = 1e-3;
 
 /// The largest output width and height (the format's limit).
 pub const MAX_SIDE: u32 = 32768;
@@ -283,5 +292,42 @@ pub fn sample_offsets(samples: u32) -> Option<&'static [(i32, i32)]> {
         8 => Some(&SAMPLES_8),
         16 => Some(&SAMPLES_16),
         _ => None,
+    }
+}
+
+/// Loading an animated scene (here, beside [`Scene::load`], so that the animation model
+/// does not refer to the parser, which refers to it).
+impl Animated {
+    /// Loads a scene file with its animation (a file without `[animation]`: one frame).
+    pub fn load(path: &Path) -> Result<Animated> {
+        let text = std::fs::read_to_string(path).map_err(|source| crate::Error::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Animated::from_str(&text, path, dir)
+    }
+
+    /// [`Animated::load`] of scene text (`file` names it in errors, `dir` resolves paths).
+    pub fn from_str(text: &str, file: &Path, dir: &Path) -> Result<Animated> {
+        let desc = parse::parse_desc(text, file, dir)?;
+        let mut scene = desc.scene;
+        for d in &desc.meshes {
+            scene.meshes.push(mesh::build(d)?);
+        }
+        Ok(Animated {
+            scene,
+            meshes: desc.meshes,
+            animation: desc.animation,
+        })
+    }
+
+    /// The built-in default scene, a still.
+    pub fn default_scene() -> Result<Animated> {
+        Animated::from_str(
+            DEFAULT_SCENE,
+            Path::new("<built-in default scene>"),
+            Path::new("."),
+        )
     }
 }
