@@ -184,10 +184,9 @@ pub struct StageTimes {
     pub setup_bin: Duration,
     /// Rasterization, shading and the resolve into the image.
     pub raster_shade: Duration,
-    /// Part of `raster_shade` spent resolving into the image apart from shading: empty
-    /// tiles filled with the background and, with multisampling, the per-pixel resolve
-    /// (summed over threads, divided by the thread count). At one sample a shaded group is
-    /// encoded and stored by the shading loop itself, which is not counted here.
+    /// Part of `raster_shade` spent filling empty tiles with the background (summed over
+    /// threads, divided by the thread count). A shaded group is resolved, encoded and
+    /// stored by the shading loop itself, which is not counted here.
     pub resolve: Duration,
 }
 

@@ -358,7 +358,9 @@ fn samples_line(n: u32) -> String {
     if n == 1 {
         "1: shaded straight from the visibility buffer, no resolve".into()
     } else {
-        format!("{n}: one shading per (pixel, visible triangle), resolved with weights")
+        format!(
+            "{n}: pixels whose samples agree shaded once, edge pixels once per visible triangle, summed by share"
+        )
     }
 }
 
