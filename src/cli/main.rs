@@ -101,6 +101,9 @@ struct BenchArgs {
     /// Time only this shading mode.
     #[arg(long, value_enum)]
     shading: Option<ShadingArg>,
+    /// Override the scenes' samples per pixel: 1, 4, 8 or 16.
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    samples: Option<u32>,
     /// One JSON object per line per scene and mode instead of the table.
     #[arg(long)]
     json: bool,
@@ -291,10 +294,15 @@ impl Failure {
         use machband::Error as E;
         let message = error_line(context, err);
         match err {
-            E::Scene { .. } | E::Mesh { .. } | E::Invalid(_) => Failure::input(message),
-            E::Io { .. } | E::Encode { .. } | E::OutOfMemory(_) | E::Cancelled { .. } => {
-                Failure::other(message)
-            }
+            E::Scene { .. }
+            | E::InvalidScene { .. }
+            | E::Size { .. }
+            | E::Mesh { .. }
+            | E::Buffer(_)
+            | E::Invalid(_) => Failure::input(message),
+            // I/O, memory, threads, a cancelled render, and kinds added later: a retry
+            // (elsewhere) may help.
+            _ => Failure::other(message),
         }
     }
 }
@@ -421,13 +429,17 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
     if !args.json {
         let _ = writeln!(
             out,
-            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output",
+            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output{}",
             renderer.threads(),
             args.frames,
             if args.ablate {
                 " per variant, variants interleaved"
             } else {
                 ""
+            },
+            match args.samples {
+                Some(n) => format!(", {n} samples per pixel"),
+                None => String::new(),
             }
         );
         let header = if args.ablate {
@@ -438,7 +450,10 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
         let _ = writeln!(out, "{header}");
     }
     for path in &scenes {
-        let scene = Scene::load(path).map_err(|e| Failure::of("cannot load scene", &e))?;
+        let mut scene = Scene::load(path).map_err(|e| Failure::of("cannot load scene", &e))?;
+        if let Some(n) = args.samples {
+            scene.output.samples = n;
+        }
         let name = crate::bench::scene_name(path);
         for &mode in &modes {
             if args.explain {

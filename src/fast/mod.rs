@@ -33,8 +33,8 @@ use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SetupChunk, TILE,
-    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SampleOffsets, SetupChunk,
+    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
 use framebuffer::{TileScratch, fill, resolve};
 use kernel::{LightKernel, MaterialF32, with_kernel};
@@ -51,22 +51,6 @@ pub use framebuffer::{Pixel, Target};
 pub mod internals {
     pub use super::kernel::features;
     pub use super::plan::{Plan, Variant, ablation_variants};
-}
-
-/// The sample offsets in 1/256 pixel (the unit of snapped positions), first `samples`
-/// entries used; a fixed array, so a frame allocates nothing.
-fn subpixel_offsets(samples: usize) -> [(i32, i32); 16] {
-    let mut offsets = [(0i32, 0i32); 16];
-    for (o, &(x, y)) in offsets.iter_mut().zip(sample_offsets(samples as u32)) {
-        *o = (x * 16, y * 16);
-    }
-    offsets
-}
-
-/// Sample offsets from the pixel centre in 1/16 pixel (the standard patterns; 1 sample:
-/// the centre).
-pub fn sample_offsets(samples: u32) -> &'static [(i32, i32)] {
-    crate::scene::sample_offsets(samples).unwrap_or(&[(0, 0)])
 }
 
 pub use plan::Culling;
@@ -115,27 +99,16 @@ impl<'a> Prepared<'a> {
     }
 
     pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
-        let o = &scene.output;
-        for (key, v) in [("output.width", o.width), ("output.height", o.height)] {
-            if !(1..=crate::scene::MAX_SIDE).contains(&v) {
-                return Err(Error::Invalid(format!(
-                    "{key} = {v}, expected 1 ..= {}",
-                    crate::scene::MAX_SIDE
-                )));
-            }
-        }
-        if crate::scene::sample_offsets(o.samples).is_none() {
-            return Err(Error::Invalid(format!(
-                "output.samples = {}, expected 1, 4, 8 or 16",
-                o.samples
-            )));
-        }
+        scene.validate()?;
         let tris = scene.triangle_count();
         if tris.div_ceil(CHUNK_TRIANGLES) >= 0xffff {
-            return Err(Error::Invalid(format!(
-                "{tris} triangles: the fast renderer takes at most {} per scene",
-                (0xffff - 1) * CHUNK_TRIANGLES
-            )));
+            return Err(Error::Size {
+                key: String::from("triangles"),
+                message: format!(
+                    "{tris} triangles; the fast renderer takes at most {} per scene, draw fewer",
+                    (0xffff - 1) * CHUNK_TRIANGLES
+                ),
+            });
         }
         let lighting = Lighting::new(scene);
         let ambient = scene.ambient + kernel::folded_ambient(&lighting);
@@ -208,7 +181,10 @@ impl Renderer {
             .num_threads(threads)
             .thread_name(|i| format!("machband-{i}"))
             .build()
-            .map_err(|e| Error::Invalid(format!("cannot start {threads} render threads: {e}")))?;
+            .map_err(|e| Error::Threads {
+                threads,
+                message: e.to_string(),
+            })?;
         // Start every worker now (threads start lazily), so that no frame pays for it
         // and frames after the first allocate nothing.
         pool.broadcast(|_| ());
@@ -240,7 +216,7 @@ impl Renderer {
         self.threads
     }
 
-    /// Per cluster of the last frame's scene ([`Prepared::clusters`]): 1 where it was
+    /// Per cluster of the last frame's scene (its clusters): 1 where it was
     /// drawn, 0 where culling dropped it (stale with cluster culling off).
     pub fn visible(&self) -> &[u8] {
         &self.visible
@@ -340,7 +316,7 @@ impl Renderer {
             Target::Rgba8(px, _) => px.len(),
         };
         if len != npx || coverage.as_ref().is_some_and(|c| c.len() != npx * samples) {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Buffer(format!(
                 "target buffers do not match the region {region} ({}x{}) x {samples} samples",
                 region.width(),
                 region.height()
@@ -424,18 +400,11 @@ impl Renderer {
                 shadows: p.shadows.as_ref(),
                 clamp: scene.render.clamp,
                 linear: p.plan.linear,
-                offsets: std::array::from_fn(|k| {
-                    let o = sample_offsets(samples as u32)
-                        .get(k)
-                        .copied()
-                        .unwrap_or((0, 0));
-                    (o.0 as f32 / 16.0, o.1 as f32 / 16.0)
-                }),
+                offsets: SampleOffsets::new(samples as u32),
             };
             let bg = scene.output.background;
             let background = [bg.x as f32, bg.y as f32, bg.z as f32];
-            let offsets = subpixel_offsets(samples);
-            let offsets = &offsets[..samples];
+            let offsets = sparams.offsets.subpixel();
             let resolve_ns = AtomicU64::new(0);
             let ctx = TileJob {
                 width: w as usize,
@@ -541,7 +510,7 @@ impl Renderer {
                 interp_of(scene.render.shading),
             )
         });
-        let offsets = subpixel_offsets(samples);
+        let offsets = SampleOffsets::new(samples as u32);
         let mut sink = raster::CoverageCount::default();
         for ty in 0..tiles_y {
             for tx in 0..tiles_x {
@@ -561,7 +530,7 @@ impl Renderer {
                             t,
                             &chunk.big,
                             encode(c, i),
-                            &offsets[..samples],
+                            offsets.subpixel(),
                             &mut sink,
                         );
                     }
@@ -645,9 +614,9 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
                 two_sided: scene.render.two_sided,
                 interp,
                 msaa: samples > 1,
-                tile_shift: TILE_SHIFT,
-                tiles_x: tiles_x as i32,
             },
+            tile_shift: TILE_SHIFT,
+            tiles_x: tiles_x as i32,
             tiles: tiles_x * tiles_y,
             perspective_correct: scene.render.perspective_correct,
             orthographic: ortho,
