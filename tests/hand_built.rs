@@ -101,7 +101,7 @@ fn fewer_normals_than_positions_is_an_error_naming_it() {
     assert_invalid(&s, "mesh[0].normals", "3 normals for 4 positions");
 }
 
-/// A change to a valid scene, the key its error names, and words of the message.
+/// A change to a valid scene, the key the error names, and words of its message.
 type Breakage = (fn(&mut Scene), &'static str, &'static str);
 
 #[test]

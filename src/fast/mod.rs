@@ -33,10 +33,10 @@ use crate::scene::{Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, Request, SampleOffsets, SetupChunk,
-    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, SampleOffsets, SetupChunk, TILE,
+    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
-use framebuffer::{TileScratch, fill, resolve};
+use framebuffer::{TileScratch, fill};
 use kernel::{LightKernel, MaterialF32, with_kernel};
 use plan::Plan;
 use setup::SetupParams;
@@ -719,11 +719,6 @@ impl Clip {
         (y - self.y0) * self.stride + x - self.x0 + self.start
     }
 
-    #[inline(always)]
-    fn contains(&self, x: usize, y: usize) -> bool {
-        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
-    }
-
     /// The clip as a rectangle at (0, 0), for [`fill`] from [`Clip::at`]`(x0, y0)`.
     fn extent(&self) -> TileRect {
         TileRect {
@@ -859,28 +854,28 @@ impl TileJob<'_> {
                 continue;
             }
             self.raster(&tile, ti, &mut scratch.vis);
+            let tw = tile.w as usize;
+            // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip are
+            // dropped (through a copy, only at the region's edges).
+            let emit = |y: usize, gx: usize, covered, c| {
+                if !(clip.y0..clip.y1).contains(&y) {
+                    return;
+                }
+                let (a, b) = (gx.max(clip.x0), (gx + 8).min(tw).min(clip.x1));
+                if a >= b {
+                    return;
+                }
+                let dst = &mut out[clip.at(a, y)..][..b - a];
+                if a == gx {
+                    T::store_lanes(dst, c, covered, background, enc);
+                } else {
+                    let mut lanes = [background; 8];
+                    T::store_lanes(&mut lanes[..b - gx], c, covered, background, enc);
+                    dst.copy_from_slice(&lanes[a - gx..b - gx]);
+                }
+            };
+            let (vis, sp) = (&scratch.vis, self.shade);
             if samples == 1 {
-                let tw = tile.w as usize;
-                // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip
-                // are dropped (through a copy, only at the region's edges).
-                let emit = |y: usize, gx: usize, covered, c| {
-                    if !(clip.y0..clip.y1).contains(&y) {
-                        return;
-                    }
-                    let (a, b) = (gx.max(clip.x0), (gx + 8).min(tw).min(clip.x1));
-                    if a >= b {
-                        return;
-                    }
-                    let dst = &mut out[clip.at(a, y)..][..b - a];
-                    if a == gx {
-                        T::store_lanes(dst, c, covered, background, enc);
-                    } else {
-                        let mut lanes = [background; 8];
-                        T::store_lanes(&mut lanes[..b - gx], c, covered, background, enc);
-                        dst.copy_from_slice(&lanes[a - gx..b - gx]);
-                    }
-                };
-                let (vis, sp) = (&scratch.vis, self.shade);
                 match sp.interp {
                     Interp::Flat => shade::shade_groups::<0, { shade::FLAT }>(&tile, vis, sp, emit),
                     Interp::Gouraud => {
@@ -891,40 +886,18 @@ impl TileJob<'_> {
                     }),
                 }
             } else {
-                shade::requests(&tile, &scratch.vis, samples, &mut scratch.requests);
-                let shaded = &mut scratch.shaded;
-                shaded.clear();
-                let emit = |batch: &[Request], c: simd::V3| {
-                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-                    for l in 0..batch.len() {
-                        shaded.push([r[l], g[l], b[l]]);
-                    }
-                };
-                let (reqs, sp) = (&scratch.requests, self.shade);
+                let (n, bg) = (samples, linear_background);
                 match sp.interp {
                     Interp::Flat => {
-                        shade::shade_requests::<0, { shade::FLAT }>(&tile, reqs, sp, emit)
+                        shade::shade_samples::<0, { shade::FLAT }>(&tile, vis, n, bg, sp, emit)
                     }
                     Interp::Gouraud => {
-                        shade::shade_requests::<0, { shade::GOURAUD }>(&tile, reqs, sp, emit)
+                        shade::shade_samples::<0, { shade::GOURAUD }>(&tile, vis, n, bg, sp, emit)
                     }
                     Interp::Phong => with_kernel!(self.features, F => {
-                        shade::shade_requests::<F, { shade::PHONG }>(&tile, reqs, sp, emit)
+                        shade::shade_samples::<F, { shade::PHONG }>(&tile, vis, n, bg, sp, emit)
                     }),
                 }
-                let r0 = Instant::now();
-                resolve(
-                    &tile,
-                    &scratch.requests,
-                    &scratch.shaded,
-                    linear_background,
-                    |x, y, c| {
-                        if clip.contains(x, y) {
-                            out[clip.at(x, y)] = T::from_linear(c, enc);
-                        }
-                    },
-                );
-                spent += r0.elapsed();
             }
             if let Some(cov) = cov.as_deref_mut() {
                 write_coverage(&clip, scratch, samples, self.shade.chunks, cov);

@@ -4,7 +4,7 @@
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources and OBJ files
-//!   (read by `obj`, both giving the object-space geometry of `geometry`), with
+//!   (read by `obj`, its materials by `mtl`; both giving the object-space geometry of `geometry`), with
 //!   transforms, `array` copies and the three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
@@ -18,6 +18,7 @@ mod build;
 pub mod camera;
 mod geometry;
 pub mod mesh;
+mod mtl;
 mod obj;
 pub mod parse;
 pub mod teapot;
@@ -33,6 +34,11 @@ pub use camera::{Camera, Projection};
 pub use mesh::Mesh;
 
 use crate::Result;
+
+/// Shadows: a triangle met from behind by a shadow ray within this fraction of the
+/// scene's radius ([`Scene::centre_and_radius`]) of the shading point does not block
+/// (`docs/scene-format.md`, Lighting: the facets beside a shading point).
+pub const NEAR_BACK: f64 = 1e-3;
 
 /// The largest output width and height (the format's limit).
 pub const MAX_SIDE: u32 = 32768;

@@ -45,6 +45,11 @@ const RADIUS: validate::Limit = validate::Limit {
     ok: |r| r > 0.0,
     expected: "a radius > 0",
 };
+/// `animation.fps`.
+const FPS: validate::Limit = validate::Limit {
+    ok: |x| x > 0.0 && x <= 1000.0,
+    expected: "0 < fps <= 1000",
+};
 /// A cube's edge.
 const EDGE: validate::Limit = validate::Limit {
     ok: |s| s > 0.0,
@@ -69,7 +74,10 @@ pub fn parse_scene(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
     } = parse_desc(text, file, dir)?;
     scene.meshes.reserve(meshes.len());
     for desc in &meshes {
-        scene.meshes.push(mesh::build(desc)?);
+        let first = scene.materials.len() as u32;
+        let (parts, materials) = mesh::build_parts(desc, first)?;
+        scene.meshes.extend(parts);
+        scene.materials.extend(materials);
     }
     Ok(scene)
 }
@@ -194,11 +202,6 @@ pub fn parse_desc(text: &str, file: &Path, dir: &Path) -> Result<SceneDesc> {
 }
 
 const ANIMATION_KEYS: &[&str] = &["frames", "fps", "turntable", "key"];
-/// `animation.fps`.
-const FPS: validate::Limit = validate::Limit {
-    ok: |x| x > 0.0 && x <= 1000.0,
-    expected: "frames per second with 0 < fps <= 1000",
-};
 const KEY_KEYS: &[&str] = &["frame", "camera", "light", "mesh"];
 const KEY_CAMERA_KEYS: &[&str] = &["eye", "target", "up", "fovy_deg", "ortho_height"];
 const KEY_LIGHT_KEYS: &[&str] = &["index", "position", "ambient", "diffuse", "specular"];
@@ -244,17 +247,12 @@ fn parse_animation(t: &Table, scene: &Scene, meshes: usize) -> Result<Animation>
             }
             let perspective = matches!(scene.camera.projection, Projection::Perspective { .. });
             for (key, ch, valid, limit) in [
-                (
-                    "fovy_deg",
-                    Channel::FovyDeg,
-                    perspective,
-                    validate::FOVY_DEG,
-                ),
+                ("fovy_deg", Channel::FovyDeg, perspective, FOVY_DEG),
                 (
                     "ortho_height",
                     Channel::OrthoHeight,
                     !perspective,
-                    validate::ORTHO_HEIGHT,
+                    ORTHO_HEIGHT,
                 ),
             ] {
                 if c.get(key).is_none() {
@@ -687,6 +685,7 @@ fn parse_mesh(
 
     let (source, verts, tris) = parse_source(t, source_key, dir)?;
 
+    let file_materials = t.str_opt("material")?.is_none();
     let material = match t.str_opt("material")? {
         None => 0,
         Some(name) => lookup_material(t, "material", name, names)?,
@@ -747,6 +746,7 @@ fn parse_mesh(
             array_spacing,
             material,
             back_material,
+            file_materials,
         },
         tris * copies,
     ))
