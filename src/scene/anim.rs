@@ -157,44 +157,27 @@ impl Animated {
             let axis = c.up.normalize_or_zero();
             c.eye = c.target + DMat3::from_axis_angle(axis, angle) * (c.eye - c.target);
         }
-        check_frame(&scene, &meshes, &rebuild, frame)?;
+        check_meshes(&meshes, &rebuild, frame)?;
         for (i, d) in meshes.iter().enumerate().filter(|&(i, _)| rebuild[i]) {
             scene.meshes[i] = mesh::build(d)?;
         }
+        scene
+            .validate()
+            .map_err(|e| Error::Invalid(format!("frame {frame}: {e}")))?;
         Ok(scene)
     }
 }
 
-/// What the file's checks guarantee of a still and interpolation may break: a view
-/// direction, an up not along it, a field of view in range, no zero scale factor.
-fn check_frame(scene: &Scene, meshes: &[MeshDesc], rebuilt: &[bool], frame: u32) -> Result<()> {
-    let bad = |what: String| Err(Error::Invalid(format!("frame {frame}: {what}")));
-    let c = &scene.camera;
-    let view = c.target - c.eye;
-    let sin = view
-        .normalize_or_zero()
-        .cross(c.up.normalize_or_zero())
-        .length();
-    if sin.is_nan() || sin <= 1e-12 || !c.view().is_finite() {
-        return bad(format!(
-            "the animated camera (eye {}, target {}, up {}) has no valid view (up along the view direction, or eye = target)",
-            c.eye, c.target, c.up
-        ));
-    }
-    match c.projection {
-        Projection::Perspective { fovy_deg } if !(fovy_deg > 0.0 && fovy_deg < 180.0) => {
-            return bad(format!(
-                "camera.fovy_deg = {fovy_deg}, expected 0 < fovy < 180"
-            ));
-        }
-        Projection::Orthographic { height } if !(height > 0.0 && height.is_finite()) => {
-            return bad(format!("camera.ortho_height = {height}, expected > 0"));
-        }
-        _ => {}
-    }
+/// What interpolation may break before a mesh is built again: a zero scale factor (the
+/// rest, a camera without a view or a field of view out of range, [`Scene::validate`]
+/// finds in the frame's scene).
+fn check_meshes(meshes: &[MeshDesc], rebuilt: &[bool], frame: u32) -> Result<()> {
     for (i, d) in meshes.iter().enumerate().filter(|&(i, _)| rebuilt[i]) {
-        if d.scale.to_array().contains(&0.0) || !d.translate.is_finite() {
-            return bad(format!("mesh[{i}].scale = {}: a zero factor", d.scale));
+        if d.scale.to_array().contains(&0.0) {
+            return Err(Error::Invalid(format!(
+                "frame {frame}: mesh[{i}].scale = {}: a zero factor",
+                d.scale
+            )));
         }
     }
     Ok(())
