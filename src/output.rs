@@ -29,9 +29,13 @@ use crate::{Error, Result};
 /// so that tiles of different renders are not put together.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TileInfo {
+    /// The tile's pixels in the frame.
     pub region: Region,
+    /// The whole frame's width.
     pub width: u32,
+    /// The whole frame's height.
     pub height: u32,
+    /// An identifier of the render the tile belongs to.
     pub scene: String,
 }
 
@@ -96,7 +100,9 @@ pub enum TilePixels {
 /// A linear-light RGBA image, row 0 at the top, f32 per channel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Pixels per row.
     pub width: u32,
+    /// Rows.
     pub height: u32,
     /// `width * height` pixels, row-major.
     pub pixels: Vec<[f32; 4]>,
@@ -107,7 +113,9 @@ pub struct Image {
 /// quarter of the linear image's memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rgba8Image {
+    /// Pixels per row.
     pub width: u32,
+    /// Rows.
     pub height: u32,
     /// `width * height` pixels, row-major.
     pub pixels: Vec<[u8; 4]>,
@@ -178,6 +186,7 @@ fn png_bytes(
 /// A rendered frame: the image and, for tests and debugging, which triangle owns each sample.
 #[derive(Clone, Debug)]
 pub struct Frame {
+    /// The linear image.
     pub image: Image,
     /// Samples per pixel (1, 4, 8 or 16).
     pub samples: u32,

@@ -358,7 +358,9 @@ fn samples_line(n: u32) -> String {
     if n == 1 {
         "1: shaded straight from the visibility buffer, no resolve".into()
     } else {
-        format!("{n}: one shading per (pixel, visible triangle), resolved with weights")
+        format!(
+            "{n}: pixels whose samples agree shaded once, edge pixels once per visible triangle, summed by share"
+        )
     }
 }
 
@@ -389,7 +391,9 @@ fn kernel_line(kernel: u32) -> String {
 /// One way to run a scene's frames, for ablation: a change to its plan.
 #[derive(Clone, Copy)]
 pub struct Variant {
+    /// The variant's name.
     pub name: &'static str,
+    /// Changes a plan into the variant.
     pub apply: fn(&mut Plan),
 }
 

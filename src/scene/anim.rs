@@ -19,18 +19,29 @@ use crate::{Error, Result};
 /// What a track animates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Channel {
+    /// `camera.eye`.
     Eye,
+    /// `camera.target`.
     Target,
+    /// `camera.up`.
     Up,
+    /// `camera.fovy_deg` (a perspective camera).
     FovyDeg,
+    /// `camera.ortho_height` (an orthographic camera).
     OrthoHeight,
     /// Light `i`'s position (xyz; its w is the light's own).
     LightPosition(usize),
+    /// Light `i`'s ambient colour.
     LightAmbient(usize),
+    /// Light `i`'s diffuse colour.
     LightDiffuse(usize),
+    /// Light `i`'s specular colour.
     LightSpecular(usize),
+    /// Mesh `i`'s (the `i`-th `[[mesh]]`) translation.
     MeshTranslate(usize),
+    /// Mesh `i`'s rotation in degrees about x, y, z.
     MeshRotateDeg(usize),
+    /// Mesh `i`'s scale.
     MeshScale(usize),
 }
 
@@ -38,7 +49,9 @@ pub enum Channel {
 /// (scalars in `.x`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track {
+    /// The value it animates.
     pub channel: Channel,
+    /// `(frame, value)`, frames increasing.
     pub keys: Vec<(u32, DVec3)>,
 }
 
@@ -64,12 +77,14 @@ impl Track {
 /// A scene file's `[animation]`: frames `1 ..= frames`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Animation {
+    /// The number of frames, numbered from 1.
     pub frames: u32,
     /// Frames per second (for whoever encodes the frames into a video).
     pub fps: f64,
     /// The eye orbits the target once over the frames, about the camera's up axis:
     /// frame `f` turns it by 360 * (f - 1) / frames degrees (after the keys).
     pub turntable: bool,
+    /// The keyed values.
     pub tracks: Vec<Track>,
 }
 
@@ -89,9 +104,11 @@ impl Default for Animation {
 /// built) and what each frame changes.
 #[derive(Clone, Debug)]
 pub struct Animated {
+    /// The scene as the file states it.
     pub scene: Scene,
     /// One per `[[mesh]]`, to build a mesh again where a frame changes its transform.
     pub meshes: Vec<MeshDesc>,
+    /// What each frame changes.
     pub animation: Animation,
 }
 
@@ -140,44 +157,27 @@ impl Animated {
             let axis = c.up.normalize_or_zero();
             c.eye = c.target + DMat3::from_axis_angle(axis, angle) * (c.eye - c.target);
         }
-        check_frame(&scene, &meshes, &rebuild, frame)?;
+        check_meshes(&meshes, &rebuild, frame)?;
         for (i, d) in meshes.iter().enumerate().filter(|&(i, _)| rebuild[i]) {
             scene.meshes[i] = mesh::build(d)?;
         }
+        scene
+            .validate()
+            .map_err(|e| Error::Invalid(format!("frame {frame}: {e}")))?;
         Ok(scene)
     }
 }
 
-/// What the file's checks guarantee of a still and interpolation may break: a view
-/// direction, an up not along it, a field of view in range, no zero scale factor.
-fn check_frame(scene: &Scene, meshes: &[MeshDesc], rebuilt: &[bool], frame: u32) -> Result<()> {
-    let bad = |what: String| Err(Error::Invalid(format!("frame {frame}: {what}")));
-    let c = &scene.camera;
-    let view = c.target - c.eye;
-    let sin = view
-        .normalize_or_zero()
-        .cross(c.up.normalize_or_zero())
-        .length();
-    if sin.is_nan() || sin <= 1e-12 || !c.view().is_finite() {
-        return bad(format!(
-            "the animated camera (eye {}, target {}, up {}) has no valid view (up along the view direction, or eye = target)",
-            c.eye, c.target, c.up
-        ));
-    }
-    match c.projection {
-        Projection::Perspective { fovy_deg } if !(fovy_deg > 0.0 && fovy_deg < 180.0) => {
-            return bad(format!(
-                "camera.fovy_deg = {fovy_deg}, expected 0 < fovy < 180"
-            ));
-        }
-        Projection::Orthographic { height } if !(height > 0.0 && height.is_finite()) => {
-            return bad(format!("camera.ortho_height = {height}, expected > 0"));
-        }
-        _ => {}
-    }
+/// What interpolation may break before a mesh is built again: a zero scale factor (the
+/// rest, a camera without a view or a field of view out of range, [`Scene::validate`]
+/// finds in the frame's scene).
+fn check_meshes(meshes: &[MeshDesc], rebuilt: &[bool], frame: u32) -> Result<()> {
     for (i, d) in meshes.iter().enumerate().filter(|&(i, _)| rebuilt[i]) {
-        if d.scale.to_array().contains(&0.0) || !d.translate.is_finite() {
-            return bad(format!("mesh[{i}].scale = {}: a zero factor", d.scale));
+        if d.scale.to_array().contains(&0.0) {
+            return Err(Error::Invalid(format!(
+                "frame {frame}: mesh[{i}].scale = {}: a zero factor",
+                d.scale
+            )));
         }
     }
     Ok(())
