@@ -26,7 +26,7 @@ fn scene(file: &str, extra: &str) -> machband::Result<Scene> {
 /// The cube of make.py: 24 vertices, 4 per face, the face's normal on each.
 fn cube_corner(i: usize) -> (DVec3, DVec3) {
     let axis = i / 8;
-    let sign = if (i / 4) % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if (i / 4).is_multiple_of(2) { 1.0 } else { -1.0 };
     let mut n = DVec3::ZERO;
     n[axis] = sign;
     let (mut u, mut v) = (DVec3::ZERO, DVec3::ZERO);

@@ -65,6 +65,7 @@ fn ortho_scene(w: u32, h: u32, samples: u32, meshes: Vec<Mesh>) -> Scene {
         lights: Vec::new(),
         materials: vec![Material::default()],
         meshes,
+        warnings: Vec::new(),
     }
 }
 

@@ -202,12 +202,13 @@ fn percent_decode(uri: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
         }
         out.push(b[i]);
         i += 1;
@@ -536,10 +537,13 @@ const MAX_SHININESS: f64 = 10000.0;
 fn material(m: &gltf::Material, src: &Source) -> Result<Material> {
     let pbr = m.pbr_metallic_roughness();
     let key = format!("materials[{}]", m.index().unwrap_or(0));
-    let factors = [pbr.base_color_factor().as_slice(), &m.emissive_factor()].concat();
-    if !factors.iter().all(|f| f.is_finite())
-        || !(pbr.metallic_factor().is_finite() && pbr.roughness_factor().is_finite())
-    {
+    let factors = [
+        pbr.base_color_factor().as_slice(),
+        &m.emissive_factor(),
+        &[pbr.metallic_factor(), pbr.roughness_factor()],
+    ]
+    .concat();
+    if !factors.iter().all(|f| f.is_finite()) {
         return Err(src.err(&key, "a factor is not finite"));
     }
     let [r, g, b, _alpha] = pbr.base_color_factor();
