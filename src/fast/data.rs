@@ -6,6 +6,8 @@
 
 use glam::DVec3;
 
+use crate::scene::Shading;
+
 // ---- Scene geometry and its clusters (built once per scene) --------------------
 
 /// Vertices per parallel job.
@@ -220,15 +222,16 @@ pub struct TriSetup {
     pub depth: [f64; 3],
 }
 
-/// The interpolation the frame needs, which fixes the planes per triangle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Interp {
-    /// [centroid, face normal] at setup, replaced by [colour, -] once lit.
-    Flat,
-    /// q, r, g, b (perspective: q = 1/w and colour / w; else q = 1 and colour).
-    Gouraud,
-    /// q, normal (3), position (3), face normal (constant).
-    Phong,
+/// The attribute planes a triangle keeps (`plane_stride` per triangle), by shading mode:
+/// - flat: [centroid, face normal] at setup, replaced by [colour, -] once lit;
+/// - Gouraud: q, r, g, b (perspective: q = 1/w and colour / w; else q = 1 and colour);
+/// - Phong: q, normal (3), position (3), face normal (constant).
+pub const fn plane_stride(shading: Shading) -> usize {
+    match shading {
+        Shading::Flat => 2,
+        Shading::Gouraud => 4,
+        Shading::Phong => 8,
+    }
 }
 
 /// Source triangles per chunk: with clipping's fans (at most 3 pieces each) a chunk's

@@ -34,8 +34,8 @@ use crate::scene::{Camera, Cull, Encoding, Scene, Shading};
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Interp, NONE, Needed, SampleOffsets, SetupChunk, TILE,
-    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, NONE, Needed, SampleOffsets, SetupChunk, TILE, TILE_SHIFT,
+    TileRect, VertexBuffers, Visibility, decode, encode,
 };
 use framebuffer::{TileScratch, fill, swap_red_blue};
 use kernel::{LightKernel, MaterialF32, with_kernel};
@@ -619,7 +619,7 @@ impl FrameBuffers {
         // The rows of tiles that meet the region.
         let first_row = region.y0 as usize / TILE;
         let region_rows = (region.y1 as usize - 1) / TILE + 1 - first_row;
-        let interp = interp_of(scene.render.shading);
+        let interp = scene.render.shading;
         self.kernel.update(&p.lighting);
         let FrameBuffers {
             kernel,
@@ -837,7 +837,7 @@ impl Renderer {
                     stats: cull_stats,
                 },
                 p,
-                interp_of(scene.render.shading),
+                scene.render.shading,
             )
         });
         let offsets = SampleOffsets::new(samples as u32);
@@ -890,7 +890,7 @@ struct FrontBuffers<'a> {
 
 /// The stages before the tiles (cluster culling, vertex, then clip, setup and binning), on
 /// the calling pool thread; returns the tile grid. The culling time counts as vertex time.
-fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) -> (usize, usize) {
+fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Shading) -> (usize, usize) {
     let FrontBuffers {
         vb,
         chunks,
@@ -925,7 +925,7 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
             width: w,
             height: h,
             orthographic: ortho,
-            light: (interp == Interp::Gouraud).then_some(kernel),
+            light: (interp == Shading::Gouraud).then_some(kernel),
             two_sided: scene.render.two_sided,
             clamp: scene.render.clamp,
             materials: &p.materials,
@@ -952,7 +952,7 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
             orthographic: ortho,
             width: w,
             height: h,
-            flat: (interp == Interp::Flat).then_some((kernel, scene.render.clamp)),
+            flat: (interp == Shading::Flat).then_some((kernel, scene.render.clamp)),
             materials: &p.materials,
             shadows: p.shadows.as_ref(),
             features: p.plan.features,
@@ -963,14 +963,6 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Interp) ->
         times.setup_bin = t2 - t1;
     }
     (tiles_x, tiles_y)
-}
-
-fn interp_of(s: Shading) -> Interp {
-    match s {
-        Shading::Flat => Interp::Flat,
-        Shading::Gouraud => Interp::Gouraud,
-        Shading::Phong => Interp::Phong,
-    }
 }
 
 /// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles
@@ -1227,25 +1219,27 @@ impl TileJob<'_> {
             let (vis, sp) = (&scratch.vis, self.shade);
             if samples == 1 {
                 match sp.interp {
-                    Interp::Flat => shade::shade_groups::<0, { shade::FLAT }>(&tile, vis, sp, emit),
-                    Interp::Gouraud => {
-                        shade::shade_groups::<0, { shade::GOURAUD }>(&tile, vis, sp, emit)
+                    Shading::Flat => {
+                        shade::shade_groups::<0, { Shading::Flat as u8 }>(&tile, vis, sp, emit)
                     }
-                    Interp::Phong => with_kernel!(self.features, F => {
-                        shade::shade_groups::<F, { shade::PHONG }>(&tile, vis, sp, emit)
+                    Shading::Gouraud => {
+                        shade::shade_groups::<0, { Shading::Gouraud as u8 }>(&tile, vis, sp, emit)
+                    }
+                    Shading::Phong => with_kernel!(self.features, F => {
+                        shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, sp, emit)
                     }),
                 }
             } else {
                 let (n, bg) = (samples, linear_background);
                 match sp.interp {
-                    Interp::Flat => {
-                        shade::shade_samples::<0, { shade::FLAT }>(&tile, vis, n, bg, sp, emit)
-                    }
-                    Interp::Gouraud => {
-                        shade::shade_samples::<0, { shade::GOURAUD }>(&tile, vis, n, bg, sp, emit)
-                    }
-                    Interp::Phong => with_kernel!(self.features, F => {
-                        shade::shade_samples::<F, { shade::PHONG }>(&tile, vis, n, bg, sp, emit)
+                    Shading::Flat => shade::shade_samples::<0, { Shading::Flat as u8 }>(
+                        &tile, vis, n, bg, sp, emit,
+                    ),
+                    Shading::Gouraud => shade::shade_samples::<0, { Shading::Gouraud as u8 }>(
+                        &tile, vis, n, bg, sp, emit,
+                    ),
+                    Shading::Phong => with_kernel!(self.features, F => {
+                        shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, n, bg, sp, emit)
                     }),
                 }
             }

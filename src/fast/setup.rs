@@ -12,17 +12,8 @@
 //! `px * ga + py * gb >= K`, `K = ceil((t - E(centre of pixel 0,0) - o.x ga - o.y gb) / 256)`
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
 
-use super::data::{BigEdges, ClipVertex, Interp, SMALL_EXTENT, TriSetup};
-
-impl Interp {
-    pub fn stride(self) -> usize {
-        match self {
-            Interp::Flat => 2,
-            Interp::Gouraud => 4,
-            Interp::Phong => 8,
-        }
-    }
-}
+use super::data::{BigEdges, ClipVertex, SMALL_EXTENT, TriSetup};
+use crate::scene::Shading;
 
 /// A vertex ready for setup (its attributes borrowed, not copied).
 #[derive(Clone, Copy, Debug)]
@@ -49,7 +40,7 @@ pub struct SetupParams {
     pub cull_back: bool,
     pub cull_front: bool,
     pub two_sided: bool,
-    pub interp: Interp,
+    pub interp: Shading,
     /// Extra pixels of bounding box for multisample offsets.
     pub msaa: bool,
 }
@@ -240,7 +231,7 @@ pub fn setup(
     t.depth = [gx * 256.0, gy * 256.0, corner];
     let q = [vs[0].q, vs[1].q, vs[2].q];
     match p.interp {
-        Interp::Flat => {
+        Shading::Flat => {
             let (a, b, c) = (&orig[0].pos, &orig[1].pos, &orig[2].pos);
             let centroid = [
                 (f64::from(a[0]) + f64::from(b[0]) + f64::from(c[0])) / 3.0,
@@ -250,7 +241,7 @@ pub fn setup(
             out.planes.push(centroid.map(|v| v as f32));
             out.planes.push(face_normal(orig, t.flip));
         }
-        Interp::Gouraud => {
+        Shading::Gouraud => {
             out.planes.push(pl(q));
             for ch in 0..3 {
                 let col = |v: &SetupVertex| {
@@ -260,7 +251,7 @@ pub fn setup(
                     .push(colour_plane([col(vs[0]), col(vs[1]), col(vs[2])], &pl));
             }
         }
-        Interp::Phong => {
+        Shading::Phong => {
             out.planes.push(pl(q));
             for ch in 0..3 {
                 out.planes.push(pl([

@@ -8,30 +8,19 @@
 //! edge group is split into layers (layer j holds each pixel's j-th distinct triangle, in
 //! the order of their first samples), each layer shaded as above and the layers summed
 //! with their shares of the pixel's samples, then the uncovered share of the background.
-use super::data::{Interp, NONE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode};
+use super::data::{
+    NONE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode, plane_stride,
+};
 use super::kernel::features::needs_positions;
 use super::kernel::{LightKernel, MatX8, MaterialF32};
 use super::shadow::Shadows;
 use super::simd::{V3, cast, f32x8, i32x8};
-
-/// The shading mode as a const parameter of the tile shaders (`I`), so that each mode
-/// compiles to its own loop.
-pub const FLAT: u8 = 0;
-pub const GOURAUD: u8 = 1;
-pub const PHONG: u8 = 2;
-
-const fn interp_of<const I: u8>() -> Interp {
-    match I {
-        FLAT => Interp::Flat,
-        GOURAUD => Interp::Gouraud,
-        _ => Interp::Phong,
-    }
-}
+use crate::scene::Shading;
 
 /// Frame-wide inputs of the tile shader.
 pub struct ShadeParams<'a> {
     pub chunks: &'a [SetupChunk],
-    pub interp: Interp,
+    pub interp: Shading,
     pub kernel: &'a LightKernel,
     pub materials: &'a [MaterialF32],
     pub clamp: bool,
@@ -194,8 +183,8 @@ fn shade_lanes<const F: u32, const I: u8>(
     at: Option<(f32x8, f32x8)>,
     p: &ShadeParams,
 ) -> (f32x8, V3) {
-    let interp = interp_of::<I>();
-    let stride = interp.stride();
+    let interp = Shading::from_code(I);
+    let stride = plane_stride(interp);
     let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let zero = f32x8::ZERO;
     let covered = ids.simd_ne(i32x8::splat(NONE as i32));
@@ -232,7 +221,7 @@ fn shade_lanes<const F: u32, const I: u8>(
             f32x8::splat(pl[k][2]) + f32x8::splat(pl[k][0]) * fx + f32x8::splat(pl[k][1]) * fy
         };
         if let Some((ox, oy)) = at
-            && interp != Interp::Flat
+            && interp != Shading::Flat
             && !p.linear
         {
             let behind = m & plane(0, fx, fy).simd_le(zero);
@@ -243,12 +232,12 @@ fn shade_lanes<const F: u32, const I: u8>(
         }
         let ev = |k: usize| plane(k, fx, fy);
         match interp {
-            Interp::Flat => {
+            Shading::Flat => {
                 for ch in 0..3 {
                     a[ch] = m.select(f32x8::splat(pl[0][ch]), a[ch]);
                 }
             }
-            Interp::Gouraud => {
+            Shading::Gouraud => {
                 let inv_q = if p.linear {
                     f32x8::ONE
                 } else {
@@ -258,7 +247,7 @@ fn shade_lanes<const F: u32, const I: u8>(
                     *a = m.select(ev(ch + 1) * inv_q, *a);
                 }
             }
-            Interp::Phong => {
+            Shading::Phong => {
                 for (ch, a) in a.iter_mut().enumerate().take(3) {
                     *a = m.select(ev(ch + 1), *a);
                 }
@@ -289,13 +278,13 @@ fn shade_lanes<const F: u32, const I: u8>(
             }
         }
     }
-    let colour = if interp != Interp::Phong {
+    let colour = if interp != Shading::Phong {
         let c = V3 {
             x: a[0],
             y: a[1],
             z: a[2],
         };
-        if p.clamp && interp == Interp::Gouraud {
+        if p.clamp && interp == Shading::Gouraud {
             c.max(zero).min(f32x8::ONE)
         } else {
             c

@@ -92,20 +92,32 @@ pub struct Output {
     pub samples: u32,
 }
 
-/// The shading mode: where the lighting equation is evaluated.
+/// The shading mode: where the lighting equation is evaluated. Its discriminant is the
+/// one code of the mode where a `u8` must stand for it (the fast renderer's shaders take
+/// it as a const parameter, so that each mode compiles to its own loop).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
 pub enum Shading {
     /// Once per triangle, at its centroid with its face normal.
-    Flat,
+    Flat = 0,
     /// At the vertices (averaged normals), colours interpolated.
-    Gouraud,
+    Gouraud = 1,
     /// At every pixel, with the interpolated normal.
-    Phong,
+    Phong = 2,
 }
 
 impl Shading {
     /// Every mode, in the order of the format's documentation.
     pub const ALL: [Shading; 3] = [Shading::Flat, Shading::Gouraud, Shading::Phong];
+
+    /// The mode of a code (`mode as u8`); codes past Phong's give Phong.
+    pub(crate) const fn from_code(code: u8) -> Shading {
+        match code {
+            0 => Shading::Flat,
+            1 => Shading::Gouraud,
+            _ => Shading::Phong,
+        }
+    }
 
     /// The mode's name in the scene format (`render.shading`) and on the command line.
     pub fn name(self) -> &'static str {
