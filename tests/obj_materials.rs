@@ -187,3 +187,50 @@ fn bad_materials_name_file_and_line() {
         }
     }
 }
+
+/// The command line loads every scene through `Animated` (frames of an animation): its
+/// scene must have the file's materials as `Scene::from_str` gives them, and a frame that
+/// moves the mesh keeps them, on the moved positions.
+#[test]
+fn animated_scenes_keep_the_files_materials_in_every_frame() {
+    let dir = tempdir("animated");
+    write(&dir, "two.mtl", MTL);
+    write(&dir, "m.obj", OBJ);
+    let still = scene(&dir, "").expect("scene");
+    let text = "format = 1\n[[mesh]]\nobj = \"m.obj\"\n[animation]\nframes = 3\n\
+                [[animation.key]]\nframe = 1\nmesh = [{ index = 0, translate = [0.0, 0.0, 0.0] }]\n\
+                [[animation.key]]\nframe = 3\nmesh = [{ index = 0, translate = [2.0, 0.0, 0.0] }]\n";
+    let anim = machband::scene::Animated::from_str(text, &dir.join("anim.toml"), &dir)
+        .expect("animated scene");
+    let names = |s: &Scene| -> Vec<(usize, String)> {
+        s.meshes
+            .iter()
+            .map(|m| {
+                (
+                    m.triangles.len(),
+                    s.materials[m.material as usize].name.clone(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(
+        names(&anim.scene),
+        names(&still),
+        "the animated loader's meshes"
+    );
+    assert_eq!(
+        format!("{:?}", anim.scene.materials),
+        format!("{:?}", still.materials)
+    );
+    let last = anim.frame(3).expect("frame 3");
+    assert_eq!(names(&last), names(&still), "frame 3's meshes");
+    for (moved, first) in last.meshes.iter().zip(&still.meshes) {
+        for (p, q) in moved.positions.iter().zip(&first.positions) {
+            assert_eq!(
+                *p,
+                *q + DVec3::new(2.0, 0.0, 0.0),
+                "frame 3 moves every part"
+            );
+        }
+    }
+}

@@ -12,7 +12,7 @@
 
 use glam::{DMat3, DVec3};
 
-use super::mesh::{self, MeshDesc};
+use super::mesh::{self, MeshDesc, MeshParts};
 use super::{LightPosition, Projection, Scene};
 use crate::{Error, Result};
 
@@ -108,6 +108,8 @@ pub struct Animated {
     pub scene: Scene,
     /// One per `[[mesh]]`, to build a mesh again where a frame changes its transform.
     pub meshes: Vec<MeshDesc>,
+    /// Where each `[[mesh]]` went in `scene` (a mesh with file materials is several).
+    pub parts: Vec<MeshParts>,
     /// What each frame changes.
     pub animation: Animation,
 }
@@ -159,7 +161,19 @@ impl Animated {
         }
         check_meshes(&meshes, &rebuild, frame)?;
         for (i, d) in meshes.iter().enumerate().filter(|&(i, _)| rebuild[i]) {
-            scene.meshes[i] = mesh::build(d)?;
+            // A transform changes no material run, so the parts keep their places.
+            let at = &self.parts[i];
+            let built = mesh::build_parts(d, at.first_material)?.meshes;
+            if built.len() != at.meshes.len() {
+                return Err(Error::Invalid(format!(
+                    "frame {frame}: mesh[{i}] built into {} parts, not {}",
+                    built.len(),
+                    at.meshes.len()
+                )));
+            }
+            for (dst, m) in scene.meshes[at.meshes.clone()].iter_mut().zip(built) {
+                *dst = m;
+            }
         }
         scene
             .validate()

@@ -164,11 +164,14 @@ pub fn build(desc: &MeshDesc) -> Result<Mesh> {
     Ok(build_world(desc, false)?.mesh)
 }
 
-/// [`build`], with the source's warnings (one line per kind of thing a glTF file's
-/// reader skipped; empty for every other source).
-pub fn build_warned(desc: &MeshDesc) -> Result<(Mesh, Vec<String>)> {
-    let w = build_world(desc, false)?;
-    Ok((w.mesh, w.warnings))
+/// Where one `[[mesh]]` went in a built scene: its meshes (one per run of one file
+/// material) and the index of its first file material.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshParts {
+    /// Its range of `Scene::meshes`.
+    pub meshes: std::ops::Range<usize>,
+    /// The index its file materials start at in `Scene::materials`.
+    pub first_material: u32,
 }
 
 /// What [`build_parts`] gives.

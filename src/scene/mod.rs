@@ -375,14 +375,11 @@ impl Animated {
     pub fn from_str(text: &str, file: &Path, dir: &Path) -> Result<Animated> {
         let desc = parse::parse_desc(text, file, dir)?;
         let mut scene = desc.scene;
-        for d in &desc.meshes {
-            let (m, warnings) = mesh::build_warned(d)?;
-            scene.meshes.push(m);
-            scene.warnings.extend(warnings);
-        }
+        let parts = parse::build_meshes(&mut scene, &desc.meshes)?;
         Ok(Animated {
             scene,
             meshes: desc.meshes,
+            parts,
             animation: desc.animation,
         })
     }

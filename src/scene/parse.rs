@@ -72,15 +72,28 @@ pub fn parse_scene(text: &str, file: &Path, dir: &Path) -> Result<Scene> {
     let SceneDesc {
         mut scene, meshes, ..
     } = parse_desc(text, file, dir)?;
-    scene.meshes.reserve(meshes.len());
-    for desc in &meshes {
-        let first = scene.materials.len() as u32;
-        let parts = mesh::build_parts(desc, first)?;
+    build_meshes(&mut scene, &meshes)?;
+    Ok(scene)
+}
+
+/// Builds every `[[mesh]]` into `scene` (meshes, file materials, warnings), in order;
+/// where each one went.
+pub(crate) fn build_meshes(scene: &mut Scene, descs: &[MeshDesc]) -> Result<Vec<mesh::MeshParts>> {
+    scene.meshes.reserve(descs.len());
+    let mut out = Vec::with_capacity(descs.len());
+    for desc in descs {
+        let first_material = scene.materials.len() as u32;
+        let parts = mesh::build_parts(desc, first_material)?;
+        let start = scene.meshes.len();
         scene.meshes.extend(parts.meshes);
         scene.materials.extend(parts.materials);
         scene.warnings.extend(parts.warnings);
+        out.push(mesh::MeshParts {
+            meshes: start..scene.meshes.len(),
+            first_material,
+        });
     }
-    Ok(scene)
+    Ok(out)
 }
 
 /// Parses and checks scene text. `file` names the text in errors; `dir` is where relative
