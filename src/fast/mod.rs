@@ -655,37 +655,14 @@ impl FrameBuffers {
                 p,
                 interp,
             );
-            let report = |done: usize| -> Result<()> {
-                match progress.map(|f| {
-                    f(Progress {
-                        done,
-                        total: region_rows,
-                        unit: "tile rows",
-                        elapsed: frame_start.elapsed(),
-                    })
-                }) {
-                    Some(std::ops::ControlFlow::Break(())) => Err(Error::Cancelled {
-                        done,
-                        total: region_rows,
-                        unit: "tile rows",
-                    }),
-                    _ => Ok(()),
-                }
-            };
+            let report = |done: usize| report_rows(progress, done, region_rows, frame_start);
             report(0)?;
             let t2 = Instant::now();
-            coarse_last.clear();
             if p.plan.culling.coarse_depth {
-                occluder_candidates(chunks, tiles_x * tiles_y, occ_first, occ_list);
-                coarse_last.resize(tiles_x * tiles_y, 0);
-                for (c, chunk) in chunks.iter().enumerate() {
-                    for &(tile, i) in &chunk.coarse {
-                        let last = &mut coarse_last[tile as usize];
-                        *last = (*last).max(encode(c, i));
-                    }
-                }
+                coarse_candidates(chunks, tiles_x * tiles_y, occ_first, occ_list, coarse_last);
             } else {
                 occ_first.clear();
+                coarse_last.clear();
             }
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(region_rows, TileScratch::default);
@@ -1249,6 +1226,52 @@ impl TileJob<'_> {
         }
         self.resolve_ns
             .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
+    }
+}
+
+/// Reports `done` of `total` rows of tiles to the progress callback, if any; its `Break`
+/// becomes [`Error::Cancelled`].
+fn report_rows(
+    progress: Option<&ProgressFn>,
+    done: usize,
+    total: usize,
+    start: Instant,
+) -> Result<()> {
+    let cancelled = Error::Cancelled {
+        done,
+        total,
+        unit: "tile rows",
+    };
+    match progress.map(|f| {
+        f(Progress {
+            done,
+            total,
+            unit: "tile rows",
+            elapsed: start.elapsed(),
+        })
+    }) {
+        Some(std::ops::ControlFlow::Break(())) => Err(cancelled),
+        _ => Ok(()),
+    }
+}
+
+/// The coarse depth test's per-tile inputs: the occluder candidates by tile (into
+/// `first`, `list`) and each tile's last triangle that uses the coarse test.
+fn coarse_candidates(
+    chunks: &[SetupChunk],
+    tiles: usize,
+    first: &mut Vec<u32>,
+    list: &mut Vec<u32>,
+    coarse_last: &mut Vec<u32>,
+) {
+    occluder_candidates(chunks, tiles, first, list);
+    coarse_last.clear();
+    coarse_last.resize(tiles, 0);
+    for (c, chunk) in chunks.iter().enumerate() {
+        for &(tile, i) in &chunk.coarse {
+            let last = &mut coarse_last[tile as usize];
+            *last = (*last).max(encode(c, i));
+        }
     }
 }
 
