@@ -4,8 +4,11 @@
 //! `--skip-existing` leaves existing frames; a bad frame spec or animation key is a
 //! one-line error naming it, with exit code 2 and no file written.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+use common::{machband, scratch};
 
 use glam::DVec3;
 use machband::scene::LightPosition;
@@ -15,21 +18,6 @@ const TURNTABLE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/assets/scenes/animation/turntable.toml"
 );
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("machband-anim-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create the test's temp folder");
-    dir
-}
-
-fn machband(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_machband"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run the machband binary")
-}
 
 fn ok(dir: &Path, args: &[&str]) -> String {
     let out = machband(dir, args);

@@ -3,26 +3,12 @@
 //! scenes: the CSV parses with the expected rows, the images decode, the ground truth is
 //! cached, and a missing scene is a one-line error.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{machband, scratch};
 
 /// The CSV's header line, as the format of `report.csv` promises it.
 const CSV_HEADER: &str = "scene,shading,tessellation,samples,triangles,width,height,frames,fast_ms,reference_ms,rmse,max_abs,psnr_db,pixels_off_gt_2,reference_rmse,reference_psnr_db,pareto";
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("machband-report-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create the test's temp folder");
-    dir
-}
-
-fn machband(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_machband"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run the machband binary")
-}
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

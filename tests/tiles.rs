@@ -5,25 +5,13 @@
 //! frame size or come from another render) fail with exit code 2, one error line, and
 //! write nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use std::path::Path;
+
+use common::{machband, scratch};
 
 const SHADOWS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/shadows.toml");
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("machband-tiles-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create the test's temp folder");
-    dir
-}
-
-fn machband(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_machband"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run the machband binary")
-}
 
 fn ok(dir: &Path, args: &[&str]) {
     let out = machband(dir, args);

@@ -14,6 +14,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use machband::output::Image;
 use machband::scene::Encoding;
@@ -214,4 +215,22 @@ pub fn assert_images_close(
         d.width,
         d.height,
     );
+}
+
+/// A fresh, empty temp folder for one test (named after the test crate and `test`).
+pub fn scratch(test: &str) -> PathBuf {
+    let krate = module_path!().split("::").next().unwrap_or("test");
+    let dir = std::env::temp_dir().join(format!("machband-{krate}-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create the test's temp folder");
+    dir
+}
+
+/// Runs the `machband` binary with `args` in `dir`.
+pub fn machband(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_machband"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run the machband binary")
 }
