@@ -8,7 +8,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{machband, scratch};
+use common::{bad_input, ok, scratch};
 
 use glam::DVec3;
 use machband::scene::LightPosition;
@@ -18,30 +18,6 @@ const TURNTABLE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/assets/scenes/animation/turntable.toml"
 );
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let out = machband(dir, args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: stderr:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn bad_input(dir: &Path, args: &[&str], needle: &str) {
-    let out = machband(dir, args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.code() == Some(2)
-            && err.lines().count() == 1
-            && err.starts_with("machband: error: ")
-            && err.contains(needle),
-        "{args:?}: expected exit 2 and one line containing {needle:?}, got {:?}: {err}",
-        out.status
-    );
-}
 
 fn read(dir: &Path, name: &str) -> Vec<u8> {
     std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))

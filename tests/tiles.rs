@@ -9,33 +9,9 @@ mod common;
 
 use std::path::Path;
 
-use common::{machband, scratch};
+use common::{bad_input, ok, scratch};
 
 const SHADOWS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/shadows.toml");
-
-fn ok(dir: &Path, args: &[&str]) {
-    let out = machband(dir, args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: stderr:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-/// A failed run: exit code 2 and one `machband: error:` line containing `needle`.
-fn bad_input(dir: &Path, args: &[&str], needle: &str) {
-    let out = machband(dir, args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.code() == Some(2)
-            && err.lines().count() == 1
-            && err.starts_with("machband: error: ")
-            && err.contains(needle),
-        "{args:?}: expected exit 2 and one line containing {needle:?}, got {:?}: {err}",
-        out.status
-    );
-}
 
 fn same_file(dir: &Path, a: &str, b: &str) {
     let (x, y) = (

@@ -599,17 +599,8 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
                 printer(true),
             )?;
             say(format!(
-                "{}: {}x{}{}, {} sample{}, {} triangles, fast renderer in bands of {rows} rows, load {}, render and write {}",
-                output.display(),
-                w,
-                h,
-                match &tile {
-                    Some(t) => format!(" region {}", t.region),
-                    None => String::new(),
-                },
-                scene.output.samples,
-                if scene.output.samples == 1 { "" } else { "s" },
-                scene.triangle_count(),
+                "{}, fast renderer in bands of {rows} rows, load {}, render and write {}",
+                frame_summary(&output, &scene, tile.as_ref()),
                 seconds(load_time),
                 seconds(start.elapsed()),
             ));
@@ -629,17 +620,8 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         let render_time = start.elapsed();
         write_frame(&image, &output, &scene, tile.as_ref(), printer(true))?;
         say(format!(
-            "{}: {}x{}{}, {} sample{}, {} triangles, {} renderer, load {}, render {}",
-            output.display(),
-            w,
-            h,
-            match &tile {
-                Some(t) => format!(" region {}", t.region),
-                None => String::new(),
-            },
-            scene.output.samples,
-            if scene.output.samples == 1 { "" } else { "s" },
-            scene.triangle_count(),
+            "{}, {} renderer, load {}, render {}",
+            frame_summary(&output, &scene, tile.as_ref()),
             args.renderer.name(),
             seconds(load_time),
             seconds(render_time),
@@ -852,4 +834,23 @@ fn seconds(d: Duration) -> String {
     } else {
         format!("{s:.2} s")
     }
+}
+
+/// The start of a written frame's line: file, size (and region), samples, triangles.
+fn frame_summary(
+    output: &Path,
+    scene: &Scene,
+    tile: Option<&machband::output::TileInfo>,
+) -> String {
+    let o = &scene.output;
+    format!(
+        "{}: {}x{}{}, {} sample{}, {} triangles",
+        output.display(),
+        o.width,
+        o.height,
+        tile.map_or(String::new(), |t| format!(" region {}", t.region)),
+        o.samples,
+        if o.samples == 1 { "" } else { "s" },
+        scene.triangle_count(),
+    )
 }

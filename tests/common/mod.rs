@@ -234,3 +234,29 @@ pub fn machband(dir: &Path, args: &[&str]) -> Output {
         .output()
         .expect("run the machband binary")
 }
+
+/// A run of the binary that must succeed (exit 0); its stdout.
+pub fn ok(dir: &Path, args: &[&str]) -> String {
+    let out = machband(dir, args);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{args:?}: stderr:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A failed run: exit code 2 and one `machband: error:` line containing `needle`.
+pub fn bad_input(dir: &Path, args: &[&str], needle: &str) {
+    let out = machband(dir, args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(2)
+            && err.lines().count() == 1
+            && err.starts_with("machband: error: ")
+            && err.contains(needle),
+        "{args:?}: expected exit 2 and one line containing {needle:?}, got {:?}: {err}",
+        out.status
+    );
+}
