@@ -1,7 +1,7 @@
-//! The `machband` command line. `machband render [SCENE.toml] [options]` loads the
-//! scene (or the built-in default scene), applies the size, shading and sample overrides,
-//! renders it, writes the image (PNG or EXR, by extension) and prints one summary line on
-//! stdout. `machband bench [SCENES...]` times the fast renderer frame by frame;
+//! The `machband` command line. `machband render [SCENE.toml | MODEL.glb] [options]`
+//! loads the scene (a glTF file with its camera and lights, or the built-in default
+//! scene), applies the size, shading and sample overrides, renders it, writes the image
+//! (PNG or EXR, by extension) and prints one summary line on stdout. `machband bench [SCENES...]` times the fast renderer frame by frame;
 //! `machband report [SCENES...]` sweeps error against run time (`machband::report`);
 //! `machband stitch -o OUT TILES...` puts the tiles of a frame rendered apart
 //! (`render --tile I/N` or `--region`) together. Every error is one line on stderr
@@ -119,7 +119,8 @@ struct BenchArgs {
 
 #[derive(clap::Args, Debug)]
 struct RenderArgs {
-    /// Scene file (format 1, docs/scene-format.md); without it, the built-in default scene.
+    /// Scene file (format 1, docs/scene-format.md), or a glTF 2.0 file (.gltf, .glb) with
+    /// its own camera and lights; without it, the built-in default scene.
     scene: Option<PathBuf>,
     /// Output image; the extension picks the format: .png or .exr.
     #[arg(short, long, value_name = "FILE", default_value = "out.png")]
@@ -497,6 +498,10 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
 
     let start = Instant::now();
     let (loaded, source) = match &args.scene {
+        Some(path) if Scene::is_gltf_path(path) => (
+            Scene::from_gltf(path).map(Animated::still),
+            std::fs::read(path).unwrap_or_default(),
+        ),
         Some(path) => (
             Animated::load(path),
             std::fs::read(path).unwrap_or_default(),

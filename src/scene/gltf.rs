@@ -26,13 +26,13 @@ use super::{Material, SpecularWeight};
 use crate::{Error, Result};
 
 /// Names the file in errors.
-struct Source<'a> {
-    path: &'a Path,
+pub(super) struct Source<'a> {
+    pub path: &'a Path,
 }
 
 impl Source<'_> {
     /// An error at `where_` (a JSON path such as `meshes[0].primitives[1].indices`).
-    fn err(&self, where_: &str, message: impl std::fmt::Display) -> Error {
+    pub fn err(&self, where_: &str, message: impl std::fmt::Display) -> Error {
         Error::Mesh {
             file: self.path.to_path_buf(),
             line: 0,
@@ -43,7 +43,7 @@ impl Source<'_> {
 
 /// What is gathered while walking the nodes.
 struct Walk<'a> {
-    src: Source<'a>,
+    src: &'a Source<'a>,
     buffers: Vec<Vec<u8>>,
     corner_normals: bool,
     geometry: Geometry,
@@ -70,7 +70,7 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
     let buffers = read_buffers(&src, &file)?;
     let doc = &file.document;
     let mut walk = Walk {
-        src,
+        src: &src,
         buffers,
         corner_normals,
         geometry: Geometry::default(),
@@ -81,9 +81,7 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
         morph_targets: 0,
         skins: 0,
     };
-    for node in root_nodes(doc) {
-        walk.node(&node, DMat4::IDENTITY, &mut Vec::new())?;
-    }
+    visit_nodes(&src, doc, &mut |node, world| walk.node(node, world))?;
     let mut g = walk.finish(doc, materials)?;
     if !materials {
         g.triangle_materials.clear();
@@ -93,7 +91,7 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
 
 /// The file's JSON and BIN chunk, validated (every index into the file's arrays in
 /// range, the schema's required keys present).
-fn parse(src: &Source, bytes: &[u8]) -> Result<gltf::Gltf> {
+pub(super) fn parse(src: &Source, bytes: &[u8]) -> Result<gltf::Gltf> {
     let file =
         gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| container_error(src, e))?;
     check_position_indices(src, file.document.as_json())?;
@@ -142,7 +140,11 @@ fn container_error(src: &Source, e: gltf::Error) -> Error {
                 1 => String::new(),
                 n => format!(" (and {} more problems)", n - 1),
             };
-            src.err(&path.to_string(), format!("{what}{more}"))
+            // gltf-json names the extension's key in camel case; the file spells it so.
+            let path = path
+                .to_string()
+                .replace("khrLightsPunctual", "KHR_lights_punctual");
+            src.err(&path, format!("{what}{more}"))
         }
         gltf::Error::Deserialize(j) => Error::Mesh {
             file: src.path.to_path_buf(),
@@ -231,19 +233,48 @@ fn root_nodes(doc: &gltf::Document) -> Vec<gltf::Node<'_>> {
     doc.nodes().filter(|n| !child[n.index()]).collect()
 }
 
-impl Walk<'_> {
-    /// Draws `node` and its children under `parent` (the transform above it); `path`
-    /// holds the nodes above it (for cycles).
-    fn node(&mut self, node: &gltf::Node, parent: DMat4, path: &mut Vec<usize>) -> Result<()> {
+/// Calls `f` with every node the file's scene places ([`root_nodes`]) and its world
+/// transform (each node's matrix or TRS composed from the root down), depth first,
+/// children in file order: the one order of meshes, cameras and lights. An error for a
+/// cycle in the hierarchy or a non-finite transform, or the first of `f`'s.
+pub(super) fn visit_nodes<'d>(
+    src: &Source,
+    doc: &'d gltf::Document,
+    f: &mut dyn FnMut(&gltf::Node<'d>, DMat4) -> Result<()>,
+) -> Result<()> {
+    fn visit<'d>(
+        src: &Source,
+        node: &gltf::Node<'d>,
+        parent: DMat4,
+        path: &mut Vec<usize>,
+        f: &mut dyn FnMut(&gltf::Node<'d>, DMat4) -> Result<()>,
+    ) -> Result<()> {
         let key = format!("nodes[{}]", node.index());
         if path.contains(&node.index()) {
-            return Err(self.src.err(&key, "the node hierarchy has a cycle"));
+            return Err(src.err(&key, "the node hierarchy has a cycle"));
         }
         let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
         if !local.is_finite() {
-            return Err(self.src.err(&key, "its matrix or TRS is not finite"));
+            return Err(src.err(&key, "its matrix or TRS is not finite"));
         }
         let world = parent * local;
+        f(node, world)?;
+        path.push(node.index());
+        for child in node.children() {
+            visit(src, &child, world, path, f)?;
+        }
+        path.pop();
+        Ok(())
+    }
+    for node in root_nodes(doc) {
+        visit(src, &node, DMat4::IDENTITY, &mut Vec::new(), f)?;
+    }
+    Ok(())
+}
+
+impl Walk<'_> {
+    /// Draws `node`'s mesh (if any) under `world`, its transform.
+    fn node(&mut self, node: &gltf::Node, world: DMat4) -> Result<()> {
         if node.skin().is_some() {
             self.skins += 1;
         }
@@ -252,11 +283,6 @@ impl Walk<'_> {
                 self.primitive(&mesh, &p, world)?;
             }
         }
-        path.push(node.index());
-        for child in node.children() {
-            self.node(&child, world, path)?;
-        }
-        path.pop();
         Ok(())
     }
 

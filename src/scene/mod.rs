@@ -4,14 +4,17 @@
 //! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
 //!   format, errors naming file, line and key);
 //! - [`mesh`] builds world-space triangle meshes from the procedural sources, OBJ files
-//!   (read by `obj`, its materials by `mtl`) and glTF files (read by `gltf`), each giving the object-space geometry of `geometry`,, with
-//!   transforms, `array` copies and the three normal rules;
+//!   (read by `obj`, its materials by `mtl`) and glTF files (read by `gltf`), each giving
+//!   the object-space geometry of `geometry`, with transforms, `array` copies and the
+//!   three normal rules;
 //! - [`teapot`] tessellates Newell's Bezier patches;
 //! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
 //! - `build` makes scenes in code ([`Scene::new`], [`Mesh::from_triangles`]);
 //! - `validate` holds the checks of ranges, indices and counts that the parser and
 //!   [`Scene::validate`] share;
-//! - [`anim`] gives the scene of each frame of an animated scene (`[animation]`).
+//! - [`anim`] gives the scene of each frame of an animated scene (`[animation]`);
+//! - `gltf_scene` reads a glTF file as a whole scene, with its camera and lights
+//!   ([`Scene::from_gltf`]).
 
 pub mod anim;
 mod build;
@@ -19,6 +22,8 @@ pub mod camera;
 mod geometry;
 #[cfg(feature = "gltf")]
 mod gltf;
+#[cfg(feature = "gltf")]
+mod gltf_scene;
 pub mod mesh;
 mod mtl;
 mod obj;
@@ -279,6 +284,29 @@ impl Scene {
         parse::parse_scene(text, file, dir)
     }
 
+    /// A glTF 2.0 file (`.gltf` with its buffers, or `.glb`) as a whole scene: its
+    /// meshes, its first camera in node order and its `KHR_lights_punctual` lights, or a
+    /// camera framing the meshes and a default rig of lights where it places none
+    /// (`docs/scene-format.md`, glTF files rendered directly). Without the `gltf` cargo
+    /// feature, an error.
+    pub fn from_gltf(path: &Path) -> Result<Scene> {
+        #[cfg(feature = "gltf")]
+        return gltf_scene::load(path);
+        #[cfg(not(feature = "gltf"))]
+        Err(crate::Error::Invalid(format!(
+            "{}: this machband was built without the `gltf` feature",
+            path.display()
+        )))
+    }
+
+    /// Whether `path` names a glTF file by its extension (`.gltf` or `.glb`, any case),
+    /// for [`Scene::from_gltf`].
+    pub fn is_gltf_path(path: &Path) -> bool {
+        path.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+    }
+
     /// The built-in default scene (its teapot and meshes need no files).
     pub fn default_scene() -> Result<Scene> {
         parse::parse_scene(
@@ -382,6 +410,16 @@ impl Animated {
             parts,
             animation: desc.animation,
         })
+    }
+
+    /// A still of `scene`: one frame, nothing animated (e.g. [`Scene::from_gltf`]'s).
+    pub fn still(scene: Scene) -> Animated {
+        Animated {
+            scene,
+            meshes: Vec::new(),
+            parts: Vec::new(),
+            animation: anim::Animation::default(),
+        }
     }
 
     /// The built-in default scene, a still.
