@@ -77,16 +77,37 @@ fn the_first_camera_in_node_order_wins_and_range_is_reported() {
         w[0].contains("2 cameras placed") && w[0].contains("nodes[3]"),
         "{w:?}"
     );
-    assert!(w[1].contains("range of 1 lights ignored"), "{w:?}");
+    assert!(w[1].contains("range of 1 lights approximated"), "{w:?}");
+    // The point light's range 20 as the linear term 0.15 * 20; the others without one.
+    let linear: Vec<f64> = s.lights.iter().map(|l| l.attenuation.y).collect();
+    assert_eq!(linear, [0.15 * 20.0, 0.0, 0.0]);
 }
 
 /// Without a camera the view frames the bounds: every vertex projects inside the
-/// window and between the near and far planes.
+/// window and between the near and far planes, and the picture shows the model lit,
+/// its pixels' bounding box clear of the frame's edges.
 #[test]
 fn the_framing_camera_sees_every_vertex() {
     for file in ["mirrored.gltf", "cube_trs.glb", "skipped.glb"] {
         let s = Scene::from_gltf(&data().join(file)).expect(file);
         assert_eq!(s.lights.len(), 2, "{file}: the rig");
+        let (image, w, h) = render_small(s.clone());
+        let (mut x0, mut y0, mut x1, mut y1, mut lit) = (w, h, 0, 0, 0);
+        for (i, p) in image.chunks_exact(4).enumerate() {
+            if p[..3] != [0, 0, 0] {
+                let (x, y) = (i as u32 % w, i as u32 / w);
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+                lit += 1;
+            }
+        }
+        assert!(
+            lit > (w * h) as usize / 20,
+            "{file}: {lit} of {w}x{h} pixels lit"
+        );
+        assert!(
+            x0 > 0 && y0 > 0 && x1 < w - 1 && y1 < h - 1,
+            "{file}: the model's pixels span ({x0}, {y0})-({x1}, {y1}) of {w}x{h}"
+        );
         let vp = s.camera.view_projection(s.output.width, s.output.height);
         for p in s.meshes.iter().flat_map(|m| &m.positions) {
             let c = vp * DVec4::new(p.x, p.y, p.z, 1.0);
@@ -165,6 +186,11 @@ const CAMERA_NODE: &str = r#"{"camera":0,"translation":[0,0,5]}"#;
 
 /// Loads the file of `json(camera, light, node)` written to a fresh folder.
 fn load(name: &str, camera: &str, light: &str, node: &str) -> (machband::Result<Scene>, PathBuf) {
+    load_json(name, &json(camera, light, node))
+}
+
+/// Loads `text` as t.gltf beside the triangle's t.bin in a fresh folder.
+fn load_json(name: &str, text: &str) -> (machband::Result<Scene>, PathBuf) {
     let dir = common::scratch(name);
     let bin: Vec<u8> = [0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
         .iter()
@@ -172,7 +198,7 @@ fn load(name: &str, camera: &str, light: &str, node: &str) -> (machband::Result<
         .collect();
     std::fs::write(dir.join("t.bin"), bin).expect("write bin");
     let file = dir.join("t.gltf");
-    std::fs::write(&file, json(camera, light, node)).expect("write gltf");
+    std::fs::write(&file, text).expect("write gltf");
     (Scene::from_gltf(&file), file)
 }
 
@@ -333,14 +359,44 @@ fn bad_light_values_name_their_json_path() {
 #[test]
 fn nan_degenerate_nodes_and_dangling_indices_are_errors() {
     // JSON has no NaN: a file that writes one (as Python's json module does) is
-    // malformed JSON, reported with its line.
+    // malformed JSON; the error names the value's JSON path and its line.
     let nan = r#"{"type":"perspective","perspective":{"yfov":NaN,"znear":0.1}}"#;
+    let yfov = ["cameras[0].perspective.yfov: NaN", "t.gltf:5:"];
+    assert_error("nan", nan, SPOT, CAMERA_NODE, &yfov);
+    let color = r#"{"type":"point","color":[1, NaN,1]}"#;
+    let path = "extensions.KHR_lights_punctual.lights[0].color[1]: NaN";
     assert_error(
-        "nan",
-        nan,
-        SPOT,
+        "nan_color",
+        CAMERA,
+        color,
         CAMERA_NODE,
-        &["malformed glTF JSON", "t.gltf:5:"],
+        &[path, "t.gltf:2:"],
+    );
+    let inf = r#"{"type":"point","intensity":-Infinity}"#;
+    let path = "extensions.KHR_lights_punctual.lights[0].intensity: -Infinity";
+    assert_error("inf", CAMERA, inf, CAMERA_NODE, &[path]);
+    // In a GLB, the path in its JSON chunk (the directional light's intensity 3.0).
+    let glb = std::fs::read(data().join("camera_lights.glb")).expect("glb");
+    let at = glb
+        .windows(15)
+        .position(|w| w == b"\"intensity\":3.0")
+        .expect("3.0");
+    let mut bad = glb.clone();
+    bad[at + 12..at + 15].copy_from_slice(b"NaN");
+    let file = common::scratch("nan_glb").join("nan.glb");
+    std::fs::write(&file, bad).expect("write glb");
+    let e = Scene::from_gltf(&file)
+        .err()
+        .expect("NaN in a GLB")
+        .to_string();
+    let path = "extensions.KHR_lights_punctual.lights[2].intensity: NaN";
+    assert!(e.contains("nan.glb") && e.contains(path), "{e}");
+    // Any other syntax error stays the parser's, with its line.
+    let (r, _) = load_json("syntax", "{\"asset\":{\"version\":\"2.0\"},}");
+    let e = r.err().expect("a trailing comma").to_string();
+    assert!(
+        e.contains("malformed glTF JSON") && e.contains("t.gltf:1:"),
+        "{e}"
     );
     // A camera node that flattens z has no view direction; one whose y is along z no up.
     assert_error(
@@ -375,4 +431,36 @@ fn nan_degenerate_nodes_and_dangling_indices_are_errors() {
         .expect("a light index past the lights is an error")
         .to_string();
     assert!(e.contains("nodes[1]"), "{e}");
+}
+
+/// A required extension other than `KHR_lights_punctual` loads with one warning line
+/// naming it (the file's lights still read); one the reader knows warns of nothing.
+#[test]
+fn an_unknown_required_extension_is_one_warning() {
+    let used = r#""extensionsUsed":["KHR_lights_punctual"]"#;
+    let text = json(CAMERA, SPOT, CAMERA_NODE);
+    let required = r#""extensionsRequired":["KHR_lights_punctual","EXT_made_up"]"#;
+    let (r, _) = load_json(
+        "required",
+        &text.replace(used, &format!("{used},{required}")),
+    );
+    let s = r.expect("loads");
+    assert_eq!(s.lights.len(), 1);
+    let w: Vec<_> = s
+        .warnings
+        .iter()
+        .filter(|w| w.contains("extension"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:#?}", s.warnings);
+    assert!(
+        w[0].contains("EXT_made_up") && w[0].contains("t.gltf"),
+        "{w:?}"
+    );
+    let only_lights = r#""extensionsRequired":["KHR_lights_punctual"]"#;
+    let (r, _) = load_json(
+        "lights",
+        &text.replace(used, &format!("{used},{only_lights}")),
+    );
+    let s = r.expect("loads");
+    assert!(s.warnings.is_empty(), "{:#?}", s.warnings);
 }

@@ -9,8 +9,9 @@
 //! triangles' order so faces stay counter-clockwise from the front), primitives of mode
 //! triangles, strip and fan, indexed or not, `POSITION` and `NORMAL` (float vec3), and
 //! the material factors. Skipped with a warning: points and lines, morph targets, skins
-//! (drawn in the bind pose), textures. Errors name the file and the JSON path or index:
-//! malformed JSON or GLB, a glTF that fails validation (the crate's JSON paths), a
+//! (drawn in the bind pose), textures, required extensions other than
+//! `KHR_lights_punctual`. Errors name the file and the JSON path or index:
+//! malformed JSON or GLB (a `NaN` or `Infinity` by its JSON path), a glTF that fails validation (the crate's JSON paths), a
 //! buffer that is missing, short or a data URI, an accessor whose bytes lie outside its
 //! buffer or of the wrong type, a sparse accessor, an index past the primitive's
 //! vertices, a non-finite value, a zero normal that "auto" would use, a node cycle.
@@ -91,16 +92,29 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
 
 /// The file's JSON and BIN chunk, validated (every index into the file's arrays in
 /// range, the schema's required keys present).
+/// A required extension the crate does not read is no error here: [`Walk::finish`]
+/// warns of it (and what it changes that the reader needs fails on its own, e.g. a
+/// compressed accessor without a buffer view).
 pub(super) fn parse(src: &Source, bytes: &[u8]) -> Result<gltf::Gltf> {
-    let file =
-        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| container_error(src, e))?;
+    let file = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| match e {
+        gltf::Error::Deserialize(j) => non_number_error(src, bytes, &j)
+            .unwrap_or_else(|| container_error(src, gltf::Error::Deserialize(j))),
+        e => container_error(src, e),
+    })?;
     check_position_indices(src, file.document.as_json())?;
     let mut errors = Vec::new();
     gltf::json::validation::Validate::validate(
         file.document.as_json(),
         file.document.as_json(),
         gltf::json::Path::new,
-        &mut |path, error| errors.push((path(), error)),
+        &mut |path, error| {
+            let path = path();
+            let extension = error == gltf::json::validation::Error::Unsupported
+                && path.as_str().starts_with("extensionsRequired");
+            if !extension {
+                errors.push((path, error));
+            }
+        },
     );
     if !errors.is_empty() {
         return Err(container_error(src, gltf::Error::Validation(errors)));
@@ -154,6 +168,103 @@ fn container_error(src: &Source, e: gltf::Error) -> Error {
         gltf::Error::Binary(b) => src.err("GLB", format!("malformed GLB container: {b}")),
         other => src.err("(file)", other),
     }
+}
+
+/// Where the JSON fails at a `NaN` or `Infinity` (which JSON has no spelling for, and
+/// Python's `json` module writes): the error naming the file and the value's JSON path
+/// (`extensions.KHR_lights_punctual.lights[0].color[1]`) with the line. `None` for any
+/// other syntax error.
+fn non_number_error(src: &Source, bytes: &[u8], j: &gltf::json::Error) -> Option<Error> {
+    // A GLB's JSON is its first chunk; serde's line and column count in that chunk.
+    let json = match bytes.get(..4) {
+        Some(b"glTF") => {
+            let len = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
+            bytes.get(20..20usize.checked_add(len)?)?
+        }
+        _ => bytes,
+    };
+    let line_start = if j.line() <= 1 {
+        0
+    } else {
+        let mut newlines = json.iter().enumerate().filter(|&(_, &b)| b == b'\n');
+        newlines.nth(j.line() - 2)?.0 + 1
+    };
+    // serde's column is of the byte where it stopped (1-based), inside the token.
+    let mut at = (line_start + j.column().saturating_sub(1)).min(json.len());
+    while at > 0
+        && json
+            .get(at - 1)
+            .is_some_and(|b| b.is_ascii_alphabetic() || *b == b'-')
+    {
+        at -= 1;
+    }
+    let token = ["NaN", "-Infinity", "Infinity", "-NaN"]
+        .into_iter()
+        .find(|t| {
+            json.get(at..)
+                .is_some_and(|rest| rest.starts_with(t.as_bytes()))
+        })?;
+    let path = json_path_at(json, at)?;
+    Some(Error::Mesh {
+        file: src.path.to_path_buf(),
+        line: j.line(),
+        message: format!(
+            "{path}: {token} is not a number JSON can hold (expected a finite number)"
+        ),
+    })
+}
+
+/// The JSON path (`a.b[2].c`) of the value that starts at byte `at` of `json`, found by
+/// scanning the text before it (objects' keys and arrays' element counts).
+fn json_path_at(json: &[u8], at: usize) -> Option<String> {
+    enum Level {
+        Object(String),
+        Array(usize),
+    }
+    let mut stack: Vec<Level> = Vec::new();
+    let mut i = 0;
+    let mut last_string = String::new();
+    while i < at {
+        match json[i] {
+            b'"' => {
+                let start = i + 1;
+                i += 1;
+                while i < at && json[i] != b'"' {
+                    i += if json[i] == b'\\' { 2 } else { 1 };
+                }
+                last_string = String::from_utf8_lossy(json.get(start..i)?).into_owned();
+            }
+            b'{' => stack.push(Level::Object(String::new())),
+            b'[' => stack.push(Level::Array(0)),
+            b'}' | b']' => {
+                stack.pop();
+            }
+            b':' => {
+                if let Some(Level::Object(key)) = stack.last_mut() {
+                    *key = std::mem::take(&mut last_string);
+                }
+            }
+            b',' => {
+                if let Some(Level::Array(n)) = stack.last_mut() {
+                    *n += 1;
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    let mut path = String::new();
+    for level in &stack {
+        match level {
+            Level::Object(key) if path.is_empty() => path.push_str(key),
+            Level::Object(key) => {
+                path.push('.');
+                path.push_str(key);
+            }
+            Level::Array(n) => path.push_str(&format!("[{n}]")),
+        }
+    }
+    (!path.is_empty()).then_some(path)
 }
 
 /// Every buffer's bytes: the GLB's BIN chunk, or a file beside the glTF; each at least
@@ -511,6 +622,14 @@ impl Walk<'_> {
                     self.skins
                 ),
             );
+        }
+        for name in doc.extensions_required() {
+            if name != "KHR_lights_punctual" {
+                warn(
+                    &mut g,
+                    format!("required extension {name} not supported (drawn without it)"),
+                );
+            }
         }
         if doc.textures().len() > 0 {
             warn(

@@ -30,6 +30,14 @@ const FRAMING_FOVY_DEG: f64 = 45.0;
 /// front faces +z, its up is +y).
 const FRAMING_VIEW: DVec3 = DVec3::new(1.0, 1.0, 2.0);
 
+/// A light's `range` r as the linear attenuation factor `RANGE_LINEAR * r` beside glTF's
+/// inverse square (`attenuation = [0, RANGE_LINEAR * r, 1]`): the factor whose falloff
+/// 1 / (d^2 + k d) stays nearest, as a ratio, to glTF's recommended windowed falloff
+/// (1 - (d/r)^4) / d^2 from r/10 to 9r/10 (within a factor 2.5 both ways; inverse
+/// square alone is 2.9 times too bright at 9r/10). The format has no cut-off: past r
+/// the light still shines.
+const RANGE_LINEAR: f64 = 0.15;
+
 /// The format's largest spot exponent: a spot whose cones are too narrow for one.
 const MAX_SPOT_EXPONENT: f64 = 10000.0;
 
@@ -121,8 +129,8 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
     }
     if ranges > 0 {
         scene.warnings.push(format!(
-            "{}: the range of {ranges} lights ignored (the format's attenuation has no \
-             cut-off: inverse-square falloff without it)",
+            "{}: the range of {ranges} lights approximated by a linear attenuation term \
+             (the format's attenuation has no cut-off: they still light past it)",
             path.display()
         ));
     }
@@ -323,7 +331,7 @@ fn rig(camera: &Camera) -> Vec<Light> {
 
 /// Light `index` placed by `world` (node `node`): colour times intensity over pi as the
 /// diffuse and specular intensity; a point or spot light at the node's origin with
-/// inverse-square attenuation, a spot along the node's -z axis (cutoff: the outer cone
+/// inverse-square attenuation (a linear term for a `range`: [`RANGE_LINEAR`]), a spot along the node's -z axis (cutoff: the outer cone
 /// angle; exponent: half the intensity at the angle where glTF's falloff has half), a
 /// directional light along the node's -z axis.
 fn file_light(
@@ -347,9 +355,14 @@ fn file_light(
     }
     let i = json.intensity;
     let intensity = value(src, &k("intensity"), i, i >= 0.0, "an intensity >= 0")?;
-    if let Some(r) = json.range {
-        value(src, &k("range"), r, r > 0.0, "range > 0")?;
-    }
+    let attenuation = match json.range {
+        Some(r) => DVec3::new(
+            0.0,
+            RANGE_LINEAR * value(src, &k("range"), r, r > 0.0, "range > 0")?,
+            1.0,
+        ),
+        None => DVec3::Z,
+    };
     let radiance = color * intensity / PI;
     let at = world.w_axis.truncate();
     let light = match json.type_ {
@@ -357,7 +370,7 @@ fn file_light(
             Light::directional(direction(src, node, world.z_axis.truncate(), "light")?)
         }
         Checked::Valid(LightType::Point) => Light {
-            attenuation: DVec3::Z,
+            attenuation,
             ..Light::point(at)
         },
         Checked::Valid(LightType::Spot) => {
@@ -367,7 +380,7 @@ fn file_light(
                 .ok_or_else(|| src.err(&k("spot"), "missing"))?;
             let (inner, outer) = cone(src, &k("spot"), spot)?;
             Light {
-                attenuation: DVec3::Z,
+                attenuation,
                 spot_direction: direction(src, node, -world.z_axis.truncate(), "spot light")?,
                 spot_exponent: spot_exponent(inner, outer),
                 spot_cutoff_deg: outer.to_degrees().min(90.0),

@@ -276,13 +276,18 @@ def fmt(v):
     return "[%s]" % ", ".join(repr(float(x)) for x in v)
 
 
-def light_toml(kind, at, axis_z, color, intensity, cone=None):
-    """A KHR light at node origin `at` with node +z axis `axis_z` (world)."""
+RANGE_LINEAR = 0.15
+
+
+def light_toml(kind, at, axis_z, color, intensity, cone=None, rng=None):
+    """A KHR light at node origin `at` with node +z axis `axis_z` (world); a `range` as
+    the linear attenuation factor RANGE_LINEAR * range."""
     radiance = [f32(c) * f32(intensity) / math.pi for c in color]
     text = "[[light]]\ndiffuse = %s\nspecular = %s\n" % (fmt(radiance), fmt(radiance))
     if kind == "directional":
         return text + "position = %s\n" % fmt(axis_z + [0.0])
-    text += "position = %s\nattenuation = [0.0, 0.0, 1.0]\n" % fmt(at + [1.0])
+    linear = 0.0 if rng is None else RANGE_LINEAR * f32(rng)
+    text += "position = %s\nattenuation = %s\n" % (fmt(at + [1.0]), fmt([0.0, linear, 1.0]))
     if kind == "spot":
         inner, outer = f32(cone[0]), f32(cone[1])
         ci, co = math.cos(inner), math.cos(outer)
@@ -368,7 +373,7 @@ def camera_lights():
     far = max(2.0 * (length(sub(eye, centre)) + radius), 2.0 * near)
     camera = (eye, add(eye, normalize([-x for x in cam_z])), cam_y,
               "fovy_deg = %r" % math.degrees(f32(0.8)), near, far)
-    text = (light_toml("point", [2.0, 3.0, 2.0], None, [1.0, 0.9, 0.8], 40.0)
+    text = (light_toml("point", [2.0, 3.0, 2.0], None, [1.0, 0.9, 0.8], 40.0, rng=20.0)
             + light_toml("spot", [-1.5, 3.0, 1.0], spot_z, [0.5, 0.75, 1.0], 60.0,
                          (0.25, 0.5))
             + light_toml("directional", None, sun_z, [1.0, 1.0, 1.0], 3.0))
