@@ -259,8 +259,8 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
 
 /// `--progress always` prints progress lines on stderr (into a pipe: whole lines of the
 /// form a farm manager parses, `Progress: N% (...)`, N growing by each line from 0 to 100;
-/// the render's lines first, with the counted unit, its last at 90%, then the write's),
-/// for both renderers;
+/// the render's lines first, with the counted unit, its last at 90%, then the write's;
+/// an EXR in bands one stage from 0 to 100%), for both renderers;
 /// `never` and the default `auto` (stderr not a terminal here) print nothing; the image is
 /// the same either way.
 #[test]
@@ -328,6 +328,29 @@ fn progress_lines_on_stderr_with_always_and_none_otherwise() {
                     "{renderer}: EXR write progress:\n{err}"
                 );
             }
+        }
+        if renderer == "fast" {
+            // Bands rendered as the file is written: one stage, 0% to 100%.
+            let (err, _) = run(&["--progress", "always", "--band-rows", "16"], "bands.exr");
+            let percent: Vec<i64> = err
+                .lines()
+                .filter_map(|l| {
+                    l.strip_prefix("Progress: ")?
+                        .strip_suffix(")")?
+                        .split_once("% (render and write ")?
+                        .0
+                        .parse()
+                        .ok()
+                })
+                .collect();
+            assert!(
+                percent.len() == err.lines().count()
+                    && percent.len() >= 3
+                    && percent.first() < Some(&50)
+                    && percent.last() == Some(&100)
+                    && percent.windows(2).all(|w| w[0] < w[1]),
+                "bands: percentages {percent:?}:\n{err}"
+            );
         }
         let (_, with) = run(&["--progress", "always"], "always.png");
         for mode in [&["--progress", "never"][..], &[][..]] {

@@ -224,3 +224,29 @@ fn bad_regions_tiles_and_stitches_fail_with_code_2_and_write_nothing() {
     assert!(left.is_empty(), "temporary files left behind: {left:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A tile file records the render it is part of by what decides its pixels, the scene as
+/// loaded: tiles rendered before and after an edit of an OBJ file the scene names are
+/// from different renders, though the scene file's text is the same.
+#[test]
+fn tiles_from_before_and_after_a_model_edit_do_not_stitch() {
+    let dir = scratch("model-edit");
+    let scene = "format = 1\n\n[output]\nwidth = 64\nheight = 48\n\n[camera]\neye = [0, 0, 3]\n\n\
+                 [[light]]\nposition = [0, 0, 1, 0]\n\n\
+                 [[mesh]]\nobj = \"tri.obj\"\n";
+    std::fs::write(dir.join("s.toml"), scene).expect("write scene");
+    let model = |top: f64| format!("v -1 -1 0\nv 1 -1 0\nv 0 {top} 0\nf 1 2 3\n");
+    let obj = dir.join("tri.obj");
+    std::fs::write(&obj, model(1.0)).expect("write model");
+    ok(&dir, &["render", "s.toml", "--tile", "0/2", "-o", "a0.png"]);
+    ok(&dir, &["render", "s.toml", "--tile", "1/2", "-o", "a1.png"]);
+    ok(&dir, &["stitch", "-o", "a.png", "a0.png", "a1.png"]);
+    std::fs::write(&obj, model(0.9)).expect("edit model");
+    ok(&dir, &["render", "s.toml", "--tile", "1/2", "-o", "b1.png"]);
+    bad_input(
+        &dir,
+        &["stitch", "-o", "b.png", "a0.png", "b1.png"],
+        "another scene",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -496,15 +496,9 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
     check_extension(&args.output).map_err(Failure::input)?;
 
     let start = Instant::now();
-    let (loaded, source) = match &args.scene {
-        Some(path) => (
-            Animated::load(path),
-            std::fs::read(path).unwrap_or_default(),
-        ),
-        None => (
-            Animated::default_scene(),
-            b"<built-in default scene>".to_vec(),
-        ),
+    let loaded = match &args.scene {
+        Some(path) => Animated::load(path),
+        None => Animated::default_scene(),
     };
     let animated = loaded.map_err(|e| Failure::of("cannot load scene", &e))?;
     for warning in &animated.scene.warnings {
@@ -562,10 +556,10 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
             index,
             count: frames.len(),
         };
-        let printer = |write| match args.progress {
+        let printer = |stage| match args.progress {
             ProgressArg::Never => None,
             ProgressArg::Auto if !tty => None,
-            _ => Some(run_progress.printer(write, frame)),
+            _ => Some(run_progress.printer(stage, frame)),
         };
         // A tile file records where it belongs and which render (and frame) it is part of.
         let tile =
@@ -573,16 +567,10 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
                 region,
                 width: w,
                 height: h,
-                scene: tiles::render_id(&[
-                    &source,
-                    format!(
-                        "{w}x{h} samples {} {} {} renderer frame {number}",
-                        scene.output.samples,
-                        scene.render.shading.name(),
-                        args.renderer.name()
-                    )
-                    .as_bytes(),
-                ]),
+                scene: tiles::render_id(
+                    &scene,
+                    &format!("{} renderer frame {number}", args.renderer.name()),
+                ),
             });
         if args.explain && index == 0 {
             explain(args, &scene)?;
@@ -596,7 +584,7 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
                 region,
                 rows,
                 tile.as_ref(),
-                printer(true),
+                printer(progress::Stage::RenderAndWrite),
             )?;
             say(format!(
                 "{}, fast renderer in bands of {rows} rows, load {}, render and write {}",
@@ -614,11 +602,18 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
                 &scene,
                 is_png(&output),
                 region,
-                printer(false).map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
+                printer(progress::Stage::Render)
+                    .map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
             )
             .map_err(|e| Failure::of("cannot render", &e))?;
         let render_time = start.elapsed();
-        write_frame(&image, &output, &scene, tile.as_ref(), printer(true))?;
+        write_frame(
+            &image,
+            &output,
+            &scene,
+            tile.as_ref(),
+            printer(progress::Stage::Write),
+        )?;
         say(format!(
             "{}, {} renderer, load {}, render {}",
             frame_summary(&output, &scene, tile.as_ref()),

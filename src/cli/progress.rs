@@ -4,7 +4,8 @@
 //!
 //! The run's percentage counts every frame of the run alike; within a frame the render is
 //! its first 90% and writing the file the last 10% (an estimate: writing a large EXR takes
-//! a few seconds, the render usually far longer).
+//! a few seconds, the render usually far longer); a frame rendered in bands as its file is
+//! written is one stage, the whole of the frame's part.
 
 use std::io::Write;
 use std::ops::ControlFlow;
@@ -16,6 +17,17 @@ use machband::Progress;
 
 /// The share of a frame's part of the run that its render takes (the rest: the write).
 const RENDER_SHARE: f64 = 0.9;
+
+/// The stage of a frame a printer reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// The render into memory, the frame's first 90%.
+    Render,
+    /// Writing the rendered image, the last 10%.
+    Write,
+    /// Bands rendered as the file is written: the whole frame.
+    RenderAndWrite,
+}
 
 /// Which frame of a run a stage belongs to.
 #[derive(Clone, Copy, Debug)]
@@ -45,17 +57,17 @@ impl RunProgress {
         }
     }
 
-    /// A printer for the render (`write`: false) or the write of `frame`.
-    pub fn printer(&self, write: bool, frame: FrameOf) -> ProgressPrinter {
+    /// A printer for `stage` of `frame`.
+    pub fn printer(&self, stage: Stage, frame: FrameOf) -> ProgressPrinter {
         let part = 1.0 / frame.count as f64;
         let start = frame.index as f64 * part;
-        let span = if write {
-            (start + part * RENDER_SHARE, start + part)
-        } else {
-            (start, start + part * RENDER_SHARE)
+        let (span, label) = match stage {
+            Stage::Render => ((start, start + part * RENDER_SHARE), "render"),
+            Stage::Write => ((start + part * RENDER_SHARE, start + part), "write"),
+            Stage::RenderAndWrite => ((start, start + part), "render and write"),
         };
         ProgressPrinter {
-            label: if write { "write" } else { "render" },
+            label,
             frame,
             span,
             tty: self.tty,
@@ -70,7 +82,7 @@ impl RunProgress {
 /// most 10 times a second and the last; elsewhere each time the run's whole percentage
 /// grows; never a report older than one printed.
 pub struct ProgressPrinter {
-    /// What is reported: "render", "write".
+    /// What is reported: "render", "write", "render and write".
     label: &'static str,
     frame: FrameOf,
     /// The run's fraction at this stage's start and end.

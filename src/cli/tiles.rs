@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use machband::Region;
 use machband::internals::memory;
 use machband::output::{Rgba8Image, TileInfo, TilePixels, read_tile, read_tile_info};
-use machband::{Error, Image};
+use machband::{Error, Image, Scene};
 
 use crate::Failure;
 
@@ -19,18 +19,46 @@ pub fn parse_tile(text: &str) -> Result<(u32, u32), String> {
         .ok_or_else(|| format!("'{text}': expected I/N, tile I (from 0) of N"))
 }
 
-/// A 64-bit FNV-1a hash over `parts` (each followed by a zero byte), as 16 hex digits: the
-/// identifier of a render (the scene file's bytes and every option that changes pixels),
-/// recorded in its tiles so that tiles of different renders are not stitched together.
-pub fn render_id(parts: &[&[u8]]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for part in parts {
-        for &b in part.iter().chain(&[0u8]) {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
+/// The identifier of a render, recorded in its tiles so that tiles of different renders
+/// are not stitched together: a 64-bit FNV-1a hash, as 16 hex digits, of what decides the
+/// pixels: the frame's scene as loaded (so an edited OBJ, MTL or glTF file it names
+/// counts, not just the scene file's text) and `options` (renderer, frame number).
+pub fn render_id(scene: &Scene, options: &str) -> String {
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    h.bytes(options.as_bytes());
+    let settings = (&scene.output, &scene.render, &scene.camera, scene.ambient);
+    h.bytes(format!("{settings:?} {:?} {:?}", scene.lights, scene.materials).as_bytes());
+    for mesh in &scene.meshes {
+        for c in mesh
+            .positions
+            .iter()
+            .chain(&mesh.normals)
+            .flat_map(|v| v.to_array())
+        {
+            h.bytes(&c.to_bits().to_le_bytes());
+        }
+        for i in mesh.triangles.iter().flatten() {
+            h.bytes(&i.to_le_bytes());
+        }
+        h.bytes(
+            &[mesh.material, mesh.back_material]
+                .map(u32::to_le_bytes)
+                .concat(),
+        );
+    }
+    format!("{:016x}", h.0)
+}
+
+/// The FNV-1a hash's state.
+struct Fnv(u64);
+
+impl Fnv {
+    fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
         }
     }
-    format!("{h:016x}")
 }
 
 /// `machband stitch -o OUT TILES...`: checks the tiles, assembles them and writes OUT (a
