@@ -386,14 +386,13 @@ fn nan_degenerate_nodes_and_dangling_indices_are_errors() {
     let file = common::scratch("nan_glb").join("nan.glb");
     std::fs::write(&file, bad).expect("write glb");
     let e = Scene::from_gltf(&file)
-        .err()
-        .expect("NaN in a GLB")
+        .expect_err("NaN in a GLB")
         .to_string();
     let path = "extensions.KHR_lights_punctual.lights[2].intensity: NaN";
     assert!(e.contains("nan.glb") && e.contains(path), "{e}");
     // Any other syntax error stays the parser's, with its line.
     let (r, _) = load_json("syntax", "{\"asset\":{\"version\":\"2.0\"},}");
-    let e = r.err().expect("a trailing comma").to_string();
+    let e = r.expect_err("a trailing comma").to_string();
     assert!(
         e.contains("malformed glTF JSON") && e.contains("t.gltf:1:"),
         "{e}"
@@ -427,8 +426,7 @@ fn nan_degenerate_nodes_and_dangling_indices_are_errors() {
         r#"{"extensions":{"KHR_lights_punctual":{"light":4}}}"#,
     );
     let e = r
-        .err()
-        .expect("a light index past the lights is an error")
+        .expect_err("a light index past the lights is an error")
         .to_string();
     assert!(e.contains("nodes[1]"), "{e}");
 }

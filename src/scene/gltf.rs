@@ -640,7 +640,7 @@ impl Walk<'_> {
         if with_materials {
             g.materials = doc
                 .materials()
-                .map(|m| material(&m, &self.src))
+                .map(|m| material(&m, self.src))
                 .collect::<Result<_>>()?;
         }
         Ok(g)
