@@ -1,7 +1,7 @@
 //! Rendering the same scene again allocates nothing: a counting global allocator watches
 //! 20 frames after warm-up frames, at 1 and 2 threads, in every shading mode and with
 //! multisampling, with a progress callback set, into a caller's strided BGRA8 and f32
-//! buffers, and on a rayon pool the caller owns.
+//! buffers (whole frames and regions), and on a rayon pool the caller owns.
 //!
 //! The allocations that are not ours: rayon's queues. A frame hands one job to its pool;
 //! the global injector allocates a new block (about 1.5 KiB) every 63 jobs, and a
@@ -31,6 +31,8 @@ enum Dest {
     CallersPool,
     /// `render_region` of this region, on the renderer's own threads.
     Region(Region),
+    /// `render_bytes_region` of this region, BGRA with 16 bytes of padding per row.
+    BytesRegion(Region),
 }
 
 struct Counting;
@@ -95,6 +97,15 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
         Dest::Region(region) => vec![[0u8; 4]; region.pixels()],
         _ => Vec::new(),
     };
+    let region_layout = match into {
+        Dest::BytesRegion(region) => PixelLayout {
+            width: region.width(),
+            height: region.height(),
+            stride: region.width() as usize * 4 + 16,
+        },
+        _ => PixelLayout::packed(0, 0, 4),
+    };
+    let mut region_bytes = vec![0u8; region_layout.stride * region_layout.height as usize];
     let stride = w as usize * 4 + 16;
     let mut bytes = vec![0u8; stride * h as usize];
     let mut floats = vec![0f32; n * 4];
@@ -115,6 +126,14 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
         Dest::Region(region) => {
             r.render_region(&prepared, region, Target::Rgba8(&mut region_px, enc), None)
         }
+        Dest::BytesRegion(region) => r.render_bytes_region(
+            &prepared,
+            region,
+            &mut region_bytes,
+            region_layout,
+            ByteOrder::Bgra,
+            enc,
+        ),
     };
     for _ in 0..3 {
         frame(&mut renderer).expect("warm-up");
@@ -177,12 +196,14 @@ fn region_frames_after_warm_up_allocate_nothing() {
     let (w, h) = (base.output.width, base.output.height);
     let region = Region::new(w / 5, h / 3, w - 7, h - 1, w, h).expect("region");
     for samples in [1, 4] {
-        let mut s = base.clone();
-        s.output.samples = samples;
-        let (n, largest) = frames_allocate(&s, 2, false, Dest::Region(region));
-        assert!(
-            n <= 4 && largest <= 4096,
-            "region {region}, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
-        );
+        for into in [Dest::Region(region), Dest::BytesRegion(region)] {
+            let mut s = base.clone();
+            s.output.samples = samples;
+            let (n, largest) = frames_allocate(&s, 2, false, into);
+            assert!(
+                n <= 4 && largest <= 4096,
+                "{into:?}, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+            );
+        }
     }
 }

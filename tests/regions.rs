@@ -1,13 +1,14 @@
-//! Regions and tiles of a frame (`Renderer::render_region`): every region's pixels, and
-//! their coverage, are byte for byte those pixels of the whole-frame render, for every
-//! scene of the project (shadows, multisampling, each shading mode) and regions whose
-//! edges fall anywhere (on tile edges, inside tiles, one pixel wide), in both targets;
-//! the tiles of `Region::tile` put together are the frame.
+//! Regions and tiles of a frame (`Renderer::render_region`, `Renderer::render_bytes_region`):
+//! every region's pixels, and their coverage, are byte for byte those pixels of the
+//! whole-frame render, for every scene of the project (shadows, multisampling, each
+//! shading mode) and regions whose edges fall anywhere (on tile edges, inside tiles, one
+//! pixel wide), in both targets and in a caller's strided BGRA8 buffer (its padding left
+//! alone); the tiles of `Region::tile` put together are the frame.
 
 mod common;
 
 use machband::scene::{Encoding, Scene, Shading};
-use machband::{Prepared, Region, Renderer, Target};
+use machband::{ByteOrder, PixelLayout, Prepared, Region, Renderer, Target};
 
 /// The scene's frame, small enough for many regions (at most about 200 pixels wide).
 fn small(path: &std::path::Path, shading: Shading, samples: u32) -> Scene {
@@ -72,6 +73,35 @@ fn differences<T: PartialEq + Copy + std::fmt::Debug>(want: &[T], got: &[T]) -> 
     }
 }
 
+/// Padding bytes after each row of [`strided_bgra`]'s buffer, and their value.
+const PAD: usize = 12;
+const PAD_BYTE: u8 = 0xa5;
+
+/// `region` through `render_bytes_region` as BGRA8 in sRGB, rows `PAD` bytes longer
+/// than the pixels, turned back into RGBA pixels (the padding checked untouched).
+fn strided_bgra(r: &mut Renderer, p: &Prepared, region: Region) -> Vec<[u8; 4]> {
+    let (rw, rh) = (region.width() as usize, region.height() as usize);
+    let stride = rw * 4 + PAD;
+    let mut buf = vec![PAD_BYTE; stride * rh];
+    let layout = PixelLayout {
+        width: rw as u32,
+        height: rh as u32,
+        stride,
+    };
+    r.render_bytes_region(p, region, &mut buf, layout, ByteOrder::Bgra, Encoding::Srgb)
+        .expect("region renders into bytes");
+    let mut out = Vec::with_capacity(rw * rh);
+    for row in buf.chunks_exact(stride) {
+        let (px, pad) = row.split_at(rw * 4);
+        assert!(
+            pad.iter().all(|&b| b == PAD_BYTE),
+            "region {region}: padding written"
+        );
+        out.extend(px.chunks_exact(4).map(|b| [b[2], b[1], b[0], b[3]]));
+    }
+    out
+}
+
 #[test]
 fn every_region_is_the_same_bytes_as_the_whole_frame() {
     let mut r = Renderer::new(2).expect("pool");
@@ -115,6 +145,9 @@ fn every_region_is_the_same_bytes_as_the_whole_frame() {
                 assert!(d.is_empty(), "{what}: coverage: {d}");
                 let d = differences(&cut(&bytes, w, 1, region), &rb);
                 assert!(d.is_empty(), "{what}: RGBA8 pixels: {d}");
+                let bgra = strided_bgra(&mut r, &p, region);
+                let d = differences(&cut(&bytes, w, 1, region), &bgra);
+                assert!(d.is_empty(), "{what}: render_bytes_region (BGRA8): {d}");
                 compared += 1;
             }
         }
@@ -176,4 +209,23 @@ fn a_bad_region_or_target_is_an_error_not_a_panic() {
         .render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
         .expect_err("wrong target size");
     assert!(e.to_string().contains("target"), "{e}");
+    // The caller's-buffer form: a bad region, a layout of the frame's size instead of the
+    // region's, a buffer one byte short.
+    let mut bytes = vec![0u8; 4 * (w * h) as usize];
+    let order = ByteOrder::Bgra;
+    let frame = PixelLayout::packed(w, h, 4);
+    let e = r
+        .render_bytes_region(&p, outside, &mut bytes, frame, order, Encoding::Direct)
+        .expect_err("bad region");
+    assert!(e.to_string().contains("outside"), "{e}");
+    let e = r
+        .render_bytes_region(&p, region, &mut bytes, frame, order, Encoding::Direct)
+        .expect_err("the frame's layout for a region");
+    assert!(e.to_string().contains("the region is 10x10"), "{e}");
+    let ten = PixelLayout::packed(10, 10, 4);
+    let e = r
+        .render_bytes_region(&p, region, &mut bytes[..399], ten, order, Encoding::Direct)
+        .expect_err("short buffer");
+    assert!(e.to_string().contains("at least 400 bytes"), "{e}");
+    assert!(bytes.iter().all(|&b| b == 0), "a refused buffer was written");
 }

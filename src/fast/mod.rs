@@ -264,13 +264,24 @@ impl PixelLayout {
     }
 
     /// The layout's stride in pixels of `pixel_bytes`, after checking it against the
-    /// scene's size and a buffer of `len` bytes.
-    fn stride_pixels(&self, scene: &Scene, pixel_bytes: usize, len: usize) -> Result<usize> {
-        let (w, h) = (scene.output.width, scene.output.height);
+    /// pixels drawn (`region` of the scene's frame) and a buffer of `len` bytes.
+    fn stride_pixels(
+        &self,
+        scene: &Scene,
+        region: Region,
+        pixel_bytes: usize,
+        len: usize,
+    ) -> Result<usize> {
+        let (w, h) = (region.width(), region.height());
         if (self.width, self.height) != (w, h) {
+            let o = &scene.output;
+            let (what, want) = if (w, h) == (o.width, o.height) {
+                ("the scene renders", "the scene's output.width x output.height")
+            } else {
+                ("the region is", "the region's width x height")
+            };
             return Err(Error::Buffer(format!(
-                "the buffer is {}x{} pixels but the scene renders {w}x{h}; make the layout \
-                 the scene's output.width x output.height",
+                "the buffer is {}x{} pixels but {what} {w}x{h}; make the layout {want}",
                 self.width, self.height
             )));
         }
@@ -467,13 +478,31 @@ impl Renderer {
         order: ByteOrder,
         encoding: Encoding,
     ) -> Result<()> {
-        let stride = layout.stride_pixels(p.scene, 4, bytes.len())?;
+        let full = Region::full(p.scene.output.width, p.scene.output.height);
+        self.render_bytes_region(p, full, bytes, layout, order, encoding)
+    }
+
+    /// Renders the pixels of `region` of a prepared scene's frame into a caller's buffer
+    /// of 8-bit pixels, as [`Renderer::render_bytes`] does the whole frame: `layout` rows
+    /// (its width and height the region's), the same bytes as those pixels of the whole
+    /// frame (as [`Renderer::render_region`]). A region outside the frame or empty, or a
+    /// buffer that does not fit the layout, is an error.
+    pub fn render_bytes_region(
+        &mut self,
+        p: &Prepared,
+        region: Region,
+        bytes: &mut [u8],
+        layout: PixelLayout,
+        order: ByteOrder,
+        encoding: Encoding,
+    ) -> Result<()> {
+        region.check(p.scene.output.width, p.scene.output.height)?;
+        let stride = layout.stride_pixels(p.scene, region, 4, bytes.len())?;
         let (pixels, _) = bytes.as_chunks_mut::<4>();
         let target = Target::Rgba8(pixels, encoding);
-        let full = Region::full(p.scene.output.width, p.scene.output.height);
         self.render_dest(
             p,
-            full,
+            region,
             Dest {
                 target,
                 stride,
@@ -492,11 +521,11 @@ impl Renderer {
         floats: &mut [f32],
         layout: PixelLayout,
     ) -> Result<()> {
-        let stride = layout.stride_pixels(p.scene, 16, std::mem::size_of_val(floats))?;
+        let full = Region::full(p.scene.output.width, p.scene.output.height);
+        let stride = layout.stride_pixels(p.scene, full, 16, std::mem::size_of_val(floats))?;
         let (pixels, _) = floats.as_chunks_mut::<4>();
         let target = Target::Linear(pixels);
         let order = ByteOrder::Rgba;
-        let full = Region::full(p.scene.output.width, p.scene.output.height);
         self.render_dest(
             p,
             full,
