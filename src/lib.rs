@@ -50,9 +50,15 @@
 //!   oracle the fast renderer is tested against.
 //!
 //! Images leave through [`output`] (PNG, EXR).
+//!
+//! From C: the `capi` feature (off by default) adds `extern "C"` functions to load a
+//! scene, render it into a caller's RGBA8 or BGRA8 buffer and read the last error; the
+//! header is `include/machband.h` and `docs/c-api.md` says how to build and link it.
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "capi")]
+pub mod capi;
 pub mod error;
 pub mod output;
 pub mod progress;

@@ -1,0 +1,156 @@
+//! The C API (`capi` feature) from C: builds the library as a static archive with that
+//! feature, compiles `tests/capi/render.c` with the system's C compiler (`cc`, or `$CC`)
+//! against `include/machband.h`, runs it, and checks that the pixels it rendered into its
+//! own buffers (the default scene as padded RGBA8 and BGRA8 rows, a scene file as RGBA8)
+//! are byte for byte those of the Rust API, and that its bad inputs (a missing file, a
+//! bad scene, bad buffers, null pointers) came back as the right status with a message.
+//!
+//! The archive is built by a nested `cargo rustc` into its own target folder under
+//! `CARGO_TARGET_TMPDIR` (the test's own is locked by the `cargo test` that runs it), in
+//! the `capi-test` profile (opt-level 1: a quicker build; the bytes are the same, which
+//! this test checks) and without the default features (no CLI crates to compile). A
+//! fresh build compiles the library's dependencies once more; later runs reuse it.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use machband::{Renderer, Scene};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// Runs `cmd`, panicking with its output when it fails; returns its stdout.
+fn run(cmd: &mut Command, what: &str) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start {cmd:?}: {e}"));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// Builds `libmachband.a` with the `capi` feature; returns its path.
+fn static_library(target_dir: &Path) -> PathBuf {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    run(
+        Command::new(cargo).args([
+            "rustc",
+            "--locked",
+            "--lib",
+            "--profile",
+            "capi-test",
+            "--no-default-features",
+            "--features",
+            "capi",
+            "--crate-type",
+            "staticlib",
+            "--manifest-path",
+            &format!("{ROOT}/Cargo.toml"),
+            "--target-dir",
+            target_dir.to_str().expect("UTF-8 target folder"),
+        ]),
+        "building the static library",
+    );
+    target_dir.join("capi-test/libmachband.a")
+}
+
+/// Compiles the C program against the header and `lib`; returns the executable's path.
+fn c_program(lib: &Path, dir: &Path) -> PathBuf {
+    let exe = dir.join("render");
+    let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
+    let mut cmd = Command::new(cc);
+    cmd.args(["-std=c11", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
+        .arg(format!("{ROOT}/include"))
+        .arg(format!("{ROOT}/tests/capi/render.c"))
+        .arg(lib)
+        // What a Rust static library needs from the system on Linux (rustc's
+        // --print native-static-libs).
+        .args(["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc"])
+        .arg("-o")
+        .arg(&exe);
+    run(&mut cmd, "compiling tests/capi/render.c");
+    exe
+}
+
+/// The Rust API's RGBA8 bytes of `scene` at `w` x `h`.
+fn rust_bytes(mut scene: Scene, w: u32, h: u32) -> Vec<u8> {
+    scene.output.width = w;
+    scene.output.height = h;
+    let image = Renderer::new(3)
+        .expect("pool")
+        .render_rgba8(&scene)
+        .expect("renders");
+    image.pixels.as_flattened().to_vec()
+}
+
+/// Panics with the count and the first of the bytes that differ.
+fn assert_same(what: &str, want: &[u8], got: &[u8]) {
+    assert_eq!(want.len(), got.len(), "{what}: {} bytes from C", got.len());
+    let bad: Vec<usize> = (0..want.len()).filter(|&i| want[i] != got[i]).collect();
+    if let Some(&i) = bad.first() {
+        panic!(
+            "{what}: {} of {} bytes differ from the Rust API's, first at byte {i} (pixel {}): C {} vs Rust {}",
+            bad.len(),
+            want.len(),
+            i / 4,
+            got[i],
+            want[i]
+        );
+    }
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_c_program_renders_the_rust_apis_bytes_and_gets_errors_as_statuses() {
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let lib = static_library(&tmp.join("capi-lib"));
+    let dir = tmp.join(format!("capi-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp folder");
+    let exe = c_program(&lib, &dir);
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "format = 1\n[output]\nwidth = \"wide\"\n").expect("bad scene");
+    let file = Path::new(ROOT).join("tests/scenes/shadows.toml");
+    let stdout = run(
+        Command::new(&exe).arg(&dir).arg(&file).arg(&bad),
+        "the C program",
+    );
+
+    // Each bad input came back as a status with a message that names the problem.
+    for (line, needle) in [
+        ("missing file: 3:", "/nonexistent/machband-capi.toml"),
+        ("bad scene: 2:", "bad.toml:3:"),
+        ("bad scene: 2:", "output.width"),
+        ("null path: 1:", "null"),
+        ("short stride: 6:", "stride"),
+        ("short buffer: 6:", "needs at least"),
+        ("wrong size: 6:", "199x120"),
+        ("bad format: 1:", "MB_RGBA8"),
+        ("null pixels: 1:", "pixels"),
+        ("zero width: 4:", "output.width"),
+    ] {
+        assert!(
+            stdout
+                .lines()
+                .any(|l| l.starts_with(line) && l.contains(needle)),
+            "no line `{line} ...{needle}...` in the C program's output:\n{stdout}"
+        );
+    }
+
+    let read = |name: &str| std::fs::read(dir.join(name)).expect("the C program's pixels");
+    let default = rust_bytes(Scene::default_scene().expect("default scene"), 200, 120);
+    assert_same("default scene, RGBA8", &default, &read("default_rgba.raw"));
+    let mut bgra = read("default_bgra.raw");
+    bgra.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
+    assert_same("default scene, BGRA8", &default, &bgra);
+    let scene = Scene::load(&file).expect("scene file");
+    assert_same(
+        "tests/scenes/shadows.toml, RGBA8",
+        &rust_bytes(scene, 150, 70),
+        &read("file_rgba.raw"),
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
