@@ -10,7 +10,12 @@
 //! the `capi-test` profile (opt-level 1: a quicker build; the bytes are the same, which
 //! this test checks) and without the default features (no CLI crates to compile). A
 //! fresh build compiles the library's dependencies once more; later runs reuse it.
+//!
+//! The header is written by hand: a second test reads it and `src/capi.rs` as text and
+//! checks that they declare the same functions with the same parameter and return types,
+//! and the same constants with the same values.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -62,6 +67,13 @@ fn static_library(target_dir: &Path) -> PathBuf {
 fn c_program(lib: &Path, dir: &Path) -> PathBuf {
     let exe = dir.join("render");
     let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
+    if Command::new(&cc).arg("--version").output().is_err() {
+        panic!(
+            "this test compiles tests/capi/render.c with the system's C compiler, and {cc:?} \
+             cannot be started: install one (Debian: apt-get install gcc; .ci/run does) \
+             or name it in $CC"
+        );
+    }
     let mut cmd = Command::new(cc);
     cmd.args(["-std=c11", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
         .arg(format!("{ROOT}/include"))
@@ -69,7 +81,15 @@ fn c_program(lib: &Path, dir: &Path) -> PathBuf {
         .arg(lib)
         // What a Rust static library needs from the system on Linux (rustc's
         // --print native-static-libs).
-        .args(["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc"])
+        .args([
+            "-lgcc_s",
+            "-lutil",
+            "-lrt",
+            "-lpthread",
+            "-lm",
+            "-ldl",
+            "-lc",
+        ])
         .arg("-o")
         .arg(&exe);
     run(&mut cmd, "compiling tests/capi/render.c");
@@ -153,4 +173,144 @@ fn a_c_program_renders_the_rust_apis_bytes_and_gets_errors_as_statuses() {
         &read("file_rgba.raw"),
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The header's text without its comments.
+fn header_code() -> String {
+    let header = std::fs::read_to_string(format!("{ROOT}/include/machband.h")).expect("header");
+    let mut code = String::new();
+    let mut rest = header.as_str();
+    while let Some(start) = rest.find("/*") {
+        code.push_str(&rest[..start]);
+        let end = rest[start..].find("*/").expect("a closed comment");
+        rest = &rest[start + end + 2..];
+    }
+    code + rest
+}
+
+/// A C type of the header as the Rust type it must be in `src/capi.rs`.
+fn rust_type(c: &str) -> String {
+    let c = c.trim();
+    let stars = c.matches('*').count();
+    let base = c.trim_end_matches(['*', ' ']);
+    let (konst, base) = match base.strip_prefix("const ") {
+        Some(b) => (true, b.trim()),
+        None => (false, base),
+    };
+    let base = match base {
+        "void" => "()",
+        "char" => "c_char",
+        "uint8_t" => "u8",
+        "uint32_t" => "u32",
+        "int32_t" => "i32",
+        "size_t" => "usize",
+        "mb_scene" => "MbScene",
+        "mb_renderer" => "MbRenderer",
+        other => panic!("the header uses a type this test does not know: {other}"),
+    };
+    let mut t = base.to_string();
+    for k in 0..stars {
+        // `const` binds to the innermost pointee.
+        let kind = if konst && k == 0 { "*const " } else { "*mut " };
+        t = format!("{kind}{t}");
+    }
+    t
+}
+
+/// The functions the header declares as `name: (type, ...) -> type`, in Rust's types.
+fn header_functions(code: &str) -> BTreeMap<String, String> {
+    let code: String = code
+        .lines()
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .collect::<Vec<_>>()
+        .join(" ");
+    code.split(';')
+        // What follows `extern "C" {` or `}`; typedefs are not functions.
+        .map(|d| d.rsplit(['{', '}']).next().unwrap_or_default().trim())
+        .filter(|d| !d.is_empty() && !d.starts_with("typedef"))
+        .map(|d| {
+            let d = d.split_whitespace().collect::<Vec<_>>().join(" ");
+            let open = d.find('(').expect("a prototype");
+            let at = d[..open].rfind([' ', '*']).expect("a return type") + 1;
+            let params = d[open + 1..].trim_end_matches(')');
+            let types: Vec<String> = params
+                .split(',')
+                .filter(|p| p.trim() != "void")
+                // Each parameter without its name (the word after its type's stars).
+                .map(|p| rust_type(&p[..=p.rfind([' ', '*']).expect("a named parameter")]))
+                .collect();
+            let ret = rust_type(&d[..at]);
+            (
+                d[at..open].to_string(),
+                format!("({}) -> {ret}", types.join(", ")),
+            )
+        })
+        .collect()
+}
+
+/// The `extern "C"` functions of `src/capi.rs` as `name: (type, ...) -> type`.
+fn rust_functions(src: &str) -> BTreeMap<String, String> {
+    src.split("extern \"C\" fn ")
+        .skip(1)
+        .map(|f| {
+            let sig = &f[..f.find('{').expect("a body")];
+            let sig = sig.split_whitespace().collect::<Vec<_>>().join(" ");
+            let open = sig.find('(').expect("parameters");
+            let close = sig.rfind(')').expect("parameters");
+            let types: Vec<&str> = sig[open + 1..close]
+                .split(',')
+                .filter(|p| !p.trim().is_empty())
+                .map(|p| p.split_once(':').expect("name: type").1.trim())
+                .collect();
+            let ret = sig[close + 1..].trim().strip_prefix("-> ").unwrap_or("()");
+            (
+                sig[..open].to_string(),
+                format!("({}) -> {}", types.join(", "), ret.trim()),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn the_header_declares_what_src_capi_rs_exports() {
+    let code = header_code();
+    let src = std::fs::read_to_string(format!("{ROOT}/src/capi.rs")).expect("src/capi.rs");
+
+    let defines: BTreeMap<&str, u32> = code
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("#define MB_"))
+        .map(|d| {
+            let (name, value) = d.split_once(' ').expect("#define MB_NAME VALUE");
+            let value = value.trim().trim_end_matches('u');
+            (name, value.parse().expect("a number"))
+        })
+        .collect();
+    let consts: BTreeMap<&str, u32> = src
+        .lines()
+        .filter_map(|l| l.strip_prefix("pub const MB_"))
+        .map(|c| {
+            let (name, rest) = c.split_once(':').expect("pub const MB_NAME: T = VALUE;");
+            let value = rest.split_once('=').expect("= VALUE").1;
+            (
+                name,
+                value
+                    .trim()
+                    .trim_end_matches(';')
+                    .parse()
+                    .expect("a number"),
+            )
+        })
+        .collect();
+    assert_eq!(
+        defines, consts,
+        "the header's #defines vs src/capi.rs's constants"
+    );
+    assert!(consts.len() >= 12, "only {} constants found", consts.len());
+
+    let (c, rust) = (header_functions(&code), rust_functions(&src));
+    assert_eq!(
+        c, rust,
+        "the header's functions vs src/capi.rs's extern \"C\" fns"
+    );
+    assert_eq!(rust.len(), 9, "{rust:#?}");
 }
