@@ -168,10 +168,7 @@ fn status(body: impl FnOnce() -> Result<(), Failure>) -> i32 {
 ///
 /// # Safety
 /// `out` is null or points to writable storage for a pointer.
-unsafe fn give_scene(
-    out: *mut *mut MbScene,
-    make: impl FnOnce() -> Result<Scene, Error>,
-) -> i32 {
+unsafe fn give_scene(out: *mut *mut MbScene, make: impl FnOnce() -> Result<Scene, Error>) -> i32 {
     status(|| {
         let out = NonNull::new(out).ok_or_else(|| argument("out is a null pointer"))?;
         let handle = Box::new(MbScene::new(make()?)?);

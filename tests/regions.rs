@@ -227,5 +227,8 @@ fn a_bad_region_or_target_is_an_error_not_a_panic() {
         .render_bytes_region(&p, region, &mut bytes[..399], ten, order, Encoding::Direct)
         .expect_err("short buffer");
     assert!(e.to_string().contains("at least 400 bytes"), "{e}");
-    assert!(bytes.iter().all(|&b| b == 0), "a refused buffer was written");
+    assert!(
+        bytes.iter().all(|&b| b == 0),
+        "a refused buffer was written"
+    );
 }

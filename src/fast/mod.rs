@@ -276,7 +276,10 @@ impl PixelLayout {
         if (self.width, self.height) != (w, h) {
             let o = &scene.output;
             let (what, want) = if (w, h) == (o.width, o.height) {
-                ("the scene renders", "the scene's output.width x output.height")
+                (
+                    "the scene renders",
+                    "the scene's output.width x output.height",
+                )
             } else {
                 ("the region is", "the region's width x height")
             };
