@@ -4,6 +4,7 @@
 //! own buffers (the default scene as padded RGBA8 and BGRA8 rows, a scene file as RGBA8)
 //! are byte for byte those of the Rust API, and that its bad inputs (a missing file, a
 //! bad scene, bad buffers, null pointers) came back as the right status with a message.
+//! The program of `docs/c-api.md` is compiled and run too.
 //!
 //! The archive is built by a nested `cargo rustc` into its own target folder under
 //! `CARGO_TARGET_TMPDIR` (the test's own is locked by the `cargo test` that runs it), in
@@ -63,21 +64,20 @@ fn static_library(target_dir: &Path) -> PathBuf {
     target_dir.join("capi-test/libmachband.a")
 }
 
-/// Compiles the C program against the header and `lib`; returns the executable's path.
-fn c_program(lib: &Path, dir: &Path) -> PathBuf {
-    let exe = dir.join("render");
+/// Compiles the C file `source` against the header and `lib` into `exe`.
+fn compile_c(source: &Path, lib: &Path, exe: &Path) {
     let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
     if Command::new(&cc).arg("--version").output().is_err() {
         panic!(
-            "this test compiles tests/capi/render.c with the system's C compiler, and {cc:?} \
-             cannot be started: install one (Debian: apt-get install gcc; .ci/run does) \
-             or name it in $CC"
+            "this test compiles C programs with the system's C compiler, and {cc:?} cannot \
+             be started: install one (Debian: apt-get install gcc; .ci/run does) or name it \
+             in $CC"
         );
     }
     let mut cmd = Command::new(cc);
     cmd.args(["-std=c11", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
         .arg(format!("{ROOT}/include"))
-        .arg(format!("{ROOT}/tests/capi/render.c"))
+        .arg(source)
         .arg(lib)
         // What a Rust static library needs from the system on Linux (rustc's
         // --print native-static-libs).
@@ -91,9 +91,8 @@ fn c_program(lib: &Path, dir: &Path) -> PathBuf {
             "-lc",
         ])
         .arg("-o")
-        .arg(&exe);
-    run(&mut cmd, "compiling tests/capi/render.c");
-    exe
+        .arg(exe);
+    run(&mut cmd, &format!("compiling {}", source.display()));
 }
 
 /// The Rust API's RGBA8 bytes of `scene` at `w` x `h`.
@@ -130,7 +129,8 @@ fn a_c_program_renders_the_rust_apis_bytes_and_gets_errors_as_statuses() {
     let lib = static_library(&tmp.join("capi-lib"));
     let dir = tmp.join(format!("capi-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp folder");
-    let exe = c_program(&lib, &dir);
+    let exe = dir.join("render");
+    compile_c(&Path::new(ROOT).join("tests/capi/render.c"), &lib, &exe);
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "format = 1\n[output]\nwidth = \"wide\"\n").expect("bad scene");
     let file = Path::new(ROOT).join("tests/scenes/shadows.toml");
@@ -171,6 +171,21 @@ fn a_c_program_renders_the_rust_apis_bytes_and_gets_errors_as_statuses() {
         "tests/scenes/shadows.toml, RGBA8",
         &rust_bytes(scene, 150, 70),
         &read("file_rgba.raw"),
+    );
+
+    // The program of docs/c-api.md compiles as it is and renders a scene file.
+    let docs = std::fs::read_to_string(format!("{ROOT}/docs/c-api.md")).expect("docs");
+    let program = docs
+        .split("```c\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a ```c block in docs/c-api.md");
+    std::fs::write(dir.join("app.c"), program).expect("app.c");
+    compile_c(&dir.join("app.c"), &lib, &dir.join("app"));
+    std::fs::copy(&file, dir.join("scene.toml")).expect("scene.toml");
+    run(
+        Command::new(dir.join("app")).current_dir(&dir),
+        "the program of docs/c-api.md",
     );
     std::fs::remove_dir_all(&dir).ok();
 }
