@@ -11,6 +11,7 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use machband::Scene;
@@ -67,6 +68,15 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+
+/// Held by each test for its whole body: the allocator counts every thread's
+/// allocations, so a test setting up its scene while another counts would be counted.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// Takes [`SERIAL`] (a test that failed while holding it leaves it poisoned, not wrong).
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// Rows of tiles reported by the progress callback of [`frames_allocate`].
 static ROWS_REPORTED: AtomicUsize = AtomicUsize::new(0);
@@ -153,6 +163,7 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
 
 #[test]
 fn frames_after_warm_up_allocate_nothing() {
+    let _serial = serial();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
     let base = Scene::load(&path).expect("scene");
     let mut failures = Vec::new();
@@ -191,6 +202,7 @@ fn frames_after_warm_up_allocate_nothing() {
 
 #[test]
 fn region_frames_after_warm_up_allocate_nothing() {
+    let _serial = serial();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
     let base = Scene::load(&path).expect("scene");
     let (w, h) = (base.output.width, base.output.height);
