@@ -15,7 +15,7 @@
 
 use glam::DVec3;
 
-use crate::scene::{LightPosition, Material, Scene, SpecularModel, SpecularWeight};
+use crate::scene::{Light, LightPosition, Material, Scene, SpecularModel, SpecularWeight};
 
 /// Where a light sample sits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,9 +73,27 @@ pub fn cos_deg(deg: f64) -> f64 {
 }
 
 impl Lighting {
+    /// The lighting of `scene`: its lights expanded into samples, its ambient, model,
+    /// viewer and camera.
     pub fn new(scene: &Scene) -> Lighting {
-        let mut samples = Vec::new();
-        for (index, l) in scene.lights.iter().enumerate() {
+        let mut lighting = Lighting {
+            ambient: scene.ambient,
+            samples: Vec::new(),
+            specular: scene.render.specular,
+            local_viewer: scene.render.local_viewer,
+            eye: scene.camera.eye,
+            backward: scene.camera.backward(),
+        };
+        lighting.set_lights(&scene.lights);
+        lighting
+    }
+
+    /// Takes `lights` in place of the scene's (expanded into samples; the sample list's
+    /// allocation is reused, so the same lights moved or recoloured allocate nothing).
+    pub fn set_lights(&mut self, lights: &[Light]) {
+        let samples = &mut self.samples;
+        samples.clear();
+        for (index, l) in lights.iter().enumerate() {
             let spot = (l.spot_cutoff_deg != 180.0).then(|| Spot {
                 direction: l.spot_direction,
                 exponent: l.spot_exponent,
@@ -120,14 +138,6 @@ impl Lighting {
                     }
                 }
             }
-        }
-        Lighting {
-            ambient: scene.ambient,
-            samples,
-            specular: scene.render.specular,
-            local_viewer: scene.render.local_viewer,
-            eye: scene.camera.eye,
-            backward: scene.camera.backward(),
         }
     }
 

@@ -27,7 +27,7 @@ use machband::output::Rgba8Image;
 use machband::progress::ProgressFn;
 use machband::scene::Shading;
 use machband::scene::anim::Animated;
-use machband::{Image, Progress, Region, Scene};
+use machband::{Image, Prepared, Progress, Region, Scene};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -199,20 +199,20 @@ enum Renderer {
 
 impl Renderer {
     /// Renders `region` of `scene`'s frame; the fast renderer (`fast`, kept from frame to
-    /// frame) draws a PNG (`png`) straight into encoded bytes, and only the region; the
-    /// reference renderer draws the whole frame and cuts the region out.
+    /// frame with the scene prepared once and updated to this frame) draws a PNG (`png`)
+    /// straight into encoded bytes, and only the region; the reference renderer draws the
+    /// whole frame and cuts the region out.
     fn render(
         self,
-        fast: Option<&mut machband::Renderer>,
+        fast: Option<(&mut machband::Renderer, &Prepared)>,
         scene: &Scene,
         png: bool,
         region: Region,
         progress: Option<Box<ProgressFn>>,
     ) -> machband::Result<Rendered> {
         match (self, fast) {
-            (Renderer::Fast, Some(r)) => {
+            (Renderer::Fast, Some((r, p))) => {
                 r.set_progress(progress);
-                let p = machband::Prepared::new(scene)?;
                 let (w, h) = (region.width(), region.height());
                 let n = region.pixels();
                 use machband::internals::memory;
@@ -220,7 +220,7 @@ impl Renderer {
                     memory::check(memory::bytes_of::<[u8; 4]>(n), "the frame")?;
                     let mut pixels = memory::zeroed::<[u8; 4]>(n, "the frame")?;
                     let enc = scene.output.encoding;
-                    r.render_region(&p, region, machband::Target::Rgba8(&mut pixels, enc), None)?;
+                    r.render_region(p, region, machband::Target::Rgba8(&mut pixels, enc), None)?;
                     Ok(Rendered::Rgba8(Rgba8Image {
                         width: w,
                         height: h,
@@ -229,7 +229,7 @@ impl Renderer {
                 } else {
                     memory::check(memory::bytes_of::<[f32; 4]>(n), "the frame")?;
                     let mut pixels = memory::zeroed::<[f32; 4]>(n, "the frame")?;
-                    r.render_region(&p, region, machband::Target::Linear(&mut pixels), None)?;
+                    r.render_region(p, region, machband::Target::Linear(&mut pixels), None)?;
                     Ok(Rendered::Linear(Image {
                         width: w,
                         height: h,
@@ -542,6 +542,11 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         ),
         Renderer::Reference => None,
     };
+    // The fast renderer prepares the scene once, before the first frame it renders, and
+    // takes each frame's changes (camera, lights, materials, moved meshes) in place.
+    let mut base = animated.scene.clone();
+    apply_overrides(args, &mut base);
+    let mut prepared: Option<Prepared> = None;
     let tty = std::io::stderr().is_terminal();
     let run_progress = progress::RunProgress::new(tty, args.progress == ProgressArg::Always);
     let say = |line: String| {
@@ -587,11 +592,16 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         if args.explain && index == 0 {
             explain(args, &scene)?;
         }
-        if let (Some(rows), Some(r)) = (band_rows(args, &output, region)?, fast.as_mut()) {
-            let start = Instant::now();
+        let start = Instant::now();
+        let mut fast = match fast.as_mut() {
+            Some(r) => Some((r, prepare(&mut prepared, &base, &scene)?)),
+            None => None,
+        };
+        let bands = band_rows(args, &output, region)?;
+        if let (Some(rows), Some((r, p))) = (bands, fast.as_mut()) {
             write_in_bands(
                 r,
-                &scene,
+                p,
                 &output,
                 region,
                 rows,
@@ -606,11 +616,10 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
             ));
             continue;
         }
-        let start = Instant::now();
         let image = args
             .renderer
             .render(
-                fast.as_mut(),
+                fast,
                 &scene,
                 is_png(&output),
                 region,
@@ -654,17 +663,36 @@ fn band_rows(args: &RenderArgs, output: &Path, region: Region) -> Result<Option<
     Ok(Some(rows.max(64)))
 }
 
-/// Renders `region` of `scene` band by band into the EXR `output` as it is written.
+/// The scene prepared for the fast renderer and updated to the frame `scene`: `base` (the
+/// file's scene with the command line's overrides) prepared on the first call, then kept
+/// in `prepared` and updated in place ([`Prepared::update`]).
+fn prepare<'p, 'a>(
+    prepared: &'p mut Option<Prepared<'a>>,
+    base: &'a Scene,
+    scene: &Scene,
+) -> Result<&'p Prepared<'a>, Failure> {
+    let p = match prepared {
+        Some(p) => p,
+        None => prepared.insert(
+            Prepared::new(base).map_err(|e| Failure::of("cannot prepare scene", &e))?,
+        ),
+    };
+    p.update(scene)
+        .map_err(|e| Failure::of("cannot make the frame", &e))?;
+    Ok(p)
+}
+
+/// Renders `region` of the prepared frame `p` band by band into the EXR `output` as it
+/// is written.
 fn write_in_bands(
     r: &mut machband::Renderer,
-    scene: &Scene,
+    p: &Prepared,
     output: &Path,
     region: Region,
     rows: u32,
     tile: Option<&machband::output::TileInfo>,
     printer: Option<progress::ProgressPrinter>,
 ) -> Result<(), Failure> {
-    let p = machband::Prepared::new(scene).map_err(|e| Failure::of("cannot prepare scene", &e))?;
     r.set_progress(None);
     let write_start = Instant::now();
     let mut write_progress = |f: f64| {
@@ -690,7 +718,7 @@ fn write_in_bands(
                 y0: region.y0 + band.y0,
                 y1: region.y0 + band.y1,
             };
-            r.render_region(&p, band, machband::Target::Linear(px), None)
+            r.render_region(p, band, machband::Target::Linear(px), None)
         },
     )
     .map_err(|e| Failure::of("cannot render and write image", &e))

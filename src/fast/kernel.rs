@@ -183,6 +183,20 @@ pub fn folded_ambient(lighting: &Lighting) -> glam::DVec3 {
         .sum()
 }
 
+/// The (directional, plain point, other point) light samples of `lighting`, split as
+/// [`LightKernel::update`] splits them (a point sample is plain where its ambient folds).
+pub fn sample_counts(lighting: &Lighting) -> (usize, usize, usize) {
+    let mut counts = (0, 0, 0);
+    for s in &lighting.samples {
+        match s.kind {
+            SampleKind::Directional(_) => counts.0 += 1,
+            SampleKind::Point(_) if folds_ambient(s) => counts.1 += 1,
+            SampleKind::Point(_) => counts.2 += 1,
+        }
+    }
+    counts
+}
+
 /// A material in f32, with its light-independent part folded.
 #[derive(Clone, Copy, Debug)]
 pub struct MaterialF32 {
@@ -398,10 +412,6 @@ impl LightKernel {
         (if self.blinn { BLINN } else { 0 }) | (if self.local_viewer { LOCAL_VIEWER } else { 0 })
     }
 
-    /// (directional, plain point, other point) light samples.
-    pub fn counts(&self) -> (usize, usize, usize) {
-        (self.dirs.len(), self.points.len(), self.extras.len())
-    }
 
     /// The lit colour at 8 points `p` with unit normals `n` (unclamped), no shadows, by
     /// the general kernel.

@@ -10,9 +10,9 @@ use std::fmt::Write as _;
 
 use glam::DVec3;
 
-use super::kernel::{LightKernel, MaterialF32, features, folds_ambient};
+use super::kernel::{MaterialF32, features, folds_ambient, sample_counts};
 use crate::lighting::{Lighting, SampleKind};
-use crate::scene::{Cull, Scene, Shading, SpecularModel};
+use crate::scene::{Cull, Light, Scene, Shading, SpecularModel};
 
 /// Which of the work-saving culls a frame uses (both leave the image and the coverage
 /// unchanged; switching them off is for measurement).
@@ -71,21 +71,18 @@ struct Facts {
 }
 
 impl Facts {
-    fn of(scene: &Scene, lighting: &Lighting, materials: &[MaterialF32]) -> Facts {
+    /// The facts of `scene` lit by `lights` (the scene's, or a prepared scene's since),
+    /// expanded into `lighting`, with `materials` of which `used` are in use. Allocates
+    /// nothing (a prepared scene's new lights re-plan every frame).
+    fn of(
+        scene: &Scene,
+        lights: &[Light],
+        lighting: &Lighting,
+        materials: &[MaterialF32],
+        used: &[bool],
+    ) -> Facts {
         let r = &scene.render;
-        let mut kernel = LightKernel::default();
-        kernel.update(lighting);
-        let (dirs, points, extras) = kernel.counts();
-        // Materials that some mesh uses (front, and back where two-sided).
-        let mut used = vec![false; materials.len()];
-        for m in &scene.meshes {
-            let back = r.two_sided.then_some(m.back_material);
-            for k in std::iter::once(m.material).chain(back) {
-                if let Some(u) = used.get_mut(k as usize) {
-                    *u = true;
-                }
-            }
-        }
+        let (dirs, points, extras) = sample_counts(lighting);
         let s = &lighting.samples;
         Facts {
             shading: r.shading,
@@ -95,17 +92,17 @@ impl Facts {
             points,
             extras,
             samples: s.len(),
-            area_lights: scene.lights.iter().filter(|l| l.area.is_some()).count(),
+            area_lights: lights.iter().filter(|l| l.area.is_some()).count(),
             specular_material: materials
                 .iter()
-                .zip(&used)
+                .zip(used)
                 .any(|(m, &u)| u && m.has_specular()),
             specular_light: s.iter().any(|s| s.specular != DVec3::ZERO),
             folded: s.iter().filter(|s| folds_ambient(s)).count(),
             attenuated: s.iter().filter(|s| s.attenuation != DVec3::X).count(),
             spots: s.iter().filter(|s| s.spot.is_some()).count(),
             shadows_asked: r.shadows,
-            has_lights: !scene.lights.is_empty(),
+            has_lights: !lights.is_empty(),
             point_lights: s.iter().any(|s| matches!(s.kind, SampleKind::Point(_))),
             orthographic: scene.camera.is_orthographic(),
             perspective_correct: r.perspective_correct,
@@ -167,21 +164,50 @@ pub struct Plan {
     /// The work-saving culls (on by default).
     pub culling: Culling,
     facts: Facts,
+    /// Per material: some mesh uses it (front, and back where two-sided); fixed by the
+    /// meshes, which a prepared scene keeps.
+    used: Vec<bool>,
     clusters: Option<ClusterCount>,
 }
 
 impl Plan {
     /// Analyses `scene` (with its expanded `lighting` and f32 `materials`).
     pub fn new(scene: &Scene, lighting: &Lighting, materials: &[MaterialF32]) -> Plan {
-        let facts = Facts::of(scene, lighting, materials);
+        let mut used = vec![false; materials.len()];
+        for m in &scene.meshes {
+            let back = scene.render.two_sided.then_some(m.back_material);
+            for k in std::iter::once(m.material).chain(back) {
+                if let Some(u) = used.get_mut(k as usize) {
+                    *u = true;
+                }
+            }
+        }
+        let facts = Facts::of(scene, &scene.lights, lighting, materials, &used);
         Plan {
             features: facts.features(),
             general_features: features::ALL | facts.modes(),
             linear: facts.orthographic || !facts.perspective_correct,
             culling: Culling::default(),
             facts,
+            used,
             clusters: None,
         }
+    }
+
+    /// Plans again for new `lights` (expanded into `lighting`) or `materials` of the
+    /// scene's meshes: the kernel may gain or lose terms (a light given a specular colour,
+    /// a material losing its own); the culling and clusters stay. Allocates nothing.
+    pub fn relight(
+        &mut self,
+        scene: &Scene,
+        lights: &[Light],
+        lighting: &Lighting,
+        materials: &[MaterialF32],
+    ) {
+        let facts = Facts::of(scene, lights, lighting, materials, &self.used);
+        self.features = facts.features();
+        self.general_features = features::ALL | facts.modes();
+        self.facts = facts;
     }
 
     /// Records the scene's clusters for the explanation: `clusters` clusters over

@@ -23,7 +23,8 @@ use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::Ray;
 use obvhs::triangle::Triangle;
 
-use crate::scene::{NEAR_BACK, Scene};
+use super::data::Geometry;
+use crate::scene::{NEAR_BACK, centre_and_radius_of};
 
 /// Ignored fraction of a point-light segment at each end.
 pub const T_EPSILON: f32 = 1e-4;
@@ -49,30 +50,35 @@ impl std::fmt::Debug for Shadows {
 }
 
 impl Shadows {
-    /// Builds the BVH of every triangle of the scene.
-    pub fn new(scene: &Scene) -> Shadows {
-        let mut triangles = Vec::with_capacity(scene.triangle_count());
-        for mesh in &scene.meshes {
-            for t in &mesh.triangles {
-                let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
-                let v = |p: DVec3| Vec3A::new(p.x as f32, p.y as f32, p.z as f32);
-                let t = Triangle {
-                    v0: v(a),
-                    v1: v(b),
-                    v2: v(c),
-                };
-                // Beyond MAX_COORDINATE the BVH builder's f32 surface areas overflow to
-                // infinity and it panics: such a triangle casts no shadow here (the
-                // reference renderer's f64 rays see it).
-                if [t.v0, t.v1, t.v2]
-                    .iter()
-                    .all(|p| p.abs().max_element() <= MAX_COORDINATE)
-                {
-                    triangles.push(t);
-                }
+    /// Builds the BVH of every triangle of `geometry` (a scene's, or a prepared scene's
+    /// after its meshes moved), with the scene's centre and radius
+    /// ([`crate::scene::Scene::centre_and_radius`], of the same vertices).
+    pub fn new(geometry: &Geometry) -> Shadows {
+        let g = geometry;
+        let at = |i: u32| {
+            let i = i as usize;
+            DVec3::new(g.px[i], g.py[i], g.pz[i])
+        };
+        let mut triangles = Vec::with_capacity(g.triangles.len());
+        for t in &g.triangles {
+            let [a, b, c] = t.map(at);
+            let v = |p: DVec3| Vec3A::new(p.x as f32, p.y as f32, p.z as f32);
+            let t = Triangle {
+                v0: v(a),
+                v1: v(b),
+                v2: v(c),
+            };
+            // Beyond MAX_COORDINATE the BVH builder's f32 surface areas overflow to
+            // infinity and it panics: such a triangle casts no shadow here (the
+            // reference renderer's f64 rays see it).
+            if [t.v0, t.v1, t.v2]
+                .iter()
+                .all(|p| p.abs().max_element() <= MAX_COORDINATE)
+            {
+                triangles.push(t);
             }
         }
-        let (centre, radius) = scene.centre_and_radius();
+        let (centre, radius) = centre_and_radius_of(g.triangles.iter().flatten().map(|&i| at(i)));
         let mut build_time = std::time::Duration::ZERO;
         let bvh = build_cwbvh_from_tris(&triangles, BvhBuildParams::fast_build(), &mut build_time);
         Shadows {
@@ -161,7 +167,7 @@ plane = { size = [4.0, 4.0], subdivisions = [4, 4] }
             std::path::Path::new("."),
         )
         .expect("scene");
-        let shadows = Shadows::new(&scene);
+        let shadows = Shadows::new(&crate::fast::data::Geometry::new(&scene));
         let lighting = Lighting::new(&scene);
         let brute = |ray: Ray, near: f32| {
             shadows

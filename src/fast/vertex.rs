@@ -16,7 +16,7 @@ use super::data::{
 use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
 use super::shadow::Shadows;
 use super::simd::{V3, f32x8, f64x4};
-use crate::scene::Scene;
+use crate::scene::{Mesh, Scene};
 
 /// Which vertices of one [`VERTEX_CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
 /// word `i / 64`, relative to the chunk's first vertex).
@@ -73,42 +73,49 @@ fn any_bits(mask: &ChunkMask, lo: usize, hi: usize) -> bool {
 }
 
 impl Geometry {
+    /// The scene's meshes in one vertex array (padded by 8 lanes) and one triangle list.
     pub fn new(scene: &Scene) -> Geometry {
         let mut g = Geometry::default();
         for mesh in &scene.meshes {
-            let base = g.px.len();
+            let base = g.vertex_count as u32;
             let first_triangle = g.triangles.len();
-            for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
-                g.px.push(p.x);
-                g.py.push(p.y);
-                g.pz.push(p.z);
-                g.wx.push(p.x as f32);
-                g.wy.push(p.y as f32);
-                g.wz.push(p.z as f32);
-                g.nx.push(n.x as f32);
-                g.ny.push(n.y as f32);
-                g.nz.push(n.z as f32);
-            }
+            g.vertex_count += mesh.positions.len();
             g.triangles
-                .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base as u32)));
+                .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
             g.meshes.push(MeshRange {
-                end_vertex: g.px.len(),
+                end_vertex: g.vertex_count,
                 first_triangle,
                 end_triangle: g.triangles.len(),
                 material: mesh.material,
                 back_material: mesh.back_material,
             });
         }
-        g.vertex_count = g.px.len();
+        let n = g.vertex_count + 8;
         for v in [&mut g.px, &mut g.py, &mut g.pz] {
-            v.resize(g.vertex_count + 8, 0.0);
+            v.resize(n, 0.0);
         }
         for v in [
             &mut g.wx, &mut g.wy, &mut g.wz, &mut g.nx, &mut g.ny, &mut g.nz,
         ] {
-            v.resize(g.vertex_count + 8, 0.0);
+            v.resize(n, 0.0);
+        }
+        let mut start = 0;
+        for mesh in &scene.meshes {
+            g.write_vertices(start, mesh);
+            start += mesh.positions.len();
         }
         g
+    }
+
+    /// Writes `mesh`'s positions (f64 and f32) and normals (f32) from global vertex
+    /// `start` on: building the geometry, and a prepared scene's moved mesh.
+    pub fn write_vertices(&mut self, start: usize, mesh: &Mesh) {
+        for (k, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
+            let v = start + k;
+            (self.px[v], self.py[v], self.pz[v]) = (p.x, p.y, p.z);
+            (self.wx[v], self.wy[v], self.wz[v]) = (p.x as f32, p.y as f32, p.z as f32);
+            (self.nx[v], self.ny[v], self.nz[v]) = (n.x as f32, n.y as f32, n.z as f32);
+        }
     }
 
     /// The mesh that owns global triangle `t`.

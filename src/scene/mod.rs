@@ -84,7 +84,7 @@ pub enum Encoding {
 }
 
 /// `[output]`: the image's size, background, encoding and samples per pixel.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Output {
     /// Pixels per row, 1 ..= 32768.
     pub width: u32,
@@ -156,7 +156,7 @@ pub enum Cull {
 }
 
 /// `[render]`: the switches of the pipeline.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RenderOptions {
     /// Where the lighting is evaluated.
     pub shading: Shading,
@@ -197,7 +197,7 @@ pub struct Area {
 }
 
 /// A `[[light]]`: a point, spot, directional or distributed source.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Light {
     /// A point (w = 1) or a direction (w = 0).
     pub position: LightPosition,
@@ -229,7 +229,7 @@ pub enum SpecularWeight {
 }
 
 /// A `[[material]]`: the coefficients of the lighting equation.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     /// The name meshes refer to it by (unique in a file).
     pub name: String,
@@ -291,25 +291,34 @@ impl Scene {
     /// The centre and half-diagonal of the axis-aligned box around every triangle's
     /// vertices (the shadow rule's c and r); (0, 0, 0) and 0 without triangles.
     pub fn centre_and_radius(&self) -> (DVec3, f64) {
-        let mut lo = DVec3::INFINITY;
-        let mut hi = DVec3::NEG_INFINITY;
-        for mesh in &self.meshes {
-            for &i in mesh.triangles.iter().flatten() {
-                let p = mesh.positions[i as usize];
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
-        }
-        if lo.x > hi.x {
-            (DVec3::ZERO, 0.0)
-        } else {
-            ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
-        }
+        centre_and_radius_of(self.meshes.iter().flat_map(|mesh| {
+            mesh.triangles
+                .iter()
+                .flatten()
+                .map(|&i| mesh.positions[i as usize])
+        }))
     }
 
     /// Total triangle count over all meshes.
     pub fn triangle_count(&self) -> usize {
         self.meshes.iter().map(|m| m.triangles.len()).sum()
+    }
+}
+
+/// The centre and half-diagonal of the axis-aligned box around `points` ((0, 0, 0) and 0
+/// for none): [`Scene::centre_and_radius`] of the triangles' vertices, wherever they are
+/// kept.
+pub fn centre_and_radius_of(points: impl IntoIterator<Item = DVec3>) -> (DVec3, f64) {
+    let mut lo = DVec3::INFINITY;
+    let mut hi = DVec3::NEG_INFINITY;
+    for p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if lo.x > hi.x {
+        (DVec3::ZERO, 0.0)
+    } else {
+        ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
     }
 }
 

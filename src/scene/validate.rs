@@ -7,6 +7,8 @@
 //! key path in the scene format (`camera.near`, `light[1].attenuation[2]`,
 //! `mesh[0].triangles[7]`) with what to change.
 
+use std::fmt::Display;
+
 use glam::DVec3;
 
 use super::{Camera, Light, LightPosition, Material, Mesh, Projection, Scene};
@@ -190,14 +192,34 @@ pub(crate) fn robust_normalize(v: DVec3) -> DVec3 {
 /// How far from 1 the length of a vector the renderers take as unit may be.
 const UNIT_TOLERANCE: f64 = 1e-6;
 
-fn bad(key: impl Into<String>, message: impl Into<String>) -> Error {
+/// A key path, written out only when a check fails (`light[2]` then `.ambient`), so that
+/// checking a valid value allocates nothing (a prepared scene's per-frame changes).
+#[derive(Clone, Copy)]
+struct Key<'a>(&'a dyn Display, &'a str);
+
+impl Display for Key<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}", self.0, self.1)
+    }
+}
+
+/// The key of entry `.1` of the list `.0`: `light[2]`.
+pub(crate) struct Indexed(pub &'static str, pub usize);
+
+impl Display for Indexed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}[{}]", self.0, self.1)
+    }
+}
+
+fn bad(key: impl Display, message: impl Into<String>) -> Error {
     Error::InvalidScene {
-        key: key.into(),
+        key: key.to_string(),
         message: message.into(),
     }
 }
 
-fn finite(key: &str, v: DVec3) -> Result<()> {
+fn finite(key: impl Display, v: DVec3) -> Result<()> {
     if v.is_finite() {
         Ok(())
     } else {
@@ -208,7 +230,7 @@ fn finite(key: &str, v: DVec3) -> Result<()> {
     }
 }
 
-fn unit(key: &str, v: DVec3) -> Result<()> {
+fn unit(key: impl Display + Copy, v: DVec3) -> Result<()> {
     finite(key, v)?;
     if (v.length() - 1.0).abs() > UNIT_TOLERANCE {
         return Err(bad(
@@ -234,10 +256,10 @@ impl Scene {
         validate_camera(&self.camera, w, h)?;
         finite("ambient.color", self.ambient)?;
         for (i, l) in self.lights.iter().enumerate() {
-            validate_light(&format!("light[{i}]"), l)?;
+            validate_light(&Indexed("light", i), l)?;
         }
         for (i, m) in self.materials.iter().enumerate() {
-            validate_material(&format!("material[{i}]"), m)?;
+            validate_material(&Indexed("material", i), m)?;
         }
         for (i, m) in self.meshes.iter().enumerate() {
             validate_mesh(&format!("mesh[{i}]"), m, self.materials.len())?;
@@ -284,22 +306,22 @@ pub(crate) fn validate_camera(c: &Camera, width: u32, height: u32) -> Result<()>
     check_camera(c, width, height).map_err(|p| bad(format!("camera.{}", p.blame[0]), p.message))
 }
 
-fn validate_light(key: &str, l: &Light) -> Result<()> {
-    let k = |name: &str| format!("{key}.{name}");
+pub(crate) fn validate_light(key: &dyn Display, l: &Light) -> Result<()> {
+    let k = |name| Key(key, name);
     match l.position {
-        LightPosition::Point(p) => finite(&k("position"), p)?,
+        LightPosition::Point(p) => finite(k("position"), p)?,
         LightPosition::Directional(d) if d == DVec3::ZERO => {
             return Err(bad(k("position"), DIRECTIONAL_ZERO));
         }
-        LightPosition::Directional(d) => unit(&k("position"), d)?,
+        LightPosition::Directional(d) => unit(k("position"), d)?,
     }
-    finite(&k("ambient"), l.ambient)?;
-    finite(&k("diffuse"), l.diffuse)?;
-    finite(&k("specular"), l.specular)?;
+    finite(k("ambient"), l.ambient)?;
+    finite(k("diffuse"), l.diffuse)?;
+    finite(k("specular"), l.specular)?;
     check_attenuation(l.attenuation)
         .map_err(|(i, m)| bad(format!("{}[{i}]", k("attenuation")), m))?;
-    finite(&k("attenuation"), l.attenuation)?;
-    unit(&k("spot_direction"), l.spot_direction)?;
+    finite(k("attenuation"), l.attenuation)?;
+    unit(k("spot_direction"), l.spot_direction)?;
     SPOT_EXPONENT
         .check(l.spot_exponent)
         .map_err(|m| bad(k("spot_exponent"), m))?;
@@ -307,19 +329,19 @@ fn validate_light(key: &str, l: &Light) -> Result<()> {
         .check(l.spot_cutoff_deg)
         .map_err(|m| bad(k("spot_cutoff_deg"), m))?;
     if let Some(a) = &l.area {
-        finite(&k("area.u"), a.u)?;
-        finite(&k("area.v"), a.v)?;
+        finite(k("area.u"), a.u)?;
+        finite(k("area.v"), a.v)?;
         check_area_samples(a.samples).map_err(|m| bad(k("area.samples"), m))?;
     }
     Ok(())
 }
 
-fn validate_material(key: &str, m: &Material) -> Result<()> {
-    let k = |name: &str| format!("{key}.{name}");
-    finite(&k("ambient"), m.ambient)?;
-    finite(&k("diffuse"), m.diffuse)?;
-    finite(&k("specular"), m.specular)?;
-    finite(&k("emission"), m.emission)?;
+pub(crate) fn validate_material(key: &dyn Display, m: &Material) -> Result<()> {
+    let k = |name| Key(key, name);
+    finite(k("ambient"), m.ambient)?;
+    finite(k("diffuse"), m.diffuse)?;
+    finite(k("specular"), m.specular)?;
+    finite(k("emission"), m.emission)?;
     check_shininess(m.shininess).map_err(|(i, msg)| bad(format!("{}[{i}]", k("shininess")), msg))
 }
 
