@@ -65,8 +65,8 @@ pub use plan::Culling;
 /// is exactly (byte for byte) the frame of the scene so changed, prepared afresh.
 ///
 /// What stays the scene's: the output (size, samples, encoding, background), the
-/// `[render]` switches, the projection kind, and each mesh's triangles, vertex count and
-/// materials. Camera, light and material changes allocate nothing; a moved mesh rebuilds
+/// `[render]` switches, the projection kind, and each mesh's vertex count, triangle count
+/// and materials. Camera, light and material changes allocate nothing; a moved mesh rebuilds
 /// the clusters' bounds and, with shadows, the shadow BVH.
 pub struct Prepared<'a> {
     /// The scene this was prepared from: its output, switches and mesh topology hold.
@@ -187,10 +187,11 @@ impl<'a> Prepared<'a> {
         validate::validate_material(&validate::Indexed("material", index), material)
     }
 
-    /// Takes `mesh`'s positions and normals for mesh `index` (of `Scene::meshes`) for the
-    /// next frames: a mesh moved, turned or scaled (built again from its `[[mesh]]` with
-    /// the new transform, or changed in code). It must have the scene's mesh's triangles,
-    /// vertex count and materials, and is checked as [`Scene::validate`] checks
+    /// Takes `mesh`'s positions, normals and triangles for mesh `index` (of
+    /// `Scene::meshes`) for the next frames: a mesh moved, turned or scaled (built again
+    /// from its `[[mesh]]` with the new transform, or changed in code; a mirroring scale
+    /// reverses the triangles' winding). It must have the scene's mesh's vertex count,
+    /// triangle count and materials, and is checked as [`Scene::validate`] checks
     /// `mesh[index]`. The clusters' bounds and, with shadows, the shadow BVH are rebuilt
     /// (which allocates). On an error nothing changes.
     pub fn set_mesh(&mut self, index: usize, mesh: &Mesh) -> Result<()> {
@@ -202,7 +203,7 @@ impl<'a> Prepared<'a> {
 
     fn check_mesh(&self, index: usize, mesh: &Mesh) -> Result<()> {
         if index < self.geometry.meshes.len() {
-            let key = validate::Indexed("mesh", index).to_string();
+            let key = validate::Indexed("mesh", index);
             validate::validate_mesh(&key, mesh, self.coefficients.len())?;
         }
         self.check_shape(index, mesh)
@@ -217,22 +218,15 @@ impl<'a> Prepared<'a> {
                 &format!("its {} meshes", self.geometry.meshes.len()),
             ));
         };
-        let g = &self.geometry;
-        let r = &g.meshes[index];
-        let same_triangles = mesh.triangles.len() == r.end_triangle - r.first_triangle
-            && mesh
-                .triangles
-                .iter()
-                .zip(&g.triangles[r.first_triangle..r.end_triangle])
-                .all(|(t, g)| t.map(|i| i + range.start as u32) == *g);
+        let r = &self.geometry.meshes[index];
         if mesh.positions.len() != range.len()
-            || !same_triangles
+            || mesh.triangles.len() != r.end_triangle - r.first_triangle
             || (mesh.material, mesh.back_material) != (r.material, r.back_material)
         {
             return Err(keeps(
                 key(),
-                "each mesh's triangles, vertex count and materials (only positions and \
-                 normals change)",
+                "each mesh's vertex count, triangle count and materials (positions, \
+                 normals and the triangles' vertices change)",
             ));
         }
         Ok(())
@@ -245,11 +239,17 @@ impl<'a> Prepared<'a> {
         Some(index.checked_sub(1).map_or(0, |i| m[i].end_vertex)..end)
     }
 
-    /// Whether mesh `index`'s positions and normals (as the frames use them) differ from
-    /// `mesh`'s (of the same vertex count).
+    /// Whether mesh `index`'s positions, normals or triangles (as the frames use them)
+    /// differ from `mesh`'s (of the same shape).
     fn mesh_differs(&self, index: usize, mesh: &Mesh) -> bool {
         let (g, start) = (&self.geometry, self.mesh_range(index).map_or(0, |r| r.start));
-        mesh.positions
+        let r = &g.meshes[index];
+        let offset = |t: &[u32; 3]| t.map(|i| i + start as u32);
+        mesh.triangles
+            .iter()
+            .zip(&g.triangles[r.first_triangle..r.end_triangle])
+            .any(|(t, g)| offset(t) != *g)
+            || mesh.positions
             .iter()
             .zip(&mesh.normals)
             .enumerate()
@@ -260,11 +260,16 @@ impl<'a> Prepared<'a> {
             })
     }
 
-    /// Writes mesh `index`'s positions and normals (checked) into the geometry, as
-    /// [`Geometry::new`] does.
+    /// Writes mesh `index`'s positions, normals and triangles (checked) into the
+    /// geometry, as [`Geometry::new`] does.
     fn write_mesh(&mut self, index: usize, mesh: &Mesh) {
         let start = self.mesh_range(index).map_or(0, |r| r.start);
-        self.geometry.write_vertices(start, mesh);
+        let g = &mut self.geometry;
+        g.write_vertices(start, mesh);
+        let first = g.meshes[index].first_triangle;
+        for (dst, t) in g.triangles[first..].iter_mut().zip(&mesh.triangles) {
+            *dst = t.map(|i| i + start as u32);
+        }
     }
 
     /// The clusters, their count in the plan and the shadow BVH, after meshes moved.
@@ -296,13 +301,14 @@ impl<'a> Prepared<'a> {
 
     /// Takes every per-frame value of `scene` (an animation's frame, or the prepared
     /// scene changed in code) that differs from what the frames use now: its camera,
-    /// ambient, lights, materials and mesh positions and normals, each recomputing only
-    /// what depends on it, as the setters above do. `scene` is checked first
-    /// ([`Scene::validate`]) and must have the prepared scene's shape: the same output,
-    /// `[render]` switches, projection kind, number of materials and meshes, and each
-    /// mesh's triangles, vertex count and materials (else an [`Error::InvalidScene`]
-    /// naming what differs). On an error nothing changes. The next frame is then the
-    /// frame of `scene` prepared afresh, byte for byte.
+    /// ambient, lights, materials and meshes' positions, normals and triangles, each
+    /// recomputing only what depends on it, as the setters above do. `scene` is checked
+    /// first ([`Scene::validate`]) and must have the prepared scene's shape: the same
+    /// output, `[render]` switches, projection kind, number of materials and meshes, and
+    /// each mesh's vertex count, triangle count and materials (else an
+    /// [`Error::InvalidScene`] naming what differs). On an error nothing changes. The next
+    /// frame is then the frame of `scene` prepared afresh, byte for byte. Costs a pass
+    /// over the scene's meshes (checks and comparison) besides what changed.
     pub fn update(&mut self, scene: &Scene) -> Result<()> {
         scene.validate()?;
         let base = self.scene;

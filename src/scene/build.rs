@@ -108,7 +108,7 @@ impl Mesh {
         triangles: Vec<[u32; 3]>,
         normals: Normals,
     ) -> Result<Mesh> {
-        let check = |mesh: &Mesh| validate_mesh("mesh", mesh, usize::MAX);
+        let check = |mesh: &Mesh| validate_mesh(&"mesh", mesh, usize::MAX);
         let mut mesh = Mesh {
             normals: Vec::new(),
             positions,

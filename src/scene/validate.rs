@@ -262,7 +262,7 @@ impl Scene {
             validate_material(&Indexed("material", i), m)?;
         }
         for (i, m) in self.meshes.iter().enumerate() {
-            validate_mesh(&format!("mesh[{i}]"), m, self.materials.len())?;
+            validate_mesh(&Indexed("mesh", i), m, self.materials.len())?;
         }
         Ok(())
     }
@@ -345,8 +345,8 @@ pub(crate) fn validate_material(key: &dyn Display, m: &Material) -> Result<()> {
     check_shininess(m.shininess).map_err(|(i, msg)| bad(format!("{}[{i}]", k("shininess")), msg))
 }
 
-pub(crate) fn validate_mesh(key: &str, m: &Mesh, materials: usize) -> Result<()> {
-    let k = |name: &str| format!("{key}.{name}");
+pub(crate) fn validate_mesh(key: &dyn Display, m: &Mesh, materials: usize) -> Result<()> {
+    let k = |name| Key(key, name);
     for (name, mat) in [("material", m.material), ("back_material", m.back_material)] {
         if mat as usize >= materials {
             return Err(bad(
@@ -361,7 +361,7 @@ pub(crate) fn validate_mesh(key: &str, m: &Mesh, materials: usize) -> Result<()>
     let n = m.positions.len();
     if n >= u32::MAX as usize {
         return Err(Error::Size {
-            key: k("positions"),
+            key: k("positions").to_string(),
             message: format!("{n} positions; u32 indices allow at most {}", u32::MAX - 1),
         });
     }
