@@ -1,7 +1,8 @@
 //! Rendering the same scene again allocates nothing: a counting global allocator watches
 //! 20 frames after warm-up frames, at 1 and 2 threads, in every shading mode and with
 //! multisampling, with a progress callback set, into a caller's strided BGRA8 and f32
-//! buffers, and on a rayon pool the caller owns.
+//! buffers, on a rayon pool the caller owns, and with the camera, lights and a material
+//! changed on the prepared scene before every frame.
 //!
 //! The allocations that are not ours: rayon's queues. A frame hands one job to its pool;
 //! the global injector allocates a new block (about 1.5 KiB) every 63 jobs, and a
@@ -12,6 +13,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
 use machband::Scene;
 use machband::Target;
@@ -65,6 +67,14 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+
+/// Held by each test while it counts: the counters are the process's, and the test
+/// harness runs tests on several threads at once.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn one_at_a_time() -> MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// Rows of tiles reported by the progress callback of [`frames_allocate`].
 static ROWS_REPORTED: AtomicUsize = AtomicUsize::new(0);
@@ -134,6 +144,7 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
 
 #[test]
 fn frames_after_warm_up_allocate_nothing() {
+    let _counting = one_at_a_time();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
     let base = Scene::load(&path).expect("scene");
     let mut failures = Vec::new();
@@ -172,6 +183,7 @@ fn frames_after_warm_up_allocate_nothing() {
 
 #[test]
 fn region_frames_after_warm_up_allocate_nothing() {
+    let _counting = one_at_a_time();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
     let base = Scene::load(&path).expect("scene");
     let (w, h) = (base.output.width, base.output.height);
@@ -184,5 +196,74 @@ fn region_frames_after_warm_up_allocate_nothing() {
             n <= 4 && largest <= 4096,
             "region {region}, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
         );
+    }
+}
+
+/// The frames of a prepared scene whose camera, lights and a material change before every
+/// frame (through the setters, or through `update` from one of two scenes of the same
+/// shape, alternated) allocate nothing beyond rayon's queues either: 16 frames after 3
+/// warm-up frames, in each shading mode, with shadows (the scene casts them).
+#[test]
+fn changing_camera_lights_and_materials_between_frames_allocates_nothing() {
+    let _counting = one_at_a_time();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/shadows.toml");
+    let base = Scene::load(&path).expect("scene");
+    let mut other = base.clone();
+    other.camera.eye += glam::DVec3::new(0.7, 0.2, -0.4);
+    other.lights[0].position =
+        machband::scene::LightPosition::Point(glam::DVec3::new(-2.0, 4.0, 1.0));
+    other.lights[2].diffuse *= 0.5;
+    other.materials[1].diffuse = glam::DVec3::new(0.2, 0.4, 0.9);
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let scenes = [&base, &other].map(|s| {
+            let mut s = s.clone();
+            s.render.shading = shading;
+            s
+        });
+        let mut prepared = Prepared::new(&scenes[0]).expect("prepare");
+        let mut renderer = Renderer::new(2).expect("pool");
+        let (w, h) = (scenes[0].output.width, scenes[0].output.height);
+        let mut px = vec![[0u8; 4]; (w * h) as usize];
+        let enc = scenes[0].output.encoding;
+        // The materials the setter takes, made before counting (a material owns its name):
+        // one per frame, popped from the end, so frame k takes scene k % 2's.
+        let mut materials: Vec<_> = (0..19)
+            .rev()
+            .map(|k| scenes[k % 2].materials[1].clone())
+            .collect();
+        let mut frame = |k: usize, by_update: bool| {
+            let s = &scenes[k % 2];
+            if by_update {
+                prepared.update(s).expect("update");
+            } else {
+                prepared.set_camera(s.camera).expect("camera");
+                prepared.set_lights(&s.lights).expect("lights");
+                let m = materials.pop().expect("a material");
+                prepared.set_material(1, m).expect("material");
+            }
+            renderer
+                .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                .expect("frame");
+        };
+        for by_update in [false, true] {
+            for k in 0..3 {
+                frame(k, by_update);
+            }
+            ALLOCATIONS.store(0, Ordering::SeqCst);
+            LARGEST.store(0, Ordering::SeqCst);
+            COUNTING.store(true, Ordering::SeqCst);
+            for k in 3..19 {
+                frame(k, by_update);
+            }
+            COUNTING.store(false, Ordering::SeqCst);
+            let (n, largest) = (
+                ALLOCATIONS.load(Ordering::SeqCst),
+                LARGEST.load(Ordering::SeqCst),
+            );
+            assert!(
+                n <= 4 && largest <= 4096,
+                "{shading:?}, by update {by_update}: {n} allocations in 16 changed frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+            );
+        }
     }
 }

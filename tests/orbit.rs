@@ -228,7 +228,8 @@ fn changes_in_place_give_the_freshly_prepared_frames() {
                 by_update.update(&after).expect("update");
                 let fresh = Prepared::new(&after).expect("fresh");
                 let want = frame(&mut r, &fresh);
-                let case = format!("{shading:?}, shadows {shadows}, {samples} samples, step {step}");
+                let case =
+                    format!("{shading:?}, shadows {shadows}, {samples} samples, step {step}");
                 for (how, p) in [("setters", &by_setters), ("update", &by_update)] {
                     let got = frame(&mut r, p);
                     let differing = got.iter().zip(&want).filter(|(a, b)| a != b).count();
@@ -264,7 +265,10 @@ fn a_bad_change_is_refused_and_nothing_changes() {
     };
     let mut lights = base.lights.clone();
     lights[1].position = LightPosition::Directional(DVec3::new(f64::NAN, 1.0, 0.0));
-    assert_eq!(key_of(p.set_lights(&lights).unwrap_err()), "light[1].position");
+    assert_eq!(
+        key_of(p.set_lights(&lights).unwrap_err()),
+        "light[1].position"
+    );
     lights[1] = base.lights[1].clone();
     lights[0].attenuation = DVec3::new(1.0, -1.0, 0.0);
     assert_eq!(
@@ -272,7 +276,10 @@ fn a_bad_change_is_refused_and_nothing_changes() {
         "light[0].attenuation[1]"
     );
     let mut m = base.materials[1].clone();
-    assert_eq!(key_of(p.set_material(9, m.clone()).unwrap_err()), "material[9]");
+    assert_eq!(
+        key_of(p.set_material(9, m.clone()).unwrap_err()),
+        "material[9]"
+    );
     m.shininess = DVec3::new(-1.0, 1.0, 1.0);
     assert_eq!(
         key_of(p.set_material(1, m).unwrap_err()),
@@ -283,11 +290,20 @@ fn a_bad_change_is_refused_and_nothing_changes() {
     assert_eq!(key_of(p.set_mesh(1, &short).unwrap_err()), "mesh[1]");
     let mut other_material = base.meshes[1].clone();
     other_material.material = 1;
-    assert_eq!(key_of(p.set_mesh(1, &other_material).unwrap_err()), "mesh[1]");
-    assert_eq!(key_of(p.set_mesh(7, &base.meshes[1]).unwrap_err()), "mesh[7]");
+    assert_eq!(
+        key_of(p.set_mesh(1, &other_material).unwrap_err()),
+        "mesh[1]"
+    );
+    assert_eq!(
+        key_of(p.set_mesh(7, &base.meshes[1]).unwrap_err()),
+        "mesh[7]"
+    );
     let mut bad = base.meshes[1].clone();
     bad.normals[3] = DVec3::new(0.0, 2.0, 0.0);
-    assert_eq!(key_of(p.set_mesh(1, &bad).unwrap_err()), "mesh[1].normals[3]");
+    assert_eq!(
+        key_of(p.set_mesh(1, &bad).unwrap_err()),
+        "mesh[1].normals[3]"
+    );
     let mut other = changed(&base, 4);
     other.output.width += 1;
     assert_eq!(key_of(p.update(&other).unwrap_err()), "output");

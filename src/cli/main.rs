@@ -599,15 +599,7 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         };
         let bands = band_rows(args, &output, region)?;
         if let (Some(rows), Some((r, p))) = (bands, fast.as_mut()) {
-            write_in_bands(
-                r,
-                p,
-                &output,
-                region,
-                rows,
-                tile.as_ref(),
-                printer(true),
-            )?;
+            write_in_bands(r, p, &output, region, rows, tile.as_ref(), printer(true))?;
             say(format!(
                 "{}, fast renderer in bands of {rows} rows, load {}, render and write {}",
                 frame_summary(&output, &scene, tile.as_ref()),
@@ -673,9 +665,8 @@ fn prepare<'p, 'a>(
 ) -> Result<&'p Prepared<'a>, Failure> {
     let p = match prepared {
         Some(p) => p,
-        None => prepared.insert(
-            Prepared::new(base).map_err(|e| Failure::of("cannot prepare scene", &e))?,
-        ),
+        None => prepared
+            .insert(Prepared::new(base).map_err(|e| Failure::of("cannot prepare scene", &e))?),
     };
     p.update(scene)
         .map_err(|e| Failure::of("cannot make the frame", &e))?;

@@ -412,7 +412,6 @@ impl LightKernel {
         (if self.blinn { BLINN } else { 0 }) | (if self.local_viewer { LOCAL_VIEWER } else { 0 })
     }
 
-
     /// The lit colour at 8 points `p` with unit normals `n` (unclamped), no shadows, by
     /// the general kernel.
     #[cfg(test)]

@@ -242,22 +242,26 @@ impl<'a> Prepared<'a> {
     /// Whether mesh `index`'s positions, normals or triangles (as the frames use them)
     /// differ from `mesh`'s (of the same shape).
     fn mesh_differs(&self, index: usize, mesh: &Mesh) -> bool {
-        let (g, start) = (&self.geometry, self.mesh_range(index).map_or(0, |r| r.start));
+        let (g, start) = (
+            &self.geometry,
+            self.mesh_range(index).map_or(0, |r| r.start),
+        );
         let r = &g.meshes[index];
         let offset = |t: &[u32; 3]| t.map(|i| i + start as u32);
         mesh.triangles
             .iter()
             .zip(&g.triangles[r.first_triangle..r.end_triangle])
             .any(|(t, g)| offset(t) != *g)
-            || mesh.positions
-            .iter()
-            .zip(&mesh.normals)
-            .enumerate()
-            .any(|(k, (p, n))| {
-                let v = start + k;
-                [p.x, p.y, p.z] != [g.px[v], g.py[v], g.pz[v]]
-                    || [n.x as f32, n.y as f32, n.z as f32] != [g.nx[v], g.ny[v], g.nz[v]]
-            })
+            || mesh
+                .positions
+                .iter()
+                .zip(&mesh.normals)
+                .enumerate()
+                .any(|(k, (p, n))| {
+                    let v = start + k;
+                    [p.x, p.y, p.z] != [g.px[v], g.py[v], g.pz[v]]
+                        || [n.x as f32, n.y as f32, n.z as f32] != [g.nx[v], g.ny[v], g.nz[v]]
+                })
     }
 
     /// Writes mesh `index`'s positions, normals and triangles (checked) into the
@@ -313,7 +317,10 @@ impl<'a> Prepared<'a> {
         scene.validate()?;
         let base = self.scene;
         if scene.output != base.output {
-            return Err(keeps("output", "its [output] (size, samples, encoding, background)"));
+            return Err(keeps(
+                "output",
+                "its [output] (size, samples, encoding, background)",
+            ));
         }
         if scene.render != base.render {
             return Err(keeps("render", "its [render] switches"));

@@ -229,7 +229,10 @@ pub enum SpecularWeight {
 }
 
 /// A `[[material]]`: the coefficients of the lighting equation.
-#[derive(Clone, Debug, PartialEq)]
+///
+/// `clone_from` keeps the target's name buffer, so taking a scene's materials into a
+/// prepared scene each frame ([`crate::Prepared::update`]) allocates nothing.
+#[derive(Debug, PartialEq)]
 pub struct Material {
     /// The name meshes refer to it by (unique in a file).
     pub name: String,
@@ -245,6 +248,21 @@ pub struct Material {
     pub shininess: DVec3,
     /// Constant or Schlick.
     pub specular_weight: SpecularWeight,
+}
+
+impl Clone for Material {
+    fn clone(&self) -> Self {
+        Material {
+            name: self.name.clone(),
+            ..*self
+        }
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        let mut name = std::mem::take(&mut self.name);
+        name.clone_from(&source.name);
+        *self = Material { name, ..*source };
+    }
 }
 
 impl Default for Material {
