@@ -4,7 +4,8 @@
 //! the bytes and the plan of the changed scene prepared afresh, in every shading mode,
 //! with shadows on and off and with multisampling; a bad change (a bad value, an index
 //! past its list, a scene of another shape) is an error naming its key that leaves the
-//! prepared scene as it was.
+//! prepared scene as it was. A turntable of one object (its mesh built again each frame
+//! with the frame's rotation, taken by `set_mesh`) is the freshly prepared frames too.
 
 use std::path::Path;
 
@@ -325,4 +326,55 @@ fn a_bad_change_is_refused_and_nothing_changes() {
     let after = frame(&mut r, &p);
     let differing = after.iter().zip(&before).filter(|(a, b)| a != b).count();
     assert_eq!(differing, 0, "a refused change changed {differing} pixels");
+}
+
+/// A turntable of one object, as an animation's `rotate_deg` key makes it: the teapot
+/// turned a step about y each frame (its `[[mesh]]` built again with the frame's
+/// transform), taken by [`Prepared::set_mesh`] with the camera and the rest kept; each
+/// frame is the frame of that scene prepared afresh, with shadows (the shadow BVH
+/// rebuilt: the teapot's shadow turns on the floor) and without.
+#[test]
+fn a_turntable_of_one_mesh_through_set_mesh_is_the_freshly_prepared_frames() {
+    let text = format!(
+        "{CHANGING}
+[animation]
+frames = 6
+[[animation.key]]
+frame = 1
+mesh = [{{ index = 0, rotate_deg = [0.0, 0.0, 0.0], scale = 0.5 }}]
+[[animation.key]]
+frame = 6
+mesh = [{{ index = 0, rotate_deg = [0.0, 300.0, 0.0], scale = 0.5 }}]
+"
+    );
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let anim = machband::scene::anim::Animated::from_str(&text, &dir.join("tt.toml"), dir)
+        .expect("animation");
+    let mut r = Renderer::new(2).expect("pool");
+    for shadows in [false, true] {
+        let mut a = anim.clone();
+        a.scene.render.shadows = shadows;
+        let mut p = Prepared::new(&a.scene).expect("prepare");
+        let mut previous: Option<Vec<[u8; 4]>> = None;
+        for f in 1..=6 {
+            let scene = a.frame(f).expect("frame");
+            for (m, b) in scene.meshes.iter().zip(&a.scene.meshes).skip(1) {
+                assert_eq!(m.positions, b.positions, "only the teapot turns");
+            }
+            p.set_mesh(0, &scene.meshes[0]).expect("mesh");
+            let got = frame(&mut r, &p);
+            let want = frame(&mut r, &Prepared::new(&scene).expect("fresh"));
+            let differing = got.iter().zip(&want).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                differing, 0,
+                "shadows {shadows}, frame {f}: {differing} pixels differ"
+            );
+            if let Some(prev) = previous.replace(got) {
+                assert!(
+                    prev != want,
+                    "shadows {shadows}, frame {f}: the teapot should turn"
+                );
+            }
+        }
+    }
 }
