@@ -1,6 +1,8 @@
 //! Animation: the scene of each frame (`machband::scene::anim`) and frame ranges through
 //! the binary. A frame rendered alone is byte for byte the same frame rendered in a range
-//! (and as stitched tiles); keys interpolate linearly and the turntable orbits the eye;
+//! (and as stitched tiles), and the same as the frame's scene prepared afresh through the
+//! library (the CLI prepares once per run and updates the prepared scene per frame); keys
+//! interpolate linearly and the turntable orbits the eye;
 //! `--skip-existing` leaves existing frames; a bad frame spec or animation key is a
 //! one-line error naming it, with exit code 2 and no file written.
 
@@ -141,6 +143,68 @@ fn a_frame_alone_is_the_same_bytes_as_in_a_range_and_as_tiles() {
         &["stitch", "-o", "x.exr", "t0_11.exr", "t1_12.exr"],
         "another scene",
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The CLI prepares the scene once per run and takes each frame's changes in place: a
+/// range's frames (camera on a turntable, a light moving and changing colour, a mesh
+/// moving, growing and turning, with shadows and 4 samples) are, pixel for pixel, the
+/// library's render of each frame's scene prepared from scratch.
+#[test]
+fn a_range_is_the_frames_prepared_afresh() {
+    let dir = scratch("afresh");
+    let text = std::fs::read_to_string(small_turntable(&dir)).expect("scene");
+    // Key the light's position and the teapot's turn too.
+    let text = text
+        .replace(
+            "light = [{ index = 0, diffuse = [1.0, 1.0, 1.0] }]",
+            "light = [{ index = 0, diffuse = [1.0, 1.0, 1.0], position = [3.0, 5.0, 4.0, 1.0] }]",
+        )
+        .replace(
+            "light = [{ index = 0, diffuse = [1.0, 0.5, 0.1] }]",
+            "light = [{ index = 0, diffuse = [1.0, 0.5, 0.1], position = [-4.0, 3.0, 2.0, 1.0] }]",
+        )
+        .replace(
+            "mesh = [{ index = 1, translate = [-1.5, 0.3, 1.0], scale = 1.0 }]",
+            "mesh = [{ index = 1, translate = [-1.5, 0.3, 1.0], scale = 1.0 }, \
+             { index = 0, rotate_deg = [0.0, 0.0, 0.0] }]",
+        )
+        .replace(
+            "mesh = [{ index = 1, translate = [1.5, 0.6, 1.0], scale = 2.0 }]",
+            "mesh = [{ index = 1, translate = [1.5, 0.6, 1.0], scale = 2.0 }, \
+             { index = 0, rotate_deg = [0.0, 270.0, 0.0] }]",
+        );
+    assert_eq!(text.matches("rotate_deg").count(), 2, "the keys were added");
+    let path = dir.join("moving.toml");
+    std::fs::write(&path, &text).expect("write");
+    let scene = path.to_str().expect("utf-8");
+    let frames = [1, 5, 9, 13, 17, 21, 24];
+    ok(
+        &dir,
+        &["render", scene, "--frames", "1-24x4,24", "-o", "m_##.png"],
+    );
+    let a = Animated::load(&path).expect("loads");
+    let mut renderer = machband::Renderer::new(2).expect("pool");
+    for f in frames {
+        let fresh = a.frame(f).expect("frame");
+        let prepared = machband::Prepared::new(&fresh).expect("prepare");
+        let (w, h) = (fresh.output.width, fresh.output.height);
+        let mut want = vec![[0u8; 4]; (w * h) as usize];
+        renderer
+            .render_prepared(
+                &prepared,
+                machband::Target::Rgba8(&mut want, fresh.output.encoding),
+                None,
+            )
+            .expect("render");
+        let (got, gw, gh) =
+            common::read_png_rgba8(&dir.join(format!("m_{f:02}.png"))).expect("frame file");
+        assert_eq!((gw, gh), (w, h));
+        assert!(
+            got == want.concat(),
+            "frame {f} of the range differs from the frame's scene prepared afresh"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
