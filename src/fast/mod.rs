@@ -57,17 +57,24 @@ pub mod internals {
 pub use plan::Culling;
 
 /// A scene in the fast path's layout, built once and reused for every frame. Between
-/// frames its camera ([`Prepared::set_camera`]), lights ([`Prepared::set_lights`]),
-/// materials ([`Prepared::set_material`]) and mesh positions and normals
-/// ([`Prepared::set_mesh`]) may change, or all of them at once from a scene of the same
-/// shape ([`Prepared::update`], what an animation's frames are); each change is checked
-/// as [`Scene::validate`] checks it and recomputes only what depends on it, and the frame
-/// is exactly (byte for byte) the frame of the scene so changed, prepared afresh.
+/// frames its camera, lights, materials and mesh positions and normals may change, one by
+/// one through the setters or all at once from a scene of the same shape
+/// ([`Prepared::update`], what an animation's frames are). Each change is checked as
+/// [`Scene::validate`] checks it (on an error nothing changes) and recomputes only what
+/// depends on it; the next frame is exactly (byte for byte) the frame of the scene so
+/// changed, prepared afresh. What each recomputes:
+///
+/// | change | recomputed | allocates |
+/// |---|---|---|
+/// | [`Prepared::set_camera`] | the lighting's eye and view axis (a few numbers; each frame derives its view from the camera anyway) | nothing |
+/// | [`Prepared::set_lights`] | the lighting's light samples (an area light's too), every material's f32 form (the lights' ambient is folded in) and the plan's kernel; with shadows, the shadow BVH when the first light comes or the last goes | nothing for as many lights as before |
+/// | [`Prepared::set_material`] | every material's f32 form and the plan's kernel | nothing |
+/// | [`Prepared::set_mesh`] | that mesh's vertices in the geometry arrays, the clusters and their bounds, the plan's culling line, and with shadows the shadow BVH | the clusters and the BVH |
+/// | [`Prepared::update`] | each of the above for what differs from the frames' current values (the ambient as a light change) | as the setters |
 ///
 /// What stays the scene's: the output (size, samples, encoding, background), the
-/// `[render]` switches, the projection kind, and each mesh's vertex count, triangle count
-/// and materials. Camera, light and material changes allocate nothing; a moved mesh rebuilds
-/// the clusters' bounds and, with shadows, the shadow BVH.
+/// `[render]` switches, the projection kind, and each mesh's vertex count, triangles and
+/// materials.
 pub struct Prepared<'a> {
     /// The scene this was prepared from: its output, switches and mesh topology hold.
     pub(crate) scene: &'a Scene,

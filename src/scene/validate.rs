@@ -375,7 +375,7 @@ pub(crate) fn validate_mesh(key: &dyn Display, m: &Mesh, materials: usize) -> Re
         ));
     }
     if let Some(i) = m.positions.iter().position(|p| !p.is_finite()) {
-        finite(&format!("{key}.positions[{i}]"), m.positions[i])?;
+        finite(format!("{key}.positions[{i}]"), m.positions[i])?;
     }
     if let Some(i) = m
         .normals
