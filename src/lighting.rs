@@ -9,13 +9,16 @@
 //! ```
 //!
 //! A distributed (area) light is expanded once, in [`Lighting::new`], into its point
-//! samples, each with the light's colours divided by the sample count. Clamping is the
-//! caller's business (per vertex, per triangle or per sample, by shading mode), and so is
-//! two-sided lighting (the caller passes -N and the back material).
+//! samples, each with the light's colours divided by the sample count, at its cell's
+//! centre; a jittered one (`area.jitter`, Phong) moves each sample within its cell per
+//! pixel ([`Jitter::point`], from [`jitter_offset`] and [`area_point`]: the one copy of the
+//! hash and of the formula, which the fast renderer calls too). Clamping is the caller's
+//! business (per vertex, per triangle or per sample, by shading mode), and so is two-sided
+//! lighting (the caller passes -N and the back material).
 
 use glam::DVec3;
 
-use crate::scene::{LightPosition, Material, Scene, SpecularModel, SpecularWeight};
+use crate::scene::{Area, LightPosition, Material, Scene, Shading, SpecularModel, SpecularWeight};
 
 /// Where a light sample sits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,6 +51,55 @@ pub struct LightSample {
     pub spot: Option<Spot>,
     /// Index of the scene light this sample comes from.
     pub light: usize,
+    /// A sample of a jittered distributed light: its cell, to place it per pixel (`kind`
+    /// holds the cell's centre, where it is lit without a pixel).
+    pub jitter: Option<Jitter>,
+}
+
+/// One cell of a jittered distributed light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jitter {
+    /// The light's position (the rectangle's centre) and rectangle.
+    pub centre: DVec3,
+    pub area: Area,
+    /// [a, b]: the cell's column (along u) and row (along v).
+    pub cell: [u32; 2],
+    /// Index of the scene light.
+    pub light: u32,
+}
+
+impl Jitter {
+    /// The sample's point at pixel (x, y) of the frame.
+    pub fn point(&self, pixel: [u32; 2]) -> DVec3 {
+        let offset = jitter_offset(pixel, self.light, self.cell);
+        area_point(self.centre, &self.area, self.cell, offset)
+    }
+}
+
+/// The point of cell (a, b) of a distributed light at `centre` at `offset` within the
+/// cell (each in [0, 1); [0.5, 0.5] is the cell's centre, the fixed grid of the format):
+/// centre + ((a + ou)/nu - 0.5) u + ((b + ov)/nv - 0.5) v.
+pub fn area_point(centre: DVec3, area: &Area, cell: [u32; 2], offset: [f64; 2]) -> DVec3 {
+    let [nu, nv] = area.samples.map(f64::from);
+    let su = (f64::from(cell[0]) + offset[0]) / nu - 0.5;
+    let sv = (f64::from(cell[1]) + offset[1]) / nv - 0.5;
+    centre + su * area.u + sv * area.v
+}
+
+/// The place of cell (a, b) of scene light `light` within its cell at pixel (x, y): two
+/// numbers in [0, 1), multiples of 2^-24, from a hash of the five integers (SplitMix64's
+/// finaliser, chained), so the same on every run, thread count and tile split.
+pub fn jitter_offset(pixel: [u32; 2], light: u32, cell: [u32; 2]) -> [f64; 2] {
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    let pair = |a: u32, b: u32| u64::from(a) | u64::from(b) << 32;
+    let h = mix(mix(mix(pair(pixel[0], pixel[1])) ^ u64::from(light)) ^ pair(cell[0], cell[1]));
+    let unit = |bits: u64| (bits & 0xff_ffff) as f64 / f64::from(1u32 << 24);
+    [unit(h >> 40), unit(h >> 16)]
 }
 
 /// The lighting environment of a scene, ready to evaluate.
@@ -90,6 +142,7 @@ impl Lighting {
                     attenuation: DVec3::new(1.0, 0.0, 0.0),
                     spot: None,
                     light: index,
+                    jitter: None,
                 }),
                 (LightPosition::Point(p), None) => samples.push(LightSample {
                     kind: SampleKind::Point(p),
@@ -99,22 +152,29 @@ impl Lighting {
                     attenuation: l.attenuation,
                     spot,
                     light: index,
+                    jitter: None,
                 }),
                 (LightPosition::Point(p), Some(area)) => {
                     let [nu, nv] = area.samples;
                     let k = 1.0 / f64::from(nu * nv);
+                    // Jitter moves points per pixel: only where lighting is per pixel.
+                    let jitter = area.jitter && scene.render.shading == Shading::Phong;
                     for b in 0..nv {
                         for a in 0..nu {
-                            let su = (f64::from(a) + 0.5) / f64::from(nu) - 0.5;
-                            let sv = (f64::from(b) + 0.5) / f64::from(nv) - 0.5;
                             samples.push(LightSample {
-                                kind: SampleKind::Point(p + su * area.u + sv * area.v),
+                                kind: SampleKind::Point(area_point(p, &area, [a, b], [0.5; 2])),
                                 ambient: l.ambient * k,
                                 diffuse: l.diffuse * k,
                                 specular: l.specular * k,
                                 attenuation: l.attenuation,
                                 spot,
                                 light: index,
+                                jitter: jitter.then_some(Jitter {
+                                    centre: p,
+                                    area,
+                                    cell: [a, b],
+                                    light: index as u32,
+                                }),
                             });
                         }
                     }
@@ -155,17 +215,42 @@ impl Lighting {
     }
 
     /// The lit colour at P with unit normal N; `occluded(sample, P)` says whether a light
-    /// sample is shadowed at P (then it adds only its ambient term).
+    /// sample is shadowed at P (then it adds only its ambient term). Jittered samples sit
+    /// at their cells' centres.
     pub fn shade_with(
         &self,
         m: &Material,
         p: DVec3,
         n: DVec3,
+        occluded: impl FnMut(&LightSample, DVec3) -> bool,
+    ) -> DVec3 {
+        self.shade_at(m, p, n, None, occluded)
+    }
+
+    /// [`Lighting::shade_with`] for `pixel` (x, y) of the frame, where jittered samples sit
+    /// at their places for that pixel (`occluded` sees each sample where it sits).
+    pub fn shade_at(
+        &self,
+        m: &Material,
+        p: DVec3,
+        n: DVec3,
+        pixel: Option<[u32; 2]>,
         mut occluded: impl FnMut(&LightSample, DVec3) -> bool,
     ) -> DVec3 {
         let v = self.view_dir(p);
         let mut c = m.emission + m.ambient * self.ambient;
         for s in &self.samples {
+            let placed;
+            let s = match (s.jitter, pixel) {
+                (Some(j), Some(px)) => {
+                    placed = LightSample {
+                        kind: SampleKind::Point(j.point(px)),
+                        ..*s
+                    };
+                    &placed
+                }
+                _ => s,
+            };
             let (l, d) = match s.kind {
                 SampleKind::Directional(dir) => (dir, None),
                 SampleKind::Point(lp) => {

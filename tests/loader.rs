@@ -172,7 +172,7 @@ fn unknown_key_everywhere() {
         4,
         Some(25),
         "light[0].area.w",
-        "expected one of: u, v, samples",
+        "expected one of: u, v, samples, jitter",
     );
     fails(
         &with("[[material]]\nname = \"a\"\nshiny = 3\n"),
@@ -1091,7 +1091,8 @@ fn defaults_are_the_formats() {
         Some(Area {
             u: DVec3::X,
             v: DVec3::Z,
-            samples: [4, 4]
+            samples: [4, 4],
+            jitter: false,
         })
     );
 
@@ -1186,7 +1187,7 @@ attenuation = [0.5, 0.25, 0.125]
 spot_direction = [0.0, -3.0, 0.0]
 spot_exponent = 12.5
 spot_cutoff_deg = 30.0
-area = { u = [2.0, 0.0, 0.0], v = [0.0, 0.0, 3.0], samples = [3, 5] }
+area = { u = [2.0, 0.0, 0.0], v = [0.0, 0.0, 3.0], samples = [3, 5], jitter = true }
 
 [[light]]
 position = [0.0, 0.0, -2.0, 0]
@@ -1274,7 +1275,8 @@ fn every_key_is_read() {
         Some(Area {
             u: DVec3::new(2.0, 0.0, 0.0),
             v: DVec3::new(0.0, 0.0, 3.0),
-            samples: [3, 5]
+            samples: [3, 5],
+            jitter: true,
         })
     );
     let l = &s.lights[1];

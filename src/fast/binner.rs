@@ -345,7 +345,7 @@ fn light_flat<const F: u32>(
             z: f32x8::new(a[2]),
         };
         let m = MatX8::gather(materials, &ids);
-        let mut c = kernel.shade_with::<F>(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1);
+        let mut c = kernel.shade_with::<F>(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1, None);
         if clamp {
             c = c.max(f32x8::ZERO).min(f32x8::ONE);
         }

@@ -3,9 +3,13 @@
 //!
 //! [`LightKernel`] is the SIMD twin of the scalar [`crate::lighting::Lighting`] (f64); tests
 //! check them lane by lane. Lights are expanded (area lights into their point samples)
-//! once per frame and sorted into three lists: directional lights, plain point lights
-//! (no spot, no attenuation) and the rest; a light's ambient term is folded into the
-//! material base wherever nothing scales it (no spot, no attenuation).
+//! once per frame and sorted into four lists: directional lights, plain point lights
+//! (no spot, no attenuation), the rest, and the samples of jittered distributed lights
+//! (placed per pixel, by the scalar [`Jitter::point`], when the caller gives the pixels:
+//! Phong; evaluated only by the kernels with [`features::JITTER`], which the plan picks
+//! only for a frame that has them, so other frames run the code they ran without it); a
+//! light's ambient term is folded into the material base wherever nothing scales it (no
+//! spot, no attenuation).
 //!
 //! The kernel is generic over a set of feature flags ([`features`]): each combination the
 //! scene plan ([`super::plan`]) can choose compiles to straight-line code without the
@@ -16,7 +20,7 @@
 
 use super::shadow::Shadows;
 use super::simd::{V3, cast, f32x8, i32x8, pow, rsqrt};
-use crate::lighting::{LightSample, Lighting, SampleKind};
+use crate::lighting::{Jitter, LightSample, Lighting, SampleKind};
 use crate::scene::{Material, SpecularModel, SpecularWeight};
 use std::ops::{Add, Mul, Sub};
 
@@ -41,6 +45,10 @@ pub mod features {
     pub const SHADOWS: u32 = 32;
     /// No plan: every term of every light, neutral values where the scene has none.
     pub const GENERAL: u32 = 64;
+    /// Samples of jittered distributed lights, placed per pixel; only with `ALL` (a
+    /// kernel without it has no code for them, and the plan picks it only where the
+    /// frame has none).
+    pub const JITTER: u32 = 128;
 
     /// Directional lights, diffuse only.
     pub const DIRECTIONAL_DIFFUSE: u32 = 0;
@@ -59,7 +67,7 @@ pub mod features {
 
     /// A short name of a kernel, for `--explain`.
     pub fn name(f: u32) -> String {
-        let tier = match f & !(BLINN | LOCAL_VIEWER) {
+        let tier = match f & !(BLINN | LOCAL_VIEWER | JITTER) {
             DIRECTIONAL_DIFFUSE => "directional-diffuse",
             DIFFUSE => "diffuse",
             LIT => "lit",
@@ -75,13 +83,16 @@ pub mod features {
                 "+infinite-viewer"
             };
         }
+        if f & JITTER != 0 {
+            s += "+jitter";
+        }
         s
     }
 }
 
 /// Calls `$body` with `$F` bound to the const feature set `$flags` (one of the kernels
-/// the plan chooses from; any other value runs the general kernel with the same model
-/// and viewer). The match runs once per frame stage or tile, never per pixel.
+/// the plan chooses from; any other value runs the general kernel with the same model,
+/// viewer and jitter). The match runs once per frame stage or tile, never per pixel.
 macro_rules! with_kernel {
     ($flags:expr, $F:ident => $body:expr) => {{
         use $crate::fast::kernel::features as kf;
@@ -110,7 +121,7 @@ macro_rules! with_kernel {
                 const $F: u32 = kf::LIT | kf::BLINN | kf::LOCAL_VIEWER;
                 $body
             }
-            f => match f & (kf::BLINN | kf::LOCAL_VIEWER) {
+            f => match f & (kf::BLINN | kf::LOCAL_VIEWER | kf::JITTER) {
                 0 => {
                     const $F: u32 = kf::ALL;
                     $body
@@ -123,8 +134,24 @@ macro_rules! with_kernel {
                     const $F: u32 = kf::ALL | kf::LOCAL_VIEWER;
                     $body
                 }
-                _ => {
+                m if m == kf::BLINN | kf::LOCAL_VIEWER => {
                     const $F: u32 = kf::ALL | kf::BLINN | kf::LOCAL_VIEWER;
+                    $body
+                }
+                kf::JITTER => {
+                    const $F: u32 = kf::ALL | kf::JITTER;
+                    $body
+                }
+                m if m == kf::JITTER | kf::BLINN => {
+                    const $F: u32 = kf::ALL | kf::JITTER | kf::BLINN;
+                    $body
+                }
+                m if m == kf::JITTER | kf::LOCAL_VIEWER => {
+                    const $F: u32 = kf::ALL | kf::JITTER | kf::LOCAL_VIEWER;
+                    $body
+                }
+                _ => {
+                    const $F: u32 = kf::ALL | kf::JITTER | kf::BLINN | kf::LOCAL_VIEWER;
                     $body
                 }
             },
@@ -150,6 +177,69 @@ struct PointF32 {
     /// Far light: normalise L through a vector scaled by its largest component (|L|^2
     /// would overflow f32 beyond about 1e19).
     exact: bool,
+}
+
+/// A sample of a jittered distributed light: the f32 light at its cell's centre (where
+/// it is lit without pixels), and its cell.
+#[derive(Clone, Copy, Debug)]
+struct JitteredF32 {
+    light: PointF32,
+    jitter: Jitter,
+}
+
+impl JitteredF32 {
+    /// The sample's points at the 8 pixels from `pixels` (x, y) along the row.
+    #[inline(always)]
+    fn points(&self, pixels: [u32; 2]) -> V3 {
+        let p: [[f32; 3]; 8] = std::array::from_fn(|k| {
+            f3(self
+                .jitter
+                .point([pixels[0].wrapping_add(k as u32), pixels[1]]))
+        });
+        V3 {
+            x: f32x8::new(p.map(|q| q[0])),
+            y: f32x8::new(p.map(|q| q[1])),
+            z: f32x8::new(p.map(|q| q[2])),
+        }
+    }
+}
+
+/// Where a point light sits (or, for a directional light, the direction towards it) for
+/// 8 lanes: one place for all (`[f32; 3]`), or one per lane (`V3`: a jittered sample).
+/// Generic rather than an enum so that a kernel without jitter is the code for one place.
+trait Place: Copy {
+    /// The place on every lane.
+    fn v3(self) -> V3;
+    /// Lane `k`'s place.
+    fn lane(&self, k: usize) -> glam::Vec3A;
+}
+
+impl Place for [f32; 3] {
+    #[inline(always)]
+    fn v3(self) -> V3 {
+        V3::splat(self)
+    }
+
+    #[inline(always)]
+    fn lane(&self, _: usize) -> glam::Vec3A {
+        glam::Vec3A::from_array(*self)
+    }
+}
+
+impl Place for V3 {
+    #[inline(always)]
+    fn v3(self) -> V3 {
+        self
+    }
+
+    #[inline(always)]
+    fn lane(&self, k: usize) -> glam::Vec3A {
+        glam::Vec3A::new(
+            self.x.to_array()[k],
+            self.y.to_array()[k],
+            self.z.to_array()[k],
+        )
+    }
 }
 
 /// A directional light sample in f32, with what depends only on it and the (infinite)
@@ -331,6 +421,8 @@ pub struct LightKernel {
     points: Vec<PointF32>,
     /// Point lights with a spot cone or attenuation.
     extras: Vec<PointF32>,
+    /// Samples of jittered distributed lights.
+    jittered: Vec<JitteredF32>,
     blinn: bool,
     local_viewer: bool,
     eye: [f32; 3],
@@ -343,6 +435,7 @@ impl LightKernel {
         self.dirs.clear();
         self.points.clear();
         self.extras.clear();
+        self.jittered.clear();
         let v = lighting.backward;
         for s in &lighting.samples {
             match s.kind {
@@ -360,8 +453,12 @@ impl LightKernel {
                 SampleKind::Point(p) => {
                     let pos = f3(p);
                     let fold = folds_ambient(s);
+                    // A jittered sample: far if any point of its light's rectangle may be.
+                    let reach = s.jitter.map_or(p.abs(), |j| {
+                        j.centre.abs() + 0.5 * (j.area.u.abs() + j.area.v.abs())
+                    });
                     let light = PointF32 {
-                        exact: pos.iter().any(|c| c.abs() > 1e15),
+                        exact: reach.max_element() > 1e15,
                         pos,
                         ambient: if fold { [0.0; 3] } else { f3(s.ambient) },
                         diffuse: f3(s.diffuse),
@@ -372,7 +469,9 @@ impl LightKernel {
                             .spot
                             .map(|sp| (f3(sp.direction), sp.exponent as f32, sp.cos_cutoff as f32)),
                     };
-                    if fold {
+                    if let Some(jitter) = s.jitter {
+                        self.jittered.push(JitteredF32 { light, jitter });
+                    } else if fold {
                         self.points.push(light);
                     } else {
                         self.extras.push(light);
@@ -389,7 +488,7 @@ impl LightKernel {
     /// The general kernel's flags for this lighting's model and viewer.
     #[cfg(test)]
     pub fn general_flags(&self) -> u32 {
-        ALL | self.mode_flags()
+        ALL | self.mode_flags() | if self.jittered.is_empty() { 0 } else { JITTER }
     }
 
     /// BLINN and LOCAL_VIEWER as the lighting has them.
@@ -398,22 +497,29 @@ impl LightKernel {
         (if self.blinn { BLINN } else { 0 }) | (if self.local_viewer { LOCAL_VIEWER } else { 0 })
     }
 
-    /// (directional, plain point, other point) light samples.
-    pub fn counts(&self) -> (usize, usize, usize) {
-        (self.dirs.len(), self.points.len(), self.extras.len())
+    /// (directional, plain point, other point, jittered) light samples.
+    pub fn counts(&self) -> (usize, usize, usize, usize) {
+        (
+            self.dirs.len(),
+            self.points.len(),
+            self.extras.len(),
+            self.jittered.len(),
+        )
     }
 
     /// The lit colour at 8 points `p` with unit normals `n` (unclamped), no shadows, by
-    /// the general kernel.
+    /// the general kernel, at the 8 pixels from `pixels` if given.
     #[cfg(test)]
-    pub fn shade(&self, m: &MatX8, p: V3, n: V3) -> V3 {
-        with_kernel!(self.general_flags(), F => self.shade_with::<F>(m, p, n, None, 0))
+    pub fn shade(&self, m: &MatX8, p: V3, n: V3, pixels: Option<[u32; 2]>) -> V3 {
+        with_kernel!(self.general_flags(), F => self.shade_with::<F>(m, p, n, None, 0, pixels))
     }
 
     /// The lit colour at 8 points by kernel `F`; with `shadows` (and `F` has SHADOWS),
     /// each light sample's diffuse and specular terms are dropped on the lanes of
     /// `active` (a lane bit mask) where it is blocked. `p` is read only where
-    /// [`needs_positions`]`(F)`.
+    /// [`needs_positions`]`(F)`. `pixels`: the frame pixel (x, y) of lane 0, the lanes
+    /// along its row, where the points are pixels (Phong): jittered samples are placed
+    /// per lane; without it they sit at their cells' centres.
     #[inline(always)]
     pub fn shade_with<const F: u32>(
         &self,
@@ -422,6 +528,7 @@ impl LightKernel {
         n: V3,
         shadows: Option<&Shadows>,
         active: u32,
+        pixels: Option<[u32; 2]>,
     ) -> V3 {
         let spec = F & SPECULAR != 0;
         let general = F & GENERAL != 0;
@@ -483,23 +590,39 @@ impl LightKernel {
         }
         if F & (POINTS | EXTRAS) != 0 {
             for l in &self.points {
-                c = c.add(self.point_term::<F>(l, m, p, n, v, shadows, active));
+                c = c.add(self.point_term::<F, _>(l, l.pos, m, p, n, v, shadows, active));
             }
         }
         if F & EXTRAS != 0 {
             for l in &self.extras {
-                c = c.add(self.point_term::<F>(l, m, p, n, v, shadows, active));
+                c = c.add(self.point_term::<F, _>(l, l.pos, m, p, n, v, shadows, active));
+            }
+        }
+        debug_assert!(
+            F & JITTER != 0 || self.jittered.is_empty(),
+            "kernel {F} drops jitter"
+        );
+        if F & JITTER != 0 {
+            for j in &self.jittered {
+                let l = &j.light;
+                c = c.add(match pixels {
+                    Some(px) => {
+                        self.point_term::<F, _>(l, j.points(px), m, p, n, v, shadows, active)
+                    }
+                    None => self.point_term::<F, _>(l, l.pos, m, p, n, v, shadows, active),
+                });
             }
         }
         c
     }
 
-    /// One point light's term.
+    /// One point light's term, the light `at` its place (`l.pos`, or per lane).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn point_term<const F: u32>(
+    fn point_term<const F: u32, P: Place>(
         &self,
         l: &PointF32,
+        at: P,
         m: &MatX8,
         p: V3,
         n: V3,
@@ -527,9 +650,9 @@ impl LightKernel {
             )
         };
         let (ldir, dist) = if l.exact {
-            scaled(V3::splat(l.pos).sub(p))
+            scaled(at.v3().sub(p))
         } else {
-            let to = V3::splat(l.pos).sub(p);
+            let to = at.v3().sub(p);
             (to_light, d2) = (to, to.dot(to));
             // A point at the light (d = 0: L = N, the distance 0) or within 1e-19 of it
             // (a subnormal square, which the reciprocal square root estimate takes as 0)
@@ -559,7 +682,7 @@ impl LightKernel {
             direct = direct.add(specular::<F>(m, s, ndotl, l.specular, lit));
         }
         if let Some(sh) = shadows {
-            direct = shadowed(direct, sh, true, l.pos, p, lit.to_bitmask() & active);
+            direct = shadowed(direct, sh, true, at, p, lit.to_bitmask() & active);
         }
         if !general && l.ambient == [0.0; 3] && l.spot.is_none() && l.att.is_none() {
             return direct;
@@ -659,7 +782,7 @@ fn specular<const F: u32>(m: &MatX8, s: f32x8, ndotl: f32x8, ls: [f32; 3], lit: 
 /// `direct` with the lanes of `lanes` where the light (a point at `pos`, or directional
 /// towards `pos`) is blocked at `p` set to 0.
 #[inline(always)]
-fn shadowed(direct: V3, sh: &Shadows, point: bool, pos: [f32; 3], p: V3, lanes: u32) -> V3 {
+fn shadowed<P: Place>(direct: V3, sh: &Shadows, point: bool, pos: P, p: V3, lanes: u32) -> V3 {
     let blocked = occlusion(sh, point, pos, p, lanes);
     if blocked == 0 {
         return direct;
@@ -672,14 +795,14 @@ fn shadowed(direct: V3, sh: &Shadows, point: bool, pos: [f32; 3], p: V3, lanes: 
 
 /// Lanes (of `lanes`) where the light is blocked at `p`.
 #[inline(never)]
-fn occlusion(sh: &Shadows, point: bool, pos: [f32; 3], p: V3, mut lanes: u32) -> u32 {
+fn occlusion<P: Place>(sh: &Shadows, point: bool, pos: P, p: V3, mut lanes: u32) -> u32 {
     let (x, y, z) = (p.x.to_array(), p.y.to_array(), p.z.to_array());
-    let lp = glam::Vec3A::from_array(pos);
     let mut blocked = 0;
     while lanes != 0 {
         let k = lanes.trailing_zeros() as usize;
         lanes &= lanes - 1;
         let q = glam::Vec3A::new(x[k], y[k], z[k]);
+        let lp = pos.lane(k);
         let b = if point {
             sh.point_blocked(q, lp)
         } else {
@@ -706,6 +829,7 @@ mod tests {
     const SCENE: &str = r#"
 format = 1
 [render]
+shading = "phong"
 specular = "SPEC"
 local_viewer = LOCAL
 [camera]
@@ -734,6 +858,13 @@ position = [0.0, 2.0, 3.0, 1.0]
 diffuse = [0.6, 0.5, 0.4]
 specular = [0.6, 0.6, 0.6]
 area = { u = [1.0, 0.0, 0.0], v = [0.0, 1.0, 0.0], samples = [3, 2] }
+[[light]]
+position = [-1.0, 3.0, 1.0, 1.0]
+ambient = [0.04, 0.04, 0.04]
+diffuse = [0.5, 0.6, 0.4]
+specular = [0.8, 0.8, 0.8]
+attenuation = [0.7, 0.1, 0.05]
+area = { u = [1.5, 0.0, 0.0], v = [0.0, 0.3, 1.0], samples = [4, 4], jitter = true }
 [[material]]
 name = "plastic"
 diffuse = [0.2, 0.4, 0.9]
@@ -820,10 +951,15 @@ diffuse = [0.7, 0.7, 0.7]
                         y: v(&|l| ns[l].y),
                         z: v(&|l| ns[l].z),
                     };
-                    let c = kernel.shade(&MatX8::gather(&mats, &ids), p, n);
+                    // Jittered samples per pixel, or at their cells' centres.
+                    let (x0, y0) = ((rng.next() * 5000.0) as u32, (rng.next() * 5000.0) as u32);
+                    let pixels = (rng.next() < 0.8).then_some([x0, y0]);
+                    let c = kernel.shade(&MatX8::gather(&mats, &ids), p, n, pixels);
                     let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
                     for l in 0..8 {
-                        let want = lighting.shade(&scene.materials[ids[l] as usize], ps[l], ns[l]);
+                        let m = &scene.materials[ids[l] as usize];
+                        let at = pixels.map(|[x, y]| [x + l as u32, y]);
+                        let want = lighting.shade_at(m, ps[l], ns[l], at, |_, _| false);
                         let got = DVec3::new(r[l].into(), g[l].into(), b[l].into());
                         let err = (got - want).abs().max_element();
                         worst = worst.max(err);

@@ -52,6 +52,8 @@ struct Facts {
     dirs: usize,
     points: usize,
     extras: usize,
+    /// Samples of jittered distributed lights (placed per pixel).
+    jittered: usize,
     samples: usize,
     area_lights: usize,
     /// Some material in use has a specular coefficient; some light a specular colour.
@@ -75,7 +77,7 @@ impl Facts {
         let r = &scene.render;
         let mut kernel = LightKernel::default();
         kernel.update(lighting);
-        let (dirs, points, extras) = kernel.counts();
+        let (dirs, points, extras, jittered) = kernel.counts();
         // Materials that some mesh uses (front, and back where two-sided).
         let mut used = vec![false; materials.len()];
         for m in &scene.meshes {
@@ -94,6 +96,7 @@ impl Facts {
             dirs,
             points,
             extras,
+            jittered,
             samples: s.len(),
             area_lights: scene.lights.iter().filter(|l| l.area.is_some()).count(),
             specular_material: materials
@@ -133,9 +136,21 @@ impl Facts {
             })
     }
 
+    /// JITTER where the frame has jittered light samples (which only the general kernel
+    /// evaluates), else nothing: a frame without them runs the kernels it ran before.
+    fn jitter(&self) -> u32 {
+        if self.jittered > 0 {
+            features::JITTER
+        } else {
+            0
+        }
+    }
+
     /// The least kernel that evaluates every term the scene has.
     fn features(&self) -> u32 {
-        if self.shadows() {
+        if self.jittered > 0 {
+            features::ALL | self.modes() | features::JITTER
+        } else if self.shadows() {
             features::ALL | self.modes()
         } else if self.specular() {
             features::LIT | self.modes()
@@ -176,7 +191,7 @@ impl Plan {
         let facts = Facts::of(scene, lighting, materials);
         Plan {
             features: facts.features(),
-            general_features: features::ALL | facts.modes(),
+            general_features: features::ALL | facts.modes() | facts.jitter(),
             linear: facts.orthographic || !facts.perspective_correct,
             culling: Culling::default(),
             facts,
@@ -279,8 +294,13 @@ fn lights_line(f: &Facts) -> String {
     } else {
         String::new()
     };
+    let jittered = if f.jittered > 0 {
+        format!(", {} jittered per pixel", f.jittered)
+    } else {
+        String::new()
+    };
     format!(
-        "{} light sample{} ({} directional, {} point, {} point with spot or attenuation){area}",
+        "{} light sample{} ({} directional, {} point, {} point with spot or attenuation{jittered}){area}",
         f.samples,
         if f.samples == 1 { "" } else { "s" },
         f.dirs,
@@ -378,7 +398,12 @@ fn clusters_line(c: ClusterCount) -> String {
 }
 
 fn kernel_line(kernel: u32) -> String {
-    if kernel & features::GENERAL != 0 {
+    if kernel & features::JITTER != 0 {
+        format!(
+            "{} (jittered light samples: the general kernel, the only one placing them per pixel)",
+            features::name(kernel)
+        )
+    } else if kernel & features::GENERAL != 0 {
         format!(
             "{} (shadow rays dominate; no specialised kernel with shadows)",
             features::name(kernel)

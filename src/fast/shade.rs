@@ -49,7 +49,6 @@ pub fn shade_groups<const F: u32, const I: u8>(
             }
             continue;
         }
-        let py = (tile.y as usize + y) as f32 + 0.5;
         for gx in (0..tile.w as usize).step_by(8) {
             let ids = group_ids(vis, 0, y * TILE + gx);
             let covered = ids.simd_ne(i32x8::splat(NONE as i32));
@@ -57,7 +56,7 @@ pub fn shade_groups<const F: u32, const I: u8>(
                 emit(y, gx, cast(covered), V3::splat([0.0; 3]));
                 continue;
             }
-            let (covered, c) = shade_lanes::<F, I>(tile, py, gx, ids, None, p);
+            let (covered, c) = shade_lanes::<F, I>(tile, y, gx, ids, None, p);
             emit(y, gx, covered, c);
         }
     }
@@ -88,13 +87,12 @@ pub fn shade_samples<const F: u32, const I: u8>(
             }
             continue;
         }
-        let py = (tile.y as usize + y) as f32 + 0.5;
         for gx in (0..tile.w as usize).step_by(8) {
             let i = y * TILE + gx;
             let ids = group_ids(vis, 0, i);
             if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
                 // Every pixel wholly one triangle's or wholly background.
-                let (covered, c) = shade_lanes::<F, I>(tile, py, gx, ids, first, p);
+                let (covered, c) = shade_lanes::<F, I>(tile, y, gx, ids, first, p);
                 emit(y, gx, covered, c);
                 continue;
             }
@@ -104,7 +102,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
             for l in &layer[..n] {
                 let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
                 let at = Some((f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1))));
-                let (has, col) = shade_lanes::<F, I>(tile, py, gx, l.ids, at, p);
+                let (has, col) = shade_lanes::<F, I>(tile, y, gx, l.ids, at, p);
                 let w = l.count.round_float() * share;
                 let whole = w.simd_eq(f32x8::ONE);
                 c = V3::select(has, V3::select(whole, col, c + col.scale(w)), c);
@@ -170,14 +168,14 @@ fn layers(vis: &Visibility, samples: usize, i: usize, out: &mut [Layer; 16]) -> 
     n
 }
 
-/// Shades the 8 pixels from column `gx` of the tile row whose centres are at `py`, whose triangles are `ids`
+/// Shades the 8 pixels from column `gx` of tile row `y`, whose triangles are `ids`
 /// (`NONE`: none), at the pixel centres; returns the covered lanes and their colours. With
 /// `at`, a lane whose centre lies behind the eye (1/w <= 0: extrapolated outside a
 /// sliver) is shaded `at` that offset from its centre instead (a sample it covers).
 #[inline(always)]
 fn shade_lanes<const F: u32, const I: u8>(
     tile: &TileRect,
-    py: f32,
+    y: usize,
     gx: usize,
     ids: i32x8,
     at: Option<(f32x8, f32x8)>,
@@ -193,7 +191,9 @@ fn shade_lanes<const F: u32, const I: u8>(
         return (covered_f, V3::splat([0.0; 3]));
     }
     let idv = ids.to_array();
-    let px = f32x8::splat((tile.x as usize + gx) as f32 + 0.5) + iota;
+    let (x0, y0) = (tile.x as usize + gx, tile.y as usize + y);
+    let px = f32x8::splat(x0 as f32 + 0.5) + iota;
+    let py = y0 as f32 + 0.5;
     let mut remaining = covered.to_bitmask();
     // Merged per-lane attributes.
     let mut a = [zero; 7];
@@ -314,14 +314,17 @@ fn shade_lanes<const F: u32, const I: u8>(
             }
             MatX8::gather(p.materials, &mats)
         };
-        phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask())
+        let pixels = [x0 as u32, y0 as u32];
+        phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask(), pixels)
     };
     (covered_f, colour)
 }
 
 /// The Phong finish of 8 lanes: the interpolated normal `n` normalised and negated on the
 /// `flip` lanes (back faces), the face normal `face` (already flipped) where `n` is zero,
-/// lit at `pos` with materials `m` on lanes `mask`, clamped if the scene asks.
+/// lit at `pos` with materials `m` on lanes `mask` (the 8 frame pixels from `pixels`),
+/// clamped if the scene asks.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn phong_finish<const F: u32>(
     p: &ShadeParams,
@@ -331,6 +334,7 @@ fn phong_finish<const F: u32>(
     face: V3,
     m: &MatX8,
     mask: u32,
+    pixels: [u32; 2],
 ) -> V3 {
     let len = n.length();
     let zero = len.simd_eq(f32x8::ZERO);
@@ -341,7 +345,9 @@ fn phong_finish<const F: u32>(
     if zero.any() {
         n = V3::select(zero, face, n);
     }
-    let mut c = p.kernel.shade_with::<F>(m, pos, n, p.shadows, mask);
+    let mut c = p
+        .kernel
+        .shade_with::<F>(m, pos, n, p.shadows, mask, Some(pixels));
     if p.clamp {
         c = c.max(f32x8::ZERO).min(f32x8::ONE);
     }

@@ -303,7 +303,7 @@ fn light<const F: u32>(
                 n = -n;
             }
             let active = (1u32 << (stop - i).min(8)) - 1;
-            let mut c = kernel.shade_with::<F>(&mat, pos, n, p.shadows, active);
+            let mut c = kernel.shade_with::<F>(&mat, pos, n, p.shadows, active, None);
             if p.clamp {
                 c = c.max(f32x8::ZERO).min(f32x8::ONE);
             }

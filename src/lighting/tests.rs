@@ -631,6 +631,7 @@ fn distributed_scene() -> Scene {
         u: v3(2.0, 0.0, 0.0),
         v: v3(0.0, 2.0, 0.0),
         samples: [3, 2],
+        jitter: false,
     });
     s.lights.push(l);
     s
@@ -718,6 +719,151 @@ fn distributed_light_equals_explicit_point_lights() {
         let (ca, ce) = (la.shade(&m, p, n), le.shade(&m, p, n));
         assert_close(&format!("distributed vs explicit at {p:?}"), ca, ce, TOL);
         assert!(ca.max_element() > 0.0, "the light reaches {p:?}: {ca:?}");
+    }
+}
+
+/// The jitter hash as docs/scene-format.md writes it, step by step (an oracle that does
+/// not go through `jitter_offset`).
+fn documented_jitter(x: u32, y: u32, i: u32, a: u32, b: u32) -> (f64, f64) {
+    let mix = |z: u64| {
+        let mut z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let h1 = mix(u64::from(x) | (u64::from(y) << 32));
+    let h2 = mix(h1 ^ u64::from(i));
+    let h = mix(h2 ^ (u64::from(a) | (u64::from(b) << 32)));
+    let ju = ((h >> 40) & 0xff_ffff) as f64 / 16_777_216.0;
+    let jv = ((h >> 16) & 0xff_ffff) as f64 / 16_777_216.0;
+    (ju, jv)
+}
+
+/// Jittered samples (the 3 x 2 light above): at the cells' centres without a pixel; per
+/// pixel, each sample at the documented hash's place inside its own cell, different
+/// pixels at different places, evenly over the cell (mean offset near 1/2).
+#[test]
+fn jittered_samples_stay_in_their_cells_at_the_documented_places() {
+    let mut s = distributed_scene();
+    if let Some(a) = s.lights[0].area.as_mut() {
+        a.jitter = true;
+    }
+    let lighting = Lighting::new(&s);
+    let mut sum = [0.0; 2];
+    let mut distinct = std::collections::HashSet::new();
+    let mut n = 0;
+    for (k, sample) in lighting.samples.iter().enumerate() {
+        let (a, b) = ((k % 3) as u32, (k / 3) as u32);
+        let j = sample.jitter.expect("a jittered sample");
+        assert_eq!(j.cell, [a, b], "sample {k}'s cell");
+        let SampleKind::Point(centre) = sample.kind else {
+            panic!("sample {k} is not a point source");
+        };
+        let (x, y) = DISTRIBUTED_POSITIONS[k];
+        assert_close(
+            &format!("sample {k} without a pixel"),
+            centre,
+            v3(x, y, 4.0),
+            1e-15,
+        );
+        for px in 0..40u32 {
+            for py in 0..40u32 {
+                let p = j.point([px, py]);
+                let (ju, jv) = documented_jitter(px, py, 0, a, b);
+                // Cell a spans x in -1 + 2a/3 .. -1 + 2(a+1)/3; cell b, y in -1 + b .. b.
+                let want = v3(
+                    -1.0 + 2.0 * (f64::from(a) + ju) / 3.0,
+                    -1.0 + (f64::from(b) + jv),
+                    4.0,
+                );
+                assert_close(&format!("sample {k} at pixel ({px}, {py})"), p, want, 1e-15);
+                assert!((0.0..1.0).contains(&ju) && (0.0..1.0).contains(&jv));
+                sum[0] += ju;
+                sum[1] += jv;
+                n += 1;
+                distinct.insert((p.x.to_bits(), p.y.to_bits()));
+            }
+        }
+    }
+    let mean = sum.map(|t| t / n as f64);
+    assert!(
+        mean.iter().all(|m| (m - 0.5).abs() < 0.01),
+        "mean offset {mean:?} over {n} places"
+    );
+    assert!(
+        distinct.len() > n * 99 / 100,
+        "{} distinct of {n}",
+        distinct.len()
+    );
+}
+
+/// Jitter is per pixel: only Phong shading (flat and Gouraud keep the fixed grid), and
+/// only a light that asks for it.
+#[test]
+fn only_phong_scenes_jitter() {
+    let mut s = distributed_scene();
+    let grid = Lighting::new(&s);
+    if let Some(a) = s.lights[0].area.as_mut() {
+        a.jitter = true;
+    }
+    for (shading, jitters) in [
+        (Shading::Phong, true),
+        (Shading::Gouraud, false),
+        (Shading::Flat, false),
+    ] {
+        s.render.shading = shading;
+        let l = Lighting::new(&s);
+        assert!(
+            l.samples.iter().all(|x| x.jitter.is_some() == jitters),
+            "{shading:?}"
+        );
+        let kinds = |l: &Lighting| l.samples.iter().map(|x| x.kind).collect::<Vec<_>>();
+        assert_eq!(kinds(&l), kinds(&grid), "{shading:?}: the grid's points");
+    }
+    assert!(grid.samples.iter().all(|x| x.jitter.is_none()));
+}
+
+/// shade_at a pixel: the jittered light shades exactly as point lights written out by hand
+/// at its places for that pixel, and the occlusion callback sees those places.
+#[test]
+fn jittered_light_at_a_pixel_equals_explicit_point_lights_there() {
+    let mut area = distributed_scene();
+    if let Some(a) = area.lights[0].area.as_mut() {
+        a.jitter = true;
+    }
+    let la = Lighting::new(&area);
+    let m = Material {
+        specular: DVec3::ONE,
+        shininess: DVec3::splat(10.0),
+        ..Material::default()
+    };
+    for pixel in [[0, 0], [17, 3], [4000, 2999]] {
+        let mut explicit = scene();
+        for sample in &la.samples {
+            let mut l = area.lights[0].clone();
+            l.area = None;
+            let j = sample.jitter.expect("jittered");
+            l.position = LightPosition::Point(j.point(pixel));
+            l.ambient = v3(0.1, 0.0, 0.0);
+            l.diffuse = v3(0.0, 0.2, 0.0);
+            l.specular = v3(0.0, 0.0, 0.5);
+            explicit.lights.push(l);
+        }
+        let le = Lighting::new(&explicit);
+        for (p, n) in [
+            (DVec3::ZERO, DVec3::Z),
+            (v3(-2.0, 1.0, 1.0), v3(1.0, 2.0, 2.0) / 3.0),
+        ] {
+            let mut seen = Vec::new();
+            let ca = la.shade_at(&m, p, n, Some(pixel), |s, _| {
+                seen.push(s.kind);
+                false
+            });
+            let ce = le.shade(&m, p, n);
+            assert_close(&format!("pixel {pixel:?} at {p:?}"), ca, ce, TOL);
+            let want: Vec<_> = le.samples.iter().map(|s| s.kind).collect();
+            assert_eq!(seen, want, "the places occlusion is asked about");
+        }
     }
 }
 

@@ -171,11 +171,12 @@ impl<'a> Context<'a> {
         })
     }
 
-    /// The lit colour at `p` with unit normal `n` (already turned for the side), unclamped.
-    fn light(&self, m: &Material, p: DVec3, n: DVec3) -> DVec3 {
+    /// The lit colour at `p` with unit normal `n` (already turned for the side), unclamped;
+    /// `pixel` (x, y) where it is lit per pixel (jittered light samples move with it).
+    fn light(&self, m: &Material, p: DVec3, n: DVec3, pixel: Option<[u32; 2]>) -> DVec3 {
         match &self.occluders {
-            None => self.lighting.shade(m, p, n),
-            Some(occ) => self.lighting.shade_with(m, p, n, |s, p| {
+            None => self.lighting.shade_at(m, p, n, pixel, |_, _| false),
+            Some(occ) => self.lighting.shade_at(m, p, n, pixel, |s, p| {
                 // A light facing away adds only its ambient term either way, so only rays
                 // that could matter are traced.
                 let towards = match s.kind {
@@ -331,7 +332,7 @@ impl<'a> Triangle<'a> {
         }
         let centroid = (self.world[0] + self.world[1] + self.world[2]) / 3.0;
         let n = Self::turn(side, self.face_normal);
-        let c = ctx.clamp(ctx.light(self.material(side), centroid, n));
+        let c = ctx.clamp(ctx.light(self.material(side), centroid, n, None));
         self.flat[side as usize] = Some(c);
         c
     }
@@ -344,7 +345,7 @@ impl<'a> Triangle<'a> {
         let m = self.material(side);
         let c = [0, 1, 2].map(|i| {
             let n = Self::turn(side, self.normals[i]);
-            ctx.clamp(ctx.light(m, self.world[i], n))
+            ctx.clamp(ctx.light(m, self.world[i], n, None))
         });
         self.gouraud[side as usize] = Some(c);
         c
@@ -622,12 +623,13 @@ fn scan_piece(ctx: &Context, fb: &mut Framebuffer, tri: &Triangle, piece: &Piece
                     }
                 }
                 if n_won > 0 {
+                    let px = [x as u32, row as u32];
                     let colour = if at[0] > 0.0 && at[0].is_finite() {
-                        shade(ctx, tri, piece, &at)
+                        shade(ctx, tri, piece, &at, px)
                     } else {
                         let (cx, cy) = ctx.offsets[won[0]];
                         let fallback = piece.varyings_at(256 * x + cx, 256 * row + cy);
-                        shade(ctx, tri, piece, &fallback)
+                        shade(ctx, tri, piece, &fallback, px)
                     };
                     let c = colour.as_vec3().to_array();
                     for &s in &won[..n_won] {
@@ -645,8 +647,8 @@ fn scan_piece(ctx: &Context, fb: &mut Framebuffer, tri: &Triangle, piece: &Piece
     }
 }
 
-/// The colour of a pixel from its interpolated values.
-fn shade(ctx: &Context, tri: &Triangle, piece: &Piece, at: &Varyings) -> DVec3 {
+/// The colour of pixel (x, y) from its interpolated values.
+fn shade(ctx: &Context, tri: &Triangle, piece: &Piece, at: &Varyings, pixel: [u32; 2]) -> DVec3 {
     let q = at[0];
     let attr = |k: usize| DVec3::new(at[k], at[k + 1], at[k + 2]) / q;
     match ctx.scene.render.shading {
@@ -663,7 +665,7 @@ fn shade(ctx: &Context, tri: &Triangle, piece: &Piece, at: &Varyings) -> DVec3 {
                 tri.face_normal
             };
             let n = Triangle::turn(piece.side, n);
-            ctx.clamp(ctx.light(tri.material(piece.side), p, n))
+            ctx.clamp(ctx.light(tri.material(piece.side), p, n, Some(pixel)))
         }
     }
 }

@@ -194,6 +194,9 @@ pub struct Area {
     pub v: DVec3,
     /// [nu, nv], each >= 1.
     pub samples: [u32; 2],
+    /// `jitter = true`: per pixel (Phong), each sample point lies at a hashed place in
+    /// its cell instead of the cell's centre (`crate::lighting::jitter_offset`).
+    pub jitter: bool,
 }
 
 /// A `[[light]]`: a point, spot, directional or distributed source.

@@ -608,7 +608,7 @@ fn parse_light(t: &Table) -> Result<Light> {
     }
     let spot_exponent = t.f64_in("spot_exponent", 0.0, SPOT_EXPONENT)?;
     let spot_cutoff_deg = t.f64_in("spot_cutoff_deg", 180.0, SPOT_CUTOFF_DEG)?;
-    let area = match t.table("area", &["u", "v", "samples"])? {
+    let area = match t.table("area", &["u", "v", "samples", "jitter"])? {
         None => None,
         Some(a) => {
             let samples = a.u32s_or("samples", [4, 4], 1, u32::MAX)?;
@@ -617,6 +617,7 @@ fn parse_light(t: &Table) -> Result<Light> {
                 u: a.vec3_or("u", DVec3::X)?,
                 v: a.vec3_or("v", DVec3::Z)?,
                 samples,
+                jitter: a.bool_or("jitter", false)?,
             })
         }
     };
