@@ -186,3 +186,20 @@ fn region_frames_after_warm_up_allocate_nothing() {
         );
     }
 }
+
+#[test]
+fn jittered_light_frames_allocate_nothing() {
+    // Shadows of a jittered distributed light: its points placed per pixel, in place.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/soft-shadows.toml");
+    let mut s = Scene::load(&path).expect("scene");
+    s.output.width = 128;
+    s.output.height = 128;
+    for samples in [1, 4] {
+        s.output.samples = samples;
+        let (n, largest) = frames_allocate(&s, 2, false, Dest::Rgba8);
+        assert!(
+            n <= 4 && largest <= 4096,
+            "soft-shadows, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
+        );
+    }
+}

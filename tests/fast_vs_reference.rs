@@ -135,6 +135,8 @@ cases! {
     directional: "assets/scenes/directional.toml", None, SMALL;
     spot: "assets/scenes/spot.toml", None, SMALL;
     distributed: "assets/scenes/distributed.toml", None, SMALL;
+    soft_shadows: "assets/scenes/soft-shadows.toml", None, SMALL;
+    soft_shadows_one_sample: "tests/scenes/soft-one-sample.toml", None, SMALL;
     two_sided: "assets/scenes/two-sided.toml", None, SMALL;
     schlick: "assets/scenes/schlick.toml", None, SMALL;
     per_channel_shininess: "assets/scenes/per-channel-shininess.toml", None, SMALL;

@@ -120,6 +120,7 @@ golden_tests! {
     per_channel_shininess => "per-channel-shininess",
     materials_grid => "materials-grid",
     light_position => "light-position",
+    soft_shadows => "soft-shadows",
 }
 
 /// A scene added to `assets/scenes/` must be added to the list above too.

@@ -124,23 +124,30 @@ fn every_region_is_the_same_bytes_as_the_whole_frame() {
 
 #[test]
 fn regions_are_the_same_bytes_at_1_2_and_7_threads() {
-    let path = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/scenes/shadows.toml"
-    ));
-    let scene = small(path, Shading::Phong, 4);
-    let (w, h) = (scene.output.width, scene.output.height);
-    let region = Region::new(w / 5, h / 4, w - 3, h - 2, w, h).expect("region");
-    let p = Prepared::new(&scene).expect("prepares");
-    let mut first: Option<Vec<[u8; 4]>> = None;
-    for threads in [1, 2, 7] {
-        let mut r = Renderer::new(threads).expect("pool");
-        let mut px = vec![[0u8; 4]; region.pixels()];
-        r.render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
-            .expect("renders");
-        match &first {
-            None => first = Some(px),
-            Some(f) => assert!(f == &px, "{threads} threads: {}", differences(f, &px)),
+    // Shadows of point, spot and directional lights; a jittered distributed light.
+    for file in [
+        "tests/scenes/shadows.toml",
+        "assets/scenes/soft-shadows.toml",
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+        let scene = small(&path, Shading::Phong, 4);
+        let (w, h) = (scene.output.width, scene.output.height);
+        let region = Region::new(w / 5, h / 4, w - 3, h - 2, w, h).expect("region");
+        let p = Prepared::new(&scene).expect("prepares");
+        let mut first: Option<Vec<[u8; 4]>> = None;
+        for threads in [1, 2, 7] {
+            let mut r = Renderer::new(threads).expect("pool");
+            let mut px = vec![[0u8; 4]; region.pixels()];
+            r.render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
+                .expect("renders");
+            match &first {
+                None => first = Some(px),
+                Some(f) => assert!(
+                    f == &px,
+                    "{file}, {threads} threads: {}",
+                    differences(f, &px)
+                ),
+            }
         }
     }
 }
