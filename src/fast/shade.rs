@@ -49,6 +49,9 @@ pub fn shade_groups<const F: u32, const I: u8>(
             }
             continue;
         }
+        // The row's pixel centres, and its row of the frame (where jitter is hashed).
+        let py = (tile.y as usize + y) as f32 + 0.5;
+        let row = (tile.y as usize + y) as u32;
         for gx in (0..tile.w as usize).step_by(8) {
             let ids = group_ids(vis, 0, y * TILE + gx);
             let covered = ids.simd_ne(i32x8::splat(NONE as i32));
@@ -56,7 +59,7 @@ pub fn shade_groups<const F: u32, const I: u8>(
                 emit(y, gx, cast(covered), V3::splat([0.0; 3]));
                 continue;
             }
-            let (covered, c) = shade_lanes::<F, I>(tile, y, gx, ids, None, p);
+            let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, None, p);
             emit(y, gx, covered, c);
         }
     }
@@ -87,12 +90,15 @@ pub fn shade_samples<const F: u32, const I: u8>(
             }
             continue;
         }
+        // The row's pixel centres, and its row of the frame (where jitter is hashed).
+        let py = (tile.y as usize + y) as f32 + 0.5;
+        let row = (tile.y as usize + y) as u32;
         for gx in (0..tile.w as usize).step_by(8) {
             let i = y * TILE + gx;
             let ids = group_ids(vis, 0, i);
             if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
                 // Every pixel wholly one triangle's or wholly background.
-                let (covered, c) = shade_lanes::<F, I>(tile, y, gx, ids, first, p);
+                let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, first, p);
                 emit(y, gx, covered, c);
                 continue;
             }
@@ -102,7 +108,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
             for l in &layer[..n] {
                 let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
                 let at = Some((f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1))));
-                let (has, col) = shade_lanes::<F, I>(tile, y, gx, l.ids, at, p);
+                let (has, col) = shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p);
                 let w = l.count.round_float() * share;
                 let whole = w.simd_eq(f32x8::ONE);
                 c = V3::select(has, V3::select(whole, col, c + col.scale(w)), c);
@@ -168,14 +174,16 @@ fn layers(vis: &Visibility, samples: usize, i: usize, out: &mut [Layer; 16]) -> 
     n
 }
 
-/// Shades the 8 pixels from column `gx` of tile row `y`, whose triangles are `ids`
+/// Shades the 8 pixels from column `gx` of the tile row whose centres are at `py` (row
+/// `row` of the frame), whose triangles are `ids`
 /// (`NONE`: none), at the pixel centres; returns the covered lanes and their colours. With
 /// `at`, a lane whose centre lies behind the eye (1/w <= 0: extrapolated outside a
 /// sliver) is shaded `at` that offset from its centre instead (a sample it covers).
 #[inline(always)]
 fn shade_lanes<const F: u32, const I: u8>(
     tile: &TileRect,
-    y: usize,
+    py: f32,
+    row: u32,
     gx: usize,
     ids: i32x8,
     at: Option<(f32x8, f32x8)>,
@@ -191,9 +199,8 @@ fn shade_lanes<const F: u32, const I: u8>(
         return (covered_f, V3::splat([0.0; 3]));
     }
     let idv = ids.to_array();
-    let (x0, y0) = (tile.x as usize + gx, tile.y as usize + y);
+    let x0 = tile.x as usize + gx;
     let px = f32x8::splat(x0 as f32 + 0.5) + iota;
-    let py = y0 as f32 + 0.5;
     let mut remaining = covered.to_bitmask();
     // Merged per-lane attributes.
     let mut a = [zero; 7];
@@ -314,7 +321,7 @@ fn shade_lanes<const F: u32, const I: u8>(
             }
             MatX8::gather(p.materials, &mats)
         };
-        let pixels = [x0 as u32, y0 as u32];
+        let pixels = [x0 as u32, row];
         phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask(), pixels)
     };
     (covered_f, colour)
