@@ -178,6 +178,21 @@ fn frames_after_warm_up_allocate_nothing() {
             }
         }
     }
+    // Shadows of a jittered distributed light: its points placed per pixel, in place.
+    // (In this test, not its own: the allocation counter is global and tests run in
+    // parallel.)
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/soft-shadows.toml");
+    let mut soft = Scene::load(&path).expect("scene");
+    (soft.output.width, soft.output.height) = (128, 128);
+    for samples in [1, 4] {
+        soft.output.samples = samples;
+        let (n, largest) = frames_allocate(&soft, 2, false, Dest::Rgba8);
+        if n > 4 || largest > 4096 {
+            failures.push(format!(
+                "soft-shadows (jitter), {samples} samples: {n} allocations in 20 frames, largest {largest} bytes"
+            ));
+        }
+    }
     assert!(
         failures.is_empty(),
         "frames allocated:\n{}",
@@ -205,22 +220,5 @@ fn region_frames_after_warm_up_allocate_nothing() {
                 "{into:?}, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
             );
         }
-    }
-}
-
-#[test]
-fn jittered_light_frames_allocate_nothing() {
-    // Shadows of a jittered distributed light: its points placed per pixel, in place.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/soft-shadows.toml");
-    let mut s = Scene::load(&path).expect("scene");
-    s.output.width = 128;
-    s.output.height = 128;
-    for samples in [1, 4] {
-        s.output.samples = samples;
-        let (n, largest) = frames_allocate(&s, 2, false, Dest::Rgba8);
-        assert!(
-            n <= 4 && largest <= 4096,
-            "soft-shadows, {samples} samples: {n} allocations in 20 frames, largest {largest} bytes (allowed: 4 of at most 4096 bytes, rayon's queues)"
-        );
     }
 }
