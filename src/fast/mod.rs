@@ -1460,4 +1460,80 @@ scale = 0.5
             "the cameras should cull by frustum and by facing: {total:?}"
         );
     }
+
+    /// FNV-1a, 64 bits: a stable hash of the test's bytes (no dependency, same everywhere).
+    fn fnv1a(hash: &mut u64, bytes: &[u8]) {
+        for &b in bytes {
+            *hash = (*hash ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    /// The hash of every frame [`same_bytes_in_every_build`] renders, from the x86-64-v3
+    /// build of this repository. The baseline x86-64 build (`.ci/run`) must give the same.
+    const FRAMES_HASH: u64 = 0xc7ff_4ff2_91ca_9f91;
+
+    /// The same bytes at every SIMD level: each scene of `assets/scenes/*.toml` at 64 x 48,
+    /// in every shading mode, both specular models, 1 and 4 samples, as linear f32 (every
+    /// bit of the colour) and as RGBA8 in both encodings, hashed against one committed
+    /// value. Run in the x86-64-v3 build (the repository's `.cargo/config.toml`) and in the
+    /// baseline x86-64 build of `.ci/run`: a result that depends on a compile-time feature
+    /// (e.g. a `mul_add` that fuses only with FMA) changes the hash in one of them.
+    /// A change meant to alter the pictures updates `FRAMES_HASH` to the printed value.
+    #[test]
+    fn same_bytes_in_every_build() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+        let mut paths: Vec<_> = std::fs::read_dir(&dir)
+            .expect("assets/scenes")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        paths.sort();
+        assert!(paths.len() >= 10, "scenes: {paths:?}");
+        let mut r = Renderer::new(1).expect("renderer");
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        let mut frames = 0;
+        for path in &paths {
+            let base = Scene::load(path).expect("scene");
+            for (k, shading) in Shading::ALL.into_iter().enumerate() {
+                for samples in [1, 4] {
+                    let mut s = base.clone();
+                    s.output.width = 64;
+                    s.output.height = 48;
+                    s.output.samples = samples;
+                    s.render.shading = shading;
+                    if (k + samples as usize) % 2 == 0 {
+                        s.render.specular = match s.render.specular {
+                            crate::scene::SpecularModel::Blinn => {
+                                crate::scene::SpecularModel::Phong
+                            }
+                            crate::scene::SpecularModel::Phong => {
+                                crate::scene::SpecularModel::Blinn
+                            }
+                        };
+                    }
+                    let p = Prepared::new(&s).expect("prepare");
+                    let mut floats = vec![0f32; 64 * 48 * 4];
+                    r.render_floats(&p, &mut floats, PixelLayout::packed(64, 48, 16))
+                        .expect("floats");
+                    for f in &floats {
+                        fnv1a(&mut hash, &f.to_bits().to_le_bytes());
+                    }
+                    for enc in [Encoding::Direct, Encoding::Srgb] {
+                        let mut bytes = vec![0u8; 64 * 48 * 4];
+                        let layout = PixelLayout::packed(64, 48, 4);
+                        r.render_bytes(&p, &mut bytes, layout, ByteOrder::Rgba, enc)
+                            .expect("bytes");
+                        fnv1a(&mut hash, &bytes);
+                    }
+                    frames += 1;
+                }
+            }
+        }
+        assert_eq!(
+            hash, FRAMES_HASH,
+            "the {frames} frames hash to {hash:#018x}, not {FRAMES_HASH:#018x}: a change that \
+             alters the pictures updates FRAMES_HASH; if only one build (x86-64-v3 or the \
+             baseline of .ci/run) differs, a result depends on the SIMD level"
+        );
+    }
 }

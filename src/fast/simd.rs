@@ -118,6 +118,17 @@ pub fn imask(m: i32x8) -> f32x8 {
     wide::bytemuck::cast(m)
 }
 
+/// The polynomial with coefficients `c` (highest power first) at `x`, by Horner's rule
+/// with a separate multiply and add per step, never fused: `wide`'s `mul_add` fuses only
+/// where FMA is a compile-time feature, and one rounding or two would give a build for
+/// x86-64-v3 other bytes than a baseline one.
+#[inline(always)]
+fn horner(x: f32x8, c: &[f32]) -> f32x8 {
+    c[1..]
+        .iter()
+        .fold(f32x8::splat(c[0]), |acc, &k| acc * x + f32x8::splat(k))
+}
+
 /// `x^n` for x >= 0 and n >= 0 per lane, with 0^0 = 1 and 0^n = 0 for n > 0, as
 /// exp2(n log2 x): log2 through atanh on a mantissa reduced to [sqrt(1/2), sqrt(2))
 /// (relative error about 1e-8, so x near 1 stays exact enough for n up to 10^4) and exp2 by
@@ -137,22 +148,24 @@ pub fn pow(x: f32x8, n: f32x8) -> f32x8 {
     let m: f32x8 = cast(mbits);
     let s = (m - f32x8::ONE) / (m + f32x8::ONE);
     let s2 = s * s;
-    let poly = f32x8::splat(1.0 / 7.0)
-        .mul_add(s2, f32x8::splat(1.0 / 5.0))
-        .mul_add(s2, f32x8::splat(1.0 / 3.0))
-        .mul_add(s2, f32x8::ONE);
+    let poly = horner(s2, &[1.0 / 7.0, 1.0 / 5.0, 1.0 / 3.0, 1.0]);
     let log2x = f32x8::from_i32x8(e) + s * poly * f32x8::splat(2.0 * std::f32::consts::LOG2_E);
     // exp2(y), y <= about 0 here (x <= 1 in lighting; larger x still works up to 2^127).
     let y = (n * log2x).max(f32x8::splat(-127.0));
     let yi = y.floor();
     let f = y - yi;
-    let p = f32x8::splat(2.154_067e-4)
-        .mul_add(f, f32x8::splat(1.248_284e-3))
-        .mul_add(f, f32x8::splat(9.674_55e-3))
-        .mul_add(f, f32x8::splat(5.548_532e-2))
-        .mul_add(f, f32x8::splat(2.402_294e-1))
-        .mul_add(f, f32x8::splat(6.931_47e-1))
-        .mul_add(f, f32x8::ONE);
+    let p = horner(
+        f,
+        &[
+            2.154_067e-4,
+            1.248_284e-3,
+            9.674_55e-3,
+            5.548_532e-2,
+            2.402_294e-1,
+            6.931_47e-1,
+            1.0,
+        ],
+    );
     let scale: f32x8 = cast((yi.round_int() + i32x8::splat(127)) << 23_i32);
     let r = p * scale;
     let r = y.simd_le(f32x8::splat(-127.0)).select(f32x8::ZERO, r);
