@@ -64,10 +64,8 @@ impl V3 {
         self.dot(self).sqrt()
     }
     /// The unit vector and the mask of lanes where the length is not 0 (other lanes are
-    /// garbage). One approximate reciprocal square root refined by a Newton step:
-    /// relative error about 2e-7, without a divide or a square root. A vector whose
-    /// squared length is subnormal (length below 1.1e-19) counts as zero: the estimate
-    /// takes a subnormal as 0 (infinity, then NaN).
+    /// garbage), through [`rsqrt`]. A vector whose squared length is subnormal (length
+    /// below 1.1e-19) counts as zero.
     #[inline(always)]
     pub fn normalize(self) -> (V3, f32x8) {
         let d = self.dot(self);
@@ -78,11 +76,13 @@ impl V3 {
     }
 }
 
-/// 1/sqrt(x) per lane: the hardware estimate (12 bits) and one Newton step.
+/// 1/sqrt(x) per lane, a correctly rounded square root then a correctly rounded divide:
+/// the same bits on every CPU and at every SIMD level. (The hardware estimate
+/// `recip_sqrt`, even refined by a Newton step, is not: its 12-bit table differs between
+/// Intel and AMD, and ARM has none, so the bytes of a lit frame would depend on the CPU.)
 #[inline(always)]
 pub fn rsqrt(x: f32x8) -> f32x8 {
-    let r = x.recip_sqrt();
-    r * (f32x8::splat(1.5) - f32x8::splat(0.5) * x * r * r)
+    f32x8::ONE / x.sqrt()
 }
 
 macro_rules! v3_op {
