@@ -10,7 +10,7 @@ use super::data::{
     to_fixed, uses_coarse,
 };
 use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
-use super::setup::{SetupParams, SetupSink, SetupVertex, classify, setup};
+use super::setup::{SetupParams, SetupSink, SetupVertex, classify, setup, setup_classified};
 use super::shadow::Shadows;
 use super::simd::{V3, f32x8};
 
@@ -117,16 +117,21 @@ fn bin_range(
         if any & (NEAR | FAR) == 0 && outside_xy(&v) {
             continue;
         }
-        if !needs_clip
-            && classify(
+        // A triangle that needs no clipping is classified once, here, before its
+        // attributes are gathered.
+        let class = if needs_clip {
+            None
+        } else {
+            let c = classify(
                 &p.setup,
                 [v[0].ix, v[1].ix, v[2].ix],
                 [v[0].iy, v[1].iy, v[2].iy],
-            )
-            .is_none()
-        {
-            continue;
-        }
+            );
+            if c.is_none() {
+                continue;
+            }
+            c
+        };
         let from = chunk.tris.len();
         let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
         let orig = [cv(0), cv(1), cv(2)];
@@ -135,7 +140,7 @@ fn bin_range(
             planes: &mut chunk.planes,
             big: &mut chunk.big,
         };
-        if !needs_clip {
+        if let Some(class) = class {
             let sv = |k: usize| SetupVertex {
                 sx: v[k].sx,
                 sy: v[k].sy,
@@ -153,8 +158,9 @@ fn bin_range(
                 v: &orig[k],
             };
             let s = [sv(0), sv(1), sv(2)];
-            setup(
+            setup_classified(
                 &p.setup,
+                class,
                 t as u32,
                 mesh.material,
                 mesh.back_material,
@@ -232,6 +238,12 @@ struct Box4 {
 fn bin(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
     let s = p.tile_shift;
     for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+        // Most triangles of a dense mesh lie in one tile: one list, no loops.
+        let (tx0, ty0) = (t.x0 >> s, t.y0 >> s);
+        if tx0 == t.x1 >> s && ty0 == t.y1 >> s {
+            chunk.bins[(ty0 * p.tiles_x + tx0) as usize].push(i as u32);
+            continue;
+        }
         for ty in (t.y0 >> s)..=(t.y1 >> s) {
             for tx in (t.x0 >> s)..=(t.x1 >> s) {
                 chunk.bins[(ty * p.tiles_x + tx) as usize].push(i as u32);

@@ -14,6 +14,7 @@
 
 use super::data::{BigEdges, ClipVertex, SMALL_EXTENT, TriSetup};
 use crate::scene::Shading;
+use wide::f64x4;
 
 /// A vertex ready for setup (its attributes borrowed, not copied).
 #[derive(Clone, Copy, Debug)]
@@ -53,11 +54,13 @@ pub struct SetupSink<'a> {
 }
 
 /// Pixel range whose samples can lie in [lo, hi] (1/256 units), inclusive.
+#[inline(always)]
 fn pixel_range(lo: i64, hi: i64, margin: i64, size: i32) -> (i32, i32) {
     // Pixel p samples at 256 p + 128 + o, |o| <= margin: the first p with a sample at or
     // right of lo, the last with one at or left of hi.
-    let a = (lo - 128 - margin + 255).div_euclid(256).max(0);
-    let b = (hi - 128 + margin).div_euclid(256).min(i64::from(size - 1));
+    // (`>> 8` is `div_euclid(256)`: the floor, also below 0.)
+    let a = ((lo - 128 - margin + 255) >> 8).max(0);
+    let b = ((hi - 128 + margin) >> 8).min(i64::from(size - 1));
     // Both are now within [-2^44, 2^44] or clamped to the window: i32 after clamping.
     (a.min(i64::from(i32::MAX)) as i32, b.max(-1) as i32)
 }
@@ -66,49 +69,66 @@ fn pixel_range(lo: i64, hi: i64, margin: i64, size: i32) -> (i32, i32) {
 /// `clamp = false`); a plane through it would be inf - inf = NaN everywhere, while the
 /// interpolated colour is that infinity wherever the vertex has weight, so such a channel
 /// becomes the constant infinity (0 when +inf and -inf meet).
-fn colour_plane(f: [f64; 3], pl: &impl Fn([f64; 3]) -> [f32; 3]) -> [f32; 3] {
+/// (`plane` is the plane through `f`, used where all three are finite.)
+fn colour_plane(f: [f64; 3], plane: [f32; 3]) -> [f32; 3] {
     if f.iter().all(|v| v.is_finite()) {
-        return pl(f);
+        return plane;
     }
     let s = f.iter().filter(|v| !v.is_finite()).sum::<f64>();
     [0.0, 0.0, if s.is_nan() { 0.0 } else { s as f32 }]
 }
 
-/// The plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as (d/dx, d/dy, value at `at`), in
-/// f64 and rounded to f32 once.
-#[inline]
-fn plane(
+/// Four planes, one per lane: the plane through (0,0,f0), (x1,y1,f1), (x2,y2,f2) as
+/// (d/dx, d/dy, value at `at`), in f64 and rounded to f32 once. (Separate multiplies and
+/// adds, never fused: the same bits at every SIMD level, and as one plane at a time.)
+#[inline(always)]
+fn plane4(
     x1: f64,
     y1: f64,
     x2: f64,
     y2: f64,
     inv_det: f64,
     at: (f64, f64),
-    f: [f64; 3],
-) -> [f32; 3] {
+    f: [f64x4; 3],
+) -> [[f32; 3]; 4] {
+    let s = f64x4::splat;
     let (d1, d2) = (f[1] - f[0], f[2] - f[0]);
-    let gx = (d1 * y2 - d2 * y1) * inv_det;
-    let gy = (d2 * x1 - d1 * x2) * inv_det;
-    [gx as f32, gy as f32, (f[0] + gx * at.0 + gy * at.1) as f32]
+    let gx = (d1 * s(y2) - d2 * s(y1)) * s(inv_det);
+    let gy = (d2 * s(x1) - d1 * s(x2)) * s(inv_det);
+    let c = f[0] + gx * s(at.0) + gy * s(at.1);
+    let (gx, gy, c) = (gx.to_array(), gy.to_array(), c.to_array());
+    std::array::from_fn(|l| [gx[l] as f32, gy[l] as f32, c[l] as f32])
 }
 
 /// Facing and pixel box of a triangle from its snapped positions, or `None` when setup
 /// drops it: beyond +-2^52 units, zero area, culled, or no sample in the window. The binner
 /// asks this before gathering a triangle's attributes; [`setup`] asks it again.
-#[inline]
+#[inline(always)]
 pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<(bool, [i32; 4])> {
     // Within 2^52 (as the reference renderer clamps) every difference and edge step
     // stays exact in i64.
-    let lim = 1i64 << 52;
-    if xs.iter().chain(&ys).any(|c| c.abs() >= lim) {
+    let lim = 1u64 << 52;
+    let abs = |c: [i64; 3]| {
+        c[0].unsigned_abs()
+            .max(c[1].unsigned_abs())
+            .max(c[2].unsigned_abs())
+    };
+    let m = abs(xs).max(abs(ys));
+    if m >= lim {
         return None;
     }
     // Signed doubled area, row 0 at the top; negative = counter-clockwise on screen =
-    // front-facing.
-    let area = i128::from(xs[1] - xs[0]) * i128::from(ys[2] - ys[0])
-        - i128::from(ys[1] - ys[0]) * i128::from(xs[2] - xs[0]);
-    let front = area < 0;
-    if area == 0 || (front && p.cull_front) || (!front && p.cull_back) {
+    // front-facing. Below 2^30 (every triangle that needs no clipping on a window of
+    // up to 2^15 pixels) each product is below 2^62 and the area exact in i64.
+    let sign = if m < 1 << 30 {
+        ((xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])).signum()
+    } else {
+        let area = i128::from(xs[1] - xs[0]) * i128::from(ys[2] - ys[0])
+            - i128::from(ys[1] - ys[0]) * i128::from(xs[2] - xs[0]);
+        area.signum() as i64
+    };
+    let front = sign < 0;
+    if sign == 0 || (front && p.cull_front) || (!front && p.cull_back) {
         return None;
     }
     let margin = if p.msaa { 128 } else { 0 };
@@ -138,18 +158,35 @@ pub fn setup(
     orig: [&ClipVertex; 3],
     out: &mut SetupSink,
 ) -> bool {
+    let xs = [vs[0].ix, vs[1].ix, vs[2].ix];
+    let ys = [vs[0].iy, vs[1].iy, vs[2].iy];
+    let Some(class) = classify(p, xs, ys) else {
+        return false;
+    };
+    setup_classified(p, class, id, material, back_material, vs, orig, out);
+    true
+}
+
+/// [`setup`] of a triangle that [`classify`] kept, with what it returned (the binner
+/// classifies before it gathers the attributes, and does not ask twice).
+#[allow(clippy::too_many_arguments)]
+pub fn setup_classified(
+    p: &SetupParams,
+    (front, [px0, py0, px1, py1]): (bool, [i32; 4]),
+    id: u32,
+    material: u32,
+    back_material: u32,
+    vs: [&SetupVertex; 3],
+    orig: [&ClipVertex; 3],
+    out: &mut SetupSink,
+) {
     let (x0, y0) = (vs[0].sx, vs[0].sy);
     let (x1, y1) = (vs[1].sx, vs[1].sy);
     let (x2, y2) = (vs[2].sx, vs[2].sy);
-    let (ix0, iy0, ix1, iy1, ix2, iy2) =
-        (vs[0].ix, vs[0].iy, vs[1].ix, vs[1].iy, vs[2].ix, vs[2].iy);
-    let Some((front, [px0, py0, px1, py1])) = classify(p, [ix0, ix1, ix2], [iy0, iy1, iy2]) else {
-        return false;
-    };
     // Positive orientation for the edge functions: swap 1 and 2 of a front face.
     let order = if front { [0, 2, 1] } else { [0, 1, 2] };
-    let xs = [ix0, ix1, ix2];
-    let ys = [iy0, iy1, iy2];
+    let xs = [vs[0].ix, vs[1].ix, vs[2].ix];
+    let ys = [vs[0].iy, vs[1].iy, vs[2].iy];
     let ext_x = xs.iter().max().unwrap_or(&0) - xs.iter().min().unwrap_or(&0);
     let ext_y = ys.iter().max().unwrap_or(&0) - ys.iter().min().unwrap_or(&0);
     let small = ext_x <= SMALL_EXTENT && ext_y <= SMALL_EXTENT;
@@ -177,16 +214,18 @@ pub fn setup(
         let ga = ys[a] - ys[b];
         let gb = xs[b] - xs[a];
         let top_left = ga > 0 || (ga == 0 && gb > 0);
-        let tbias = i128::from(!top_left);
         // E at the centre of pixel (0, 0): (Xb - Xa)(128 - Ya) - (Yb - Ya)(128 - Xa).
-        let e00 =
-            i128::from(gb) * i128::from(128 - ys[a]) + i128::from(ga) * i128::from(128 - xs[a]);
-        let base = tbias - e00;
         if small {
+            // Exact in i64: a small triangle with a pixel box in the window (at most 2^23
+            // units a side) has every coordinate within 2^25 and every step within 2^23.
+            let e00 = gb * (128 - ys[a]) + ga * (128 - xs[a]);
             t.ga[k] = ga as i32;
             t.gb[k] = gb as i32;
-            t.base[k] = base as i64;
+            t.base[k] = i64::from(!top_left) - e00;
         } else {
+            let e00 =
+                i128::from(gb) * i128::from(128 - ys[a]) + i128::from(ga) * i128::from(128 - xs[a]);
+            let base = i128::from(!top_left) - e00;
             big.ga[k] = ga;
             big.gb[k] = gb;
             big.base[k] = base;
@@ -218,7 +257,7 @@ pub fn setup(
     let (dx2, dy2) = ((sv[o2].0 - sv[o].0) / 256.0, (sv[o2].1 - sv[o].1) / 256.0);
     let inv_det = 1.0 / (dx1 * dy2 - dx2 * dy1);
     let at = ((corner.0 - sv[o].0) / 256.0, (corner.1 - sv[o].1) / 256.0);
-    let pl = |f: [f64; 3]| plane(dx1, dy1, dx2, dy2, inv_det, at, [f[o], f[o1], f[o2]]);
+    let pl4 = |f: [f64x4; 3]| plane4(dx1, dy1, dx2, dy2, inv_det, at, [f[o], f[o1], f[o2]]);
     // The value at the top-left corner of the pixel box (the raster evaluates near it),
     // gradients per pixel (an exact power-of-two scaling of the per-unit ones).
     let r = [o, o1, o2];
@@ -242,36 +281,32 @@ pub fn setup(
             out.planes.push(face_normal(orig, t.flip));
         }
         Shading::Gouraud => {
-            out.planes.push(pl(q));
-            for ch in 0..3 {
-                let col = |v: &SetupVertex| {
-                    f64::from(if t.flip { v.v.back[ch] } else { v.v.front[ch] }) * v.q
-                };
+            // q and colour / w (q = 1 x q exactly), four planes in the lanes.
+            let f = [0, 1, 2].map(|k| {
+                let c = if t.flip { vs[k].v.back } else { vs[k].v.front };
+                f64x4::new([1.0, c[0].into(), c[1].into(), c[2].into()]) * f64x4::splat(q[k])
+            });
+            let planes = pl4(f);
+            let f = f.map(|v| v.to_array());
+            out.planes.push(planes[0]);
+            for ch in 1..4 {
                 out.planes
-                    .push(colour_plane([col(vs[0]), col(vs[1]), col(vs[2])], &pl));
+                    .push(colour_plane([f[0][ch], f[1][ch], f[2][ch]], planes[ch]));
             }
         }
         Shading::Phong => {
-            out.planes.push(pl(q));
-            for ch in 0..3 {
-                out.planes.push(pl([
-                    f64::from(vs[0].v.normal[ch]) * q[0],
-                    f64::from(vs[1].v.normal[ch]) * q[1],
-                    f64::from(vs[2].v.normal[ch]) * q[2],
-                ]));
-            }
-            for ch in 0..3 {
-                out.planes.push(pl([
-                    f64::from(vs[0].v.pos[ch]) * q[0],
-                    f64::from(vs[1].v.pos[ch]) * q[1],
-                    f64::from(vs[2].v.pos[ch]) * q[2],
-                ]));
-            }
+            // q, normal / w, then position / w: the same values as one plane at a time.
+            let vec = |k: usize, w: f64, v: [f32; 3]| {
+                f64x4::new([w, v[0].into(), v[1].into(), v[2].into()]) * f64x4::splat(q[k])
+            };
+            let n = pl4([0, 1, 2].map(|k| vec(k, 1.0, vs[k].v.normal)));
+            let p = pl4([0, 1, 2].map(|k| vec(k, 0.0, vs[k].v.pos)));
+            out.planes.extend_from_slice(&n);
+            out.planes.extend_from_slice(&p[1..]);
             out.planes.push(face_normal(orig, t.flip));
         }
     }
     out.tris.push(t);
-    true
 }
 
 /// The world-space face normal of the format of the source triangle (from its f32 world
@@ -287,4 +322,61 @@ fn face_normal(vs: [&ClipVertex; 3], flip: bool) -> [f32; 3] {
     let n = crate::scene::mesh::face_normal(p(vs[0]), p(vs[1]), p(vs[2]));
     let n = if flip { -n } else { n };
     [n.x as f32, n.y as f32, n.z as f32]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `classify` takes the doubled area in i64 below 2^30 and in i128 above: its facing
+    /// and pixel box equal the all-i128 computation's, also where the products come near
+    /// 2^62 and the area is small beside them (a product that overflowed would flip or
+    /// zero the sign).
+    #[test]
+    fn classify_agrees_with_the_i128_area() {
+        let p = SetupParams {
+            width: 32768,
+            height: 32768,
+            cull_back: false,
+            cull_front: false,
+            two_sided: false,
+            interp: Shading::Gouraud,
+            msaa: false,
+        };
+        let expect = |xs: [i64; 3], ys: [i64; 3]| {
+            let area = i128::from(xs[1] - xs[0]) * i128::from(ys[2] - ys[0])
+                - i128::from(ys[1] - ys[0]) * i128::from(xs[2] - xs[0]);
+            let (px0, px1) = pixel_range(*xs.iter().min()?, *xs.iter().max()?, 0, p.width);
+            let (py0, py1) = pixel_range(*ys.iter().min()?, *ys.iter().max()?, 0, p.height);
+            (area != 0 && px0 <= px1 && py0 <= py1).then_some((area < 0, [px0, py0, px1, py1]))
+        };
+        let m = (1i64 << 30) - 1;
+        let mut cases = vec![
+            ([-m, m, -m], [-m, -m, m]),
+            ([-m, m, m - 1], [-m, m, m]),
+            ([-m, m, m], [-m, m, m - 1]),
+            ([-m, m, 0], [-m, m, 0]),
+            ([-m - 1, m + 1, m], [-m - 1, m + 1, m + 2]),
+        ];
+        // A fixed pseudo-random walk around the threshold (and well past it).
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |scale: i64| {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((s >> 11) as i64 % (2 * scale + 1)) - scale
+        };
+        for k in 0..20_000 {
+            // Below the threshold, where i64 products would overflow, and far past it.
+            let scale = [m, (1 << 31) - 1, 1 << 40][k % 3];
+            let a = [next(scale), next(scale)];
+            // Near-degenerate: the third vertex close to the line through the first two.
+            let b = [next(scale), next(scale)];
+            let c = [(a[0] + b[0]) / 2 + next(3), (a[1] + b[1]) / 2 + next(3)];
+            cases.push(([a[0], b[0], c[0]], [a[1], b[1], c[1]]));
+        }
+        for (xs, ys) in cases {
+            assert_eq!(classify(&p, xs, ys), expect(xs, ys), "{xs:?} {ys:?}");
+        }
+    }
 }
