@@ -1533,7 +1533,7 @@ scale = 0.5
                     s.output.height = 48;
                     s.output.samples = samples;
                     s.render.shading = shading;
-                    if (k + samples as usize) % 2 == 0 {
+                    if (k + samples as usize).is_multiple_of(2) {
                         s.render.specular = match s.render.specular {
                             crate::scene::SpecularModel::Blinn => {
                                 crate::scene::SpecularModel::Phong
