@@ -150,13 +150,11 @@ fn values_out_of_range_are_errors_with_the_parsers_words() {
 }
 
 /// A number that is usually ordinary and sometimes not (zero, huge, tiny, NaN, infinite).
-/// "Huge" stops at 1e30, the scale the stability suite covers: finite coordinates beyond
-/// f32's range (1e300) give NaN in the fast renderer's f32 Phong positions (a known limit,
-/// see the closing note).
+/// Coordinates and colours beyond 1e30 (`MAX_MAGNITUDE`) are an error.
 fn num(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
     prop_oneof![
         150 => lo..hi,
-        1 => prop::sample::select(vec![0.0, -0.0, 1e30, -1e30, 1e-300, f64::NAN, f64::INFINITY, -1e20, 1e20]),
+        1 => prop::sample::select(vec![0.0, -0.0, 1e30, -1e30, 1e-300, f64::NAN, f64::INFINITY, -1e20, 1e20, 1e300, -1e39]),
     ]
 }
 
@@ -164,14 +162,12 @@ fn vec3(lo: f64, hi: f64) -> impl Strategy<Value = DVec3> {
     (num(lo, hi), num(lo, hi), num(lo, hi)).prop_map(|(x, y, z)| DVec3::new(x, y, z))
 }
 
-/// A colour: usually ordinary, sometimes NaN or infinite (an error), never beyond f32's
-/// range (1e300 with `clamp = false` makes the fast renderer's f32 lighting overflow to
-/// inf, and inf * 0 is NaN: a known limit, see the closing note).
+/// A colour: usually ordinary, sometimes NaN or infinite or beyond 1e30 (an error).
 fn colour(lo: f64, hi: f64) -> impl Strategy<Value = DVec3> {
     let c = || {
         prop_oneof![
             150 => lo..hi,
-            1 => prop::sample::select(vec![0.0, f64::NAN, f64::INFINITY, 1e6]),
+            1 => prop::sample::select(vec![0.0, f64::NAN, f64::INFINITY, 1e6, 1e30, 1e300]),
         ]
     };
     (c(), c(), c()).prop_map(|(x, y, z)| DVec3::new(x, y, z))

@@ -1240,6 +1240,86 @@ fn infinite_gouraud_colours_interpolated_to_nan() {
     }
 }
 
+/// Regression (found by the `hand_built` fuzz target; fixed in src/scene/validate.rs,
+/// src/scene/mesh.rs and src/scene/parse.rs): finite values beyond f32's range lit NaN. A
+/// triangle with a vertex at -1e300 (Phong, shadows) gave NaN in the fast renderer (its
+/// f32 positions overflow); a light's ambient of -1.8e308 with `clamp = false` gave NaN
+/// in both (f64 colour planes overflow too), a background of 1e100 infinity with clamping
+/// on. Coordinates and colours are now limited to `MAX_MAGNITUDE` (1e30): beyond it, every
+/// entry point of both renderers refuses the scene with an error naming the key and the
+/// limit, a scene file names its file, an OBJ vertex its OBJ; at 1e30 both render finite.
+#[test]
+fn values_beyond_1e30_lit_nan_in_f32() {
+    use machband::scene::{Light, MAX_MAGNITUDE, Normals};
+    assert_eq!(MAX_MAGNITUDE, 1e30);
+    let lit = |far: f64, ambient: f64, background: f64| {
+        let mut s = Scene::new();
+        (s.output.width, s.output.height) = (8, 7);
+        s.render.shading = Shading::Phong;
+        s.render.shadows = true;
+        s.render.clamp = false;
+        s.render.cull = Cull::None;
+        s.output.background = DVec3::splat(background);
+        let mut l = Light::point(DVec3::new(-6.0, -4.8, 4.8));
+        l.ambient = DVec3::new(0.1, 0.2, ambient);
+        l.attenuation = DVec3::new(1.2, 1.3, 1.5);
+        s.lights.push(l);
+        let mesh = Mesh::from_triangles(
+            vec![
+                DVec3::new(-3.0, -1.4, far),
+                DVec3::new(0.5, 1.3, 0.8),
+                DVec3::new(-1.8, -0.5, -0.9),
+                DVec3::new(-1.0, -1.0, 0.0),
+                DVec3::new(1.0, -1.0, 0.0),
+                DVec3::new(0.0, 1.0, 0.0),
+            ],
+            vec![[0, 1, 2], [3, 4, 5]],
+            Normals::Average,
+        )
+        .expect("finite positions");
+        s.meshes.push(mesh);
+        s
+    };
+    let cases = [
+        (lit(-1e300, 0.3, 0.0), "mesh[0].positions[0]"),
+        (lit(-1.01e30, 0.3, 0.0), "mesh[0].positions[0]"),
+        (lit(-0.5, -f64::MAX, 0.0), "light[0].ambient"),
+        (lit(-0.5, 0.3, 1e100), "output.background"),
+    ];
+    for (scene, key) in &cases {
+        let fast = Renderer::new(1).expect("pool").render(scene);
+        let reference = machband::reference::render(scene);
+        for (who, r) in [("fast", fast), ("reference", reference)] {
+            match r {
+                Err(machband::Error::InvalidScene { key: k, message }) => {
+                    assert_eq!(&k, key, "{who}: {message}");
+                    assert!(message.contains("1e30"), "{who}: {k}: {message}");
+                }
+                Err(e) => panic!("{who}: expected an error naming {key}, got {e}"),
+                Ok(f) => panic!(
+                    "{who}: rendered a scene beyond 1e30 ({key}), {} non-finite values",
+                    non_finite(&f)
+                ),
+            }
+        }
+    }
+    // At the limit both render, finite.
+    for scene in [lit(-1e30, 0.3, 0.0), lit(-0.5, -1e30, 1e30)] {
+        let fast = Renderer::new(1).expect("pool").render(&scene).expect("fast");
+        let reference = machband::reference::render(&scene).expect("reference");
+        let nan = |f: &machband::Frame| f.image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
+        assert_eq!((nan(&fast), nan(&reference)), (0, 0), "NaN at 1e30");
+    }
+    // A scene file names itself and the key; an OBJ vertex names the OBJ.
+    let e = parse("format = 1\n[camera]\neye = [0.0, 0.0, 1e31]\n").expect_err("eye at 1e31");
+    let msg = e.to_string();
+    assert!(msg.contains("case.toml") && msg.contains("camera.eye") && msg.contains("1e30"), "{msg}");
+    write_obj("far1e31.obj", "v 0 0 0\nv 1 0 0\nv 0 1e31 0\nf 1 2 3\n");
+    let e = parse("format = 1\n[[mesh]]\nobj = \"far1e31.obj\"\n").expect_err("vertex at 1e31");
+    let msg = e.to_string();
+    assert!(msg.contains("far1e31.obj") && msg.contains("vertex 2") && msg.contains("1e30"), "{msg}");
+}
+
 /// Regression (found by the `render_small` fuzz target; fixed in src/fast/kernel.rs): a
 /// triangle with a vertex at 1e30 has its flat shading point near 3e29, where |light - P|^2
 /// overflows f32; the distance became inf * 0 = NaN and so did the (infinitely attenuated)

@@ -16,6 +16,7 @@ use std::collections::HashMap;
 use super::Material;
 use super::geometry::{Geometry, NO_MATERIAL, check_counts, unit};
 use super::obj::load_obj;
+use super::validate::{MAX_MAGNITUDE, within_magnitude};
 use crate::{Error, Result};
 
 /// A triangle mesh in world space.
@@ -368,10 +369,20 @@ fn build_world(desc: &MeshDesc, with_materials: bool) -> Result<World> {
             }
         }
     }
-    if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
+    if let Some(i) = mesh.positions.iter().position(|&p| !within_magnitude(p)) {
+        let file = match &desc.source {
+            MeshSource::Obj(f) | MeshSource::Gltf(f) => format!(" of {}", f.display()),
+            _ => String::new(),
+        };
+        let p = mesh.positions[i];
+        let why = if p.is_finite() {
+            format!("beyond {MAX_MAGNITUDE:e}, the largest magnitude the format takes")
+        } else {
+            String::from("not finite")
+        };
         return Err(Error::Invalid(format!(
-            "mesh: vertex {i} is not finite after the transform (translate, scale or array \
-             spacing too large for the mesh's coordinates)"
+            "mesh: vertex {i}{file} is {p} after the transform, {why} (scale the mesh's \
+             coordinates, translate, scale or array spacing down)"
         )));
     }
     let triangle_materials = triangle_materials.repeat(copies as usize);

@@ -25,6 +25,7 @@ mod obj;
 pub mod parse;
 pub mod teapot;
 pub(crate) mod validate;
+pub use validate::MAX_MAGNITUDE;
 
 use std::path::Path;
 

@@ -205,6 +205,18 @@ pub fn parse_desc(text: &str, file: &Path, dir: &Path) -> Result<SceneDesc> {
         meshes: Vec::new(),
         warnings: Vec::new(),
     };
+    // What only the scene as a whole can check (the magnitude limit of its coordinates
+    // and colours, `MAX_MAGNITUDE`), with the file named; the meshes are checked as built.
+    scene.validate().map_err(|e| match e {
+        Error::InvalidScene { key, message } => Error::Scene {
+            file: file.to_path_buf(),
+            line: 0,
+            column: 0,
+            key,
+            message,
+        },
+        other => other,
+    })?;
     let animation = match top.table("animation", ANIMATION_KEYS)? {
         Some(t) => parse_animation(&t, &scene, meshes.len())?,
         None => Animation::default(),

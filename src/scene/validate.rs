@@ -187,6 +187,14 @@ pub(crate) fn robust_normalize(v: DVec3) -> DVec3 {
     }
 }
 
+/// The largest magnitude of a coordinate (mesh positions, camera eye and target, point
+/// light positions, area light sides) and of a colour (every colour of the format) the
+/// renderers take. The fast renderer computes in f32 (largest 3.4e38): beyond this,
+/// positions, their differences and colour products overflow to infinity and inf - inf
+/// or inf * 0 gives NaN; up to it, the stability suite's far vertices and lights (1e30)
+/// and the fuzz targets find none.
+pub const MAX_MAGNITUDE: f64 = 1e30;
+
 /// How far from 1 the length of a vector the renderers take as unit may be.
 const UNIT_TOLERANCE: f64 = 1e-6;
 
@@ -206,6 +214,26 @@ fn finite(key: &str, v: DVec3) -> Result<()> {
             format!("expected finite numbers, got {v} (NaN and infinity are not allowed)"),
         ))
     }
+}
+
+/// Whether `v` is finite with no component beyond [`MAX_MAGNITUDE`].
+pub(crate) fn within_magnitude(v: DVec3) -> bool {
+    v.is_finite() && v.abs().max_element() <= MAX_MAGNITUDE
+}
+
+/// Finite, and no component beyond [`MAX_MAGNITUDE`].
+fn bounded(key: &str, v: DVec3) -> Result<()> {
+    finite(key, v)?;
+    if !within_magnitude(v) {
+        return Err(bad(
+            key,
+            format!(
+                "got {v}: a magnitude beyond {MAX_MAGNITUDE:e}, the largest the format takes \
+                 (the fast renderer computes in f32); scale the scene down"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn unit(key: &str, v: DVec3) -> Result<()> {
@@ -232,7 +260,7 @@ impl Scene {
         self.validate_output()?;
         let (w, h) = (self.output.width, self.output.height);
         validate_camera(&self.camera, w, h)?;
-        finite("ambient.color", self.ambient)?;
+        bounded("ambient.color", self.ambient)?;
         for (i, l) in self.lights.iter().enumerate() {
             validate_light(&format!("light[{i}]"), l)?;
         }
@@ -264,18 +292,14 @@ impl Scene {
                 message: samples_message(o.samples),
             });
         }
-        finite("output.background", o.background)
+        bounded("output.background", o.background)
     }
 }
 
 pub(crate) fn validate_camera(c: &Camera, width: u32, height: u32) -> Result<()> {
-    for (key, v) in [
-        ("camera.eye", c.eye),
-        ("camera.target", c.target),
-        ("camera.up", c.up),
-    ] {
-        finite(key, v)?;
-    }
+    bounded("camera.eye", c.eye)?;
+    bounded("camera.target", c.target)?;
+    finite("camera.up", c.up)?;
     let (key, x, limit) = match c.projection {
         Projection::Perspective { fovy_deg } => ("camera.fovy_deg", fovy_deg, &FOVY_DEG),
         Projection::Orthographic { height } => ("camera.ortho_height", height, &ORTHO_HEIGHT),
@@ -287,15 +311,15 @@ pub(crate) fn validate_camera(c: &Camera, width: u32, height: u32) -> Result<()>
 fn validate_light(key: &str, l: &Light) -> Result<()> {
     let k = |name: &str| format!("{key}.{name}");
     match l.position {
-        LightPosition::Point(p) => finite(&k("position"), p)?,
+        LightPosition::Point(p) => bounded(&k("position"), p)?,
         LightPosition::Directional(d) if d == DVec3::ZERO => {
             return Err(bad(k("position"), DIRECTIONAL_ZERO));
         }
         LightPosition::Directional(d) => unit(&k("position"), d)?,
     }
-    finite(&k("ambient"), l.ambient)?;
-    finite(&k("diffuse"), l.diffuse)?;
-    finite(&k("specular"), l.specular)?;
+    bounded(&k("ambient"), l.ambient)?;
+    bounded(&k("diffuse"), l.diffuse)?;
+    bounded(&k("specular"), l.specular)?;
     check_attenuation(l.attenuation)
         .map_err(|(i, m)| bad(format!("{}[{i}]", k("attenuation")), m))?;
     finite(&k("attenuation"), l.attenuation)?;
@@ -307,8 +331,8 @@ fn validate_light(key: &str, l: &Light) -> Result<()> {
         .check(l.spot_cutoff_deg)
         .map_err(|m| bad(k("spot_cutoff_deg"), m))?;
     if let Some(a) = &l.area {
-        finite(&k("area.u"), a.u)?;
-        finite(&k("area.v"), a.v)?;
+        bounded(&k("area.u"), a.u)?;
+        bounded(&k("area.v"), a.v)?;
         check_area_samples(a.samples).map_err(|m| bad(k("area.samples"), m))?;
     }
     Ok(())
@@ -316,10 +340,10 @@ fn validate_light(key: &str, l: &Light) -> Result<()> {
 
 fn validate_material(key: &str, m: &Material) -> Result<()> {
     let k = |name: &str| format!("{key}.{name}");
-    finite(&k("ambient"), m.ambient)?;
-    finite(&k("diffuse"), m.diffuse)?;
-    finite(&k("specular"), m.specular)?;
-    finite(&k("emission"), m.emission)?;
+    bounded(&k("ambient"), m.ambient)?;
+    bounded(&k("diffuse"), m.diffuse)?;
+    bounded(&k("specular"), m.specular)?;
+    bounded(&k("emission"), m.emission)?;
     check_shininess(m.shininess).map_err(|(i, msg)| bad(format!("{}[{i}]", k("shininess")), msg))
 }
 
@@ -352,8 +376,8 @@ pub(crate) fn validate_mesh(key: &str, m: &Mesh, materials: usize) -> Result<()>
             ),
         ));
     }
-    if let Some(i) = m.positions.iter().position(|p| !p.is_finite()) {
-        finite(&format!("{key}.positions[{i}]"), m.positions[i])?;
+    if let Some(i) = m.positions.iter().position(|p| !within_magnitude(*p)) {
+        bounded(&format!("{key}.positions[{i}]"), m.positions[i])?;
     }
     if let Some(i) = m
         .normals
