@@ -80,7 +80,9 @@ fn replay_loader(target: &str, load: fn(&[u8], &Path) -> Result<(), String>) {
         .iter()
         .filter_map(|f| {
             let data = std::fs::read(f).expect("input");
-            load(&data, &dir).err().map(|e| format!("{}: {e}", f.display()))
+            load(&data, &dir)
+                .err()
+                .map(|e| format!("{}: {e}", f.display()))
         })
         .collect();
     let _ = std::fs::remove_dir_all(&dir);

@@ -1305,19 +1305,35 @@ fn values_beyond_1e30_lit_nan_in_f32() {
     }
     // At the limit both render, finite.
     for scene in [lit(-1e30, 0.3, 0.0), lit(-0.5, -1e30, 1e30)] {
-        let fast = Renderer::new(1).expect("pool").render(&scene).expect("fast");
+        let fast = Renderer::new(1)
+            .expect("pool")
+            .render(&scene)
+            .expect("fast");
         let reference = machband::reference::render(&scene).expect("reference");
-        let nan = |f: &machband::Frame| f.image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
+        let nan = |f: &machband::Frame| {
+            f.image
+                .pixels
+                .iter()
+                .flatten()
+                .filter(|c| c.is_nan())
+                .count()
+        };
         assert_eq!((nan(&fast), nan(&reference)), (0, 0), "NaN at 1e30");
     }
     // A scene file names itself and the key; an OBJ vertex names the OBJ.
     let e = parse("format = 1\n[camera]\neye = [0.0, 0.0, 1e31]\n").expect_err("eye at 1e31");
     let msg = e.to_string();
-    assert!(msg.contains("case.toml") && msg.contains("camera.eye") && msg.contains("1e30"), "{msg}");
+    assert!(
+        msg.contains("case.toml") && msg.contains("camera.eye") && msg.contains("1e30"),
+        "{msg}"
+    );
     write_obj("far1e31.obj", "v 0 0 0\nv 1 0 0\nv 0 1e31 0\nf 1 2 3\n");
     let e = parse("format = 1\n[[mesh]]\nobj = \"far1e31.obj\"\n").expect_err("vertex at 1e31");
     let msg = e.to_string();
-    assert!(msg.contains("far1e31.obj") && msg.contains("vertex 2") && msg.contains("1e30"), "{msg}");
+    assert!(
+        msg.contains("far1e31.obj") && msg.contains("vertex 2") && msg.contains("1e30"),
+        "{msg}"
+    );
 }
 
 /// Regression (found by the `render_small` fuzz target; fixed in src/fast/kernel.rs): a

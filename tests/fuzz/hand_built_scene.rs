@@ -10,8 +10,7 @@
 
 use glam::DVec3;
 use machband::scene::{
-    Area, Cull, Light, Material, Mesh, Normals, Projection, Shading, SpecularModel,
-    SpecularWeight,
+    Area, Cull, Light, Material, Mesh, Normals, Projection, Shading, SpecularModel, SpecularWeight,
 };
 use machband::{Renderer, Scene, reference};
 
@@ -149,7 +148,11 @@ fn mesh(b: &mut Bytes, materials: u32) -> Mesh {
         0 | 1 => Normals::Average,
         2 | 3 => Normals::Face,
         4 => Normals::Given(vec![DVec3::Y; n]),
-        5 => Normals::Given((0..n).map(|_| b.vec3(-1.0, 1.0).normalize_or_zero()).collect()),
+        5 => Normals::Given(
+            (0..n)
+                .map(|_| b.vec3(-1.0, 1.0).normalize_or_zero())
+                .collect(),
+        ),
         6 => Normals::Given((0..n).map(|_| b.vec3(-1.0, 1.0)).collect()),
         _ => Normals::Given(vec![DVec3::X; n + 1]),
     };
