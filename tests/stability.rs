@@ -1264,9 +1264,9 @@ fn values_beyond_1e30_lit_nan_in_f32() {
         l.ambient = DVec3::new(0.1, 0.2, ambient);
         l.attenuation = DVec3::new(1.2, 1.3, 1.5);
         s.lights.push(l);
-        let mesh = Mesh::from_triangles(
+        let mut mesh = Mesh::from_triangles(
             vec![
-                DVec3::new(-3.0, -1.4, far),
+                DVec3::new(-3.0, -1.4, 0.0),
                 DVec3::new(0.5, 1.3, 0.8),
                 DVec3::new(-1.8, -0.5, -0.9),
                 DVec3::new(-1.0, -1.0, 0.0),
@@ -1276,7 +1276,9 @@ fn values_beyond_1e30_lit_nan_in_f32() {
             vec![[0, 1, 2], [3, 4, 5]],
             Normals::Average,
         )
-        .expect("finite positions");
+        .expect("a valid mesh");
+        // Past the constructor, which refuses it too (`mesh.positions[0]`).
+        mesh.positions[0].z = far;
         s.meshes.push(mesh);
         s
     };
