@@ -95,17 +95,23 @@ fn light(b: &mut Bytes) -> Light {
         l.spot_cutoff_deg = b.pick(&[0.0, 45.0, 90.0, 180.0, 10.0, 30.0, 60.0, 91.0]);
         l.spot_exponent = b.num(0.0, 128.0);
         let d = b.vec3(-1.0, 1.0);
-        l.spot_direction = if b.u8() % 8 == 0 {
+        l.spot_direction = if b.u8().is_multiple_of(8) {
             d
         } else {
             d.normalize_or(DVec3::NEG_Z)
         };
     }
     if kind == 3 {
+        let (u, v) = (b.vec3(-1.0, 1.0), b.vec3(-1.0, 1.0));
+        let samples: [u32; 2] = [b.pick(&[1, 2, 3, 1, 2, 3, 4, 0]), b.pick(&[1, 2, 3, 4])];
+        // Jittered where the grid's first count is even: no byte of its own, so the
+        // committed inputs decode as before.
+        let jitter = samples[0].is_multiple_of(2);
         l.area = Some(Area {
-            u: b.vec3(-1.0, 1.0),
-            v: b.vec3(-1.0, 1.0),
-            samples: [b.pick(&[1, 2, 3, 1, 2, 3, 4, 0]), b.pick(&[1, 2, 3, 4])],
+            u,
+            v,
+            samples,
+            jitter,
         });
     }
     l
@@ -116,7 +122,7 @@ fn material(b: &mut Bytes) -> Material {
         ambient: b.vec3(0.0, 1.0),
         diffuse: b.vec3(0.0, 1.0),
         specular: b.vec3(0.0, 1.0),
-        emission: if b.u8() % 4 == 0 {
+        emission: if b.u8().is_multiple_of(4) {
             b.vec3(0.0, 1.0)
         } else {
             DVec3::ZERO
@@ -130,7 +136,7 @@ fn material(b: &mut Bytes) -> Material {
 fn mesh(b: &mut Bytes, materials: u32) -> Mesh {
     let n = usize::from(b.u8() % 10);
     let positions: Vec<DVec3> = (0..n).map(|_| b.vec3(-3.0, 3.0)).collect();
-    let bad_index = b.u8() % 16 == 0;
+    let bad_index = b.u8().is_multiple_of(16);
     let m = u32::try_from(n).unwrap_or(u32::MAX).max(1);
     let triangles: Vec<[u32; 3]> = (0..b.u8() % 9)
         .map(|_| {
@@ -188,7 +194,7 @@ pub fn decode(data: &[u8]) -> Scene {
     s.output.width = b.pick(&[1, 2, 3, 5, 8, 7, 4, 6, 1, 2, 3, 5, 8, 7, 4, 0]);
     s.output.height = b.pick(&[1, 2, 3, 5, 8, 7, 4, 6, 1, 2, 3, 5, 8, 7, 4, 40000]);
     s.output.samples = b.pick(&[1, 4, 8, 16, 1, 4, 1, 4, 1, 4, 8, 16, 1, 4, 1, 3]);
-    s.output.background = if b.u8() % 4 == 0 {
+    s.output.background = if b.u8().is_multiple_of(4) {
         b.vec3(0.0, 1.0)
     } else {
         DVec3::ZERO
@@ -209,13 +215,13 @@ pub fn decode(data: &[u8]) -> Scene {
     s.ambient = b.vec3(0.0, 0.5);
     s.camera.eye = DVec3::new(0.0, 0.0, 5.0) + b.vec3(-4.0, 4.0);
     s.camera.target = b.vec3(-1.0, 1.0);
-    if b.u8() % 8 == 0 {
+    if b.u8().is_multiple_of(8) {
         s.camera.up = b.vec3(-1.0, 1.0);
     }
     s.camera.near = b.num(0.01, 2.0);
     s.camera.far = s.camera.near + b.num(0.0, 20.0);
     let fov = b.num(1.0, 179.0);
-    s.camera.projection = if b.u8() % 4 == 0 {
+    s.camera.projection = if b.u8().is_multiple_of(4) {
         Projection::Orthographic { height: fov / 20.0 }
     } else {
         Projection::Perspective { fovy_deg: fov }
