@@ -16,16 +16,8 @@ const TOL: f64 = 1e-12;
 
 fn desc(source: MeshSource) -> MeshDesc {
     MeshDesc {
-        source,
-        normals: NormalRule::Auto,
-        translate: DVec3::ZERO,
-        rotate_deg: DVec3::ZERO,
-        scale: DVec3::ONE,
-        array_count: [1, 1, 1],
-        array_spacing: DVec3::ZERO,
-        material: 0,
-        back_material: 0,
         file_materials: false,
+        ..MeshDesc::new(source)
     }
 }
 

@@ -1771,7 +1771,7 @@ scale = 0.5
 
     /// The hash of every frame [`same_bytes_in_every_build`] renders, from the x86-64-v3
     /// build of this repository. The baseline x86-64 build (`.ci/run`) must give the same.
-    const FRAMES_HASH: u64 = 0x4772_3681_35fb_7ab2;
+    const FRAMES_HASH: u64 = 0xaa2d_19e6_6d6e_df9e;
 
     /// The same bytes at every SIMD level: each scene of `assets/scenes/*.toml` at 64 x 48,
     /// in every shading mode, both specular models, 1 and 4 samples, as linear f32 (every

@@ -18,7 +18,7 @@ use gltf::json::extensions::scene::khr_lights_punctual::{self as khr, Type as Li
 use gltf::json::validation::Checked;
 
 use super::gltf::{Source, parse, visit_nodes};
-use super::mesh::{MeshDesc, MeshSource, NormalRule};
+use super::mesh::{MeshDesc, MeshSource};
 use super::validate::{SPOT_EXPONENT, check_camera, robust_normalize};
 use super::{Camera, Encoding, Light, MAX_SIDE, Projection, Scene, Shading};
 use crate::Result;
@@ -142,18 +142,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
 
 /// The `[[mesh]]` of `gltf = path` with every default (the file's own materials).
 fn file_mesh(path: &Path) -> MeshDesc {
-    MeshDesc {
-        source: MeshSource::Gltf(path.to_path_buf()),
-        normals: NormalRule::Auto,
-        translate: DVec3::ZERO,
-        rotate_deg: DVec3::ZERO,
-        scale: DVec3::ONE,
-        array_count: [1, 1, 1],
-        array_spacing: DVec3::ZERO,
-        material: 0,
-        back_material: 0,
-        file_materials: true,
-    }
+    MeshDesc::new(MeshSource::Gltf(path.to_path_buf()))
 }
 
 /// The file's `KHR_lights_punctual` lights (none without the extension).

@@ -118,6 +118,25 @@ pub struct MeshDesc {
     pub file_materials: bool,
 }
 
+impl MeshDesc {
+    /// The `[[mesh]]` of `source` with every other key at the format's default: normals
+    /// `auto`, no transform, one copy, material 0 and the file's own materials.
+    pub fn new(source: MeshSource) -> MeshDesc {
+        MeshDesc {
+            source,
+            normals: NormalRule::Auto,
+            translate: DVec3::ZERO,
+            rotate_deg: DVec3::ZERO,
+            scale: DVec3::ONE,
+            array_count: [1, 1, 1],
+            array_spacing: DVec3::ZERO,
+            material: 0,
+            back_material: 0,
+            file_materials: true,
+        }
+    }
+}
+
 /// The face normal of the format: normalize((p1 - p0) x (p2 - p0)), (0, 0, 1) when degenerate.
 pub fn face_normal(p0: DVec3, p1: DVec3, p2: DVec3) -> DVec3 {
     let c = (p1 - p0).cross(p2 - p0);
