@@ -273,16 +273,37 @@ pub fn folded_ambient(lighting: &Lighting) -> glam::DVec3 {
         .sum()
 }
 
-/// The (directional, plain point, other point, jittered) light samples of `lighting`, split as
-/// [`LightKernel::update`] splits them (a point sample is plain where its ambient folds).
+/// Which of the kernel's lists a light sample goes to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleClass {
+    Directional,
+    /// A point sample whose ambient folds into the materials (see [`folds_ambient`]).
+    PlainPoint,
+    OtherPoint,
+    /// A sample of a jittered distributed light, placed per pixel.
+    Jittered,
+}
+
+/// The one rule [`LightKernel::update`] and [`sample_counts`] split samples by.
+pub fn sample_class(s: &LightSample) -> SampleClass {
+    match s.kind {
+        SampleKind::Directional(_) => SampleClass::Directional,
+        SampleKind::Point(_) if s.jitter.is_some() => SampleClass::Jittered,
+        SampleKind::Point(_) if folds_ambient(s) => SampleClass::PlainPoint,
+        SampleKind::Point(_) => SampleClass::OtherPoint,
+    }
+}
+
+/// The (directional, plain point, other point, jittered) light samples of `lighting`, as
+/// [`LightKernel::update`] splits them, without allocating.
 pub fn sample_counts(lighting: &Lighting) -> (usize, usize, usize, usize) {
     let mut counts = (0, 0, 0, 0);
     for s in &lighting.samples {
-        match s.kind {
-            SampleKind::Directional(_) => counts.0 += 1,
-            SampleKind::Point(_) if s.jitter.is_some() => counts.3 += 1,
-            SampleKind::Point(_) if folds_ambient(s) => counts.1 += 1,
-            SampleKind::Point(_) => counts.2 += 1,
+        match sample_class(s) {
+            SampleClass::Directional => counts.0 += 1,
+            SampleClass::PlainPoint => counts.1 += 1,
+            SampleClass::OtherPoint => counts.2 += 1,
+            SampleClass::Jittered => counts.3 += 1,
         }
     }
     counts
@@ -484,12 +505,12 @@ impl LightKernel {
                             .spot
                             .map(|sp| (f3(sp.direction), sp.exponent as f32, sp.cos_cutoff as f32)),
                     };
-                    if let Some(jitter) = s.jitter {
-                        self.jittered.push(JitteredF32 { light, jitter });
-                    } else if fold {
-                        self.points.push(light);
-                    } else {
-                        self.extras.push(light);
+                    match (sample_class(s), s.jitter) {
+                        (SampleClass::Jittered, Some(jitter)) => {
+                            self.jittered.push(JitteredF32 { light, jitter })
+                        }
+                        (SampleClass::PlainPoint, _) => self.points.push(light),
+                        _ => self.extras.push(light),
                     }
                 }
             }
