@@ -63,16 +63,23 @@ impl Pixel for [u8; 4] {
     #[inline]
     fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
         let bits = covered.to_bitmask();
-        if bits == 0 {
-            dst.fill(background);
-            return;
+        let lanes: [[u8; 4]; 8] = if bits == 0 {
+            [background; 8]
+        } else {
+            let packed = pack(c, enc);
+            let bg = i32x8::splat(i32::from_le_bytes(background));
+            let covered: i32x8 = cast(covered);
+            cast(covered.select(packed, bg))
+        };
+        // A whole group is one fixed-size store (a slice copy of unknown length is a
+        // call to memcpy).
+        match <&mut [[u8; 4]; 8]>::try_from(&mut *dst) {
+            Ok(whole) => *whole = lanes,
+            Err(_) => {
+                let n = dst.len();
+                dst.copy_from_slice(&lanes[..n]);
+            }
         }
-        let packed = pack(c, enc);
-        let bg = i32x8::splat(i32::from_le_bytes(background));
-        let covered: i32x8 = cast(covered);
-        let lanes: [[u8; 4]; 8] = cast(covered.select(packed, bg));
-        let n = dst.len();
-        dst.copy_from_slice(&lanes[..n]);
     }
 
     #[inline]
