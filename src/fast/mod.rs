@@ -1475,9 +1475,20 @@ impl TileJob<'_> {
             }
             self.raster(&tile, ti, &mut scratch.vis);
             let tw = tile.w as usize;
+            // A tile wholly inside the region, of whole groups: every group is stored
+            // whole, with no clip to test.
+            let whole =
+                (clip.x0, clip.y0, clip.x1, clip.y1) == (0, 0, tw, tile.h as usize) && tw % 8 == 0;
             // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip are
             // dropped (through a copy, only at the region's edges).
             let emit = |y: usize, gx: usize, covered, c| {
+                if whole {
+                    let at = y * clip.px_stride + gx + clip.start;
+                    if let Some(dst) = out.get_mut(at..at + 8) {
+                        T::store_lanes(dst, c, covered, background, enc);
+                    }
+                    return;
+                }
                 if !(clip.y0..clip.y1).contains(&y) {
                     return;
                 }
