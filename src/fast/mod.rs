@@ -1477,8 +1477,8 @@ impl TileJob<'_> {
             let tw = tile.w as usize;
             // A tile wholly inside the region, of whole groups: every group is stored
             // whole, with no clip to test.
-            let whole =
-                (clip.x0, clip.y0, clip.x1, clip.y1) == (0, 0, tw, tile.h as usize) && tw % 8 == 0;
+            let whole = (clip.x0, clip.y0, clip.x1, clip.y1) == (0, 0, tw, tile.h as usize)
+                && tw.is_multiple_of(8);
             // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip are
             // dropped (through a copy, only at the region's edges).
             let emit = |y: usize, gx: usize, covered, c| {
