@@ -319,20 +319,32 @@ pub struct MaterialF32 {
     pub base: [f32; 3],
     pub shininess: [f32; 3],
     pub schlick: bool,
+    /// One shininess in all three channels, and that as a small integer if it is one
+    /// ([`MatX8`]'s fields of the same names, worked out once here, not per group).
+    pub grey_shininess: bool,
+    pub int_shininess: Option<u32>,
+    /// This material on all 8 lanes ([`MatX8::splat`]), built once, not per group.
+    pub lanes: MatX8,
 }
 
 impl MaterialF32 {
     /// `ambient`: the global ambient plus [`folded_ambient`] of the lighting it is used
     /// with.
     pub fn new(m: &Material, ambient: glam::DVec3) -> MaterialF32 {
-        MaterialF32 {
+        let shininess = f3(m.shininess);
+        let mut f = MaterialF32 {
             ambient: f3(m.ambient),
             diffuse: f3(m.diffuse),
             specular: f3(m.specular),
             base: f3(m.emission + m.ambient * ambient),
-            shininess: f3(m.shininess),
+            shininess,
             schlick: m.specular_weight == SpecularWeight::Schlick,
-        }
+            grey_shininess: shininess[0] == shininess[1] && shininess[1] == shininess[2],
+            int_shininess: integer_power(shininess),
+            lanes: MatX8::default(),
+        };
+        f.lanes = MatX8::splat(&f);
+        f
     }
 
     /// Whether the material has a specular term (Schlick weights one even at ks = 0).
@@ -342,7 +354,7 @@ impl MaterialF32 {
 }
 
 /// A material per lane.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct MatX8 {
     pub ambient: V3,
     pub diffuse: V3,
@@ -373,16 +385,16 @@ impl MatX8 {
             } else {
                 f32x8::ZERO
             },
-            grey_shininess: m.shininess[0] == m.shininess[1] && m.shininess[1] == m.shininess[2],
-            int_shininess: integer_power(m.shininess),
-            any_specular: m.specular != [0.0; 3] || m.schlick,
+            grey_shininess: m.grey_shininess,
+            int_shininess: m.int_shininess,
+            any_specular: m.has_specular(),
         }
     }
 
     /// Lane i takes `mats[ids[i]]`.
     pub fn gather(mats: &[MaterialF32], ids: &[u32; 8]) -> MatX8 {
         if ids.iter().all(|&i| i == ids[0]) {
-            return MatX8::splat(&mats[ids[0] as usize]);
+            return mats[ids[0] as usize].lanes;
         }
         let g = |f: &dyn Fn(&MaterialF32) -> [f32; 3]| -> V3 {
             let mut x = [0f32; 8];
@@ -408,8 +420,8 @@ impl MatX8 {
             if m.schlick {
                 schlick[l] = f32::from_bits(u32::MAX);
             }
-            grey &= m.shininess[0] == m.shininess[1] && m.shininess[1] == m.shininess[2];
-            any_specular |= m.specular != [0.0; 3] || m.schlick;
+            grey &= m.grey_shininess;
+            any_specular |= m.has_specular();
         }
         MatX8 {
             ambient: g(&|m| m.ambient),

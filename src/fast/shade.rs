@@ -204,7 +204,8 @@ fn shade_lanes<const F: u32, const I: u8>(
     let mut remaining = covered.to_bitmask();
     // Merged per-lane attributes.
     let mut a = [zero; 7];
-    let mut mats = [0u32; 8];
+    // Each lane's material, where the group has more than one.
+    let mut mats = i32x8::ZERO;
     let mut flip = zero;
     let mut face = V3 {
         x: zero,
@@ -276,12 +277,7 @@ fn shade_lanes<const F: u32, const I: u8>(
                     None => first_material = Some(t.material),
                     Some(fm) => uniform_material &= fm == t.material,
                 }
-                let bits = m.to_bitmask();
-                for (l, mat) in mats.iter_mut().enumerate() {
-                    if bits & (1 << l) != 0 {
-                        *mat = t.material;
-                    }
-                }
+                mats = cast::<f32x8, i32x8>(m).select(i32x8::splat(t.material as i32), mats);
             }
         }
     }
@@ -311,18 +307,16 @@ fn shade_lanes<const F: u32, const I: u8>(
         let n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
         let flip = (flip.to_bitmask() != 0).then_some(flip);
         let fm = first_material.unwrap_or(0);
+        let gathered;
         let mat = if uniform_material {
-            MatX8::splat(&p.materials[fm as usize])
+            &p.materials[fm as usize].lanes
         } else {
-            for (l, m) in mats.iter_mut().enumerate() {
-                if (covered.to_bitmask() >> l) & 1 == 0 {
-                    *m = fm;
-                }
-            }
-            MatX8::gather(p.materials, &mats)
+            let mats = covered.select(mats, i32x8::splat(fm as i32));
+            gathered = MatX8::gather(p.materials, &cast(mats));
+            &gathered
         };
         let pixels = [x0 as u32, row];
-        phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask(), pixels)
+        phong_finish::<F>(p, n, pos, flip, face, mat, covered.to_bitmask(), pixels)
     };
     (covered_f, colour)
 }

@@ -5,7 +5,7 @@ pub use wide::bytemuck::cast;
 pub use wide::{f32x8, f64x4, i32x8, i64x4};
 
 /// A 3-vector per lane: x[], y[], z[] (structure of arrays).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct V3 {
     pub x: f32x8,
     pub y: f32x8,

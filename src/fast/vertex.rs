@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use super::data::{
     Geometry, MeshRange, Needed, VERTEX_CHUNK, VertexBuffers, VertexOut, outcode, to_fixed,
 };
-use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
+use super::kernel::{LightKernel, MaterialF32, with_kernel};
 use super::shadow::Shadows;
 use super::simd::{V3, f32x8, f64x4};
 use crate::scene::{Mesh, Scene};
@@ -283,13 +283,12 @@ fn light<const F: u32>(
         let mi = geo.meshes.partition_point(|m| m.end_vertex <= i);
         let mesh = &geo.meshes[mi];
         let stop = mesh.end_vertex.min(end);
-        let mat = MatX8::splat(
-            &p.materials[if back {
-                mesh.back_material
-            } else {
-                mesh.material
-            } as usize],
-        );
+        let mat = &p.materials[if back {
+            mesh.back_material
+        } else {
+            mesh.material
+        } as usize]
+            .lanes;
         while i < stop {
             if mask.is_some_and(|m| !any_bits(m, i - start, (i + 8).min(stop) - start)) {
                 i += 8;
@@ -310,7 +309,7 @@ fn light<const F: u32>(
                 n = -n;
             }
             let active = (1u32 << (stop - i).min(8)) - 1;
-            let mut c = kernel.shade_with::<F>(&mat, pos, n, p.shadows, active, None);
+            let mut c = kernel.shade_with::<F>(mat, pos, n, p.shadows, active, None);
             if p.clamp {
                 c = c.max(f32x8::ZERO).min(f32x8::ONE);
             }
