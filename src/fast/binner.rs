@@ -10,7 +10,7 @@ use super::data::{
     to_fixed, uses_coarse,
 };
 use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
-use super::setup::{SetupParams, SetupSink, SetupVertex, classify, setup, setup_classified};
+use super::setup::{Attributes, SetupParams, SetupSink, classify, setup, setup_classified};
 use super::shadow::Shadows;
 use super::simd::{V3, f32x8};
 
@@ -21,7 +21,6 @@ pub struct BinParams<'a> {
     pub tile_shift: u32,
     pub tiles_x: i32,
     pub tiles: usize,
-    pub perspective_correct: bool,
     pub orthographic: bool,
     pub width: u32,
     pub height: u32,
@@ -111,70 +110,47 @@ fn bin_range(
             continue;
         }
         let any = codes[0] | codes[1] | codes[2];
-        let needs_clip = any != 0;
         // With no vertex beyond near or far, w > 0 everywhere and the side planes
         // reject exactly.
         if any & (NEAR | FAR) == 0 && outside_xy(&v) {
             continue;
         }
-        // A triangle that needs no clipping is classified once, here, before its
-        // attributes are gathered.
-        let class = if needs_clip {
-            None
-        } else {
-            let c = classify(
-                &p.setup,
-                [v[0].ix, v[1].ix, v[2].ix],
-                [v[0].iy, v[1].iy, v[2].iy],
-            );
-            if c.is_none() {
-                continue;
-            }
-            c
-        };
         let from = chunk.tris.len();
-        let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
-        let orig = [cv(0), cv(1), cv(2)];
         let mut sink = SetupSink {
             tris: &mut chunk.tris,
             planes: &mut chunk.planes,
             big: &mut chunk.big,
         };
-        if let Some(class) = class {
-            let sv = |k: usize| SetupVertex {
-                sx: v[k].sx,
-                sy: v[k].sy,
-                ix: v[k].ix,
-                iy: v[k].iy,
-                ux: v[k].ux,
-                uy: v[k].uy,
-                key: v[k].key,
-                // The perspective key is 1/w already.
-                q: if p.perspective_correct && !p.orthographic {
-                    v[k].key
-                } else {
-                    1.0
-                },
-                v: &orig[k],
+        if any == 0 {
+            // No clipping: classified before anything else is read, and set up from the
+            // vertex stage's output and the mesh's buffers as they are.
+            let Some(class) = classify(
+                &p.setup,
+                [v[0].ix, v[1].ix, v[2].ix],
+                [v[0].iy, v[1].iy, v[2].iy],
+            ) else {
+                continue;
             };
-            let s = [sv(0), sv(1), sv(2)];
+            let attrs = Source { geo, vb, idx };
             setup_classified(
                 &p.setup,
                 class,
                 t as u32,
                 mesh.material,
                 mesh.back_material,
-                [&s[0], &s[1], &s[2]],
-                [&orig[0], &orig[1], &orig[2]],
+                v,
+                &attrs,
                 &mut sink,
             );
         } else {
+            let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
+            let orig = [cv(0), cv(1), cv(2)];
             let poly = chunk.clipper.clip(orig, any);
             let count = poly.len().min(8);
             if count < 3 {
                 continue;
             }
-            let fan: [SetupVertex; 8] = std::array::from_fn(|k| {
+            let fan: [VertexOut; 8] = std::array::from_fn(|k| {
                 let pv = &poly[k.min(count - 1)];
                 let (wx, wy) = crate::scene::Camera::window(
                     glam::DVec4::from_array(pv.clip),
@@ -185,7 +161,8 @@ fn bin_range(
                     crate::scene::Camera::snap(wx),
                     crate::scene::Camera::snap(wy),
                 );
-                SetupVertex {
+                VertexOut {
+                    clip: pv.clip,
                     sx,
                     sy,
                     ix: to_fixed(sx),
@@ -197,22 +174,21 @@ fn bin_range(
                     } else {
                         1.0 / pv.clip[3]
                     },
-                    q: if p.perspective_correct && !p.orthographic {
-                        1.0 / pv.clip[3]
-                    } else {
-                        1.0
-                    },
-                    v: pv,
+                    code: 0,
                 }
             });
-            for k in 1..count.saturating_sub(1) {
+            for k in 1..count - 1 {
+                let attrs = Piece {
+                    v: [&poly[0], &poly[k], &poly[k + 1]],
+                    orig: &orig,
+                };
                 setup(
                     &p.setup,
                     t as u32,
                     mesh.material,
                     mesh.back_material,
                     [&fan[0], &fan[k], &fan[k + 1]],
-                    [&orig[0], &orig[1], &orig[2]],
+                    &attrs,
                     &mut sink,
                 );
             }
@@ -221,6 +197,63 @@ fn bin_range(
             bin(chunk, from, p);
             note_large(chunk, from, p);
         }
+    }
+}
+
+/// The attributes of a triangle that needs no clipping: its vertices in the mesh's
+/// buffers (`idx`) and the vertex stage's colours.
+struct Source<'a> {
+    geo: &'a Geometry,
+    vb: &'a VertexBuffers,
+    idx: [u32; 3],
+}
+
+impl Attributes for Source<'_> {
+    #[inline(always)]
+    fn colour(&self, k: usize, back: bool) -> [f32; 3] {
+        let b = if back { &self.vb.back } else { &self.vb.front };
+        b.get(self.idx[k] as usize)
+            .map_or([0.0; 3], |c| [c[0], c[1], c[2]])
+    }
+    #[inline(always)]
+    fn normal(&self, k: usize) -> [f32; 3] {
+        let (g, i) = (self.geo, self.idx[k] as usize);
+        [g.nx[i], g.ny[i], g.nz[i]]
+    }
+    #[inline(always)]
+    fn position(&self, k: usize) -> [f32; 3] {
+        let (g, i) = (self.geo, self.idx[k] as usize);
+        [g.wx[i], g.wy[i], g.wz[i]]
+    }
+    #[inline(always)]
+    fn source(&self) -> [[f32; 3]; 3] {
+        [0, 1, 2].map(|k| self.position(k))
+    }
+}
+
+/// The attributes of one triangle of a clipped polygon's fan: its three vertices, and the
+/// source triangle it was clipped from.
+struct Piece<'a> {
+    v: [&'a ClipVertex; 3],
+    orig: &'a [ClipVertex; 3],
+}
+
+impl Attributes for Piece<'_> {
+    fn colour(&self, k: usize, back: bool) -> [f32; 3] {
+        if back {
+            self.v[k].back
+        } else {
+            self.v[k].front
+        }
+    }
+    fn normal(&self, k: usize) -> [f32; 3] {
+        self.v[k].normal
+    }
+    fn position(&self, k: usize) -> [f32; 3] {
+        self.v[k].pos
+    }
+    fn source(&self) -> [[f32; 3]; 3] {
+        self.orig.each_ref().map(|v| v.pos)
     }
 }
 

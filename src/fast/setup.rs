@@ -12,25 +12,23 @@
 //! `px * ga + py * gb >= K`, `K = ceil((t - E(centre of pixel 0,0) - o.x ga - o.y gb) / 256)`
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
 
-use super::data::{BigEdges, ClipVertex, SMALL_EXTENT, TriSetup};
+use super::data::{BigEdges, SMALL_EXTENT, TriSetup, VertexOut};
 use crate::scene::Shading;
 use wide::f64x4;
 
-/// A vertex ready for setup (its attributes borrowed, not copied).
-#[derive(Clone, Copy, Debug)]
-pub struct SetupVertex<'a> {
-    pub sx: f64,
-    pub sy: f64,
-    /// The same, as integers ([`super::data::to_fixed`]).
-    pub ix: i64,
-    pub iy: i64,
-    /// The unsnapped window position (1/256 pixel), for the depth plane.
-    pub ux: f64,
-    pub uy: f64,
-    pub key: f64,
-    /// 1/w for perspective-correct interpolation, 1 otherwise.
-    pub q: f64,
-    pub v: &'a ClipVertex,
+/// Where setup reads the attributes of a triangle's three vertices (`k` = 0, 1, 2 in the
+/// order of the vertices given to [`setup`]): the source mesh's buffers for a triangle
+/// that needs no clipping (nothing copied), the clipped polygon's vertices otherwise.
+/// Each mode reads only what its planes need.
+pub trait Attributes {
+    /// Gouraud: the lit colour of vertex `k`, of the back face when `back`.
+    fn colour(&self, k: usize, back: bool) -> [f32; 3];
+    /// Phong: the (interpolated) normal and world position of vertex `k`.
+    fn normal(&self, k: usize) -> [f32; 3];
+    fn position(&self, k: usize) -> [f32; 3];
+    /// Flat and Phong: the world positions of the source triangle's vertices (its
+    /// centroid, its face normal), in submission order.
+    fn source(&self) -> [[f32; 3]; 3];
 }
 
 /// Frame-wide setup parameters.
@@ -44,6 +42,9 @@ pub struct SetupParams {
     pub interp: Shading,
     /// Extra pixels of bounding box for multisample offsets.
     pub msaa: bool,
+    /// Perspective-correct interpolation: q = 1/w, which is a vertex's depth key
+    /// (never with an orthographic camera); otherwise q = 1.
+    pub perspective_correct: bool,
 }
 
 /// What setup appends to.
@@ -51,6 +52,17 @@ pub struct SetupSink<'a> {
     pub tris: &'a mut Vec<TriSetup>,
     pub planes: &'a mut Vec<[f32; 3]>,
     pub big: &'a mut Vec<BigEdges>,
+}
+
+/// What [`classify`] knows of a triangle that setup keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Class {
+    /// Counter-clockwise on screen.
+    pub front: bool,
+    /// The inclusive pixel box [x0, y0, x1, y1], in the window.
+    pub bounds: [i32; 4],
+    /// Within [`SMALL_EXTENT`] on both axes: 32-bit edge steps.
+    pub small: bool,
 }
 
 /// Pixel range whose samples can lie in [lo, hi] (1/256 units), inclusive.
@@ -100,21 +112,22 @@ fn plane4(
     std::array::from_fn(|l| [gx[l] as f32, gy[l] as f32, c[l] as f32])
 }
 
-/// Facing and pixel box of a triangle from its snapped positions, or `None` when setup
-/// drops it: beyond +-2^52 units, zero area, culled, or no sample in the window. The binner
-/// asks this before gathering a triangle's attributes; [`setup`] asks it again.
+/// Facing, pixel box and size class of a triangle from its snapped positions, or `None`
+/// when setup drops it: beyond +-2^52 units, zero area, culled, or no sample in the
+/// window. The binner asks this before it reads a triangle's attributes; [`setup`] asks
+/// it for a clipped triangle's pieces.
 #[inline(always)]
-pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<(bool, [i32; 4])> {
+pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
+    let (x_lo, x_hi) = (xs[0].min(xs[1]).min(xs[2]), xs[0].max(xs[1]).max(xs[2]));
+    let (y_lo, y_hi) = (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]));
     // Within 2^52 (as the reference renderer clamps) every difference and edge step
-    // stays exact in i64.
-    let lim = 1u64 << 52;
-    let abs = |c: [i64; 3]| {
-        c[0].unsigned_abs()
-            .max(c[1].unsigned_abs())
-            .max(c[2].unsigned_abs())
-    };
-    let m = abs(xs).max(abs(ys));
-    if m >= lim {
+    // stays exact in i64. (The largest |coordinate| is that of a box corner.)
+    let m = x_lo
+        .unsigned_abs()
+        .max(x_hi.unsigned_abs())
+        .max(y_lo.unsigned_abs())
+        .max(y_hi.unsigned_abs());
+    if m >= 1u64 << 52 {
         return None;
     }
     // Signed doubled area, row 0 at the top; negative = counter-clockwise on screen =
@@ -132,30 +145,24 @@ pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<(bool, [i
         return None;
     }
     let margin = if p.msaa { 128 } else { 0 };
-    let (px0, px1) = pixel_range(
-        xs[0].min(xs[1]).min(xs[2]),
-        xs[0].max(xs[1]).max(xs[2]),
-        margin,
-        p.width,
-    );
-    let (py0, py1) = pixel_range(
-        ys[0].min(ys[1]).min(ys[2]),
-        ys[0].max(ys[1]).max(ys[2]),
-        margin,
-        p.height,
-    );
-    (px0 <= px1 && py0 <= py1).then_some((front, [px0, py0, px1, py1]))
+    let (px0, px1) = pixel_range(x_lo, x_hi, margin, p.width);
+    let (py0, py1) = pixel_range(y_lo, y_hi, margin, p.height);
+    (px0 <= px1 && py0 <= py1).then_some(Class {
+        front,
+        bounds: [px0, py0, px1, py1],
+        small: x_hi - x_lo <= SMALL_EXTENT && y_hi - y_lo <= SMALL_EXTENT,
+    })
 }
 
 /// Sets up one triangle (vertices in submission order); appends it, or drops it (culled,
 /// zero area, off screen). Returns whether it was kept.
-pub fn setup(
+pub fn setup<A: Attributes>(
     p: &SetupParams,
     id: u32,
     material: u32,
     back_material: u32,
-    vs: [&SetupVertex; 3],
-    orig: [&ClipVertex; 3],
+    vs: [&VertexOut; 3],
+    attrs: &A,
     out: &mut SetupSink,
 ) -> bool {
     let xs = [vs[0].ix, vs[1].ix, vs[2].ix];
@@ -163,33 +170,41 @@ pub fn setup(
     let Some(class) = classify(p, xs, ys) else {
         return false;
     };
-    setup_classified(p, class, id, material, back_material, vs, orig, out);
+    setup_classified(p, class, id, material, back_material, vs, attrs, out);
     true
 }
 
+/// The edge function of a -> b: (ga, gb, t - E(centre of pixel 0, 0)), in i128 (exact
+/// for any coordinates within 2^52).
+#[inline(always)]
+fn edge_wide(xa: i64, ya: i64, xb: i64, yb: i64) -> (i64, i64, i128) {
+    let (ga, gb) = (ya - yb, xb - xa);
+    let top_left = ga > 0 || (ga == 0 && gb > 0);
+    // E at the centre of pixel (0, 0): (Xb - Xa)(128 - Ya) - (Yb - Ya)(128 - Xa).
+    let e00 = i128::from(gb) * i128::from(128 - ya) + i128::from(ga) * i128::from(128 - xa);
+    (ga, gb, i128::from(!top_left) - e00)
+}
+
 /// [`setup`] of a triangle that [`classify`] kept, with what it returned (the binner
-/// classifies before it gathers the attributes, and does not ask twice).
+/// classifies before it reads the attributes, and does not ask twice).
 #[allow(clippy::too_many_arguments)]
-pub fn setup_classified(
+#[inline(always)]
+pub fn setup_classified<A: Attributes>(
     p: &SetupParams,
-    (front, [px0, py0, px1, py1]): (bool, [i32; 4]),
+    class: Class,
     id: u32,
     material: u32,
     back_material: u32,
-    vs: [&SetupVertex; 3],
-    orig: [&ClipVertex; 3],
+    vs: [&VertexOut; 3],
+    attrs: &A,
     out: &mut SetupSink,
 ) {
-    let (x0, y0) = (vs[0].sx, vs[0].sy);
-    let (x1, y1) = (vs[1].sx, vs[1].sy);
-    let (x2, y2) = (vs[2].sx, vs[2].sy);
-    // Positive orientation for the edge functions: swap 1 and 2 of a front face.
-    let order = if front { [0, 2, 1] } else { [0, 1, 2] };
-    let xs = [vs[0].ix, vs[1].ix, vs[2].ix];
-    let ys = [vs[0].iy, vs[1].iy, vs[2].iy];
-    let ext_x = xs.iter().max().unwrap_or(&0) - xs.iter().min().unwrap_or(&0);
-    let ext_y = ys.iter().max().unwrap_or(&0) - ys.iter().min().unwrap_or(&0);
-    let small = ext_x <= SMALL_EXTENT && ext_y <= SMALL_EXTENT;
+    let Class {
+        front,
+        bounds: [px0, py0, px1, py1],
+        small,
+    } = class;
+    let flip = p.two_sided && !front;
     let mut t = TriSetup {
         x0: px0,
         y0: py0,
@@ -197,41 +212,38 @@ pub fn setup_classified(
         y1: py1,
         big: u32::MAX,
         id,
-        material: if p.two_sided && !front {
-            back_material
-        } else {
-            material
-        },
-        flip: p.two_sided && !front,
+        material: if flip { back_material } else { material },
+        flip,
         rx: px0 as f32,
         ry: py0 as f32,
         ..TriSetup::default()
     };
-    let mut big = BigEdges::default();
-    for k in 0..3 {
-        let a = order[k];
-        let b = order[(k + 1) % 3];
-        let ga = ys[a] - ys[b];
-        let gb = xs[b] - xs[a];
-        let top_left = ga > 0 || (ga == 0 && gb > 0);
-        // E at the centre of pixel (0, 0): (Xb - Xa)(128 - Ya) - (Yb - Ya)(128 - Xa).
-        if small {
-            // Exact in i64: a small triangle with a pixel box in the window (at most 2^23
-            // units a side) has every coordinate within 2^25 and every step within 2^23.
-            let e00 = gb * (128 - ys[a]) + ga * (128 - xs[a]);
+    // Positive orientation for the edge functions: vertices 0, 2, 1 of a front face;
+    // edge k runs from e[k] to e[k + 1].
+    let (e1, e2) = if front {
+        (vs[2], vs[1])
+    } else {
+        (vs[1], vs[2])
+    };
+    let (ex, ey) = ([vs[0].ix, e1.ix, e2.ix], [vs[0].iy, e1.iy, e2.iy]);
+    if small {
+        // Exact in i64: a small triangle with a pixel box in the window (at most 2^23
+        // units a side) has every coordinate within 2^25 and every step within 2^23.
+        for k in 0..3 {
+            let (a, b) = (k, (k + 1) % 3);
+            let (ga, gb) = (ey[a] - ey[b], ex[b] - ex[a]);
+            let top_left = ga > 0 || (ga == 0 && gb > 0);
+            let e00 = gb * (128 - ey[a]) + ga * (128 - ex[a]);
             t.ga[k] = ga as i32;
             t.gb[k] = gb as i32;
             t.base[k] = i64::from(!top_left) - e00;
-        } else {
-            let e00 =
-                i128::from(gb) * i128::from(128 - ys[a]) + i128::from(ga) * i128::from(128 - xs[a]);
-            let base = i128::from(!top_left) - e00;
-            big.ga[k] = ga;
-            big.gb[k] = gb;
-            big.base[k] = base;
         }
-    }
-    if !small {
+    } else {
+        let mut big = BigEdges::default();
+        for k in 0..3 {
+            let (a, b) = (k, (k + 1) % 3);
+            (big.ga[k], big.gb[k], big.base[k]) = edge_wide(ex[a], ey[a], ex[b], ey[b]);
+        }
         t.big = out.big.len() as u32;
         out.big.push(big);
     }
@@ -242,56 +254,63 @@ pub fn setup_classified(
     // 5e8-pixel differences and 1e7 values) unless its differences are taken from the
     // vertex nearest the box: that vertex is the planes' origin `o`.
     let corner = (f64::from(px0) * 256.0, f64::from(py0) * 256.0);
-    let sv = [(x0, y0), (x1, y1), (x2, y2)];
     // (Within SMALL_EXTENT any vertex will do.)
     let o = if small {
         0
     } else {
-        let far = |k: usize| (sv[k].0 - corner.0).abs().max((sv[k].1 - corner.1).abs());
+        let far = |v: &VertexOut| (v.sx - corner.0).abs().max((v.sy - corner.1).abs());
         (0..3)
-            .min_by(|&a, &b| far(a).total_cmp(&far(b)))
+            .min_by(|&a, &b| far(vs[a]).total_cmp(&far(vs[b])))
             .unwrap_or(0)
     };
-    let (o1, o2) = ((o + 1) % 3, (o + 2) % 3);
-    let (dx1, dy1) = ((sv[o1].0 - sv[o].0) / 256.0, (sv[o1].1 - sv[o].1) / 256.0);
-    let (dx2, dy2) = ((sv[o2].0 - sv[o].0) / 256.0, (sv[o2].1 - sv[o].1) / 256.0);
+    // The vertices from the origin on, and their places in `vs`.
+    let r = [o, (o + 1) % 3, (o + 2) % 3];
+    let rv = r.map(|k| vs[k]);
+    let (dx1, dy1) = ((rv[1].sx - rv[0].sx) / 256.0, (rv[1].sy - rv[0].sy) / 256.0);
+    let (dx2, dy2) = ((rv[2].sx - rv[0].sx) / 256.0, (rv[2].sy - rv[0].sy) / 256.0);
     let inv_det = 1.0 / (dx1 * dy2 - dx2 * dy1);
-    let at = ((corner.0 - sv[o].0) / 256.0, (corner.1 - sv[o].1) / 256.0);
-    let pl4 = |f: [f64x4; 3]| plane4(dx1, dy1, dx2, dy2, inv_det, at, [f[o], f[o1], f[o2]]);
+    let at = ((corner.0 - rv[0].sx) / 256.0, (corner.1 - rv[0].sy) / 256.0);
+    // (Rotated into the origin's order.)
+    let pl4 = |f: [f64x4; 3]| plane4(dx1, dy1, dx2, dy2, inv_det, at, r.map(|k| f[k]));
     // The value at the top-left corner of the pixel box (the raster evaluates near it),
     // gradients per pixel (an exact power-of-two scaling of the per-unit ones).
-    let r = [o, o1, o2];
     let [gx, gy, corner] = crate::scene::camera::key_plane(
-        r.map(|k| sv[k]),
-        r.map(|k| (vs[k].ux, vs[k].uy)),
-        r.map(|k| vs[k].key),
+        rv.map(|v| (v.sx, v.sy)),
+        rv.map(|v| (v.ux, v.uy)),
+        rv.map(|v| v.key),
         corner,
     );
     t.depth = [gx * 256.0, gy * 256.0, corner];
-    let q = [vs[0].q, vs[1].q, vs[2].q];
+    let q = vs.map(|v| if p.perspective_correct { v.key } else { 1.0 });
     match p.interp {
         Shading::Flat => {
-            let (a, b, c) = (&orig[0].pos, &orig[1].pos, &orig[2].pos);
+            let [a, b, c] = attrs.source();
             let centroid = [
                 (f64::from(a[0]) + f64::from(b[0]) + f64::from(c[0])) / 3.0,
                 (f64::from(a[1]) + f64::from(b[1]) + f64::from(c[1])) / 3.0,
                 (f64::from(a[2]) + f64::from(b[2]) + f64::from(c[2])) / 3.0,
             ];
             out.planes.push(centroid.map(|v| v as f32));
-            out.planes.push(face_normal(orig, t.flip));
+            out.planes.push(face_normal(attrs.source(), flip));
         }
         Shading::Gouraud => {
             // q and colour / w (q = 1 x q exactly), four planes in the lanes.
             let f = [0, 1, 2].map(|k| {
-                let c = if t.flip { vs[k].v.back } else { vs[k].v.front };
+                let c = attrs.colour(k, flip);
                 f64x4::new([1.0, c[0].into(), c[1].into(), c[2].into()]) * f64x4::splat(q[k])
             });
             let planes = pl4(f);
-            let f = f.map(|v| v.to_array());
-            out.planes.push(planes[0]);
-            for ch in 1..4 {
-                out.planes
-                    .push(colour_plane([f[0][ch], f[1][ch], f[2][ch]], planes[ch]));
+            // x - x is 0 exactly where x is finite (NaN for an infinity or a NaN).
+            let finite = f.iter().fold(f64x4::ZERO, |acc, &v| acc + (v - v));
+            if finite.to_array() == [0.0; 4] {
+                out.planes.extend_from_slice(&planes);
+            } else {
+                let f = f.map(|v| v.to_array());
+                out.planes.push(planes[0]);
+                for ch in 1..4 {
+                    out.planes
+                        .push(colour_plane([f[0][ch], f[1][ch], f[2][ch]], planes[ch]));
+                }
             }
         }
         Shading::Phong => {
@@ -299,11 +318,11 @@ pub fn setup_classified(
             let vec = |k: usize, w: f64, v: [f32; 3]| {
                 f64x4::new([w, v[0].into(), v[1].into(), v[2].into()]) * f64x4::splat(q[k])
             };
-            let n = pl4([0, 1, 2].map(|k| vec(k, 1.0, vs[k].v.normal)));
-            let p = pl4([0, 1, 2].map(|k| vec(k, 0.0, vs[k].v.pos)));
+            let n = pl4([0, 1, 2].map(|k| vec(k, 1.0, attrs.normal(k))));
+            let pp = pl4([0, 1, 2].map(|k| vec(k, 0.0, attrs.position(k))));
             out.planes.extend_from_slice(&n);
-            out.planes.extend_from_slice(&p[1..]);
-            out.planes.push(face_normal(orig, t.flip));
+            out.planes.extend_from_slice(&pp[1..]);
+            out.planes.push(face_normal(attrs.source(), flip));
         }
     }
     out.tris.push(t);
@@ -311,14 +330,8 @@ pub fn setup_classified(
 
 /// The world-space face normal of the format of the source triangle (from its f32 world
 /// positions, evaluated in f64), negated for a flipped back face.
-fn face_normal(vs: [&ClipVertex; 3], flip: bool) -> [f32; 3] {
-    let p = |v: &ClipVertex| {
-        glam::DVec3::new(
-            f64::from(v.pos[0]),
-            f64::from(v.pos[1]),
-            f64::from(v.pos[2]),
-        )
-    };
+fn face_normal(vs: [[f32; 3]; 3], flip: bool) -> [f32; 3] {
+    let p = |v: [f32; 3]| glam::DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
     let n = crate::scene::mesh::face_normal(p(vs[0]), p(vs[1]), p(vs[2]));
     let n = if flip { -n } else { n };
     [n.x as f32, n.y as f32, n.z as f32]
@@ -342,6 +355,7 @@ mod tests {
             two_sided: false,
             interp: Shading::Gouraud,
             msaa: false,
+            perspective_correct: true,
         };
         let expect = |xs: [i64; 3], ys: [i64; 3]| {
             let area = i128::from(xs[1] - xs[0]) * i128::from(ys[2] - ys[0])
@@ -376,7 +390,8 @@ mod tests {
             cases.push(([a[0], b[0], c[0]], [a[1], b[1], c[1]]));
         }
         for (xs, ys) in cases {
-            assert_eq!(classify(&p, xs, ys), expect(xs, ys), "{xs:?} {ys:?}");
+            let got = classify(&p, xs, ys).map(|c| (c.front, c.bounds));
+            assert_eq!(got, expect(xs, ys), "{xs:?} {ys:?}");
         }
     }
 }
