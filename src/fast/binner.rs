@@ -270,7 +270,8 @@ struct Box4 {
 #[inline(always)]
 fn bin(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
     let s = p.tile_shift;
-    for (i, t) in chunk.tris.iter().enumerate().skip(from) {
+    for i in from..chunk.tris.len() {
+        let t = &chunk.tris[i];
         // Most triangles of a dense mesh lie in one tile: one list, no loops.
         let (tx0, ty0) = (t.x0 >> s, t.y0 >> s);
         if tx0 == t.x1 >> s && ty0 == t.y1 >> s {

@@ -185,6 +185,17 @@ pub fn to_fixed(v: f64) -> i64 {
 /// below 2^31. Larger ones (rare) take the exact 128-bit path.
 pub const SMALL_EXTENT: i64 = 1 << 23;
 
+/// What setup's classification (`setup::classify`) knows of a triangle it keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Class {
+    /// Counter-clockwise on screen.
+    pub front: bool,
+    /// The inclusive pixel box [x0, y0, x1, y1], in the window.
+    pub bounds: [i32; 4],
+    /// Within [`SMALL_EXTENT`] on both axes: 32-bit edge steps.
+    pub small: bool,
+}
+
 /// Edge data for the rare triangles beyond [`SMALL_EXTENT`].
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BigEdges {

@@ -12,7 +12,7 @@
 //! `px * ga + py * gb >= K`, `K = ceil((t - E(centre of pixel 0,0) - o.x ga - o.y gb) / 256)`
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
 
-use super::data::{BigEdges, SMALL_EXTENT, TriSetup, VertexOut};
+use super::data::{BigEdges, Class, SMALL_EXTENT, TriSetup, VertexOut};
 use crate::scene::Shading;
 use wide::f64x4;
 
@@ -52,17 +52,6 @@ pub struct SetupSink<'a> {
     pub tris: &'a mut Vec<TriSetup>,
     pub planes: &'a mut Vec<[f32; 3]>,
     pub big: &'a mut Vec<BigEdges>,
-}
-
-/// What [`classify`] knows of a triangle that setup keeps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Class {
-    /// Counter-clockwise on screen.
-    pub front: bool,
-    /// The inclusive pixel box [x0, y0, x1, y1], in the window.
-    pub bounds: [i32; 4],
-    /// Within [`SMALL_EXTENT`] on both axes: 32-bit edge steps.
-    pub small: bool,
 }
 
 /// Pixel range whose samples can lie in [lo, hi] (1/256 units), inclusive.
@@ -232,7 +221,8 @@ pub fn setup_classified<A: Attributes>(
         for k in 0..3 {
             let (a, b) = (k, (k + 1) % 3);
             let (ga, gb) = (ey[a] - ey[b], ex[b] - ex[a]);
-            let top_left = ga > 0 || (ga == 0 && gb > 0);
+            // (`&` and `|`, not `&&` and `||`: no branch on the data.)
+            let top_left = (ga > 0) | ((ga == 0) & (gb > 0));
             let e00 = gb * (128 - ey[a]) + ga * (128 - ex[a]);
             t.ga[k] = ga as i32;
             t.gb[k] = gb as i32;
@@ -247,24 +237,54 @@ pub fn setup_classified<A: Attributes>(
         t.big = out.big.len() as u32;
         out.big.push(big);
     }
-    // Attribute planes, evaluated (in f32) relative to the corner of the pixel box: inside
-    // the window, however far the vertices are. A clipped triangle's vertices can lie
-    // 2^29 pixels out on the guard band, where an f32 plane from one of them has no digits
-    // left for the visible pixels, and where even the f64 gradient cancels (products of
-    // 5e8-pixel differences and 1e7 values) unless its differences are taken from the
-    // vertex nearest the box: that vertex is the planes' origin `o`.
-    let corner = (f64::from(px0) * 256.0, f64::from(py0) * 256.0);
-    // (Within SMALL_EXTENT any vertex will do.)
-    let o = if small {
-        0
+    if small {
+        // (Within SMALL_EXTENT any vertex will do as the planes' origin: the first.)
+        planes(p, &mut t, vs, [0, 1, 2], attrs, out);
     } else {
+        // Attribute planes, evaluated (in f32) relative to the corner of the pixel box:
+        // inside the window, however far the vertices are. A clipped triangle's vertices
+        // can lie 2^29 pixels out on the guard band, where an f32 plane from one of them
+        // has no digits left for the visible pixels, and where even the f64 gradient
+        // cancels (products of 5e8-pixel differences and 1e7 values) unless its
+        // differences are taken from the vertex nearest the box: that vertex is the
+        // planes' origin `o`.
+        let corner = (f64::from(px0) * 256.0, f64::from(py0) * 256.0);
         let far = |v: &VertexOut| (v.sx - corner.0).abs().max((v.sy - corner.1).abs());
-        (0..3)
+        let o = (0..3)
             .min_by(|&a, &b| far(vs[a]).total_cmp(&far(vs[b])))
-            .unwrap_or(0)
-    };
-    // The vertices from the origin on, and their places in `vs`.
-    let r = [o, (o + 1) % 3, (o + 2) % 3];
+            .unwrap_or(0);
+        planes_from(p, &mut t, vs, o, attrs, out);
+    }
+    out.tris.push(t);
+}
+
+/// [`planes`] with vertex `o` as the origin (a copy apart from the small triangles'
+/// `planes` with the first vertex: rare).
+#[inline(never)]
+fn planes_from<A: Attributes>(
+    p: &SetupParams,
+    t: &mut TriSetup,
+    vs: [&VertexOut; 3],
+    o: usize,
+    attrs: &A,
+    out: &mut SetupSink,
+) {
+    planes(p, t, vs, [o, (o + 1) % 3, (o + 2) % 3], attrs, out);
+}
+
+/// The depth key plane into `t` and the attribute planes into `out`, relative to the
+/// top-left corner of `t`'s pixel box, with vertex `r[0]` as the origin (the vertices in
+/// the order `r`).
+#[inline(always)]
+fn planes<A: Attributes>(
+    p: &SetupParams,
+    t: &mut TriSetup,
+    vs: [&VertexOut; 3],
+    r: [usize; 3],
+    attrs: &A,
+    out: &mut SetupSink,
+) {
+    let corner = (f64::from(t.x0) * 256.0, f64::from(t.y0) * 256.0);
     let rv = r.map(|k| vs[k]);
     let (dx1, dy1) = ((rv[1].sx - rv[0].sx) / 256.0, (rv[1].sy - rv[0].sy) / 256.0);
     let (dx2, dy2) = ((rv[2].sx - rv[0].sx) / 256.0, (rv[2].sy - rv[0].sy) / 256.0);
@@ -291,18 +311,16 @@ pub fn setup_classified<A: Attributes>(
                 (f64::from(a[2]) + f64::from(b[2]) + f64::from(c[2])) / 3.0,
             ];
             out.planes.push(centroid.map(|v| v as f32));
-            out.planes.push(face_normal(attrs.source(), flip));
+            out.planes.push(face_normal([a, b, c], t.flip));
         }
         Shading::Gouraud => {
             // q and colour / w (q = 1 x q exactly), four planes in the lanes.
             let f = [0, 1, 2].map(|k| {
-                let c = attrs.colour(k, flip);
+                let c = attrs.colour(k, t.flip);
                 f64x4::new([1.0, c[0].into(), c[1].into(), c[2].into()]) * f64x4::splat(q[k])
             });
             let planes = pl4(f);
-            // x - x is 0 exactly where x is finite (NaN for an infinity or a NaN).
-            let finite = f.iter().fold(f64x4::ZERO, |acc, &v| acc + (v - v));
-            if finite.to_array() == [0.0; 4] {
+            if (f[0].is_finite() & f[1].is_finite() & f[2].is_finite()).all() {
                 out.planes.extend_from_slice(&planes);
             } else {
                 let f = f.map(|v| v.to_array());
@@ -322,10 +340,9 @@ pub fn setup_classified<A: Attributes>(
             let pp = pl4([0, 1, 2].map(|k| vec(k, 0.0, attrs.position(k))));
             out.planes.extend_from_slice(&n);
             out.planes.extend_from_slice(&pp[1..]);
-            out.planes.push(face_normal(attrs.source(), flip));
+            out.planes.push(face_normal(attrs.source(), t.flip));
         }
     }
-    out.tris.push(t);
 }
 
 /// The world-space face normal of the format of the source triangle (from its f32 world
