@@ -393,7 +393,7 @@ fn light_flat<const F: u32>(
         let m = MatX8::gather(materials, &ids);
         let mut c = kernel.shade_with::<F>(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1, None);
         if clamp {
-            c = c.max(f32x8::ZERO).min(f32x8::ONE);
+            c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
         }
         let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
         for l in 0..lanes {

@@ -4,7 +4,7 @@
 //! from frame to frame.
 
 use super::data::{TileRect, Visibility};
-use super::simd::{V3, cast, f32x8, i32x8};
+use super::simd::{Bound, V3, cast, f32x8, i32x8};
 use crate::encoding::{SRGB_BUCKET, SRGB_T, encode8};
 use crate::scene::Encoding;
 
@@ -142,11 +142,12 @@ fn direct8x8(v: f32x8) -> i32x8 {
 #[cfg(target_feature = "fma")]
 #[inline(always)]
 fn direct8x8_fma(v: f32x8) -> i32x8 {
-    let c = v.max(f32x8::ZERO).min(f32x8::ONE);
+    let c = v.at_least(f32x8::ZERO).at_most(f32x8::ONE);
     let y = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5));
     let r = c.mul_add(f32x8::splat(255.0), f32x8::splat(0.5) - y);
     let down: i32x8 = cast(r.simd_lt(f32x8::ZERO));
-    cast::<i32x8, f32x8>(cast::<f32x8, i32x8>(y) + down).trunc_int()
+    // In [0.5, 255.5]: no NaN, no overflow for `trunc_int` to handle.
+    cast::<i32x8, f32x8>(cast::<f32x8, i32x8>(y) + down).fast_trunc_int()
 }
 
 /// [`direct8x8`] lane by lane in f64, where c * 255 and + 0.5 are exact (the scalar rule).
@@ -164,7 +165,9 @@ fn direct8x8_f64(v: f32x8) -> i32x8 {
 fn srgb8x8(c: f32x8) -> i32x8 {
     let first = f32x8::splat(SRGB_T[1]);
     // In [T1, 1) for the index (NaN picks the number); the ends are selected below.
-    let cc = c.max(first).min(f32x8::splat(1.0 - f32::EPSILON / 2.0));
+    let cc = c
+        .at_least(first)
+        .at_most(f32x8::splat(1.0 - f32::EPSILON / 2.0));
     let bits: i32x8 = cast(cc);
     let idx = ((bits >> 15_i32) - i32x8::splat(114 << 8)).to_array();
     let k: [i32; 8] = std::array::from_fn(|l| {

@@ -19,7 +19,7 @@
 //! coefficient of 0); it gives the same bytes as every specialised kernel.
 
 use super::shadow::Shadows;
-use super::simd::{V3, cast, f32x8, i32x8, pow, rsqrt};
+use super::simd::{Bound, V3, cast, f32x8, i32x8, pow, rsqrt};
 use crate::lighting::{Jitter, LightSample, Lighting, SampleKind};
 use crate::scene::{Material, SpecularModel, SpecularWeight};
 use std::ops::{Add, Mul, Sub};
@@ -589,7 +589,10 @@ impl LightKernel {
             let ldir = V3::splat(l.dir);
             let ndotl = n.dot(ldir);
             let lit = ndotl.simd_gt(zero);
-            let mut direct = m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero));
+            let mut direct = m
+                .diffuse
+                .mul(V3::splat(l.diffuse))
+                .scale(ndotl.at_least(zero));
             if spec
                 && (general || (m.any_specular && l.specular != [0.0; 3]))
                 && lit.to_bitmask() != 0
@@ -619,7 +622,7 @@ impl LightKernel {
                 let cos = -ldir.dot(V3::splat([0.0, 0.0, -1.0]));
                 let f = cos
                     .simd_ge(f32x8::splat(f32::NEG_INFINITY))
-                    .select(pow(cos.max(zero), zero), zero);
+                    .select(pow(cos.at_least(zero), zero), zero);
                 let att = f32x8::ONE / (f32x8::ONE + zero * (zero + zero * zero));
                 c = c.add(term.scale(f).scale(att));
             } else {
@@ -708,7 +711,10 @@ impl LightKernel {
         };
         let ndotl = n.dot(ldir);
         let lit = ndotl.simd_gt(zero);
-        let mut direct = m.diffuse.mul(V3::splat(l.diffuse)).scale(ndotl.max(zero));
+        let mut direct = m
+            .diffuse
+            .mul(V3::splat(l.diffuse))
+            .scale(ndotl.at_least(zero));
         if spec && (general || (m.any_specular && l.specular != [0.0; 3])) && lit.to_bitmask() != 0
         {
             let s = if F & BLINN != 0 {
@@ -748,7 +754,7 @@ impl LightKernel {
             } else {
                 cos.simd_ge(c)
             };
-            let f = inside.select(pow(cos.max(zero), f32x8::splat(exp)), zero);
+            let f = inside.select(pow(cos.at_least(zero), f32x8::splat(exp)), zero);
             term = term.scale(f);
         }
         let att = match l.att {
@@ -786,7 +792,7 @@ impl LightKernel {
 #[inline(always)]
 fn specular<const F: u32>(m: &MatX8, s: f32x8, ndotl: f32x8, ls: [f32; 3], lit: f32x8) -> V3 {
     let zero = f32x8::ZERO;
-    let s = s.max(zero);
+    let s = s.at_least(zero);
     let sp = if let Some(e) = m.int_shininess {
         let k = powi(s, e);
         V3 { x: k, y: k, z: k }
@@ -803,7 +809,7 @@ fn specular<const F: u32>(m: &MatX8, s: f32x8, ndotl: f32x8, ls: [f32; 3], lit: 
     let w = if F & GENERAL == 0 && m.schlick.to_bitmask() == 0 {
         m.specular
     } else {
-        let t = f32x8::ONE - ndotl.max(zero);
+        let t = f32x8::ONE - ndotl.at_least(zero);
         let t2 = t * t;
         let k5 = t2 * t2 * t;
         V3::select(

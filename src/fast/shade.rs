@@ -288,7 +288,7 @@ fn shade_lanes<const F: u32, const I: u8>(
             z: a[2],
         };
         if p.clamp && interp == Shading::Gouraud {
-            c.max(zero).min(f32x8::ONE)
+            c.at_least(zero).at_most(f32x8::ONE)
         } else {
             c
         }
@@ -350,7 +350,7 @@ fn phong_finish<const F: u32>(
         .kernel
         .shade_with::<F>(m, pos, n, p.shadows, mask, Some(pixels));
     if p.clamp {
-        c = c.max(f32x8::ZERO).min(f32x8::ONE);
+        c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
     }
     c
 }

@@ -4,6 +4,42 @@
 pub use wide::bytemuck::cast;
 pub use wide::{f32x8, f64x4, i32x8, i64x4};
 
+/// Bounds by a value with no NaN lane (a constant, a light's exponent): the lanes of
+/// `wide`'s `max`/`min`, without the NaN test of the bound those make per call. On x86
+/// `max`/`min` give the bound where `self` is NaN, as the instruction alone does (the
+/// bound is its second operand); elsewhere these are `max`/`min` themselves.
+pub trait Bound: Sized {
+    /// `self.max(k)`, `k` not NaN.
+    fn at_least(self, k: Self) -> Self;
+    /// `self.min(k)`, `k` not NaN.
+    fn at_most(self, k: Self) -> Self;
+}
+
+impl Bound for f32x8 {
+    #[inline(always)]
+    fn at_least(self, k: f32x8) -> f32x8 {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        {
+            self.fast_max(k)
+        }
+        #[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+        {
+            self.max(k)
+        }
+    }
+    #[inline(always)]
+    fn at_most(self, k: f32x8) -> f32x8 {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        {
+            self.fast_min(k)
+        }
+        #[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+        {
+            self.min(k)
+        }
+    }
+}
+
 /// A 3-vector per lane: x[], y[], z[] (structure of arrays).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct V3 {
@@ -42,20 +78,22 @@ impl V3 {
             z: mask.select(a.z, b.z),
         }
     }
+    /// [`Bound::at_least`] per component.
     #[inline(always)]
-    pub fn max(self, k: f32x8) -> V3 {
+    pub fn at_least(self, k: f32x8) -> V3 {
         V3 {
-            x: self.x.max(k),
-            y: self.y.max(k),
-            z: self.z.max(k),
+            x: self.x.at_least(k),
+            y: self.y.at_least(k),
+            z: self.z.at_least(k),
         }
     }
+    /// [`Bound::at_most`] per component.
     #[inline(always)]
-    pub fn min(self, k: f32x8) -> V3 {
+    pub fn at_most(self, k: f32x8) -> V3 {
         V3 {
-            x: self.x.min(k),
-            y: self.y.min(k),
-            z: self.z.min(k),
+            x: self.x.at_most(k),
+            y: self.y.at_most(k),
+            z: self.z.at_most(k),
         }
     }
     /// Length per lane.
@@ -151,7 +189,7 @@ pub fn pow(x: f32x8, n: f32x8) -> f32x8 {
     let poly = horner(s2, &[1.0 / 7.0, 1.0 / 5.0, 1.0 / 3.0, 1.0]);
     let log2x = f32x8::from_i32x8(e) + s * poly * f32x8::splat(2.0 * std::f32::consts::LOG2_E);
     // exp2(y), y <= about 0 here (x <= 1 in lighting; larger x still works up to 2^127).
-    let y = (n * log2x).max(f32x8::splat(-127.0));
+    let y = (n * log2x).at_least(f32x8::splat(-127.0));
     let yi = y.floor();
     let f = y - yi;
     let p = horner(

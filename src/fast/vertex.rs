@@ -311,7 +311,7 @@ fn light<const F: u32>(
             let active = (1u32 << (stop - i).min(8)) - 1;
             let mut c = kernel.shade_with::<F>(mat, pos, n, p.shadows, active, None);
             if p.clamp {
-                c = c.max(f32x8::ZERO).min(f32x8::ONE);
+                c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
             }
             let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
             for l in 0..8.min(stop - i) {
