@@ -6,6 +6,7 @@
 
 use glam::DVec3;
 
+use super::simd::{V3, f32x8};
 use crate::scene::Shading;
 
 // ---- Scene geometry and its clusters (built once per scene) --------------------
@@ -368,4 +369,11 @@ impl SampleOffsets {
     pub fn pixel(&self, s: usize) -> (f32, f32) {
         self.pixels[s]
     }
+}
+
+/// Where the shading stage puts a tile's colours (the output stage's side of the seam).
+pub trait Groups {
+    /// The group of 8 pixels from tile pixel (gx, y): `c` on the `covered` lanes; the
+    /// others hold no colour (the background). Every group of the tile comes once.
+    fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3);
 }

@@ -34,8 +34,8 @@ use crate::scene::{Camera, Cull, Encoding, Light, Material, Mesh, Scene, Shading
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, NONE, Needed, SampleOffsets, SetupChunk, TILE, TILE_SHIFT,
-    TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Groups, NONE, Needed, SampleOffsets, SetupChunk, TILE,
+    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
 use framebuffer::{TileScratch, fill, swap_red_blue};
 use kernel::{LightKernel, MaterialF32, with_kernel};
@@ -43,6 +43,7 @@ use plan::Plan;
 use setup::SetupParams;
 use shade::ShadeParams;
 use shadow::Shadows;
+use simd::{V3, f32x8};
 use vertex::VertexParams;
 
 pub use data::CullStats;
@@ -1366,6 +1367,72 @@ struct TileJob<'a> {
     coarse_last: &'a [u32],
 }
 
+/// Where a tile's shaded groups go: the tile's pixels of the row's slice of the region's
+/// image, each group of 8 lanes from tile pixel (gx, y), lanes outside the clip dropped.
+struct GroupStore<'a, T> {
+    clip: &'a Clip,
+    out: &'a mut [T],
+    /// The tile's width.
+    tw: usize,
+    /// The tile lies wholly inside the region and is whole groups wide: every group is
+    /// stored whole, with no clip to test.
+    whole: bool,
+    background: T,
+    enc: Encoding,
+}
+
+impl<'a, T: Pixel> GroupStore<'a, T> {
+    fn new(
+        clip: &'a Clip,
+        tile: &TileRect,
+        out: &'a mut [T],
+        background: T,
+        enc: Encoding,
+    ) -> Self {
+        let tw = tile.w as usize;
+        let whole = (clip.x0, clip.y0, clip.x1, clip.y1) == (0, 0, tw, tile.h as usize)
+            && tw.is_multiple_of(8);
+        GroupStore {
+            clip,
+            out,
+            tw,
+            whole,
+            background,
+            enc,
+        }
+    }
+}
+
+impl<T: Pixel> Groups for GroupStore<'_, T> {
+    /// Inlined into the shading loop: a call per group cost more than the store.
+    #[inline(always)]
+    fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3) {
+        let (clip, bg, enc) = (self.clip, self.background, self.enc);
+        if self.whole {
+            let at = y * clip.px_stride + gx + clip.start;
+            if let Some(dst) = self.out.get_mut(at..at + 8) {
+                T::store_lanes(dst, c, covered, bg, enc);
+            }
+            return;
+        }
+        if !(clip.y0..clip.y1).contains(&y) {
+            return;
+        }
+        let (a, b) = (gx.max(clip.x0), (gx + 8).min(self.tw).min(clip.x1));
+        if a >= b {
+            return;
+        }
+        let dst = &mut self.out[clip.px(a, y)..][..b - a];
+        if a == gx {
+            T::store_lanes(dst, c, covered, bg, enc);
+        } else {
+            let mut lanes = [bg; 8];
+            T::store_lanes(&mut lanes[..b - gx], c, covered, bg, enc);
+            dst.copy_from_slice(&lanes[a - gx..b - gx]);
+        }
+    }
+}
+
 impl TileJob<'_> {
     /// Rasterizes tile `ti`'s triangles, in submission order, into `vis` (cleared).
     #[inline(never)]
@@ -1474,61 +1541,31 @@ impl TileJob<'_> {
                 continue;
             }
             self.raster(&tile, ti, &mut scratch.vis);
-            let tw = tile.w as usize;
-            // A tile wholly inside the region, of whole groups: every group is stored
-            // whole, with no clip to test.
-            let whole = (clip.x0, clip.y0, clip.x1, clip.y1) == (0, 0, tw, tile.h as usize)
-                && tw.is_multiple_of(8);
-            // A group of 8 lanes from tile pixel (gx, y); lanes outside the clip are
-            // dropped (through a copy, only at the region's edges).
-            let emit = |y: usize, gx: usize, covered, c| {
-                if whole {
-                    let at = y * clip.px_stride + gx + clip.start;
-                    if let Some(dst) = out.get_mut(at..at + 8) {
-                        T::store_lanes(dst, c, covered, background, enc);
-                    }
-                    return;
-                }
-                if !(clip.y0..clip.y1).contains(&y) {
-                    return;
-                }
-                let (a, b) = (gx.max(clip.x0), (gx + 8).min(tw).min(clip.x1));
-                if a >= b {
-                    return;
-                }
-                let dst = &mut out[clip.px(a, y)..][..b - a];
-                if a == gx {
-                    T::store_lanes(dst, c, covered, background, enc);
-                } else {
-                    let mut lanes = [background; 8];
-                    T::store_lanes(&mut lanes[..b - gx], c, covered, background, enc);
-                    dst.copy_from_slice(&lanes[a - gx..b - gx]);
-                }
-            };
+            let mut store = GroupStore::new(&clip, &tile, &mut *out, background, enc);
             let (vis, sp) = (&scratch.vis, self.shade);
             if samples == 1 {
                 match sp.interp {
-                    Shading::Flat => {
-                        shade::shade_groups::<0, { Shading::Flat as u8 }>(&tile, vis, sp, emit)
-                    }
-                    Shading::Gouraud => {
-                        shade::shade_groups::<0, { Shading::Gouraud as u8 }>(&tile, vis, sp, emit)
-                    }
+                    Shading::Flat => shade::shade_groups::<0, { Shading::Flat as u8 }>(
+                        &tile, vis, sp, &mut store,
+                    ),
+                    Shading::Gouraud => shade::shade_groups::<0, { Shading::Gouraud as u8 }>(
+                        &tile, vis, sp, &mut store,
+                    ),
                     Shading::Phong => with_kernel!(self.features, F => {
-                        shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, sp, emit)
+                        shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, sp, &mut store)
                     }),
                 }
             } else {
                 let (n, bg) = (samples, linear_background);
                 match sp.interp {
                     Shading::Flat => shade::shade_samples::<0, { Shading::Flat as u8 }>(
-                        &tile, vis, n, bg, sp, emit,
+                        &tile, vis, n, bg, sp, &mut store,
                     ),
                     Shading::Gouraud => shade::shade_samples::<0, { Shading::Gouraud as u8 }>(
-                        &tile, vis, n, bg, sp, emit,
+                        &tile, vis, n, bg, sp, &mut store,
                     ),
                     Shading::Phong => with_kernel!(self.features, F => {
-                        shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, n, bg, sp, emit)
+                        shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, n, bg, sp, &mut store)
                     }),
                 }
             }

@@ -9,7 +9,7 @@
 //! the order of their first samples), each layer shaded as above and the layers summed
 //! with their shares of the pixel's samples, then the uncovered share of the background.
 use super::data::{
-    NONE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode, plane_stride,
+    Groups, NONE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode, plane_stride,
 };
 use super::kernel::features::needs_positions;
 use super::kernel::{LightKernel, MatX8, MaterialF32};
@@ -32,20 +32,20 @@ pub struct ShadeParams<'a> {
 }
 
 /// One sample per pixel: shades a tile straight from its visibility buffer, 8 pixels of
-/// a row at a time. `emit(y, gx, covered, colour)` gets every group (tile-relative row and
+/// a row at a time. `out.group(y, gx, covered, colour)` gets every group (tile-relative row and
 /// first column); uncovered lanes hold no colour.
 pub fn shade_groups<const F: u32, const I: u8>(
     tile: &TileRect,
     vis: &Visibility,
     p: &ShadeParams,
-    mut emit: impl FnMut(usize, usize, f32x8, V3),
+    out: &mut impl Groups,
 ) {
     let (lo, hi) = vis.dirty_rows();
     for y in 0..tile.h as usize {
         if y < lo || y >= hi {
             // No triangle reached this row.
             for gx in (0..tile.w as usize).step_by(8) {
-                emit(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
+                out.group(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
             }
             continue;
         }
@@ -56,18 +56,18 @@ pub fn shade_groups<const F: u32, const I: u8>(
             let ids = group_ids(vis, 0, y * TILE + gx);
             let covered = ids.simd_ne(i32x8::splat(NONE as i32));
             if covered.to_bitmask() == 0 {
-                emit(y, gx, cast(covered), V3::splat([0.0; 3]));
+                out.group(y, gx, cast(covered), V3::splat([0.0; 3]));
                 continue;
             }
             let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, None, p);
-            emit(y, gx, covered, c);
+            out.group(y, gx, covered, c);
         }
     }
 }
 
 /// Several samples per pixel: shades a tile from its `samples` visibility planes and
 /// resolves each pixel to the mean of its samples (the background for the uncovered
-/// ones). `emit(y, gx, covered, colour)` gets every group; lanes with no covered sample
+/// ones). `out.group(y, gx, covered, colour)` gets every group; lanes with no covered sample
 /// hold no colour (the background).
 pub fn shade_samples<const F: u32, const I: u8>(
     tile: &TileRect,
@@ -75,7 +75,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
     samples: usize,
     background: [f32; 3],
     p: &ShadeParams,
-    mut emit: impl FnMut(usize, usize, f32x8, V3),
+    out: &mut impl Groups,
 ) {
     let (lo, hi) = vis.dirty_rows();
     let share = f32x8::splat(1.0 / samples as f32);
@@ -86,7 +86,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
     for y in 0..tile.h as usize {
         if y < lo || y >= hi {
             for gx in (0..tile.w as usize).step_by(8) {
-                emit(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
+                out.group(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
             }
             continue;
         }
@@ -99,7 +99,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
             if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
                 // Every pixel wholly one triangle's or wholly background.
                 let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, first, p);
-                emit(y, gx, covered, c);
+                out.group(y, gx, covered, c);
                 continue;
             }
             let n = layers(vis, samples, i, &mut layer);
@@ -118,7 +118,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
             if part.any() {
                 c = V3::select(part, c + bg.scale(f32x8::ONE - covered), c);
             }
-            emit(y, gx, covered.simd_gt(f32x8::ZERO), c);
+            out.group(y, gx, covered.simd_gt(f32x8::ZERO), c);
         }
     }
 }
