@@ -121,7 +121,7 @@ fn pack_srgb(c: V3) -> i32x8 {
 /// round(clamp(c, 0, 1) * 255) per lane, of the exact product (as [`encode8`]); NaN lanes
 /// clamp to 0 (max/min pick the number), as the scalar rule does. Exact in every build:
 /// with FMA instructions by `direct8x8_fma`, without them (where `mul_add` rounds twice)
-/// through f64 lanes.
+/// by `direct8x8_plain`.
 #[inline(always)]
 fn direct8x8(v: f32x8) -> i32x8 {
     #[cfg(target_feature = "fma")]
@@ -130,7 +130,7 @@ fn direct8x8(v: f32x8) -> i32x8 {
     }
     #[cfg(not(target_feature = "fma"))]
     {
-        direct8x8_f64(v)
+        direct8x8_plain(v)
     }
 }
 
@@ -150,14 +150,23 @@ fn direct8x8_fma(v: f32x8) -> i32x8 {
     cast::<i32x8, f32x8>(cast::<f32x8, i32x8>(y) + down).fast_trunc_int()
 }
 
-/// [`direct8x8`] lane by lane in f64, where c * 255 and + 0.5 are exact (the scalar rule).
+/// [`direct8x8`] in plain f32 lanes (no fused multiply-add, no f64): the estimate
+/// trunc(c * 255 + 0.5), rounded twice and so at most one level off, corrected by exact
+/// tests of the levels `est` and `est + 1`. Level k is reached where 255 c + 0.5 >= k,
+/// tested as (256 c - k) + 0.5 >= c: 256 c is exact (a power of two), 256 c - k is exact
+/// next to a level (Sterbenz: k/2 <= 256 c <= 2k), and + 0.5 stays on the grid of 256 c
+/// within [0, 1]; away from a level the test's rounding cannot change its answer.
 #[cfg_attr(target_feature = "fma", allow(dead_code))]
 #[inline(always)]
-fn direct8x8_f64(v: f32x8) -> i32x8 {
-    i32x8::new(
-        v.to_array()
-            .map(|c| i32::from(encode8(c, Encoding::Direct))),
-    )
+fn direct8x8_plain(v: f32x8) -> i32x8 {
+    let c = v.at_least(f32x8::ZERO).at_most(f32x8::ONE);
+    let est = (c * f32x8::splat(255.0) + f32x8::splat(0.5)).fast_trunc_int();
+    let level = f32x8::from_i32x8(est);
+    let c256 = c * f32x8::splat(256.0);
+    let reaches = |k: f32x8| -> i32x8 { cast(((c256 - k) + f32x8::splat(0.5)).simd_ge(c)) };
+    // The masks are -1 where true: est - 1 where est is not reached, est + 1 where the
+    // next level is.
+    est - i32x8::ONE - reaches(level) - reaches(level + f32x8::ONE)
 }
 
 /// [`crate::encoding::srgb8`] on 8 lanes: the bucket index in SIMD, two table reads per lane, no branch.
@@ -228,7 +237,7 @@ mod tests {
     #[test]
     fn direct_encoding_is_the_exact_rule_for_every_f32_in_0_1() {
         // Every f32 from 0 to 1 (2^30 values), scalar and 8 lanes (the build's variant
-        // and the f64 one); a plain f32 round(c * 255 + 0.5) misses 128 of them, and so
+        // and the plain one); a plain f32 round(c * 255 + 0.5) misses 128 of them, and so
         // does the FMA variant where mul_add is not fused.
         let one = 1f32.to_bits();
         let mut bad = Vec::new();
@@ -236,14 +245,14 @@ mod tests {
         while b <= one {
             let v: [f32; 8] = std::array::from_fn(|l| f32::from_bits((b + l as u32).min(one)));
             let lanes = direct8x8(f32x8::new(v)).to_array();
-            let f64_lanes = direct8x8_f64(f32x8::new(v)).to_array();
+            let plain_lanes = direct8x8_plain(f32x8::new(v)).to_array();
             for l in 0..8 {
                 let c = v[l];
                 let exact = (f64::from(c) * 255.0).round() as u8;
                 let scalar = encode8(c, Encoding::Direct);
                 if scalar != exact
                     || lanes[l] != i32::from(exact)
-                    || f64_lanes[l] != i32::from(exact)
+                    || plain_lanes[l] != i32::from(exact)
                 {
                     bad.push((c, exact, scalar, lanes[l]));
                 }
@@ -252,8 +261,12 @@ mod tests {
         }
         for c in [-1.0, -0.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 2.0] {
             let lanes = direct8x8(f32x8::splat(c)).to_array();
+            let plain = direct8x8_plain(f32x8::splat(c)).to_array();
             let want = direct_rule(c);
-            if encode8(c, Encoding::Direct) != want || lanes[0] != i32::from(want) {
+            if encode8(c, Encoding::Direct) != want
+                || lanes[0] != i32::from(want)
+                || plain[0] != i32::from(want)
+            {
                 bad.push((c, want, encode8(c, Encoding::Direct), lanes[0]));
             }
         }
