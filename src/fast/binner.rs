@@ -6,13 +6,15 @@
 use rayon::prelude::*;
 
 use super::data::{
-    CHUNK_TRIANGLES, ClipVertex, FAR, Geometry, NEAR, Needed, SetupChunk, VertexBuffers, VertexOut,
-    to_fixed, uses_coarse,
+    CHUNK_TRIANGLES, ClipVertex, FAR, Geometry, MeshRange, NEAR, Needed, SetupChunk, VertexBuffers,
+    VertexOut, to_fixed, uses_coarse,
 };
 use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
-use super::setup::{Attributes, SetupParams, SetupSink, classify, setup, setup_classified};
+use super::setup::{
+    Attributes, SetupParams, SetupSink, classify, classify4, setup, setup_classified,
+};
 use super::shadow::Shadows;
-use super::simd::{V3, f32x8};
+use super::simd::{V3, f32x8, f64x4};
 
 /// Frame-wide inputs of the binning stage.
 pub struct BinParams<'a> {
@@ -99,21 +101,135 @@ fn bin_range(
     end: usize,
 ) {
     let mut mesh = geo.mesh_of_triangle(start);
-    for t in start..end {
+    let mut t = start;
+    while t < end {
         if t >= mesh.end_triangle {
             mesh = geo.mesh_of_triangle(t);
         }
+        // Four triangles of one mesh at a time, classified in f64x4 lanes; a group where
+        // one needs clipping goes one triangle at a time.
+        if t + 4 <= end.min(mesh.end_triangle) {
+            if !bin_group(geo, vb, p, chunk, t, mesh) {
+                for k in t..t + 4 {
+                    bin_one(geo, vb, p, chunk, k, mesh);
+                }
+            }
+            t += 4;
+        } else {
+            bin_one(geo, vb, p, chunk, t, mesh);
+            t += 1;
+        }
+    }
+}
+
+/// Bins triangles `t .. t + 4` (of `mesh`, none needing clipping) with one [`classify4`];
+/// returns false, having done nothing, where one of them needs clipping.
+#[inline(always)]
+fn bin_group(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    chunk: &mut SetupChunk,
+    t: usize,
+    mesh: &MeshRange,
+) -> bool {
+    let tris: &[[u32; 3]; 4] = geo.triangles[t..t + 4].try_into().unwrap();
+    let vert = |l: usize, k: usize| &vb.verts[tris[l][k] as usize];
+    let v: [[&VertexOut; 3]; 4] = [
+        [vert(0, 0), vert(0, 1), vert(0, 2)],
+        [vert(1, 0), vert(1, 1), vert(1, 2)],
+        [vert(2, 0), vert(2, 1), vert(2, 2)],
+        [vert(3, 0), vert(3, 1), vert(3, 2)],
+    ];
+    // The lanes still in after the outcodes (as in `bin_one`).
+    let mut live = 0u32;
+    for (l, v) in v.iter().enumerate() {
+        let codes = [v[0].code, v[1].code, v[2].code];
+        if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
+            continue;
+        }
+        if codes[0] | codes[1] | codes[2] != 0 {
+            return false;
+        }
+        live |= u32::from(!outside_xy(v)) << l;
+    }
+    // The snapped positions as f64 (integer-valued; `ix`, `iy` where `classify4` is sure).
+    let mut xs = [f64x4::ZERO; 3];
+    let mut ys = [f64x4::ZERO; 3];
+    for k in 0..3 {
+        xs[k] = f64x4::new([v[0][k].sx, v[1][k].sx, v[2][k].sx, v[3][k].sx]);
+        ys[k] = f64x4::new([v[0][k].sy, v[1][k].sy, v[2][k].sy, v[3][k].sy]);
+    }
+    let c4 = classify4(&p.setup, xs, ys);
+    for l in 0..4 {
+        if live >> l & 1 == 0 {
+            continue;
+        }
+        let v = v[l];
+        let class = if c4.sure >> l & 1 != 0 {
+            if c4.keep >> l & 1 == 0 {
+                continue;
+            }
+            c4.class(l)
+        } else {
+            match classify(
+                &p.setup,
+                [v[0].ix, v[1].ix, v[2].ix],
+                [v[0].iy, v[1].iy, v[2].iy],
+            ) {
+                Some(c) => c,
+                None => continue,
+            }
+        };
+        let from = chunk.tris.len();
+        let mut sink = SetupSink {
+            tris: &mut chunk.tris,
+            planes: &mut chunk.planes,
+            big: &mut chunk.big,
+        };
+        let attrs = Source {
+            geo,
+            vb,
+            idx: tris[l],
+        };
+        setup_classified(
+            &p.setup,
+            class,
+            (t + l) as u32,
+            mesh.material,
+            mesh.back_material,
+            v,
+            &attrs,
+            &mut sink,
+        );
+        bin(chunk, from, p);
+        note_large(chunk, from, p);
+    }
+    true
+}
+
+/// Clips, sets up and bins triangle `t` (of `mesh`) into `chunk`.
+#[inline(always)]
+fn bin_one(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    chunk: &mut SetupChunk,
+    t: usize,
+    mesh: &MeshRange,
+) {
+    {
         let idx = geo.triangles[t];
         let v = idx.map(|i| &vb.verts[i as usize]);
         let codes = [v[0].code, v[1].code, v[2].code];
         if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
-            continue;
+            return;
         }
         let any = codes[0] | codes[1] | codes[2];
         // With no vertex beyond near or far, w > 0 everywhere and the side planes
         // reject exactly.
         if any & (NEAR | FAR) == 0 && outside_xy(&v) {
-            continue;
+            return;
         }
         let from = chunk.tris.len();
         let mut sink = SetupSink {
@@ -129,7 +245,7 @@ fn bin_range(
                 [v[0].ix, v[1].ix, v[2].ix],
                 [v[0].iy, v[1].iy, v[2].iy],
             ) else {
-                continue;
+                return;
             };
             let attrs = Source { geo, vb, idx };
             setup_classified(
@@ -148,7 +264,7 @@ fn bin_range(
             let poly = chunk.clipper.clip(orig, any);
             let count = poly.len().min(8);
             if count < 3 {
-                continue;
+                return;
             }
             let fan: [VertexOut; 8] = std::array::from_fn(|k| {
                 let pv = &poly[k.min(count - 1)];

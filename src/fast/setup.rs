@@ -13,6 +13,7 @@
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
 
 use super::data::{BigEdges, Class, SMALL_EXTENT, TriSetup, VertexOut};
+use super::simd::cast;
 use crate::scene::Shading;
 use wide::f64x4;
 
@@ -141,6 +142,82 @@ pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
         bounds: [px0, py0, px1, py1],
         small: x_hi - x_lo <= SMALL_EXTENT && y_hi - y_lo <= SMALL_EXTENT,
     })
+}
+
+/// [`classify`] of four triangles at once, one per lane (the binner's first look at a
+/// group of triangles that need no clipping).
+#[derive(Clone, Copy, Debug)]
+pub struct Class4 {
+    /// Bit l: lane l's coordinates all lie within +-2^25 units, where the f64 lanes are
+    /// exact (differences within 2^26, the area's products within 2^52) and the other
+    /// fields hold [`classify`]'s answer. The other lanes are for [`classify`].
+    pub sure: u32,
+    /// Bit l: [`classify`] keeps lane l (`Some`); then its class is [`Class4::class`].
+    pub keep: u32,
+    front: u32,
+    small: u32,
+    /// The pixel boxes [x0, y0, x1, y1], each lane's low 32 bits.
+    bounds: [[i64; 4]; 4],
+}
+
+impl Class4 {
+    /// Lane `l`'s class (meaningful where `keep` has bit l).
+    #[inline(always)]
+    pub fn class(&self, l: usize) -> Class {
+        Class {
+            front: self.front >> l & 1 != 0,
+            bounds: [
+                self.bounds[0][l] as i32,
+                self.bounds[1][l] as i32,
+                self.bounds[2][l] as i32,
+                self.bounds[3][l] as i32,
+            ],
+            small: self.small >> l & 1 != 0,
+        }
+    }
+}
+
+/// 1.5 2^52: see [`Class4::bounds`].
+const MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// [`classify`] of four triangles, one per lane, from the same integer coordinates (as
+/// f64, exact), every step in f64 lanes; exact in the lanes of [`Class4::sure`].
+#[inline(always)]
+pub fn classify4(p: &SetupParams, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
+    let s = f64x4::splat;
+    let (x_lo, x_hi) = (xs[0].min(xs[1]).min(xs[2]), xs[0].max(xs[1]).max(xs[2]));
+    let (y_lo, y_hi) = (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]));
+    let m = x_lo.abs().max(x_hi.abs()).max(y_lo.abs()).max(y_hi.abs());
+    let sure = m.simd_le(s(f64::from(1u32 << 25))).to_bitmask();
+    // Exact where `sure`: each product within 2^52, their difference within 2^53.
+    let area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0]);
+    let front = area.simd_lt(f64x4::ZERO).to_bitmask();
+    let back = area.simd_gt(f64x4::ZERO).to_bitmask();
+    let facing = if p.cull_front { 0 } else { front } | if p.cull_back { 0 } else { back };
+    // `pixel_range`: the floors of (lo + 127 - margin) / 256 and (hi - 128 + margin) / 256
+    // (exact: integers below 2^26, a power-of-two scaling), clamped to the window.
+    let margin = if p.msaa { 128.0 } else { 0.0 };
+    let k = s(1.0 / 256.0);
+    let first = |lo: f64x4| ((lo + s(127.0 - margin)) * k).floor().max(f64x4::ZERO);
+    let last = |hi: f64x4, size: i32| {
+        ((hi + s(margin - 128.0)) * k)
+            .floor()
+            .min(s(f64::from(size) - 1.0))
+    };
+    let (px0, px1) = (first(x_lo), last(x_hi, p.width));
+    let (py0, py1) = (first(y_lo), last(y_hi, p.height));
+    let inside = (px0.simd_le(px1) & py0.simd_le(py1)).to_bitmask();
+    let ext = s(SMALL_EXTENT as f64);
+    let small = ((x_hi - x_lo).simd_le(ext) & (y_hi - y_lo).simd_le(ext)).to_bitmask();
+    Class4 {
+        sure,
+        keep: sure & facing & inside,
+        front,
+        small,
+        // (An integer-valued f64 within 2^31 plus 1.5 2^52 holds the integer's two's
+        // complement in its low 32 bits.)
+        bounds: [px0, py0, px1, py1].map(|v| cast::<f64x4, [i64; 4]>(v + s(MAGIC))),
+    }
 }
 
 /// Sets up one triangle (vertices in submission order); appends it, or drops it (culled,
@@ -357,6 +434,86 @@ fn face_normal(vs: [[f32; 3]; 3], flip: bool) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `classify4` gives `classify`'s answer in every lane it is sure of, and is sure of
+    /// every lane within 2^25 units: small and large, degenerate and slivers, off the
+    /// window on each side, each cull mode, with and without the multisample margin.
+    #[test]
+    fn classify4_agrees_with_classify() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |scale: i64| {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((s >> 11) as i64 % (2 * scale + 1)) - scale
+        };
+        let mut kept = 0;
+        for (case, &(cull_back, cull_front, msaa)) in [
+            (true, false, false),
+            (false, true, true),
+            (false, false, false),
+            (true, false, true),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let p = SetupParams {
+                width: 1920 + case as i32,
+                height: 1080 - case as i32,
+                cull_back,
+                cull_front,
+                two_sided: false,
+                interp: Shading::Gouraud,
+                msaa,
+                perspective_correct: true,
+            };
+            for n in 0..40_000 {
+                let mut tri = [[0i64; 3]; 2];
+                // Around the window, across its edges, then far out to 2^25 and past it.
+                let reach = [1 << 19, 1 << 25, (1 << 25) + 2][n % 3];
+                for k in 0..3 {
+                    let size = [2000 * 256, 1100 * 256][k % 2];
+                    let (cx, cy) = (next(size) + size / 2, next(size) + size / 2);
+                    let spread = [64, 4096, 1 << 20, reach][n % 4];
+                    tri[0][k] = (cx + next(spread)).clamp(-reach, reach);
+                    tri[1][k] = (cy + next(spread)).clamp(-reach, reach);
+                }
+                if n % 7 == 0 {
+                    // Zero area: the third vertex on the line through the first two.
+                    tri[0][2] = 2 * tri[0][1] - tri[0][0];
+                    tri[1][2] = 2 * tri[1][1] - tri[1][0];
+                }
+                let lanes = [tri, tri, tri, tri].map(|t| t);
+                let v = |c: usize, k: usize| {
+                    f64x4::new([0, 1, 2, 3].map(|l| {
+                        // The lanes: the triangle, mirrored, and two shifted copies.
+                        let t = lanes[l];
+                        let off = [0, 0, 256 * 7 + 3, -256 * 9][l];
+                        let x = if l == 1 { t[c][(3 - k) % 3] } else { t[c][k] };
+                        (x + off) as f64
+                    }))
+                };
+                let xs = [v(0, 0), v(0, 1), v(0, 2)];
+                let ys = [v(1, 0), v(1, 1), v(1, 2)];
+                let c4 = classify4(&p, xs, ys);
+                for l in 0..4 {
+                    let lane = |a: [f64x4; 3]| a.map(|v| v.to_array()[l] as i64);
+                    let (lx, ly) = (lane(xs), lane(ys));
+                    let m = lx.iter().chain(&ly).map(|c| c.unsigned_abs()).max();
+                    let sure = c4.sure >> l & 1 != 0;
+                    assert_eq!(sure, m <= Some(1 << 25), "{lx:?} {ly:?}");
+                    if sure {
+                        let want = classify(&p, lx, ly);
+                        let got = (c4.keep >> l & 1 != 0).then(|| c4.class(l));
+                        assert_eq!(got, want, "{lx:?} {ly:?} {p:?}");
+                        kept += usize::from(want.is_some());
+                    }
+                }
+            }
+        }
+        // Both answers came up often.
+        assert!(kept > 50_000 && kept < 500_000, "{kept}");
+    }
 
     /// `classify` takes the doubled area in i64 below 2^30 and in i128 above: its facing
     /// and pixel box equal the all-i128 computation's, also where the products come near
