@@ -202,8 +202,8 @@ fn bin_group(
             &attrs,
             &mut sink,
         );
-        bin(chunk, from, p);
-        note_large(chunk, from, p);
+        let [x0, y0, x1, y1] = class.bounds;
+        bin_box(chunk, from, Box4 { x0, y0, x1, y1 }, p);
     }
     true
 }
@@ -311,7 +311,6 @@ fn bin_one(
         }
         if chunk.tris.len() > from {
             bin(chunk, from, p);
-            note_large(chunk, from, p);
         }
     }
 }
@@ -382,76 +381,79 @@ struct Box4 {
     y1: i32,
 }
 
-/// Appends setups `from ..` to the lists of the tiles their pixel boxes touch.
+/// Appends setups `from ..` to the lists of the tiles their pixel boxes touch, and notes
+/// their large boxes ([`bin_box`]).
 #[inline(always)]
 fn bin(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
-    let s = p.tile_shift;
     for i in from..chunk.tris.len() {
         let t = &chunk.tris[i];
-        // Most triangles of a dense mesh lie in one tile: one list, no loops.
-        let (tx0, ty0) = (t.x0 >> s, t.y0 >> s);
-        if tx0 == t.x1 >> s && ty0 == t.y1 >> s {
-            chunk.bins[(ty0 * p.tiles_x + tx0) as usize].push(i as u32);
-            continue;
-        }
+        let b = Box4 {
+            x0: t.x0,
+            y0: t.y0,
+            x1: t.x1,
+            y1: t.y1,
+        };
+        bin_box(chunk, i, b, p);
+    }
+}
+
+/// Appends setup `i`, whose pixel box is `t`, to the lists of the tiles the box touches;
+/// records the tiles where it uses the coarse depth test and the tiles its box holds whole.
+#[inline(always)]
+fn bin_box(chunk: &mut SetupChunk, i: usize, t: Box4, p: &BinParams) {
+    let s = p.tile_shift;
+    // Most triangles of a dense mesh lie in one tile: one list, no loops.
+    let (tx0, ty0) = (t.x0 >> s, t.y0 >> s);
+    if tx0 == t.x1 >> s && ty0 == t.y1 >> s {
+        chunk.bins[(ty0 * p.tiles_x + tx0) as usize].push(i as u32);
+    } else {
         for ty in (t.y0 >> s)..=(t.y1 >> s) {
             for tx in (t.x0 >> s)..=(t.x1 >> s) {
                 chunk.bins[(ty * p.tiles_x + tx) as usize].push(i as u32);
             }
         }
     }
+    if uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
+        note_large(chunk, i, t, p);
+    }
 }
 
-/// Records, for setups `from ..`, the tiles where they use the coarse depth test and
-/// the tiles that their pixel boxes hold whole.
-#[inline(always)]
-fn note_large(chunk: &mut SetupChunk, from: usize, p: &BinParams) {
+/// [`bin_box`]'s large boxes: the tiles where the box's part uses the coarse depth test,
+/// and the tiles it holds whole.
+#[inline(never)]
+fn note_large(chunk: &mut SetupChunk, i: usize, t: Box4, p: &BinParams) {
     let shift = p.tile_shift;
     let tile = 1i32 << shift;
     let (w, h) = (p.width as i32, p.height as i32);
-    for i in from..chunk.tris.len() {
-        let t = {
-            let t = &chunk.tris[i];
-            Box4 {
-                x0: t.x0,
-                y0: t.y0,
-                x1: t.x1,
-                y1: t.y1,
+    // The tiles where the box's part uses the coarse depth test.
+    for ty in (t.y0 >> shift)..=(t.y1 >> shift) {
+        let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
+        for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
+            let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
+            if uses_coarse(bw, bh) {
+                chunk.coarse.push(((ty * p.tiles_x + tx) as u32, i as u32));
             }
+        }
+    }
+    if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1) {
+        return;
+    }
+    // Tiles [a, b] along an axis whose span [a 64, min(a 64 + 63, size - 1)] lies in
+    // [lo, hi].
+    let span = |lo: i32, hi: i32, size: i32| {
+        let a = (lo + tile - 1) >> shift;
+        let b = if hi >= size - 1 {
+            (size - 1) >> shift
+        } else {
+            ((hi + 1) >> shift) - 1
         };
-        if !uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
-            continue;
-        }
-        // The tiles where the box's part uses the coarse depth test.
-        for ty in (t.y0 >> shift)..=(t.y1 >> shift) {
-            let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
-            for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
-                let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
-                if uses_coarse(bw, bh) {
-                    chunk.coarse.push(((ty * p.tiles_x + tx) as u32, i as u32));
-                }
-            }
-        }
-        if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1) {
-            continue;
-        }
-        // Tiles [a, b] along an axis whose span [a 64, min(a 64 + 63, size - 1)] lies in
-        // [lo, hi].
-        let span = |lo: i32, hi: i32, size: i32| {
-            let a = (lo + tile - 1) >> shift;
-            let b = if hi >= size - 1 {
-                (size - 1) >> shift
-            } else {
-                ((hi + 1) >> shift) - 1
-            };
-            (a, b)
-        };
-        let (tx0, tx1) = span(t.x0, t.x1, w);
-        let (ty0, ty1) = span(t.y0, t.y1, h);
-        for ty in ty0..=ty1 {
-            for tx in tx0..=tx1 {
-                chunk.large.push(((ty * p.tiles_x + tx) as u32, i as u32));
-            }
+        (a, b)
+    };
+    let (tx0, tx1) = span(t.x0, t.x1, w);
+    let (ty0, ty1) = span(t.y0, t.y1, h);
+    for ty in ty0..=ty1 {
+        for tx in tx0..=tx1 {
+            chunk.large.push(((ty * p.tiles_x + tx) as u32, i as u32));
         }
     }
 }

@@ -298,8 +298,9 @@ pub fn setup_classified<A: Attributes>(
         for k in 0..3 {
             let (a, b) = (k, (k + 1) % 3);
             let (ga, gb) = (ey[a] - ey[b], ex[b] - ex[a]);
-            // (`&` and `|`, not `&&` and `||`: no branch on the data.)
-            let top_left = (ga > 0) | ((ga == 0) & (gb > 0));
+            // ga > 0 or (ga = 0 and gb > 0), in one compare: |ga|, |gb| <= 2^23, so
+            // ga 2^24 + gb has the sign of ga where ga != 0, and is gb where ga = 0.
+            let top_left = (ga << 24) + gb > 0;
             let e00 = gb * (128 - ey[a]) + ga * (128 - ex[a]);
             t.ga[k] = ga as i32;
             t.gb[k] = gb as i32;
