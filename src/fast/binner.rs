@@ -151,7 +151,19 @@ fn bin_group(
         if codes[0] | codes[1] | codes[2] != 0 {
             return false;
         }
-        live |= u32::from(!outside_xy(v)) << l;
+        live |= 1 << l;
+    }
+    // All three vertices beyond one side plane (w > 0: no vertex beyond near or far)
+    // puts the snapped positions at or beyond that edge of the window (the window
+    // transform rounds monotonically and maps x = w, y = -w exactly onto the edge), where
+    // no pixel centre lies within the box: `classify` drops the triangle anyway. Only
+    // the multisample margin can keep such a box, so only then is `outside_xy` asked.
+    if p.setup.msaa {
+        for (l, v) in v.iter().enumerate() {
+            if live >> l & 1 != 0 && outside_xy(v) {
+                live &= !(1 << l);
+            }
+        }
     }
     // The snapped positions as f64 (integer-valued; `ix`, `iy` where `classify4` is sure).
     let mut xs = [f64x4::ZERO; 3];
