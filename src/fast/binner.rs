@@ -141,9 +141,13 @@ fn bin_group(
         [vert(2, 0), vert(2, 1), vert(2, 2)],
         [vert(3, 0), vert(3, 1), vert(3, 2)],
     ];
-    // The lanes still in after the outcodes (as in `bin_one`).
-    let mut live = 0u32;
-    for (l, v) in v.iter().enumerate() {
+    // The lanes still in after the outcodes (as in `bin_one`): all four where no vertex
+    // has a bit set.
+    let or = v
+        .iter()
+        .fold(0, |a, v| a | v[0].code | v[1].code | v[2].code);
+    let mut live = if or == 0 { 0xf } else { 0 };
+    for (l, v) in v.iter().enumerate().filter(|_| or != 0) {
         let codes = [v[0].code, v[1].code, v[2].code];
         if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
             continue;
@@ -341,6 +345,11 @@ impl Attributes for Source<'_> {
         let b = if back { &self.vb.back } else { &self.vb.front };
         b.get(self.idx[k] as usize)
             .map_or([0.0; 3], |c| [c[0], c[1], c[2]])
+    }
+    #[inline(always)]
+    fn colour4(&self, k: usize, back: bool) -> [f32; 4] {
+        let b = if back { &self.vb.back } else { &self.vb.front };
+        b.get(self.idx[k] as usize).copied().unwrap_or([0.0; 4])
     }
     #[inline(always)]
     fn normal(&self, k: usize) -> [f32; 3] {

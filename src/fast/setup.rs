@@ -24,6 +24,13 @@ use wide::f64x4;
 pub trait Attributes {
     /// Gouraud: the lit colour of vertex `k`, of the back face when `back`.
     fn colour(&self, k: usize, back: bool) -> [f32; 3];
+    /// [`Attributes::colour`] and one more lane, whatever it holds (setup sets it to 1):
+    /// one 16-byte load where the colours are stored with a fourth channel.
+    #[inline(always)]
+    fn colour4(&self, k: usize, back: bool) -> [f32; 4] {
+        let c = self.colour(k, back);
+        [c[0], c[1], c[2], 1.0]
+    }
     /// Phong: the (interpolated) normal and world position of vertex `k`.
     fn normal(&self, k: usize) -> [f32; 3];
     fn position(&self, k: usize) -> [f32; 3];
@@ -392,18 +399,22 @@ fn planes<A: Attributes>(
             out.planes.push(face_normal([a, b, c], t.flip));
         }
         Shading::Gouraud => {
-            // q and colour / w (q = 1 x q exactly), four planes in the lanes.
+            // colour / w and q (q = 1 x q exactly), four planes in the lanes r, g, b, q
+            // (stored q, r, g, b).
+            let last = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(f64x4::ZERO);
             let f = [0, 1, 2].map(|k| {
-                let c = attrs.colour(k, t.flip);
-                f64x4::new([1.0, c[0].into(), c[1].into(), c[2].into()]) * f64x4::splat(q[k])
+                let c = attrs.colour4(k, t.flip);
+                let c = f64x4::new([c[0].into(), c[1].into(), c[2].into(), c[3].into()]);
+                last.bitselect(f64x4::ONE, c) * f64x4::splat(q[k])
             });
             let planes = pl4(f);
             if (f[0].is_finite() & f[1].is_finite() & f[2].is_finite()).all() {
-                out.planes.extend_from_slice(&planes);
+                out.planes
+                    .extend_from_slice(&[planes[3], planes[0], planes[1], planes[2]]);
             } else {
                 let f = f.map(|v| v.to_array());
-                out.planes.push(planes[0]);
-                for ch in 1..4 {
+                out.planes.push(planes[3]);
+                for ch in 0..3 {
                     out.planes
                         .push(colour_plane([f[0][ch], f[1][ch], f[2][ch]], planes[ch]));
                 }
