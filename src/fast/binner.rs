@@ -177,15 +177,14 @@ fn bin_group(
         ys[k] = f64x4::new([v[0][k].sy, v[1][k].sy, v[2][k].sy, v[3][k].sy]);
     }
     let c4 = classify4(&p.setup, xs, ys);
-    for l in 0..4 {
-        if live >> l & 1 == 0 {
-            continue;
-        }
+    // The lanes to set up, in order: those classify4 keeps, and those it leaves to
+    // classify.
+    let mut todo = live & (c4.keep | !c4.sure);
+    while todo != 0 {
+        let l = todo.trailing_zeros() as usize;
+        todo &= todo - 1;
         let v = v[l];
         let class = if c4.sure >> l & 1 != 0 {
-            if c4.keep >> l & 1 == 0 {
-                continue;
-            }
             c4.class(l)
         } else {
             match classify(
