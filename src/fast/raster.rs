@@ -189,14 +189,12 @@ impl DepthEval {
     /// sample offset (ox, oy) in 1/256 pixel.
     #[inline(always)]
     pub fn new(t: &TriSetup, x_start: i32, ry0: i32, ox: i32, oy: i32) -> DepthEval {
-        let [zdx, zdy, corner] = t.depth;
-        let fx = f64::from(x_start - t.x0) + f64::from(128 + ox) / 256.0;
-        let fy = f64::from(ry0 - t.y0) + f64::from(128 + oy) / 256.0;
+        let [zdx, zdy, _] = t.depth;
         let dx = f64x4::splat(zdx);
         DepthEval {
             zdx,
             zdy,
-            zs: corner + zdx * fx + zdy * fy,
+            zs: Self::start(t, x_start, ry0, ox, oy),
             zlane: [
                 f64x4::new([0.0, 1.0, 2.0, 3.0]) * dx,
                 f64x4::new([4.0, 5.0, 6.0, 7.0]) * dx,
@@ -204,10 +202,26 @@ impl DepthEval {
         }
     }
 
+    /// `zs`: the key (before rounding) at lane 0 of the first group and row, for sample
+    /// offset (ox, oy). The planes of a triangle's samples differ only in it.
+    #[inline(always)]
+    fn start(t: &TriSetup, x_start: i32, ry0: i32, ox: i32, oy: i32) -> f64 {
+        let [zdx, zdy, corner] = t.depth;
+        let fx = f64::from(x_start - t.x0) + f64::from(128 + ox) / 256.0;
+        let fy = f64::from(ry0 - t.y0) + f64::from(128 + oy) / 256.0;
+        corner + zdx * fx + zdy * fy
+    }
+
     /// The key (before rounding) at lane 0 of row `ry0 + dy`.
     #[inline(always)]
     fn row(&self, dy: i32) -> f64 {
-        self.zs + self.zdy * f64::from(dy)
+        self.row_from(self.zs, dy)
+    }
+
+    /// As [`DepthEval::row`] for the sample whose [`DepthEval::start`] is `zs`.
+    #[inline(always)]
+    fn row_from(&self, zs: f64, dy: i32) -> f64 {
+        zs + self.zdy * f64::from(dy)
     }
 
     /// The keys of the group `dgx` pixels right of the first, on the row of `zrow`.
@@ -392,6 +406,18 @@ pub fn draw(
     let hiz = vis.coarse() && uses_coarse(rx1 - rx0 + 1, ry1 - ry0 + 1);
     // Raise floors only for a later triangle of the tile that tests them.
     let raise = id < vis.raise_before();
+    let r = (rx0, rx1, ry0, ry1);
+    if !hiz {
+        let done = match offsets.len() {
+            4 => draw_samples::<4>(tile, t, id, offsets, r, vis),
+            8 => draw_samples::<8>(tile, t, id, offsets, r, vis),
+            16 => draw_samples::<16>(tile, t, id, offsets, r, vis),
+            _ => false,
+        };
+        if done {
+            return;
+        }
+    }
     let iota = i32x8::new(IOTA);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
@@ -460,7 +486,6 @@ pub fn draw(
         };
         let mut row = ev;
         let hidden = if hiz && (raise || vis.floored(s) != 0) {
-            let r = (rx0, rx1, ry0, ry1);
             coarse_test(vis, s, &zev, &crossing[..ncross], tile, r, raise)
         } else {
             [0; BLOCKS]
@@ -484,6 +509,118 @@ pub fn draw(
             y = band_end + 1;
         }
     }
+}
+
+/// `draw` for `N` sample planes (several, no coarse test) in one pass over the rows: a
+/// sample offset moves only an edge's constant term, so sample s's edge values are sample
+/// 0's plus a constant per edge, and the edges, the row and group loops and the lane masks
+/// are set up once for all planes. Per group, lanes inside no sample (by each edge's
+/// largest constant) are skipped, and where the lanes inside every sample (by the least)
+/// are those, every plane gets that mask without its own test. Each plane's masks and keys
+/// are the ones the per-plane loop computes: an edge that loop replaces by "inside" is
+/// inside over the box here too, and a plane it skips has an edge negative over the box.
+/// Returns false, drawing nothing, where an edge value in the tile could leave i32.
+#[inline(always)]
+fn draw_samples<const N: usize>(
+    tile: &TileRect,
+    t: &TriSetup,
+    id: u32,
+    offsets: &[(i32, i32)],
+    (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+    vis: &mut impl Fragments,
+) -> bool {
+    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+    let gx0 = lx0 & !7;
+    let x_start = tile.x + gx0;
+    let Ok(offsets) = <&[(i32, i32); N]>::try_from(offsets) else {
+        return false;
+    };
+    // Per edge and sample, the value at (x_start, ry0); whether some sample's edge
+    // crosses the box; whether some sample has every edge reaching into it.
+    let mut start = [[0i64; N]; 3];
+    let mut crossing = [false; 3];
+    let mut live = [true; N];
+    for k in 0..3 {
+        let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+        let dx = i64::from(rx1 - rx0) * a;
+        let dy = i64::from(ry1 - ry0) * b;
+        let reach = 72 * (a.abs() + b.abs());
+        for (s, &(ox, oy)) in offsets.iter().enumerate() {
+            let kk = ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
+            let e = i64::from(rx0) * a + i64::from(ry0) * b - kk;
+            live[s] &= e + dx.max(0) + dy.max(0) >= 0;
+            crossing[k] |= e + dx.min(0) + dy.min(0) < 0;
+            let v = e - i64::from(rx0 - x_start) * a;
+            if v.abs() + reach > i64::from(i32::MAX) {
+                return false;
+            }
+            start[k][s] = v;
+        }
+    }
+    if !live.contains(&true) {
+        return true;
+    }
+    let iota = i32x8::new(IOTA);
+    // Sample 0's values per lane, and each sample's constant from them (0 for an edge
+    // with every sample inside the box: the constant "inside" edge).
+    let mut ev = [i32x8::ZERO; 3];
+    let mut sx = [i32x8::ZERO; 3];
+    let mut sy = [i32x8::ZERO; 3];
+    let mut d = [[i32x8::ZERO; 3]; N];
+    let (mut dmin, mut dmax) = ([i32x8::ZERO; 3], [i32x8::ZERO; 3]);
+    for k in 0..3 {
+        if !crossing[k] {
+            continue;
+        }
+        ev[k] = i32x8::splat(start[k][0] as i32) + iota * i32x8::splat(t.ga[k]);
+        sx[k] = i32x8::splat(8 * t.ga[k]);
+        sy[k] = i32x8::splat(t.gb[k]);
+        let (mut lo, mut hi) = (i32::MAX, i32::MIN);
+        for (ds, st) in d.iter_mut().zip(start[k]) {
+            let c = (st - start[k][0]) as i32;
+            ds[k] = i32x8::splat(c);
+            (lo, hi) = (lo.min(c), hi.max(c));
+        }
+        (dmin[k], dmax[k]) = (i32x8::splat(lo), i32x8::splat(hi));
+    }
+    let ev0 = DepthEval::new(t, x_start, ry0, 0, 0);
+    let zs = offsets.map(|(ox, oy)| DepthEval::start(t, x_start, ry0, ox, oy));
+    let lo = i32x8::splat(lx0 - 1);
+    let hi = i32x8::splat(lx1 + 1);
+    let idv = i32x8::splat(id as i32);
+    let inside = |e: [i32x8; 3], c: &[i32x8; 3]| (e[0] + c[0]) | (e[1] + c[1]) | (e[2] + c[2]);
+    let mut row = ev;
+    for y in ry0..=ry1 {
+        let zrow = zs.map(|z| ev0.row_from(z, y - ry0));
+        let base = ((y - tile.y) as usize) * TILE;
+        let mut e = row;
+        let mut gx = gx0;
+        while gx <= lx1 {
+            let lane_x = i32x8::splat(gx) + iota;
+            let lanes = lane_x.simd_gt(lo) & hi.simd_gt(lane_x);
+            let some = inside(e, &dmax).simd_ge(i32x8::ZERO) & lanes;
+            if some.any() {
+                let every = inside(e, &dmin).simd_ge(i32x8::ZERO) & lanes;
+                let same = every.to_bitmask() == some.to_bitmask();
+                for s in 0..N {
+                    let m = if same {
+                        some
+                    } else {
+                        inside(e, &d[s]).simd_ge(i32x8::ZERO) & lanes
+                    };
+                    if m.any() {
+                        let z = ev0.lanes(zrow[s], gx - gx0);
+                        let at = s * TILE * TILE + base + gx as usize;
+                        vis.fragments(at, imask(m), z, idv);
+                    }
+                }
+            }
+            e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
+            gx += 8;
+        }
+        row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
+    }
+    true
 }
 
 /// One triangle's rows in one sample plane of a tile, as `draw` sets them up.
