@@ -538,24 +538,32 @@ fn draw_samples<const N: usize>(
     // Per edge and sample, the value at (x_start, ry0); whether some sample's edge
     // crosses the box; whether some sample has every edge reaching into it.
     let mut start = [[0i64; N]; 3];
+    let mut range = [(0i64, 0i64); 3];
     let mut crossing = [false; 3];
     let mut live = [true; N];
     for k in 0..3 {
         let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-        let dx = i64::from(rx1 - rx0) * a;
-        let dy = i64::from(ry1 - ry0) * b;
-        let reach = 72 * (a.abs() + b.abs());
+        // As edge_range per sample, from the value at (x_start, ry0): the box's least and
+        // greatest values are that plus `least`, `most`.
+        let at_start = i64::from(x_start) * a + i64::from(ry0) * b;
+        let shift = i64::from(rx0 - x_start) * a;
+        let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
+        let most = shift + dx.max(0) + dy.max(0);
+        let least = shift + dx.min(0) + dy.min(0);
+        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
         for (s, &(ox, oy)) in offsets.iter().enumerate() {
-            let kk = ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
-            let e = i64::from(rx0) * a + i64::from(ry0) * b - kk;
-            live[s] &= e + dx.max(0) + dy.max(0) >= 0;
-            crossing[k] |= e + dx.min(0) + dy.min(0) < 0;
-            let v = e - i64::from(rx0 - x_start) * a;
-            if v.abs() + reach > i64::from(i32::MAX) {
-                return false;
-            }
+            let v = at_start - ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
+            live[s] &= v + most >= 0;
+            (lo, hi) = (lo.min(v), hi.max(v));
             start[k][s] = v;
         }
+        crossing[k] = lo + least < 0;
+        // Every value the rows below take in the tile (72 pixels right of x_start at
+        // most, 64 rows down) stays within i32.
+        if lo.abs().max(hi.abs()) + 72 * (a.abs() + b.abs()) > i64::from(i32::MAX) {
+            return false;
+        }
+        range[k] = (lo, hi);
     }
     if !live.contains(&true) {
         return true;
@@ -572,16 +580,15 @@ fn draw_samples<const N: usize>(
         if !crossing[k] {
             continue;
         }
-        ev[k] = i32x8::splat(start[k][0] as i32) + iota * i32x8::splat(t.ga[k]);
+        let s0 = start[k][0];
+        ev[k] = i32x8::splat(s0 as i32) + iota * i32x8::splat(t.ga[k]);
         sx[k] = i32x8::splat(8 * t.ga[k]);
         sy[k] = i32x8::splat(t.gb[k]);
-        let (mut lo, mut hi) = (i32::MAX, i32::MIN);
         for (ds, st) in d.iter_mut().zip(start[k]) {
-            let c = (st - start[k][0]) as i32;
-            ds[k] = i32x8::splat(c);
-            (lo, hi) = (lo.min(c), hi.max(c));
+            ds[k] = i32x8::splat((st - s0) as i32);
         }
-        (dmin[k], dmax[k]) = (i32x8::splat(lo), i32x8::splat(hi));
+        dmin[k] = i32x8::splat((range[k].0 - s0) as i32);
+        dmax[k] = i32x8::splat((range[k].1 - s0) as i32);
     }
     let ev0 = DepthEval::new(t, x_start, ry0, 0, 0);
     let zs = offsets.map(|(ox, oy)| DepthEval::start(t, x_start, ry0, ox, oy));
@@ -856,6 +863,111 @@ fn draw_big(
             for k in 0..3 {
                 let sy = i64x4::splat(step_y[k]);
                 row[k] = (row[k].0 + sy, row[k].1 + sy);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::data::SampleOffsets;
+    use super::*;
+
+    /// A small deterministic generator (no dependency for a test).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> i64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (self.0 >> 33) as i64
+        }
+        fn range(&mut self, lo: i64, hi: i64) -> i64 {
+            lo + self.next() % (hi - lo + 1)
+        }
+    }
+
+    /// Triangles (three edges through a few pixels of a point, a depth plane), some with
+    /// edges steep enough for `draw_samples` to give the tile back to the per-plane loop.
+    fn triangles(tile: &TileRect, count: usize, seed: u64) -> Vec<TriSetup> {
+        let mut g = Lcg(seed);
+        (0..count)
+            .map(|k| {
+                let (cx, cy) = (
+                    g.range(i64::from(tile.x) - 4, i64::from(tile.x + tile.w) + 4),
+                    g.range(i64::from(tile.y) - 4, i64::from(tile.y + tile.h) + 4),
+                );
+                let big = if k % 7 == 0 { 1 << 24 } else { 1 << 12 };
+                let mut t = TriSetup {
+                    big: u32::MAX,
+                    id: k as u32,
+                    ..TriSetup::default()
+                };
+                for e in 0..3 {
+                    let (a, b) = (g.range(-big, big), g.range(-big, big));
+                    let off = g.range(-3 * 256, 3 * 256) * (a.abs() + b.abs() + 1);
+                    t.ga[e] = a as i32;
+                    t.gb[e] = b as i32;
+                    t.base[e] = 256 * (cx * a + cy * b) + off;
+                }
+                let r = g.range(1, 12) as i32;
+                t.x0 = (cx as i32 - r).max(0);
+                t.y0 = (cy as i32 - r).max(0);
+                t.x1 = cx as i32 + r;
+                t.y1 = cy as i32 + r;
+                t.depth = [
+                    g.range(-1000, 1000) as f64 / 4096.0,
+                    g.range(-1000, 1000) as f64 / 4096.0,
+                    g.range(0, 1 << 20) as f64 / 1024.0,
+                ];
+                t
+            })
+            .collect()
+    }
+
+    /// Drawing every sample plane in one pass gives each plane the depth keys and ids of
+    /// drawing that plane alone (the per-plane loop), triangle after triangle.
+    #[test]
+    fn all_planes_at_once_as_one_by_one() {
+        for samples in [4u32, 8, 16] {
+            let offsets = SampleOffsets::new(samples);
+            let offsets = offsets.subpixel();
+            let n = offsets.len();
+            for (seed, tile) in [(0, 0), (64, 0), (128, 192)].into_iter().enumerate() {
+                let tile = TileRect {
+                    x: tile.0,
+                    y: tile.1,
+                    w: TILE as i32,
+                    h: TILE as i32,
+                };
+                let tris = triangles(&tile, 400, seed as u64 + u64::from(samples));
+                let mut all = Visibility::default();
+                all.clear(n);
+                let mut one: Vec<Visibility> = (0..n).map(|_| Visibility::default()).collect();
+                for v in &mut one {
+                    v.clear(1);
+                }
+                for (id, t) in tris.iter().enumerate() {
+                    draw(&tile, t, &[], id as u32, offsets, &mut all);
+                    for (s, v) in one.iter_mut().enumerate() {
+                        draw(&tile, t, &[], id as u32, &offsets[s..=s], v);
+                    }
+                }
+                let mut drawn = 0;
+                for (s, v) in one.iter().enumerate() {
+                    let plane = s * TILE * TILE..(s + 1) * TILE * TILE;
+                    assert_eq!(
+                        all.ids[plane.clone()],
+                        v.ids[..],
+                        "{samples} samples, plane {s}"
+                    );
+                    let bits = |d: &[f32]| d.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&all.depth[plane]), bits(&v.depth), "{samples}, {s}");
+                    drawn += v.ids.iter().filter(|&&i| i != NONE).count();
+                }
+                assert!(drawn > n * 200, "{samples} samples: only {drawn} drawn");
             }
         }
     }

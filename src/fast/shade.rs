@@ -59,7 +59,7 @@ pub fn shade_groups<const F: u32, const I: u8>(
                 out.group(y, gx, cast(covered), V3::splat([0.0; 3]));
                 continue;
             }
-            let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, None, p);
+            let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p);
             out.group(y, gx, covered, c);
         }
     }
@@ -81,7 +81,8 @@ pub fn shade_samples<const F: u32, const I: u8>(
     let share = f32x8::splat(1.0 / samples as f32);
     let bg = V3::splat(background);
     let first = p.offsets.pixel(0);
-    let first = Some((f32x8::splat(first.0), f32x8::splat(first.1)));
+    let first = (f32x8::splat(first.0), f32x8::splat(first.1));
+    let first = Some(|| first);
     let mut layer = [Layer::default(); 16];
     for y in 0..tile.h as usize {
         if y < lo || y >= hi {
@@ -106,8 +107,11 @@ pub fn shade_samples<const F: u32, const I: u8>(
             let mut c = V3::splat([0.0; 3]);
             let mut covered = f32x8::ZERO;
             for l in &layer[..n] {
-                let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
-                let at = Some((f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1))));
+                // Looked up only where a centre is behind the eye (rare).
+                let at = Some(|| {
+                    let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
+                    (f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1)))
+                });
                 let (has, col) = shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p);
                 let w = l.count.round_float() * share;
                 let whole = w.simd_eq(f32x8::ONE);
@@ -122,6 +126,9 @@ pub fn shade_samples<const F: u32, const I: u8>(
         }
     }
 }
+
+/// No sample to move a centre behind the eye to (one sample per pixel).
+const NO_OFFSET: Option<fn() -> (f32x8, f32x8)> = None;
 
 /// The ids of sample plane `s` at the 8 pixels from tile index `i`.
 #[inline(always)]
@@ -178,7 +185,8 @@ fn layers(vis: &Visibility, samples: usize, i: usize, out: &mut [Layer; 16]) -> 
 /// `row` of the frame), whose triangles are `ids`
 /// (`NONE`: none), at the pixel centres; returns the covered lanes and their colours. With
 /// `at`, a lane whose centre lies behind the eye (1/w <= 0: extrapolated outside a
-/// sliver) is shaded `at` that offset from its centre instead (a sample it covers).
+/// sliver) is shaded at the offset `at()` gives from its centre instead (a sample it
+/// covers; called only then).
 #[inline(always)]
 fn shade_lanes<const F: u32, const I: u8>(
     tile: &TileRect,
@@ -186,7 +194,7 @@ fn shade_lanes<const F: u32, const I: u8>(
     row: u32,
     gx: usize,
     ids: i32x8,
-    at: Option<(f32x8, f32x8)>,
+    at: Option<impl Fn() -> (f32x8, f32x8)>,
     p: &ShadeParams,
 ) -> (f32x8, V3) {
     let interp = Shading::from_code(I);
@@ -228,12 +236,13 @@ fn shade_lanes<const F: u32, const I: u8>(
         let plane = |k: usize, fx: f32x8, fy: f32x8| {
             f32x8::splat(pl[k][2]) + f32x8::splat(pl[k][0]) * fx + f32x8::splat(pl[k][1]) * fy
         };
-        if let Some((ox, oy)) = at
+        if let Some(at) = &at
             && interp != Shading::Flat
             && !p.linear
         {
             let behind = m & plane(0, fx, fy).simd_le(zero);
             if behind.any() {
+                let (ox, oy) = at();
                 fx = behind.select(fx + ox, fx);
                 fy = behind.select(fy + oy, fy);
             }
