@@ -407,16 +407,17 @@ pub fn draw(
     // Raise floors only for a later triangle of the tile that tests them.
     let raise = id < vis.raise_before();
     let r = (rx0, rx1, ry0, ry1);
-    if !hiz {
-        let done = match offsets.len() {
-            4 => draw_samples::<4>(tile, t, id, offsets, r, vis),
-            8 => draw_samples::<8>(tile, t, id, offsets, r, vis),
-            16 => draw_samples::<16>(tile, t, id, offsets, r, vis),
-            _ => false,
-        };
-        if done {
-            return;
-        }
+    let done = match (offsets.len(), hiz) {
+        (4, false) => draw_samples::<4, false>(tile, t, id, offsets, r, raise, vis),
+        (8, false) => draw_samples::<8, false>(tile, t, id, offsets, r, raise, vis),
+        (16, false) => draw_samples::<16, false>(tile, t, id, offsets, r, raise, vis),
+        (4, true) => draw_samples::<4, true>(tile, t, id, offsets, r, raise, vis),
+        (8, true) => draw_samples::<8, true>(tile, t, id, offsets, r, raise, vis),
+        (16, true) => draw_samples::<16, true>(tile, t, id, offsets, r, raise, vis),
+        _ => false,
+    };
+    if done {
+        return;
     }
     let iota = i32x8::new(IOTA);
     let idv = i32x8::splat(id as i32);
@@ -519,14 +520,19 @@ pub fn draw(
 /// are those, every plane gets that mask without its own test. Each plane's masks and keys
 /// are the ones the per-plane loop computes: an edge that loop replaces by "inside" is
 /// inside over the box here too, and a plane it skips has an edge negative over the box.
-/// Returns false, drawing nothing, where an edge value in the tile could leave i32.
+/// With `HIZ` (a triangle that uses the coarse test), each plane the per-plane loop would
+/// draw gets its coarse test as there (raising floors with `raise`), and skips the groups
+/// of its hidden blocks (which could win no sample anyway). Returns false, drawing nothing
+/// and testing nothing, where an edge value in the tile could leave i32.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn draw_samples<const N: usize>(
+fn draw_samples<const N: usize, const HIZ: bool>(
     tile: &TileRect,
     t: &TriSetup,
     id: u32,
     offsets: &[(i32, i32)],
     (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+    raise: bool,
     vis: &mut impl Fragments,
 ) -> bool {
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
@@ -567,6 +573,32 @@ fn draw_samples<const N: usize>(
     }
     if !live.contains(&true) {
         return true;
+    }
+    // Per plane, the blocks (bit by * 8 + column) whose groups it skips.
+    let mut hidden = [0u64; N];
+    if HIZ {
+        let r = (rx0, rx1, ry0, ry1);
+        for (s, &(ox, oy)) in offsets.iter().enumerate() {
+            if !live[s] || !(raise || vis.floored(s) != 0) {
+                continue;
+            }
+            // This plane's crossing edges as the per-plane loop lists them.
+            let mut cross = [(0i64, 0i64, 0i64); 3];
+            let mut n = 0;
+            for (k, st) in start.iter().enumerate() {
+                let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+                let shift = i64::from(rx0 - x_start) * a;
+                let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
+                let e = st[s] + shift;
+                if e + dx.min(0) + dy.min(0) < 0 {
+                    cross[n] = (e, a, b);
+                    n += 1;
+                }
+            }
+            let zev = DepthEval::new(t, x_start, ry0, ox, oy);
+            let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
+            hidden[s] = u64::from_le_bytes(h);
+        }
     }
     let iota = i32x8::new(IOTA);
     // Sample 0's values per lane, and each sample's constant from them (0 for an edge
@@ -609,7 +641,11 @@ fn draw_samples<const N: usize>(
             if some.any() {
                 let every = inside(e, &dmin).simd_ge(i32x8::ZERO) & lanes;
                 let same = every.to_bitmask() == some.to_bitmask();
+                let block = (((y - tile.y) >> 3) * 8 + (gx >> 3)) as u32;
                 for s in 0..N {
+                    if HIZ && hidden[s] >> block & 1 != 0 {
+                        continue;
+                    }
                     let m = if same {
                         some
                     } else {
@@ -912,7 +948,12 @@ mod tests {
                     t.gb[e] = b as i32;
                     t.base[e] = 256 * (cx * a + cy * b) + off;
                 }
-                let r = g.range(1, 12) as i32;
+                // Some boxes large enough for the coarse depth test.
+                let r = if k % 5 == 0 {
+                    g.range(24, 40)
+                } else {
+                    g.range(1, 12)
+                } as i32;
                 t.x0 = (cx as i32 - r).max(0);
                 t.y0 = (cy as i32 - r).max(0);
                 t.x1 = cx as i32 + r;
@@ -931,7 +972,10 @@ mod tests {
     /// drawing that plane alone (the per-plane loop), triangle after triangle.
     #[test]
     fn all_planes_at_once_as_one_by_one() {
-        for samples in [4u32, 8, 16] {
+        for (samples, coarse) in [4u32, 8, 16]
+            .into_iter()
+            .flat_map(|n| [(n, false), (n, true)])
+        {
             let offsets = SampleOffsets::new(samples);
             let offsets = offsets.subpixel();
             let n = offsets.len();
@@ -949,6 +993,11 @@ mod tests {
                 for v in &mut one {
                     v.clear(1);
                 }
+                // With the coarse test, the first half of the triangles raise floors.
+                for v in std::iter::once(&mut all).chain(&mut one) {
+                    v.coarse = coarse;
+                    v.raise_before = tris.len() as u32 / 2;
+                }
                 for (id, t) in tris.iter().enumerate() {
                     draw(&tile, t, &[], id as u32, offsets, &mut all);
                     for (s, v) in one.iter_mut().enumerate() {
@@ -965,6 +1014,10 @@ mod tests {
                     );
                     let bits = |d: &[f32]| d.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
                     assert_eq!(bits(&all.depth[plane]), bits(&v.depth), "{samples}, {s}");
+                    // The same coarse floors as the per-plane loop raised.
+                    let fl = s * BLOCKS * BLOCKS..(s + 1) * BLOCKS * BLOCKS;
+                    assert_eq!(bits(&all.floor[fl]), bits(&v.floor), "{samples}, {s}");
+                    assert_eq!(all.floored[s], v.floored[0], "{samples}, {s}");
                     drawn += v.ids.iter().filter(|&&i| i != NONE).count();
                 }
                 assert!(drawn > n * 200, "{samples} samples: only {drawn} drawn");
