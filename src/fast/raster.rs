@@ -371,6 +371,10 @@ pub fn depth_bounds(tile: &TileRect, t: &TriSetup, offsets: &[(i32, i32)]) -> (f
 /// keys there is above it, the block's groups are skipped (no sample there could pass the
 /// strict depth test); where the triangle covers the whole block, it raises the block's
 /// floor to its least key there.
+///
+/// Inlined into the tile loop: its one-sample path alone was, before the all-planes
+/// paths grew it.
+#[inline(always)]
 pub fn draw(
     tile: &TileRect,
     t: &TriSetup,
