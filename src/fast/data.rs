@@ -273,6 +273,11 @@ pub struct SetupChunk {
 pub const TILE_SHIFT: u32 = 6;
 pub const TILE: usize = 1 << TILE_SHIFT;
 
+/// Entries from one sample plane of a tile's visibility buffer to the next: a tile plus
+/// two cache lines, so that the planes' same pixels fall in different L1 sets (planes
+/// 16 KiB apart all met in one set, which the one-pass drawing of every plane thrashed).
+pub const PLANE: usize = TILE * TILE + 32;
+
 /// A tile's place in the window.
 #[derive(Clone, Copy, Debug)]
 pub struct TileRect {

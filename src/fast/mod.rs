@@ -34,8 +34,8 @@ use crate::scene::{Camera, Cull, Encoding, Light, Material, Mesh, Scene, Shading
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Groups, NONE, Needed, SampleOffsets, SetupChunk, TILE,
-    TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Groups, NONE, Needed, PLANE, SampleOffsets, SetupChunk,
+    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
 };
 use framebuffer::{TileScratch, fill, swap_red_blue};
 use kernel::{LightKernel, MaterialF32, with_kernel};
@@ -1130,7 +1130,7 @@ impl Renderer {
                     h: (h - ty * TILE).min(TILE) as i32,
                 };
                 sink.counts.clear();
-                sink.counts.resize(TILE * TILE * samples, 0);
+                sink.counts.resize(PLANE * samples, 0);
                 for (c, chunk) in chunks.iter().enumerate() {
                     for &i in &chunk.bins[ty * tiles_x + tx] {
                         let t = &chunk.tris[i as usize];
@@ -1148,7 +1148,7 @@ impl Renderer {
                     for x in 0..tile.w as usize {
                         for s in 0..samples {
                             out[((tile.y as usize + y) * w + tile.x as usize + x) * samples + s] =
-                                sink.counts[(s * TILE + y) * TILE + x];
+                                sink.counts[s * PLANE + y * TILE + x];
                         }
                     }
                 }
@@ -1670,7 +1670,7 @@ fn write_coverage(
     for y in clip.y0..clip.y1 {
         for x in clip.x0..clip.x1 {
             for s in 0..samples {
-                let id = scratch.vis.ids[(s * TILE + y) * TILE + x];
+                let id = scratch.vis.ids[s * PLANE + y * TILE + x];
                 let src = if id == NONE {
                     NO_TRIANGLE
                 } else {

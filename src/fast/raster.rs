@@ -10,7 +10,7 @@
 //! 64-pixel tile are then bounded by 64 (|ga| + |gb|) < 2^31, which is what makes i32
 //! lanes exact (see [`super::data::SMALL_EXTENT`]).
 
-use super::data::{BigEdges, NONE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
+use super::data::{BigEdges, NONE, PLANE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
 use super::simd::{cast, f32x8, f64x4, i32x8, i64x4, imask};
 
 /// Blocks (8x8 pixels) per tile side.
@@ -128,7 +128,7 @@ impl Visibility {
     /// (the buffer stays clean outside them), so a tile that a few small triangles touch
     /// costs little.
     pub fn clear(&mut self, samples: usize) {
-        let n = TILE * TILE * samples;
+        let n = PLANE * samples;
         if self.depth.len() != n {
             self.depth.clear();
             self.depth.resize(n, f32::NEG_INFINITY);
@@ -137,7 +137,7 @@ impl Visibility {
         } else if self.rows.0 < self.rows.1 {
             let (lo, hi) = (self.rows.0 as usize * TILE, self.rows.1 as usize * TILE);
             for s in 0..samples {
-                let plane = s * TILE * TILE;
+                let plane = s * PLANE;
                 self.depth[plane + lo..plane + hi].fill(f32::NEG_INFINITY);
                 self.ids[plane + lo..plane + hi].fill(NONE);
             }
@@ -462,7 +462,7 @@ pub fn draw(
         if skip {
             continue;
         }
-        let plane = s * TILE * TILE;
+        let plane = s * PLANE;
         let zev = DepthEval::new(t, x_start, ry0, ox, oy);
         let lo = i32x8::splat(lx0 - 1);
         let hi = i32x8::splat(lx1 + 1);
@@ -657,7 +657,7 @@ fn draw_samples<const N: usize, const HIZ: bool>(
                     };
                     if m.any() {
                         let z = ev0.lanes(zrow[s], gx - gx0);
-                        let at = s * TILE * TILE + base + gx as usize;
+                        let at = s * PLANE + base + gx as usize;
                         vis.fragments(at, imask(m), z, idv);
                     }
                 }
@@ -871,7 +871,7 @@ fn draw_big(
         if skip {
             continue;
         }
-        let plane = s * TILE * TILE;
+        let plane = s * PLANE;
         let zev = DepthEval::new(t, x_start, ry0, ox, oy);
         let mut row = start;
         for y in ry0..=ry1 {
@@ -1010,14 +1010,18 @@ mod tests {
                 }
                 let mut drawn = 0;
                 for (s, v) in one.iter().enumerate() {
-                    let plane = s * TILE * TILE..(s + 1) * TILE * TILE;
+                    let plane = s * PLANE..s * PLANE + TILE * TILE;
                     assert_eq!(
                         all.ids[plane.clone()],
-                        v.ids[..],
+                        v.ids[..TILE * TILE],
                         "{samples} samples, plane {s}"
                     );
                     let bits = |d: &[f32]| d.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&all.depth[plane]), bits(&v.depth), "{samples}, {s}");
+                    assert_eq!(
+                        bits(&all.depth[plane]),
+                        bits(&v.depth[..TILE * TILE]),
+                        "{samples}, {s}"
+                    );
                     // The same coarse floors as the per-plane loop raised.
                     let fl = s * BLOCKS * BLOCKS..(s + 1) * BLOCKS * BLOCKS;
                     assert_eq!(bits(&all.floor[fl]), bits(&v.floor), "{samples}, {s}");

@@ -9,7 +9,8 @@
 //! the order of their first samples), each layer shaded as above and the layers summed
 //! with their shares of the pixel's samples, then the uncovered share of the background.
 use super::data::{
-    Groups, NONE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode, plane_stride,
+    Groups, NONE, PLANE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode,
+    plane_stride,
 };
 use super::kernel::features::needs_positions;
 use super::kernel::{LightKernel, MatX8, MaterialF32};
@@ -133,7 +134,7 @@ const NO_OFFSET: Option<fn() -> (f32x8, f32x8)> = None;
 /// The ids of sample plane `s` at the 8 pixels from tile index `i`.
 #[inline(always)]
 fn group_ids(vis: &Visibility, s: usize, i: usize) -> i32x8 {
-    let i = s * TILE * TILE + i;
+    let i = s * PLANE + i;
     cast(<[u32; 8]>::try_from(&vis.ids[i..i + 8]).unwrap_or([NONE; 8]))
 }
 
