@@ -168,8 +168,12 @@ struct PointF32 {
     pos: [f32; 3],
     /// Zero where folded into the material base.
     ambient: [f32; 3],
+    /// `ambient` is not zero (asked per group, decided once).
+    has_ambient: bool,
     diffuse: [f32; 3],
     specular: [f32; 3],
+    /// `specular` is not zero (asked per group, decided once).
+    has_specular: bool,
     /// None when [1, 0, 0] (no attenuation).
     att: Option<[f32; 3]>,
     /// (unit direction, exponent, cos cutoff)
@@ -250,6 +254,8 @@ struct DirF32 {
     dir: [f32; 3],
     diffuse: [f32; 3],
     specular: [f32; 3],
+    /// `specular` is not zero (asked per group, decided once).
+    has_specular: bool,
     /// Blinn, infinite viewer: H = normalize(L + V), and whether L + V is nonzero.
     half: [f32; 3],
     half_ok: bool,
@@ -493,6 +499,7 @@ impl LightKernel {
                         dir: f3(d),
                         diffuse: f3(s.diffuse),
                         specular: f3(s.specular),
+                        has_specular: f3(s.specular) != [0.0; 3],
                         half: f3(h.normalize_or_zero()),
                         half_ok: h.length_squared() > 0.0,
                         ldotv: d.dot(v) as f32,
@@ -505,12 +512,15 @@ impl LightKernel {
                     let reach = s.jitter.map_or(p.abs(), |j| {
                         j.centre.abs() + 0.5 * (j.area.u.abs() + j.area.v.abs())
                     });
+                    let ambient = if fold { [0.0; 3] } else { f3(s.ambient) };
                     let light = PointF32 {
                         exact: reach.max_element() > 1e15,
                         pos,
-                        ambient: if fold { [0.0; 3] } else { f3(s.ambient) },
+                        ambient,
+                        has_ambient: ambient != [0.0; 3],
                         diffuse: f3(s.diffuse),
                         specular: f3(s.specular),
+                        has_specular: f3(s.specular) != [0.0; 3],
                         att: (s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
                             .then(|| f3(s.attenuation)),
                         spot: s
@@ -593,10 +603,7 @@ impl LightKernel {
                 .diffuse
                 .mul(V3::splat(l.diffuse))
                 .scale(ndotl.at_least(zero));
-            if spec
-                && (general || (m.any_specular && l.specular != [0.0; 3]))
-                && lit.to_bitmask() != 0
-            {
+            if spec && (general || (m.any_specular && l.has_specular)) && lit.to_bitmask() != 0 {
                 let s = if F & BLINN != 0 {
                     if F & LOCAL_VIEWER != 0 {
                         let (h, ok) = ldir.add(v).normalize();
@@ -715,8 +722,7 @@ impl LightKernel {
             .diffuse
             .mul(V3::splat(l.diffuse))
             .scale(ndotl.at_least(zero));
-        if spec && (general || (m.any_specular && l.specular != [0.0; 3])) && lit.to_bitmask() != 0
-        {
+        if spec && (general || (m.any_specular && l.has_specular)) && lit.to_bitmask() != 0 {
             let s = if F & BLINN != 0 {
                 let (h, ok) = ldir.add(v).normalize();
                 ok.select(n.dot(h), zero)
@@ -728,10 +734,10 @@ impl LightKernel {
         if let Some(sh) = shadows {
             direct = shadowed(direct, sh, true, at, p, lit.to_bitmask() & active);
         }
-        if !general && l.ambient == [0.0; 3] && l.spot.is_none() && l.att.is_none() {
+        if !general && !l.has_ambient && l.spot.is_none() && l.att.is_none() {
             return direct;
         }
-        let mut term = if !general && l.ambient == [0.0; 3] {
+        let mut term = if !general && !l.has_ambient {
             direct
         } else {
             m.ambient.mul(V3::splat(l.ambient)).add(direct)
