@@ -191,7 +191,8 @@ fn srgb8x8(c: f32x8) -> i32x8 {
     top.select(i32x8::splat(255), below.select(byte, i32x8::ZERO))
 }
 
-/// Fills a tile that no triangle touches with the background.
+/// Fills the rectangle `tile` of `rows` (rows `width` apart) with `value`: the background
+/// of tiles no triangle touches.
 pub fn fill<T: Copy>(tile: &TileRect, value: T, rows: &mut [T], width: usize) {
     for y in 0..tile.h as usize {
         rows[y * width + tile.x as usize..][..tile.w as usize].fill(value);

@@ -1332,16 +1332,6 @@ impl Clip {
     fn px(&self, x: usize, y: usize) -> usize {
         (y - self.y0) * self.px_stride + x - self.x0 + self.start
     }
-
-    /// The clip as a rectangle at (0, 0), for [`fill`] from [`Clip::at`]`(x0, y0)`.
-    fn extent(&self) -> TileRect {
-        TileRect {
-            x: 0,
-            y: 0,
-            w: (self.x1 - self.x0) as i32,
-            h: (self.y1 - self.y0) as i32,
-        }
-    }
 }
 
 /// What every row-of-tiles job shares.
@@ -1365,6 +1355,43 @@ struct TileJob<'a> {
     occ_first: &'a [u32],
     occ_list: &'a [u32],
     coarse_last: &'a [u32],
+}
+
+/// Empty tiles next to each other in a row of tiles, to be filled with the background
+/// as one rectangle: `w` x `h` pixels from index `start` of the row's slice.
+#[derive(Clone, Copy)]
+struct BackgroundRun {
+    start: usize,
+    w: usize,
+    h: usize,
+}
+
+impl BackgroundRun {
+    /// The two runs as one where `next` continues this one to the right; else this one
+    /// (which is then complete).
+    fn joined(self, next: BackgroundRun) -> std::result::Result<BackgroundRun, BackgroundRun> {
+        if self.start + self.w == next.start && self.h == next.h {
+            Ok(BackgroundRun {
+                w: self.w + next.w,
+                ..self
+            })
+        } else {
+            Err(self)
+        }
+    }
+
+    /// Fills the run in `out` (rows `px_stride` apart); returns the time it took.
+    fn fill<T: Copy>(self, out: &mut [T], background: T, px_stride: usize) -> Duration {
+        let r0 = Instant::now();
+        let rect = TileRect {
+            x: 0,
+            y: 0,
+            w: self.w as i32,
+            h: self.h as i32,
+        };
+        fill(&rect, background, &mut out[self.start..], px_stride);
+        r0.elapsed()
+    }
 }
 
 /// Where a tile's shaded groups go: the tile's pixels of the row's slice of the region's
@@ -1508,6 +1535,8 @@ impl TileJob<'_> {
         linear_background: [f32; 3],
     ) {
         let mut spent = Duration::ZERO;
+        // Empty tiles side by side are filled as one rectangle.
+        let mut pending: Option<BackgroundRun> = None;
         let samples = self.samples;
         let first_tx = self.region.x0 as usize / TILE;
         let end_tx = (self.region.x1 as usize).div_ceil(TILE).min(self.tiles_x);
@@ -1523,15 +1552,19 @@ impl TileJob<'_> {
             };
             let ti = ty * self.tiles_x + tx;
             if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
-                let r0 = Instant::now();
-                let start = clip.px(clip.x0, clip.y0);
-                fill(
-                    &clip.extent(),
-                    background,
-                    &mut out[start..],
-                    clip.px_stride,
-                );
-                spent += r0.elapsed();
+                let run = BackgroundRun {
+                    start: clip.px(clip.x0, clip.y0),
+                    w: clip.x1 - clip.x0,
+                    h: clip.y1 - clip.y0,
+                };
+                pending = match pending.map(|p| p.joined(run)) {
+                    Some(Ok(joined)) => Some(joined),
+                    Some(Err(done)) => {
+                        spent += done.fill(out, background, clip.px_stride);
+                        Some(run)
+                    }
+                    None => Some(run),
+                };
                 if let Some(cov) = cov.as_deref_mut() {
                     for y in clip.y0..clip.y1 {
                         let row = clip.at(clip.x0, y) * samples;
@@ -1572,6 +1605,9 @@ impl TileJob<'_> {
             if let Some(cov) = cov.as_deref_mut() {
                 write_coverage(&clip, scratch, samples, self.shade.chunks, cov);
             }
+        }
+        if let Some(run) = pending {
+            spent += run.fill(out, background, self.px_stride);
         }
         self.resolve_ns
             .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
