@@ -233,100 +233,95 @@ fn bin_one(
     t: usize,
     mesh: &MeshRange,
 ) {
-    {
-        let idx = geo.triangles[t];
-        let v = idx.map(|i| &vb.verts[i as usize]);
-        let codes = [v[0].code, v[1].code, v[2].code];
-        if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
+    let idx = geo.triangles[t];
+    let v = idx.map(|i| &vb.verts[i as usize]);
+    let codes = [v[0].code, v[1].code, v[2].code];
+    if codes[0] & codes[1] & codes[2] & (NEAR | FAR) != 0 {
+        return;
+    }
+    let any = codes[0] | codes[1] | codes[2];
+    // With no vertex beyond near or far, w > 0 everywhere and the side planes
+    // reject exactly.
+    if any & (NEAR | FAR) == 0 && outside_xy(&v) {
+        return;
+    }
+    let from = chunk.tris.len();
+    let mut sink = SetupSink {
+        tris: &mut chunk.tris,
+        planes: &mut chunk.planes,
+        big: &mut chunk.big,
+    };
+    if any == 0 {
+        // No clipping: classified before anything else is read, and set up from the
+        // vertex stage's output and the mesh's buffers as they are.
+        let Some(class) = classify(
+            &p.setup,
+            [v[0].ix, v[1].ix, v[2].ix],
+            [v[0].iy, v[1].iy, v[2].iy],
+        ) else {
             return;
-        }
-        let any = codes[0] | codes[1] | codes[2];
-        // With no vertex beyond near or far, w > 0 everywhere and the side planes
-        // reject exactly.
-        if any & (NEAR | FAR) == 0 && outside_xy(&v) {
-            return;
-        }
-        let from = chunk.tris.len();
-        let mut sink = SetupSink {
-            tris: &mut chunk.tris,
-            planes: &mut chunk.planes,
-            big: &mut chunk.big,
         };
-        if any == 0 {
-            // No clipping: classified before anything else is read, and set up from the
-            // vertex stage's output and the mesh's buffers as they are.
-            let Some(class) = classify(
-                &p.setup,
-                [v[0].ix, v[1].ix, v[2].ix],
-                [v[0].iy, v[1].iy, v[2].iy],
-            ) else {
-                return;
+        let attrs = Source { geo, vb, idx };
+        setup_classified(
+            &p.setup,
+            class,
+            t as u32,
+            mesh.material,
+            mesh.back_material,
+            v,
+            &attrs,
+            &mut sink,
+        );
+    } else {
+        let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
+        let orig = [cv(0), cv(1), cv(2)];
+        let poly = chunk.clipper.clip(orig, any);
+        let count = poly.len().min(8);
+        if count < 3 {
+            return;
+        }
+        let fan: [VertexOut; 8] = std::array::from_fn(|k| {
+            let pv = &poly[k.min(count - 1)];
+            let (wx, wy) =
+                crate::scene::Camera::window(glam::DVec4::from_array(pv.clip), p.width, p.height);
+            let (sx, sy) = (
+                crate::scene::Camera::snap(wx),
+                crate::scene::Camera::snap(wy),
+            );
+            VertexOut {
+                clip: pv.clip,
+                sx,
+                sy,
+                ix: to_fixed(sx),
+                iy: to_fixed(sy),
+                ux: wx * 256.0,
+                uy: wy * 256.0,
+                key: if p.orthographic {
+                    pv.key
+                } else {
+                    1.0 / pv.clip[3]
+                },
+                code: 0,
+            }
+        });
+        for k in 1..count - 1 {
+            let attrs = Piece {
+                v: [&poly[0], &poly[k], &poly[k + 1]],
+                orig: &orig,
             };
-            let attrs = Source { geo, vb, idx };
-            setup_classified(
+            setup(
                 &p.setup,
-                class,
                 t as u32,
                 mesh.material,
                 mesh.back_material,
-                v,
+                [&fan[0], &fan[k], &fan[k + 1]],
                 &attrs,
                 &mut sink,
             );
-        } else {
-            let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
-            let orig = [cv(0), cv(1), cv(2)];
-            let poly = chunk.clipper.clip(orig, any);
-            let count = poly.len().min(8);
-            if count < 3 {
-                return;
-            }
-            let fan: [VertexOut; 8] = std::array::from_fn(|k| {
-                let pv = &poly[k.min(count - 1)];
-                let (wx, wy) = crate::scene::Camera::window(
-                    glam::DVec4::from_array(pv.clip),
-                    p.width,
-                    p.height,
-                );
-                let (sx, sy) = (
-                    crate::scene::Camera::snap(wx),
-                    crate::scene::Camera::snap(wy),
-                );
-                VertexOut {
-                    clip: pv.clip,
-                    sx,
-                    sy,
-                    ix: to_fixed(sx),
-                    iy: to_fixed(sy),
-                    ux: wx * 256.0,
-                    uy: wy * 256.0,
-                    key: if p.orthographic {
-                        pv.key
-                    } else {
-                        1.0 / pv.clip[3]
-                    },
-                    code: 0,
-                }
-            });
-            for k in 1..count - 1 {
-                let attrs = Piece {
-                    v: [&poly[0], &poly[k], &poly[k + 1]],
-                    orig: &orig,
-                };
-                setup(
-                    &p.setup,
-                    t as u32,
-                    mesh.material,
-                    mesh.back_material,
-                    [&fan[0], &fan[k], &fan[k + 1]],
-                    &attrs,
-                    &mut sink,
-                );
-            }
         }
-        if chunk.tris.len() > from {
-            bin(chunk, from, p);
-        }
+    }
+    if chunk.tris.len() > from {
+        bin(chunk, from, p);
     }
 }
 

@@ -495,11 +495,12 @@ impl LightKernel {
             match s.kind {
                 SampleKind::Directional(d) => {
                     let h = d + v;
+                    let specular = f3(s.specular);
                     self.dirs.push(DirF32 {
                         dir: f3(d),
                         diffuse: f3(s.diffuse),
-                        specular: f3(s.specular),
-                        has_specular: f3(s.specular) != [0.0; 3],
+                        specular,
+                        has_specular: specular != [0.0; 3],
                         half: f3(h.normalize_or_zero()),
                         half_ok: h.length_squared() > 0.0,
                         ldotv: d.dot(v) as f32,
@@ -513,14 +514,15 @@ impl LightKernel {
                         j.centre.abs() + 0.5 * (j.area.u.abs() + j.area.v.abs())
                     });
                     let ambient = if fold { [0.0; 3] } else { f3(s.ambient) };
+                    let specular = f3(s.specular);
                     let light = PointF32 {
                         exact: reach.max_element() > 1e15,
                         pos,
                         ambient,
                         has_ambient: ambient != [0.0; 3],
                         diffuse: f3(s.diffuse),
-                        specular: f3(s.specular),
-                        has_specular: f3(s.specular) != [0.0; 3],
+                        specular,
+                        has_specular: specular != [0.0; 3],
                         att: (s.attenuation != glam::DVec3::new(1.0, 0.0, 0.0))
                             .then(|| f3(s.attenuation)),
                         spot: s

@@ -549,6 +549,10 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     // crosses the box; whether some sample has every edge reaching into it.
     let mut start = [[0i64; N]; 3];
     let mut range = [(0i64, 0i64); 3];
+    // Per edge, the value at (rx0, ry0) and the box's least value, each less the value at
+    // (x_start, ry0) of the sample.
+    let mut shift = [0i64; 3];
+    let mut least = [0i64; 3];
     let mut crossing = [false; 3];
     let mut live = [true; N];
     for k in 0..3 {
@@ -556,10 +560,10 @@ fn draw_samples<const N: usize, const HIZ: bool>(
         // As edge_range per sample, from the value at (x_start, ry0): the box's least and
         // greatest values are that plus `least`, `most`.
         let at_start = i64::from(x_start) * a + i64::from(ry0) * b;
-        let shift = i64::from(rx0 - x_start) * a;
+        shift[k] = i64::from(rx0 - x_start) * a;
         let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
-        let most = shift + dx.max(0) + dy.max(0);
-        let least = shift + dx.min(0) + dy.min(0);
+        let most = shift[k] + dx.max(0) + dy.max(0);
+        least[k] = shift[k] + dx.min(0) + dy.min(0);
         let (mut lo, mut hi) = (i64::MAX, i64::MIN);
         for (s, &(ox, oy)) in offsets.iter().enumerate() {
             let v = at_start - ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
@@ -567,7 +571,7 @@ fn draw_samples<const N: usize, const HIZ: bool>(
             (lo, hi) = (lo.min(v), hi.max(v));
             start[k][s] = v;
         }
-        crossing[k] = lo + least < 0;
+        crossing[k] = lo + least[k] < 0;
         // Every value the rows below take in the tile (72 pixels right of x_start at
         // most, 64 rows down) stays within i32.
         if lo.abs().max(hi.abs()) + 72 * (a.abs() + b.abs()) > i64::from(i32::MAX) {
@@ -581,7 +585,6 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     // Per plane, the blocks (bit by * 8 + column) whose groups it skips.
     let mut hidden = [0u64; N];
     if HIZ {
-        let r = (rx0, rx1, ry0, ry1);
         for (s, &(ox, oy)) in offsets.iter().enumerate() {
             if !live[s] || !(raise || vis.floored(s) != 0) {
                 continue;
@@ -590,16 +593,14 @@ fn draw_samples<const N: usize, const HIZ: bool>(
             let mut cross = [(0i64, 0i64, 0i64); 3];
             let mut n = 0;
             for (k, st) in start.iter().enumerate() {
-                let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-                let shift = i64::from(rx0 - x_start) * a;
-                let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
-                let e = st[s] + shift;
-                if e + dx.min(0) + dy.min(0) < 0 {
-                    cross[n] = (e, a, b);
+                if st[s] + least[k] < 0 {
+                    let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+                    cross[n] = (st[s] + shift[k], a, b);
                     n += 1;
                 }
             }
             let zev = DepthEval::new(t, x_start, ry0, ox, oy);
+            let r = (rx0, rx1, ry0, ry1);
             let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
             hidden[s] = u64::from_le_bytes(h);
         }

@@ -495,7 +495,7 @@ mod tests {
                     tri[0][2] = 2 * tri[0][1] - tri[0][0];
                     tri[1][2] = 2 * tri[1][1] - tri[1][0];
                 }
-                let lanes = [tri, tri, tri, tri].map(|t| t);
+                let lanes = [tri; 4];
                 let v = |c: usize, k: usize| {
                     f64x4::new([0, 1, 2, 3].map(|l| {
                         // The lanes: the triangle, mirrored, and two shifted copies.
