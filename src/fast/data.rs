@@ -381,4 +381,9 @@ pub trait Groups {
     /// The group of 8 pixels from tile pixel (gx, y): `c` on the `covered` lanes; the
     /// others hold no colour (the background). Every group of the tile comes once.
     fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3);
+    /// Flat shading: the group from tile pixel (gx, y) whose lane l shows triangle
+    /// `ids[l]` ([`NONE`]: none, the background) in the colour `colour(id)` gives. A
+    /// triangle has one colour, so the sink may make its pixel once and reuse it for the
+    /// rest of the tile.
+    fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]);
 }

@@ -28,6 +28,15 @@ pub trait Pixel: Copy + Send + Sync {
     fn from_linear(c: [f32; 3], enc: Encoding) -> Self;
     /// Eight pixels from eight lanes.
     fn from_lanes(c: V3, enc: Encoding) -> [Self; 8];
+    /// `lanes` with `px` on the lanes whose bits are set in `mask`.
+    #[inline(always)]
+    fn put_lanes(lanes: &mut [Self; 8], px: Self, mask: u32) {
+        for (l, o) in lanes.iter_mut().enumerate() {
+            if mask & (1 << l) != 0 {
+                *o = px;
+            }
+        }
+    }
     /// Stores up to 8 lanes into `dst`: the colour where `covered`, else `background`.
     #[inline]
     fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
@@ -60,6 +69,12 @@ impl Pixel for [f32; 4] {
 }
 
 impl Pixel for [u8; 4] {
+    #[inline(always)]
+    fn put_lanes(lanes: &mut [Self; 8], px: Self, mask: u32) {
+        let on = (i32x8::splat(mask as i32) & i32x8::new(LANE_BITS)).simd_ne(i32x8::ZERO);
+        let px = i32x8::splat(i32::from_le_bytes(px));
+        *lanes = cast(on.select(px, cast(*lanes)));
+    }
     #[inline]
     fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
         let bits = covered.to_bitmask();
@@ -96,6 +111,9 @@ impl Pixel for [u8; 4] {
         pack(c, enc).to_array().map(|v| v.to_le_bytes())
     }
 }
+
+/// Lane l's bit of a lane mask.
+const LANE_BITS: [i32; 8] = [1, 2, 4, 8, 16, 32, 64, 128];
 
 /// Eight colours as packed RGBA8 (alpha 255), by [`encode8`]'s rule.
 #[inline(always)]

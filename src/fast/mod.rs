@@ -43,7 +43,7 @@ use plan::Plan;
 use setup::SetupParams;
 use shade::ShadeParams;
 use shadow::Shadows;
-use simd::{V3, f32x8};
+use simd::{V3, cast, f32x8, i32x8};
 use vertex::VertexParams;
 
 pub use data::CullStats;
@@ -1406,7 +1406,13 @@ struct GroupStore<'a, T> {
     whole: bool,
     background: T,
     enc: Encoding,
+    /// Flat shading: the pixels of the tile's triangles made so far, by id modulo
+    /// [`FLAT_PIXELS`] (id [`NONE`]: an empty slot).
+    flat_pixels: [(u32, T); FLAT_PIXELS],
 }
+
+/// How many triangles' flat pixels a tile keeps at once.
+const FLAT_PIXELS: usize = 16;
 
 impl<'a, T: Pixel> GroupStore<'a, T> {
     fn new(
@@ -1426,6 +1432,39 @@ impl<'a, T: Pixel> GroupStore<'a, T> {
             whole,
             background,
             enc,
+            flat_pixels: [(NONE, background); FLAT_PIXELS],
+        }
+    }
+
+    /// Triangle `id`'s pixel in its flat colour `colour(id)`, made once per tile (while
+    /// its slot keeps it) as a lane of [`Pixel::from_lanes`] makes it.
+    #[inline(always)]
+    fn flat_pixel(&mut self, id: u32, colour: &impl Fn(u32) -> [f32; 3]) -> T {
+        let slot = &mut self.flat_pixels[id as usize % FLAT_PIXELS];
+        if slot.0 != id {
+            *slot = (id, T::from_lanes(V3::splat(colour(id)), self.enc)[0]);
+        }
+        slot.1
+    }
+
+    /// Stores the 8 pixels of the group from tile pixel (gx, y), less the lanes outside
+    /// the clip.
+    #[inline(always)]
+    fn put(&mut self, y: usize, gx: usize, lanes: &[T; 8]) {
+        let clip = self.clip;
+        if self.whole {
+            let at = y * clip.px_stride + gx + clip.start;
+            if let Some(dst) = self.out.get_mut(at..at + 8) {
+                dst.copy_from_slice(lanes);
+            }
+            return;
+        }
+        if !(clip.y0..clip.y1).contains(&y) {
+            return;
+        }
+        let (a, b) = (gx.max(clip.x0), (gx + 8).min(self.tw).min(clip.x1));
+        if a < b {
+            self.out[clip.px(a, y)..][..b - a].copy_from_slice(&lanes[a - gx..b - gx]);
         }
     }
 }
@@ -1457,6 +1496,20 @@ impl<T: Pixel> Groups for GroupStore<'_, T> {
             T::store_lanes(&mut lanes[..b - gx], c, covered, bg, enc);
             dst.copy_from_slice(&lanes[a - gx..b - gx]);
         }
+    }
+
+    #[inline(always)]
+    fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]) {
+        let idv: i32x8 = cast(ids);
+        let mut left = idv.simd_ne(i32x8::splat(NONE as i32)).to_bitmask();
+        let mut lanes = [self.background; 8];
+        while left != 0 {
+            let id = ids[left.trailing_zeros() as usize];
+            let on = idv.simd_eq(i32x8::splat(id as i32)).to_bitmask();
+            left &= !on;
+            T::put_lanes(&mut lanes, self.flat_pixel(id, &colour), on);
+        }
+        self.put(y, gx, &lanes);
     }
 }
 
@@ -1576,29 +1629,30 @@ impl TileJob<'_> {
             self.raster(&tile, ti, &mut scratch.vis);
             let mut store = GroupStore::new(&clip, &tile, &mut *out, background, enc);
             let (vis, sp) = (&scratch.vis, self.shade);
+            let triangles = self.shade.chunks.iter().map(|c| c.bins[ti].len()).sum();
             if samples == 1 {
                 match sp.interp {
                     Shading::Flat => shade::shade_groups::<0, { Shading::Flat as u8 }>(
-                        &tile, vis, sp, &mut store,
+                        &tile, vis, triangles, sp, &mut store,
                     ),
                     Shading::Gouraud => shade::shade_groups::<0, { Shading::Gouraud as u8 }>(
-                        &tile, vis, sp, &mut store,
+                        &tile, vis, triangles, sp, &mut store,
                     ),
                     Shading::Phong => with_kernel!(self.features, F => {
-                        shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, sp, &mut store)
+                        shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, triangles, sp, &mut store)
                     }),
                 }
             } else {
                 let (n, bg) = (samples, linear_background);
                 match sp.interp {
                     Shading::Flat => shade::shade_samples::<0, { Shading::Flat as u8 }>(
-                        &tile, vis, n, bg, sp, &mut store,
+                        &tile, vis, triangles, n, bg, sp, &mut store,
                     ),
                     Shading::Gouraud => shade::shade_samples::<0, { Shading::Gouraud as u8 }>(
-                        &tile, vis, n, bg, sp, &mut store,
+                        &tile, vis, triangles, n, bg, sp, &mut store,
                     ),
                     Shading::Phong => with_kernel!(self.features, F => {
-                        shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, n, bg, sp, &mut store)
+                        shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, triangles, n, bg, sp, &mut store)
                     }),
                 }
             }

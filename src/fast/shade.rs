@@ -32,15 +32,24 @@ pub struct ShadeParams<'a> {
     pub offsets: SampleOffsets,
 }
 
-/// One sample per pixel: shades a tile straight from its visibility buffer, 8 pixels of
-/// a row at a time. `out.group(y, gx, covered, colour)` gets every group (tile-relative row and
-/// first column); uncovered lanes hold no colour.
+/// Flat shading hands groups to [`Groups::flat`] (each triangle's pixel made once) in a
+/// tile with at most this many triangles: in a tile of more, most triangles cover a group
+/// or two, and making their pixels one by one costs more than encoding each group's lanes
+/// (callgrind, 1 thread: sphere and bunny 9-10% fewer instructions, stress no fewer).
+const FLAT_REUSE_TRIANGLES: usize = 64;
+
+/// One sample per pixel: shades a tile of `triangles` binned triangles straight from its
+/// visibility buffer, 8 pixels of a row at a time. `out.group(y, gx, covered, colour)` (or
+/// `out.flat`) gets every group (tile-relative row and first column); uncovered lanes hold
+/// no colour.
 pub fn shade_groups<const F: u32, const I: u8>(
     tile: &TileRect,
     vis: &Visibility,
+    triangles: usize,
     p: &ShadeParams,
     out: &mut impl Groups,
 ) {
+    let few = triangles <= FLAT_REUSE_TRIANGLES;
     let (lo, hi) = vis.dirty_rows();
     for y in 0..tile.h as usize {
         if y < lo || y >= hi {
@@ -60,24 +69,30 @@ pub fn shade_groups<const F: u32, const I: u8>(
                 out.group(y, gx, cast(covered), V3::splat([0.0; 3]));
                 continue;
             }
+            if I == Shading::Flat as u8 && few {
+                out.flat(y, gx, cast(ids), flat_colour(p));
+                continue;
+            }
             let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p);
             out.group(y, gx, covered, c);
         }
     }
 }
 
-/// Several samples per pixel: shades a tile from its `samples` visibility planes and
-/// resolves each pixel to the mean of its samples (the background for the uncovered
-/// ones). `out.group(y, gx, covered, colour)` gets every group; lanes with no covered sample
-/// hold no colour (the background).
+/// Several samples per pixel: shades a tile of `triangles` binned triangles from its
+/// `samples` visibility planes and resolves each pixel to the mean of its samples (the
+/// background for the uncovered ones). `out.group(y, gx, covered, colour)` (or `out.flat`)
+/// gets every group; lanes with no covered sample hold no colour (the background).
 pub fn shade_samples<const F: u32, const I: u8>(
     tile: &TileRect,
     vis: &Visibility,
+    triangles: usize,
     samples: usize,
     background: [f32; 3],
     p: &ShadeParams,
     out: &mut impl Groups,
 ) {
+    let few = triangles <= FLAT_REUSE_TRIANGLES;
     let (lo, hi) = vis.dirty_rows();
     let share = f32x8::splat(1.0 / samples as f32);
     let bg = V3::splat(background);
@@ -100,6 +115,10 @@ pub fn shade_samples<const F: u32, const I: u8>(
             let ids = group_ids(vis, 0, i);
             if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
                 // Every pixel wholly one triangle's or wholly background.
+                if I == Shading::Flat as u8 && few {
+                    out.flat(y, gx, cast(ids), flat_colour(p));
+                    continue;
+                }
                 let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, first, p);
                 out.group(y, gx, covered, c);
                 continue;
@@ -125,6 +144,16 @@ pub fn shade_samples<const F: u32, const I: u8>(
             }
             out.group(y, gx, covered.simd_gt(f32x8::ZERO), c);
         }
+    }
+}
+
+/// A lit flat triangle's colour by id: its first attribute plane (see [`plane_stride`]).
+#[inline(always)]
+fn flat_colour<'a>(p: &'a ShadeParams) -> impl Fn(u32) -> [f32; 3] + 'a {
+    let stride = plane_stride(Shading::Flat);
+    move |id| {
+        let (c, k) = decode(id);
+        p.chunks[c].planes[k * stride]
     }
 }
 
