@@ -111,6 +111,7 @@ fn every_region_is_the_same_bytes_as_the_whole_frame() {
             (Shading::Phong, 1),
             (Shading::Gouraud, 4),
             (Shading::Flat, 16),
+            (Shading::Flat, 1),
         ] {
             let scene = small(&path, shading, samples);
             let (w, h) = (scene.output.width, scene.output.height);
