@@ -7,8 +7,8 @@
 //!    world to clip space with `camera.view_projection(width, height)`.
 //! 2. **Clipping** ([`clip`]): a triangle entirely outside one plane of the view volume is
 //!    dropped; otherwise it is clipped against near (z >= -w) and far (z <= w) only where a
-//!    vertex lies beyond them, then against the guard band ([`clip::GUARD_BAND`]) only where
-//!    a vertex lies beyond that. The polygon becomes a fan from its first vertex; every
+//!    vertex lies beyond them, then against the guard band (`GUARD_BAND` of
+//!    `scene/camera.rs`) only where a vertex lies beyond that. The polygon becomes a fan from its first vertex; every
 //!    piece keeps the triangle's id.
 //! 3. **Window and snap** ([`scanline`]): x = (x/w + 1)/2 * width, y = (1 - y/w)/2 * height,
 //!    then round(256 c), ties to even, as i64.

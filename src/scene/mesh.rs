@@ -2,8 +2,8 @@
 //! cube, teapot) and OBJ files, transformed (`T * Rz * Ry * Rx * S`, normals by the
 //! inverse transpose), copied by `array`, with the "auto", "average" and "face" normal rules.
 //!
-//! Each source gives object-space [`Geometry`]: the procedural ones here, OBJ files
-//! through [`super::obj`].
+//! Each source gives object-space `Geometry` (`geometry.rs`): the procedural ones here,
+//! OBJ files through `obj.rs`.
 
 use std::f64::consts::{PI, TAU};
 use std::path::PathBuf;
@@ -175,7 +175,7 @@ impl Mesh {
 /// 5. the `array` copies at `translate + (i*dx, j*dy, k*dz)`, x fastest, then y, then z,
 ///    concatenated (indices offset).
 ///
-/// OBJ: as [`super::obj`] reads it.
+/// OBJ: as `obj.rs` reads it.
 ///
 /// The desc is checked again (sizes > 0 and finite, counts at their minimum, scale not
 /// zero): a violation is [`Error::Invalid`], as is a mesh of more than [`MAX_ELEMENTS`]
