@@ -6,8 +6,8 @@
 use rayon::prelude::*;
 
 use super::data::{
-    CHUNK_TRIANGLES, ClipVertex, FAR, Geometry, MeshRange, NEAR, Needed, SetupChunk, VertexBuffers,
-    VertexOut, to_fixed, uses_coarse,
+    CHUNK_TRIANGLES, Class, ClipVertex, FAR, Geometry, MeshRange, NEAR, Needed, SetupChunk,
+    VertexBuffers, VertexOut, to_fixed, uses_coarse,
 };
 use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
 use super::setup::{
@@ -133,7 +133,7 @@ fn bin_group(
     t: usize,
     mesh: &MeshRange,
 ) -> bool {
-    let tris: &[[u32; 3]; 4] = geo.triangles[t..t + 4].try_into().unwrap();
+    let tris: &[[u32; 3]; 4] = geo.triangles[t..t + 4].try_into().expect("4 triangles");
     let vert = |l: usize, k: usize| &vb.verts[tris[l][k] as usize];
     let v: [[&VertexOut; 3]; 4] = [
         [vert(0, 0), vert(0, 1), vert(0, 2)],
@@ -196,31 +196,45 @@ fn bin_group(
                 None => continue,
             }
         };
-        let from = chunk.tris.len();
-        let mut sink = SetupSink {
-            tris: &mut chunk.tris,
-            planes: &mut chunk.planes,
-            big: &mut chunk.big,
-        };
-        let attrs = Source {
-            geo,
-            vb,
-            idx: tris[l],
-        };
-        setup_classified(
-            &p.setup,
-            class,
-            (t + l) as u32,
-            mesh.material,
-            mesh.back_material,
-            v,
-            &attrs,
-            &mut sink,
-        );
-        let [x0, y0, x1, y1] = class.bounds;
-        bin_box(chunk, from, Box4 { x0, y0, x1, y1 }, p);
+        bin_unclipped(geo, vb, p, chunk, (t + l, mesh), tris[l], v, class);
     }
     true
+}
+
+/// Sets up triangle `t` of `mesh` (vertices `v`, at `idx` in the mesh's buffers), which
+/// needs no clipping and which `classify` keeps as `class`, straight from the vertex
+/// stage's output and the mesh's buffers (nothing copied), and bins it.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn bin_unclipped(
+    geo: &Geometry,
+    vb: &VertexBuffers,
+    p: &BinParams,
+    chunk: &mut SetupChunk,
+    (t, mesh): (usize, &MeshRange),
+    idx: [u32; 3],
+    v: [&VertexOut; 3],
+    class: Class,
+) {
+    let from = chunk.tris.len();
+    let mut sink = SetupSink {
+        tris: &mut chunk.tris,
+        planes: &mut chunk.planes,
+        big: &mut chunk.big,
+    };
+    let attrs = Source { geo, vb, idx };
+    setup_classified(
+        &p.setup,
+        class,
+        t as u32,
+        mesh.material,
+        mesh.back_material,
+        v,
+        &attrs,
+        &mut sink,
+    );
+    let [x0, y0, x1, y1] = class.bounds;
+    bin_box(chunk, from, Box4 { x0, y0, x1, y1 }, p);
 }
 
 /// Clips, sets up and bins triangle `t` (of `mesh`) into `chunk`.
@@ -245,80 +259,68 @@ fn bin_one(
     if any & (NEAR | FAR) == 0 && outside_xy(&v) {
         return;
     }
+    if any == 0 {
+        // No clipping: classified before anything else is read.
+        if let Some(class) = classify(
+            &p.setup,
+            [v[0].ix, v[1].ix, v[2].ix],
+            [v[0].iy, v[1].iy, v[2].iy],
+        ) {
+            bin_unclipped(geo, vb, p, chunk, (t, mesh), idx, v, class);
+        }
+        return;
+    }
     let from = chunk.tris.len();
     let mut sink = SetupSink {
         tris: &mut chunk.tris,
         planes: &mut chunk.planes,
         big: &mut chunk.big,
     };
-    if any == 0 {
-        // No clipping: classified before anything else is read, and set up from the
-        // vertex stage's output and the mesh's buffers as they are.
-        let Some(class) = classify(
-            &p.setup,
-            [v[0].ix, v[1].ix, v[2].ix],
-            [v[0].iy, v[1].iy, v[2].iy],
-        ) else {
-            return;
+    let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
+    let orig = [cv(0), cv(1), cv(2)];
+    let poly = chunk.clipper.clip(orig, any);
+    let count = poly.len().min(8);
+    if count < 3 {
+        return;
+    }
+    let fan: [VertexOut; 8] = std::array::from_fn(|k| {
+        let pv = &poly[k.min(count - 1)];
+        let (wx, wy) =
+            crate::scene::Camera::window(glam::DVec4::from_array(pv.clip), p.width, p.height);
+        let (sx, sy) = (
+            crate::scene::Camera::snap(wx),
+            crate::scene::Camera::snap(wy),
+        );
+        VertexOut {
+            clip: pv.clip,
+            sx,
+            sy,
+            ix: to_fixed(sx),
+            iy: to_fixed(sy),
+            ux: wx * 256.0,
+            uy: wy * 256.0,
+            key: if p.orthographic {
+                pv.key
+            } else {
+                1.0 / pv.clip[3]
+            },
+            code: 0,
+        }
+    });
+    for k in 1..count - 1 {
+        let attrs = Piece {
+            v: [&poly[0], &poly[k], &poly[k + 1]],
+            orig: &orig,
         };
-        let attrs = Source { geo, vb, idx };
-        setup_classified(
+        setup(
             &p.setup,
-            class,
             t as u32,
             mesh.material,
             mesh.back_material,
-            v,
+            [&fan[0], &fan[k], &fan[k + 1]],
             &attrs,
             &mut sink,
         );
-    } else {
-        let cv = |k: usize| clip_vertex(geo, vb, idx[k] as usize, v[k]);
-        let orig = [cv(0), cv(1), cv(2)];
-        let poly = chunk.clipper.clip(orig, any);
-        let count = poly.len().min(8);
-        if count < 3 {
-            return;
-        }
-        let fan: [VertexOut; 8] = std::array::from_fn(|k| {
-            let pv = &poly[k.min(count - 1)];
-            let (wx, wy) =
-                crate::scene::Camera::window(glam::DVec4::from_array(pv.clip), p.width, p.height);
-            let (sx, sy) = (
-                crate::scene::Camera::snap(wx),
-                crate::scene::Camera::snap(wy),
-            );
-            VertexOut {
-                clip: pv.clip,
-                sx,
-                sy,
-                ix: to_fixed(sx),
-                iy: to_fixed(sy),
-                ux: wx * 256.0,
-                uy: wy * 256.0,
-                key: if p.orthographic {
-                    pv.key
-                } else {
-                    1.0 / pv.clip[3]
-                },
-                code: 0,
-            }
-        });
-        for k in 1..count - 1 {
-            let attrs = Piece {
-                v: [&poly[0], &poly[k], &poly[k + 1]],
-                orig: &orig,
-            };
-            setup(
-                &p.setup,
-                t as u32,
-                mesh.material,
-                mesh.back_material,
-                [&fan[0], &fan[k], &fan[k + 1]],
-                &attrs,
-                &mut sink,
-            );
-        }
     }
     if chunk.tris.len() > from {
         bin(chunk, from, p);

@@ -4,7 +4,7 @@
 //! from frame to frame.
 
 use super::data::{TileRect, Visibility};
-use super::simd::{Bound, V3, cast, f32x8, i32x8};
+use super::simd::{Bound, V3, bit_lanes, cast, f32x8, i32x8};
 use crate::encoding::{SRGB_BUCKET, SRGB_T, encode8};
 use crate::scene::Encoding;
 
@@ -71,9 +71,8 @@ impl Pixel for [f32; 4] {
 impl Pixel for [u8; 4] {
     #[inline(always)]
     fn put_lanes(lanes: &mut [Self; 8], px: Self, mask: u32) {
-        let on = (i32x8::splat(mask as i32) & i32x8::new(LANE_BITS)).simd_ne(i32x8::ZERO);
         let px = i32x8::splat(i32::from_le_bytes(px));
-        *lanes = cast(on.select(px, cast(*lanes)));
+        *lanes = cast(bit_lanes(mask).select(px, cast(*lanes)));
     }
     #[inline]
     fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
@@ -111,9 +110,6 @@ impl Pixel for [u8; 4] {
         pack(c, enc).to_array().map(|v| v.to_le_bytes())
     }
 }
-
-/// Lane l's bit of a lane mask.
-const LANE_BITS: [i32; 8] = [1, 2, 4, 8, 16, 32, 64, 128];
 
 /// Eight colours as packed RGBA8 (alpha 255), by [`encode8`]'s rule.
 #[inline(always)]

@@ -1447,54 +1447,53 @@ impl<'a, T: Pixel> GroupStore<'a, T> {
         slot.1
     }
 
-    /// Stores the 8 pixels of the group from tile pixel (gx, y), less the lanes outside
-    /// the clip.
+    /// Where the group from tile pixel (gx, y) goes in `out`.
     #[inline(always)]
-    fn put(&mut self, y: usize, gx: usize, lanes: &[T; 8]) {
+    fn dst(&mut self, y: usize, gx: usize) -> Dst<'_, T> {
         let clip = self.clip;
         if self.whole {
             let at = y * clip.px_stride + gx + clip.start;
-            if let Some(dst) = self.out.get_mut(at..at + 8) {
-                dst.copy_from_slice(lanes);
-            }
-            return;
+            return match self.out.get_mut(at..at + 8).map(<&mut [T; 8]>::try_from) {
+                Some(Ok(d)) => Dst::Whole(d),
+                _ => Dst::Outside,
+            };
         }
         if !(clip.y0..clip.y1).contains(&y) {
-            return;
+            return Dst::Outside;
         }
         let (a, b) = (gx.max(clip.x0), (gx + 8).min(self.tw).min(clip.x1));
         if a < b {
-            self.out[clip.px(a, y)..][..b - a].copy_from_slice(&lanes[a - gx..b - gx]);
+            Dst::Part(&mut self.out[clip.px(a, y)..][..b - a], a - gx)
+        } else {
+            Dst::Outside
         }
     }
+}
+
+/// A group's pixels in a tile's store: all 8 (one fixed-size store, the tile wholly inside
+/// the region), those inside the clip with the first lane they show, or none.
+enum Dst<'a, T> {
+    Whole(&'a mut [T; 8]),
+    Part(&'a mut [T], usize),
+    Outside,
 }
 
 impl<T: Pixel> Groups for GroupStore<'_, T> {
     /// Inlined into the shading loop: a call per group cost more than the store.
     #[inline(always)]
     fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3) {
-        let (clip, bg, enc) = (self.clip, self.background, self.enc);
-        if self.whole {
-            let at = y * clip.px_stride + gx + clip.start;
-            if let Some(dst) = self.out.get_mut(at..at + 8) {
-                T::store_lanes(dst, c, covered, bg, enc);
+        let (bg, enc) = (self.background, self.enc);
+        match self.dst(y, gx) {
+            Dst::Whole(dst) => T::store_lanes(dst, c, covered, bg, enc),
+            Dst::Part(dst, 0) => T::store_lanes(dst, c, covered, bg, enc),
+            Dst::Part(dst, first) => {
+                // The region starts inside the group: its lanes from `first`, by a copy.
+                let end = first + dst.len();
+                let mut lanes = [bg; 8];
+                T::store_lanes(&mut lanes[..end], c, covered, bg, enc);
+                dst.copy_from_slice(&lanes[first..end]);
             }
-            return;
-        }
-        if !(clip.y0..clip.y1).contains(&y) {
-            return;
-        }
-        let (a, b) = (gx.max(clip.x0), (gx + 8).min(self.tw).min(clip.x1));
-        if a >= b {
-            return;
-        }
-        let dst = &mut self.out[clip.px(a, y)..][..b - a];
-        if a == gx {
-            T::store_lanes(dst, c, covered, bg, enc);
-        } else {
-            let mut lanes = [bg; 8];
-            T::store_lanes(&mut lanes[..b - gx], c, covered, bg, enc);
-            dst.copy_from_slice(&lanes[a - gx..b - gx]);
+            Dst::Outside => {}
         }
     }
 
@@ -1509,18 +1508,23 @@ impl<T: Pixel> Groups for GroupStore<'_, T> {
             left &= !on;
             T::put_lanes(&mut lanes, self.flat_pixel(id, &colour), on);
         }
-        self.put(y, gx, &lanes);
+        match self.dst(y, gx) {
+            Dst::Whole(dst) => *dst = lanes,
+            Dst::Part(dst, first) => dst.copy_from_slice(&lanes[first..first + dst.len()]),
+            Dst::Outside => {}
+        }
     }
 }
 
 impl TileJob<'_> {
-    /// Rasterizes tile `ti`'s triangles, in submission order, into `vis` (cleared).
+    /// Rasterizes tile `ti`'s `triangles` binned triangles, in submission order, into
+    /// `vis` (cleared).
     #[inline(never)]
-    fn raster(&self, tile: &TileRect, ti: usize, vis: &mut Visibility) {
+    fn raster(&self, tile: &TileRect, ti: usize, triangles: usize, vis: &mut Visibility) {
         vis.clear(self.samples);
         vis.coarse = self.coarse;
         vis.raise_before = self.coarse_last.get(ti).copied().unwrap_or(0);
-        let (occluder, occ_z) = self.occluder(tile, ti);
+        let (occluder, occ_z) = self.occluder(tile, ti, triangles);
         for (c, chunk) in self.shade.chunks.iter().enumerate() {
             for &i in &chunk.bins[ti] {
                 let id = encode(c, i);
@@ -1541,23 +1545,16 @@ impl TileJob<'_> {
     /// whose least depth key there is the largest, with that key (`NONE` and -inf when
     /// none). A triangle whose keys in the tile are all below it can win no sample: the
     /// visibility buffer ends up holding, per sample, the largest key and the first
-    /// triangle with it, which such a triangle never is, wherever it is submitted.
-    fn occluder(&self, tile: &TileRect, ti: usize) -> (u32, f64) {
+    /// triangle with it, which such a triangle never is, wherever it is submitted. The
+    /// tile has `triangles` binned triangles.
+    fn occluder(&self, tile: &TileRect, ti: usize, triangles: usize) -> (u32, f64) {
         let mut best = (NONE, f64::NEG_INFINITY);
         if ti + 1 >= self.occ_first.len() {
             return best;
         }
         let (a, b) = (self.occ_first[ti] as usize, self.occ_first[ti + 1] as usize);
         // An occluder hides others: none to hide in a tile of one triangle.
-        if a == b
-            || self
-                .shade
-                .chunks
-                .iter()
-                .map(|c| c.bins[ti].len())
-                .sum::<usize>()
-                < 2
-        {
+        if a == b || triangles < 2 {
             return best;
         }
         for &id in &self.occ_list[a..b] {
@@ -1604,7 +1601,8 @@ impl TileJob<'_> {
                 continue;
             };
             let ti = ty * self.tiles_x + tx;
-            if self.shade.chunks.iter().all(|c| c.bins[ti].is_empty()) {
+            let triangles = self.shade.chunks.iter().map(|c| c.bins[ti].len()).sum();
+            if triangles == 0 {
                 let run = BackgroundRun {
                     start: clip.px(clip.x0, clip.y0),
                     w: clip.x1 - clip.x0,
@@ -1626,10 +1624,9 @@ impl TileJob<'_> {
                 }
                 continue;
             }
-            self.raster(&tile, ti, &mut scratch.vis);
+            self.raster(&tile, ti, triangles, &mut scratch.vis);
             let mut store = GroupStore::new(&clip, &tile, &mut *out, background, enc);
             let (vis, sp) = (&scratch.vis, self.shade);
-            let triangles = self.shade.chunks.iter().map(|c| c.bins[ti].len()).sum();
             if samples == 1 {
                 match sp.interp {
                     Shading::Flat => shade::shade_groups::<0, { Shading::Flat as u8 }>(

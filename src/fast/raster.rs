@@ -11,7 +11,7 @@
 //! lanes exact (see [`super::data::SMALL_EXTENT`]).
 
 use super::data::{BigEdges, NONE, PLANE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
-use super::simd::{cast, f32x8, f64x4, i32x8, i64x4, imask};
+use super::simd::{bit_lanes, cast, f32x8, f64x4, i32x8, i64x4, imask};
 
 /// Blocks (8x8 pixels) per tile side.
 const BLOCKS: usize = TILE / 8;
@@ -81,10 +81,7 @@ impl Fragments for Visibility {
     fn raise_floors(&mut self, s: usize, by: usize, cols: u8, z: f32) {
         let at = s * BLOCKS * BLOCKS + by * BLOCKS;
         let slot: &mut [f32; 8] = (&mut self.floor[at..at + 8]).try_into().expect("8 blocks");
-        let lanes: f32x8 = cast(
-            (i32x8::splat(i32::from(cols)) & i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]))
-                .simd_ne(i32x8::ZERO),
-        );
+        let lanes: f32x8 = cast(bit_lanes(u32::from(cols)));
         *slot = f32x8::new(*slot)
             .max(lanes.select(f32x8::splat(z), f32x8::splat(f32::NEG_INFINITY)))
             .to_array();
@@ -516,7 +513,7 @@ pub fn draw(
     }
 }
 
-/// `draw` for `N` sample planes (several, no coarse test) in one pass over the rows: a
+/// `draw` for `N` sample planes (several) in one pass over the rows: a
 /// sample offset moves only an edge's constant term, so sample s's edge values are sample
 /// 0's plus a constant per edge, and the edges, the row and group loops and the lane masks
 /// are set up once for all planes. Per group, lanes inside no sample (by each edge's
@@ -535,10 +532,11 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     t: &TriSetup,
     id: u32,
     offsets: &[(i32, i32)],
-    (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+    r: (i32, i32, i32, i32),
     raise: bool,
     vis: &mut impl Fragments,
 ) -> bool {
+    let (rx0, rx1, ry0, ry1) = r;
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
     let x_start = tile.x + gx0;
@@ -600,7 +598,6 @@ fn draw_samples<const N: usize, const HIZ: bool>(
                 }
             }
             let zev = DepthEval::new(t, x_start, ry0, ox, oy);
-            let r = (rx0, rx1, ry0, ry1);
             let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
             hidden[s] = u64::from_le_bytes(h);
         }
@@ -844,7 +841,6 @@ fn draw_big(
     let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
     let gx0 = lx0 & !7;
     let x_start = tile.x + gx0;
-    let lane_bits = i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
         let mut start = [(i64x4::ZERO, i64x4::ZERO); 3];
@@ -890,8 +886,7 @@ fn draw_big(
                 let last = (lx1 - gx).min(7);
                 bits &= (0xffu32 << first) & (0xffu32 >> (7 - last));
                 if bits != 0 {
-                    let inside: f32x8 =
-                        cast((i32x8::splat(bits as i32) & lane_bits).simd_ne(i32x8::ZERO));
+                    let inside: f32x8 = cast(bit_lanes(bits));
                     let z = zev.lanes(zrow, gx - gx0);
                     vis.fragments(base + gx as usize, inside, z, idv);
                 }

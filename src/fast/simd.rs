@@ -150,6 +150,12 @@ impl std::ops::Neg for V3 {
     }
 }
 
+/// The lane mask (all bits set) of the lanes whose bits are set in `bits` (bit l: lane l).
+#[inline(always)]
+pub fn bit_lanes(bits: u32) -> i32x8 {
+    (i32x8::splat(bits as i32) & i32x8::new([1, 2, 4, 8, 16, 32, 64, 128])).simd_ne(i32x8::ZERO)
+}
+
 /// An i32 lane mask as an f32 lane mask (same bits).
 #[inline(always)]
 pub fn imask(m: i32x8) -> f32x8 {
