@@ -81,7 +81,8 @@ mod memory;
 
 pub use error::{Error, Result};
 pub use fast::{
-    ByteOrder, CullStats, Culling, Pixel, PixelLayout, Prepared, Renderer, StageTimes, Target,
+    ByteOrder, CullStats, Culling, Pixel, PixelLayout, Prepared, Renderer, SimdLevel, StageTimes,
+    Target,
 };
 pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;

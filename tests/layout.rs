@@ -1,8 +1,10 @@
 //! The layout of `src/` as the architecture states it, checked on the source text:
 //! - no import loop between the library's modules;
 //! - each stage of the fast renderer refers only to the stages before it in frame order,
-//!   to the shared modules beside them (`simd`, `data`, `shadow`, `kernel`) and to the
-//!   crate's shared modules, never to the driver (`fast/mod.rs`) or a later stage;
+//!   to the shared modules beside them (`lanes`, `simd`, `data`, `shadow`, `kernel`,
+//!   `light`, `frame`) and to the crate's shared modules, never to the driver
+//!   (`fast/mod.rs`, and `fast/avx2/mod.rs`, which compiles the tile stages again) or a
+//!   later stage;
 //! - the library never refers to the command line (`src/cli/`), nor the fast and the
 //!   reference renderer to each other.
 //!
@@ -13,11 +15,14 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 /// The fast renderer's stages in frame order (shared modules first, then the stages).
-const FAST_ORDER: [&str; 13] = [
+const FAST_ORDER: [&str; 17] = [
+    "lanes",
     "simd",
     "data",
     "shadow",
     "kernel",
+    "light",
+    "frame",
     "plan",
     "cull",
     "vertex",
@@ -27,6 +32,7 @@ const FAST_ORDER: [&str; 13] = [
     "raster",
     "shade",
     "framebuffer",
+    "tile",
 ];
 
 /// Module path (e.g. `fast::raster`, `crate` for lib.rs) -> its source, comments and

@@ -9,7 +9,8 @@ use super::data::{
     CHUNK_TRIANGLES, Class, ClipVertex, FAR, Geometry, MeshRange, NEAR, Needed, SetupChunk,
     VertexBuffers, VertexOut, to_fixed, uses_coarse,
 };
-use super::kernel::{LightKernel, MatX8, MaterialF32, with_kernel};
+use super::kernel::{LightKernel, MaterialF32, with_kernel};
+use super::light::{self, MatX8};
 use super::setup::{
     Attributes, SetupParams, SetupSink, classify, classify4, setup, setup_classified,
 };
@@ -526,7 +527,15 @@ fn light_flat<const F: u32>(
             z: f32x8::new(a[2]),
         };
         let m = MatX8::gather(materials, &ids);
-        let mut c = kernel.shade_with::<F>(&m, v3(p), v3(nn), shadows, (1u32 << lanes) - 1, None);
+        let mut c = light::shade::<F>(
+            kernel,
+            &m,
+            v3(p),
+            v3(nn),
+            shadows,
+            (1u32 << lanes) - 1,
+            None,
+        );
         if clamp {
             c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
         }

@@ -6,8 +6,7 @@
 
 use glam::DVec3;
 
-use super::simd::{V3, f32x8};
-use crate::scene::Shading;
+use crate::scene::{Encoding, Shading};
 
 // ---- Scene geometry and its clusters (built once per scene) --------------------
 
@@ -287,6 +286,9 @@ pub struct TileRect {
     pub h: i32,
 }
 
+/// Blocks (8x8 pixels) per tile side.
+pub const BLOCKS: usize = TILE / 8;
+
 /// Per-sample visibility of one tile, sample-major: index `(s * TILE + y) * TILE + x`.
 #[derive(Clone, Debug, Default)]
 pub struct Visibility {
@@ -308,6 +310,40 @@ pub struct Visibility {
     /// The tile's last triangle (encoded id) that uses the coarse test; the ones before it
     /// raise floors for it (0: none do).
     pub raise_before: u32,
+}
+
+impl Visibility {
+    /// Makes every sample empty again. Only the rows the last tile drew into are reset
+    /// (the buffer stays clean outside them), so a tile that a few small triangles touch
+    /// costs little.
+    pub fn clear(&mut self, samples: usize) {
+        let n = PLANE * samples;
+        if self.depth.len() != n {
+            self.depth.clear();
+            self.depth.resize(n, f32::NEG_INFINITY);
+            self.ids.clear();
+            self.ids.resize(n, NONE);
+        } else if self.rows.0 < self.rows.1 {
+            let (lo, hi) = (self.rows.0 as usize * TILE, self.rows.1 as usize * TILE);
+            for s in 0..samples {
+                let plane = s * PLANE;
+                self.depth[plane + lo..plane + hi].fill(f32::NEG_INFINITY);
+                self.ids[plane + lo..plane + hi].fill(NONE);
+            }
+        }
+        self.rows = (TILE as u32, 0);
+        // Every sample is empty again.
+        self.floor.clear();
+        self.floor
+            .resize(BLOCKS * BLOCKS * samples, f32::NEG_INFINITY);
+        self.floored.clear();
+        self.floored.resize(samples, 0);
+    }
+
+    /// The tile rows that may hold fragments: [lo, hi).
+    pub fn dirty_rows(&self) -> (usize, usize) {
+        (self.rows.0 as usize, self.rows.1 as usize)
+    }
 }
 
 /// A triangle uses the coarse depth bound where its box in a tile has at least this many
@@ -376,14 +412,16 @@ impl SampleOffsets {
     }
 }
 
-/// Where the shading stage puts a tile's colours (the output stage's side of the seam).
-pub trait Groups {
-    /// The group of 8 pixels from tile pixel (gx, y): `c` on the `covered` lanes; the
-    /// others hold no colour (the background). Every group of the tile comes once.
-    fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3);
-    /// Flat shading: the group from tile pixel (gx, y) whose lane l shows triangle
-    /// `ids[l]` ([`NONE`]: none, the background) in the colour `colour(id)` gives. A
-    /// triangle has one colour, so the sink may make its pixel once and reuse it for the
-    /// rest of the tile.
-    fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]);
+/// Where a frame's pixels go.
+pub enum Target<'a> {
+    /// Linear RGBA f32, alpha 1 (EXR, tests).
+    Linear(&'a mut [[f32; 4]]),
+    /// RGBA8 with the scene's encoding (PNG, benchmarks).
+    Rgba8(&'a mut [[u8; 4]], Encoding),
+}
+
+/// One tile row's scratch, reused across frames.
+#[derive(Clone, Debug, Default)]
+pub struct TileScratch {
+    pub vis: Visibility,
 }

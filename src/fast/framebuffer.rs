@@ -3,24 +3,10 @@
 //! region without locks, and the per-tile scratch (the visibility buffer) reused
 //! from frame to frame.
 
-use super::data::{TileRect, Visibility};
-use super::simd::{Bound, V3, bit_lanes, cast, f32x8, i32x8};
+use super::data::TileRect;
+use super::simd::{Bound, FMA, V3, at_level, bit_lanes, cast, f32x8, i32x8};
 use crate::encoding::{SRGB_BUCKET, SRGB_T, encode8};
 use crate::scene::Encoding;
-
-/// Where a frame's pixels go.
-pub enum Target<'a> {
-    /// Linear RGBA f32, alpha 1 (EXR, tests).
-    Linear(&'a mut [[f32; 4]]),
-    /// RGBA8 with the scene's encoding (PNG, benchmarks).
-    Rgba8(&'a mut [[u8; 4]], Encoding),
-}
-
-/// One tile row's scratch, reused across frames.
-#[derive(Clone, Debug, Default)]
-pub struct TileScratch {
-    pub vis: Visibility,
-}
 
 /// A pixel of a target image, made from linear colour.
 pub trait Pixel: Copy + Send + Sync {
@@ -38,7 +24,7 @@ pub trait Pixel: Copy + Send + Sync {
         }
     }
     /// Stores up to 8 lanes into `dst`: the colour where `covered`, else `background`.
-    #[inline]
+    #[inline(always)]
     fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
         let bits = covered.to_bitmask();
         if bits == 0 {
@@ -61,7 +47,7 @@ impl Pixel for [f32; 4] {
     fn from_linear(c: [f32; 3], _: Encoding) -> Self {
         [c[0], c[1], c[2], 1.0]
     }
-    #[inline]
+    #[inline(always)]
     fn from_lanes(c: V3, _: Encoding) -> [Self; 8] {
         let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
         std::array::from_fn(|l| [r[l], g[l], b[l], 1.0])
@@ -74,7 +60,7 @@ impl Pixel for [u8; 4] {
         let px = i32x8::splat(i32::from_le_bytes(px));
         *lanes = cast(bit_lanes(mask).select(px, cast(*lanes)));
     }
-    #[inline]
+    #[inline(always)]
     fn store_lanes(dst: &mut [Self], c: V3, covered: f32x8, background: Self, enc: Encoding) {
         let bits = covered.to_bitmask();
         let lanes: [[u8; 4]; 8] = if bits == 0 {
@@ -105,7 +91,7 @@ impl Pixel for [u8; 4] {
             255,
         ]
     }
-    #[inline]
+    #[inline(always)]
     fn from_lanes(c: V3, enc: Encoding) -> [Self; 8] {
         pack(c, enc).to_array().map(|v| v.to_le_bytes())
     }
@@ -129,7 +115,15 @@ fn pack(c: V3, enc: Encoding) -> i32x8 {
 /// inline into the shading loop.
 #[inline(never)]
 fn pack_srgb(c: V3) -> i32x8 {
-    srgb8x8(c.x) | (srgb8x8(c.y) << 8_i32) | (srgb8x8(c.z) << 16_i32) | i32x8::splat(-16_777_216)
+    at_level(
+        #[inline(always)]
+        || {
+            srgb8x8(c.x)
+                | (srgb8x8(c.y) << 8_i32)
+                | (srgb8x8(c.z) << 16_i32)
+                | i32x8::splat(-16_777_216)
+        },
+    )
 }
 
 /// round(clamp(c, 0, 1) * 255) per lane, of the exact product (as [`encode8`]); NaN lanes
@@ -138,12 +132,9 @@ fn pack_srgb(c: V3) -> i32x8 {
 /// by `direct8x8_plain`.
 #[inline(always)]
 fn direct8x8(v: f32x8) -> i32x8 {
-    #[cfg(target_feature = "fma")]
-    {
+    if FMA {
         direct8x8_fma(v)
-    }
-    #[cfg(not(target_feature = "fma"))]
-    {
+    } else {
         direct8x8_plain(v)
     }
 }
@@ -153,7 +144,6 @@ fn direct8x8(v: f32x8) -> i32x8 {
 /// ulp: that changes the truncation only where y rounded up onto an integer from below it
 /// (the 128 values of [0, 1] a plain f32 c * 255 + 0.5 gets one level too high), giving
 /// floor(c * 255 + 0.5). Only correct where `mul_add` is fused.
-#[cfg(target_feature = "fma")]
 #[inline(always)]
 fn direct8x8_fma(v: f32x8) -> i32x8 {
     let c = v.at_least(f32x8::ZERO).at_most(f32x8::ONE);
@@ -170,7 +160,6 @@ fn direct8x8_fma(v: f32x8) -> i32x8 {
 /// tested as (256 c - k) + 0.5 >= c: 256 c is exact (a power of two), 256 c - k is exact
 /// next to a level (Sterbenz: k/2 <= 256 c <= 2k), and + 0.5 stays on the grid of 256 c
 /// within [0, 1]; away from a level the test's rounding cannot change its answer.
-#[cfg_attr(target_feature = "fma", allow(dead_code))]
 #[inline(always)]
 fn direct8x8_plain(v: f32x8) -> i32x8 {
     let c = v.at_least(f32x8::ZERO).at_most(f32x8::ONE);

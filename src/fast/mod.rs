@@ -5,7 +5,10 @@
 // Shared by the stages: SIMD lanes, the data passed between stages, the shadow rays and
 // the SIMD lighting kernel (used by vertex, setup and shade).
 mod data;
+mod frame;
 mod kernel;
+mod lanes;
+mod light;
 mod shadow;
 mod simd;
 
@@ -18,7 +21,26 @@ mod plan;
 mod raster;
 mod setup;
 mod shade;
+mod tile;
 mod vertex;
+
+// The tile stages again for the AVX2/FMA level, where the build lacks it; in other
+// builds a stand-in that is never available.
+#[cfg(all(
+    target_arch = "x86_64",
+    not(all(target_feature = "avx2", target_feature = "fma"))
+))]
+mod avx2;
+#[cfg(not(all(
+    target_arch = "x86_64",
+    not(all(target_feature = "avx2", target_feature = "fma"))
+)))]
+mod avx2 {
+    pub(super) use super::tile;
+    pub fn available() -> bool {
+        false
+    }
+}
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -34,20 +56,20 @@ use crate::scene::{Camera, Cull, Encoding, Light, Material, Mesh, Scene, Shading
 use crate::{Error, Result, memory};
 use binner::BinParams;
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Groups, NONE, Needed, PLANE, SampleOffsets, SetupChunk,
-    TILE, TILE_SHIFT, TileRect, VertexBuffers, Visibility, decode, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Needed, PLANE, SampleOffsets, SetupChunk, TILE,
+    TILE_SHIFT, TileRect, TileScratch, VertexBuffers, encode,
 };
-use framebuffer::{TileScratch, fill, swap_red_blue};
-use kernel::{LightKernel, MaterialF32, with_kernel};
+use frame::{ShadeParams, TileJob};
+use framebuffer::swap_red_blue;
+use kernel::{LightKernel, MaterialF32};
 use plan::Plan;
 use setup::SetupParams;
-use shade::ShadeParams;
 use shadow::Shadows;
-use simd::{V3, cast, f32x8, i32x8};
 use vertex::VertexParams;
 
 pub use data::CullStats;
-pub use framebuffer::{Pixel, Target};
+pub use data::Target;
+pub use framebuffer::Pixel;
 
 /// The door for the project's own tests and benches ([`crate::internals`]).
 pub mod internals {
@@ -460,10 +482,55 @@ pub struct StageTimes {
     pub resolve: Duration,
 }
 
+/// The SIMD code a [`Renderer`]'s tile stages (raster, shade and store: nearly all of a
+/// frame's time) run. Every level gives the same bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SimdLevel {
+    /// As the build's target features make it: two SSE2 halves per 8 lanes in a default
+    /// x86-64 build, AVX2 in one for `-C target-cpu=x86-64-v3` or above.
+    Build,
+    /// 256-bit AVX2 lanes with FMA, chosen at run time: in an x86-64 build without those
+    /// features, on a CPU that has them.
+    Avx2Fma,
+}
+
+impl SimdLevel {
+    /// The fastest level this build runs on this CPU (what a [`Renderer`] starts with).
+    pub fn best() -> SimdLevel {
+        if SimdLevel::Avx2Fma.available() {
+            SimdLevel::Avx2Fma
+        } else {
+            SimdLevel::Build
+        }
+    }
+
+    /// Whether this build can run the level on this CPU.
+    pub fn available(self) -> bool {
+        match self {
+            SimdLevel::Build => true,
+            SimdLevel::Avx2Fma => avx2::available(),
+        }
+    }
+
+    /// The level in words, for reports: its lanes and where they were chosen.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SimdLevel::Avx2Fma => "avx2+fma (chosen at run time)",
+            SimdLevel::Build if cfg!(all(target_feature = "avx2", target_feature = "fma")) => {
+                "avx2+fma (build)"
+            }
+            SimdLevel::Build if cfg!(target_arch = "x86_64") => "sse2 (build)",
+            SimdLevel::Build => "the build's (wide)",
+        }
+    }
+}
+
 /// The fast renderer with its threads and reusable buffers.
 pub struct Renderer {
     pool: Pool,
     threads: usize,
+    /// The SIMD level of the tile stages.
+    simd: SimdLevel,
     buffers: FrameBuffers,
     /// Wall time of each stage of the last frame.
     pub times: StageTimes,
@@ -619,6 +686,7 @@ impl Renderer {
         Renderer {
             threads,
             pool,
+            simd: SimdLevel::best(),
             buffers: FrameBuffers::default(),
             times: StageTimes::default(),
             cull_stats: CullStats::default(),
@@ -660,6 +728,23 @@ impl Renderer {
     /// The worker threads frames run on.
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// The SIMD level the tile stages run at ([`SimdLevel::best`] unless set).
+    pub fn simd_level(&self) -> SimdLevel {
+        self.simd
+    }
+
+    /// Runs later frames' tile stages at `level` where this build runs it on this CPU
+    /// ([`SimdLevel::available`]), else at [`SimdLevel::Build`]; returns the level now in
+    /// effect. The bytes are the same at every level: this is for measuring them.
+    pub fn set_simd_level(&mut self, level: SimdLevel) -> SimdLevel {
+        self.simd = if level.available() {
+            level
+        } else {
+            SimdLevel::Build
+        };
+        self.simd
     }
 
     /// Per cluster of the last frame's scene (its clusters): 1 where it was
@@ -877,6 +962,7 @@ impl Renderer {
         let Renderer {
             pool,
             threads,
+            simd,
             buffers,
             times,
             cull_stats,
@@ -887,10 +973,11 @@ impl Renderer {
             cull_stats,
             threads: *threads,
         };
+        let simd = *simd;
         let progress = progress.as_deref();
         // One job into the pool per frame (rayon's injector allocates a block per 63).
         Renderer::install(pool, || {
-            buffers.frame(p, region, dest, coverage, clocks, progress)
+            buffers.frame(p, region, dest, coverage, clocks, progress, simd)
         })
     }
 }
@@ -903,8 +990,21 @@ struct Clocks<'a> {
     threads: usize,
 }
 
+/// Runs a row of tiles' job ([`tile::run`]'s arguments) at SIMD level `$simd`.
+macro_rules! run_row {
+    ($simd:expr, $($arg:expr),* $(,)?) => {
+        if $simd == SimdLevel::Avx2Fma {
+            avx2::tile::run($($arg),*)
+        } else {
+            tile::run($($arg),*)
+        }
+    };
+}
+
 impl FrameBuffers {
-    /// `region` of one frame of `p` into `dest` and `coverage`, on the current rayon pool.
+    /// `region` of one frame of `p` into `dest` and `coverage`, on the current rayon pool,
+    /// the tile stages at SIMD level `simd`.
+    #[allow(clippy::too_many_arguments)]
     fn frame(
         &mut self,
         p: &Prepared,
@@ -913,6 +1013,7 @@ impl FrameBuffers {
         coverage: Option<&mut [u32]>,
         clocks: Clocks,
         progress: Option<&ProgressFn>,
+        simd: SimdLevel,
     ) -> Result<()> {
         let frame_start = Instant::now();
         let scene = p.scene;
@@ -1025,7 +1126,17 @@ impl FrameBuffers {
                         samples,
                         |ty, s, out, cov| {
                             if go_on() {
-                                ctx.run(ty, s, out, cov, bg, Encoding::Direct, background);
+                                run_row!(
+                                    simd,
+                                    &ctx,
+                                    ty,
+                                    s,
+                                    out,
+                                    cov,
+                                    bg,
+                                    Encoding::Direct,
+                                    background
+                                );
                                 row_done();
                             }
                         },
@@ -1044,7 +1155,7 @@ impl FrameBuffers {
                         samples,
                         |ty, s, out, cov| {
                             if go_on() {
-                                ctx.run(ty, s, out, cov, bg, enc, background);
+                                run_row!(simd, &ctx, ty, s, out, cov, bg, enc, background);
                                 if order == ByteOrder::Bgra {
                                     let top = (ty * TILE).max(region.y0 as usize);
                                     let end = ((ty + 1) * TILE).min(region.y1 as usize);
@@ -1283,388 +1394,6 @@ fn rows_parallel<T: Send>(
 
 /// The part of a tile inside the region being drawn (in the tile's pixel coordinates,
 /// half-open) and where those pixels lie in the tile row's slice of the region's image.
-#[derive(Clone, Copy, Debug)]
-struct Clip {
-    x0: usize,
-    y0: usize,
-    x1: usize,
-    y1: usize,
-    /// Index in the row's slice of pixel (x0, y0).
-    start: usize,
-    /// The region's width: one image row of the coverage.
-    stride: usize,
-    /// Pixels from one image row to the next in the target (the region's width or more).
-    px_stride: usize,
-}
-
-impl Clip {
-    /// The part of `tile` inside `region`, or `None` where they do not meet.
-    fn new(tile: &TileRect, region: Region, px_stride: usize) -> Option<Clip> {
-        let (tx, ty) = (tile.x as usize, tile.y as usize);
-        let x0 = (region.x0 as usize).max(tx) - tx;
-        let y0 = (region.y0 as usize).max(ty) - ty;
-        let x1 = (region.x1 as usize)
-            .min(tx + tile.w as usize)
-            .saturating_sub(tx);
-        let y1 = (region.y1 as usize)
-            .min(ty + tile.h as usize)
-            .saturating_sub(ty);
-        (x0 < x1 && y0 < y1).then(|| Clip {
-            x0,
-            y0,
-            x1,
-            y1,
-            start: tx + x0 - region.x0 as usize,
-            stride: region.width() as usize,
-            px_stride,
-        })
-    }
-
-    /// The index of tile pixel (x, y) (inside the clip) in the row's coverage slice
-    /// (times the samples).
-    #[inline(always)]
-    fn at(&self, x: usize, y: usize) -> usize {
-        (y - self.y0) * self.stride + x - self.x0 + self.start
-    }
-
-    /// The index of tile pixel (x, y) (inside the clip) in the row's pixel slice.
-    #[inline(always)]
-    fn px(&self, x: usize, y: usize) -> usize {
-        (y - self.y0) * self.px_stride + x - self.x0 + self.start
-    }
-}
-
-/// What every row-of-tiles job shares.
-struct TileJob<'a> {
-    width: usize,
-    /// Pixels from one image row to the next in the target.
-    px_stride: usize,
-    height: usize,
-    /// The part of the frame drawn; the row jobs' slices are of its image.
-    region: Region,
-    tiles_x: usize,
-    samples: usize,
-    offsets: &'a [(i32, i32)],
-    shade: &'a ShadeParams<'a>,
-    /// The plan's lighting kernel.
-    features: u32,
-    resolve_ns: &'a AtomicU64,
-    /// The coarse depth test ([`Culling::coarse_depth`]) and the tiles' occluder
-    /// candidates (empty without it).
-    coarse: bool,
-    occ_first: &'a [u32],
-    occ_list: &'a [u32],
-    coarse_last: &'a [u32],
-}
-
-/// Empty tiles next to each other in a row of tiles, to be filled with the background
-/// as one rectangle: `w` x `h` pixels from index `start` of the row's slice.
-#[derive(Clone, Copy)]
-struct BackgroundRun {
-    start: usize,
-    w: usize,
-    h: usize,
-}
-
-impl BackgroundRun {
-    /// The two runs as one where `next` continues this one to the right; else this one
-    /// (which is then complete).
-    fn joined(self, next: BackgroundRun) -> std::result::Result<BackgroundRun, BackgroundRun> {
-        if self.start + self.w == next.start && self.h == next.h {
-            Ok(BackgroundRun {
-                w: self.w + next.w,
-                ..self
-            })
-        } else {
-            Err(self)
-        }
-    }
-
-    /// Fills the run in `out` (rows `px_stride` apart); returns the time it took.
-    fn fill<T: Copy>(self, out: &mut [T], background: T, px_stride: usize) -> Duration {
-        let r0 = Instant::now();
-        let rect = TileRect {
-            x: 0,
-            y: 0,
-            w: self.w as i32,
-            h: self.h as i32,
-        };
-        fill(&rect, background, &mut out[self.start..], px_stride);
-        r0.elapsed()
-    }
-}
-
-/// Where a tile's shaded groups go: the tile's pixels of the row's slice of the region's
-/// image, each group of 8 lanes from tile pixel (gx, y), lanes outside the clip dropped.
-struct GroupStore<'a, T> {
-    clip: &'a Clip,
-    out: &'a mut [T],
-    /// The tile's width.
-    tw: usize,
-    /// The tile lies wholly inside the region and is whole groups wide: every group is
-    /// stored whole, with no clip to test.
-    whole: bool,
-    background: T,
-    enc: Encoding,
-    /// Flat shading: the pixels of the tile's triangles made so far, by id modulo
-    /// [`FLAT_PIXELS`] (id [`NONE`]: an empty slot).
-    flat_pixels: [(u32, T); FLAT_PIXELS],
-}
-
-/// How many triangles' flat pixels a tile keeps at once.
-const FLAT_PIXELS: usize = 16;
-
-impl<'a, T: Pixel> GroupStore<'a, T> {
-    fn new(
-        clip: &'a Clip,
-        tile: &TileRect,
-        out: &'a mut [T],
-        background: T,
-        enc: Encoding,
-    ) -> Self {
-        let tw = tile.w as usize;
-        let whole = (clip.x0, clip.y0, clip.x1, clip.y1) == (0, 0, tw, tile.h as usize)
-            && tw.is_multiple_of(8);
-        GroupStore {
-            clip,
-            out,
-            tw,
-            whole,
-            background,
-            enc,
-            flat_pixels: [(NONE, background); FLAT_PIXELS],
-        }
-    }
-
-    /// Triangle `id`'s pixel in its flat colour `colour(id)`, made once per tile (while
-    /// its slot keeps it) as a lane of [`Pixel::from_lanes`] makes it.
-    #[inline(always)]
-    fn flat_pixel(&mut self, id: u32, colour: &impl Fn(u32) -> [f32; 3]) -> T {
-        let slot = &mut self.flat_pixels[id as usize % FLAT_PIXELS];
-        if slot.0 != id {
-            *slot = (id, T::from_lanes(V3::splat(colour(id)), self.enc)[0]);
-        }
-        slot.1
-    }
-
-    /// Where the group from tile pixel (gx, y) goes in `out`.
-    #[inline(always)]
-    fn dst(&mut self, y: usize, gx: usize) -> Dst<'_, T> {
-        let clip = self.clip;
-        if self.whole {
-            let at = y * clip.px_stride + gx + clip.start;
-            return match self.out.get_mut(at..at + 8).map(<&mut [T; 8]>::try_from) {
-                Some(Ok(d)) => Dst::Whole(d),
-                _ => Dst::Outside,
-            };
-        }
-        if !(clip.y0..clip.y1).contains(&y) {
-            return Dst::Outside;
-        }
-        let (a, b) = (gx.max(clip.x0), (gx + 8).min(self.tw).min(clip.x1));
-        if a < b {
-            Dst::Part(&mut self.out[clip.px(a, y)..][..b - a], a - gx)
-        } else {
-            Dst::Outside
-        }
-    }
-}
-
-/// A group's pixels in a tile's store: all 8 (one fixed-size store, the tile wholly inside
-/// the region), those inside the clip with the first lane they show, or none.
-enum Dst<'a, T> {
-    Whole(&'a mut [T; 8]),
-    Part(&'a mut [T], usize),
-    Outside,
-}
-
-impl<T: Pixel> Groups for GroupStore<'_, T> {
-    /// Inlined into the shading loop: a call per group cost more than the store.
-    #[inline(always)]
-    fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3) {
-        let (bg, enc) = (self.background, self.enc);
-        match self.dst(y, gx) {
-            Dst::Whole(dst) => T::store_lanes(dst, c, covered, bg, enc),
-            Dst::Part(dst, 0) => T::store_lanes(dst, c, covered, bg, enc),
-            Dst::Part(dst, first) => {
-                // The region starts inside the group: its lanes from `first`, by a copy.
-                let end = first + dst.len();
-                let mut lanes = [bg; 8];
-                T::store_lanes(&mut lanes[..end], c, covered, bg, enc);
-                dst.copy_from_slice(&lanes[first..end]);
-            }
-            Dst::Outside => {}
-        }
-    }
-
-    #[inline(always)]
-    fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]) {
-        let idv: i32x8 = cast(ids);
-        let mut left = idv.simd_ne(i32x8::splat(NONE as i32)).to_bitmask();
-        let mut lanes = [self.background; 8];
-        while left != 0 {
-            let id = ids[left.trailing_zeros() as usize];
-            let on = idv.simd_eq(i32x8::splat(id as i32)).to_bitmask();
-            left &= !on;
-            T::put_lanes(&mut lanes, self.flat_pixel(id, &colour), on);
-        }
-        match self.dst(y, gx) {
-            Dst::Whole(dst) => *dst = lanes,
-            Dst::Part(dst, first) => dst.copy_from_slice(&lanes[first..first + dst.len()]),
-            Dst::Outside => {}
-        }
-    }
-}
-
-impl TileJob<'_> {
-    /// Rasterizes tile `ti`'s `triangles` binned triangles, in submission order, into
-    /// `vis` (cleared).
-    #[inline(never)]
-    fn raster(&self, tile: &TileRect, ti: usize, triangles: usize, vis: &mut Visibility) {
-        vis.clear(self.samples);
-        vis.coarse = self.coarse;
-        vis.raise_before = self.coarse_last.get(ti).copied().unwrap_or(0);
-        let (occluder, occ_z) = self.occluder(tile, ti, triangles);
-        for (c, chunk) in self.shade.chunks.iter().enumerate() {
-            for &i in &chunk.bins[ti] {
-                let id = encode(c, i);
-                let t = &chunk.tris[i as usize];
-                // Behind the occluder at every sample: never the nearest anywhere.
-                if occluder != NONE
-                    && id != occluder
-                    && raster::depth_bounds(tile, t, self.offsets).1 < occ_z
-                {
-                    continue;
-                }
-                raster::draw(tile, t, &chunk.big, id, self.offsets, vis);
-            }
-        }
-    }
-
-    /// The tile's occluder: of the triangles that cover every sample of the tile, the one
-    /// whose least depth key there is the largest, with that key (`NONE` and -inf when
-    /// none). A triangle whose keys in the tile are all below it can win no sample: the
-    /// visibility buffer ends up holding, per sample, the largest key and the first
-    /// triangle with it, which such a triangle never is, wherever it is submitted. The
-    /// tile has `triangles` binned triangles.
-    fn occluder(&self, tile: &TileRect, ti: usize, triangles: usize) -> (u32, f64) {
-        let mut best = (NONE, f64::NEG_INFINITY);
-        if ti + 1 >= self.occ_first.len() {
-            return best;
-        }
-        let (a, b) = (self.occ_first[ti] as usize, self.occ_first[ti + 1] as usize);
-        // An occluder hides others: none to hide in a tile of one triangle.
-        if a == b || triangles < 2 {
-            return best;
-        }
-        for &id in &self.occ_list[a..b] {
-            let (c, i) = decode(id);
-            let chunk = &self.shade.chunks[c];
-            let t = &chunk.tris[i];
-            if raster::covers_tile(tile, t, &chunk.big, self.offsets) {
-                let lo = raster::depth_bounds(tile, t, self.offsets).0;
-                if lo > best.1 {
-                    best = (id, lo);
-                }
-            }
-        }
-        best
-    }
-
-    /// Rasterizes, shades and resolves the tiles of row `ty` that meet the region, into
-    /// `out`, the row's slice of the region's image (and `cov`, of its coverage).
-    #[allow(clippy::too_many_arguments)]
-    fn run<T: Pixel>(
-        &self,
-        ty: usize,
-        scratch: &mut TileScratch,
-        out: &mut [T],
-        mut cov: Option<&mut [u32]>,
-        background: T,
-        enc: Encoding,
-        linear_background: [f32; 3],
-    ) {
-        let mut spent = Duration::ZERO;
-        // Empty tiles side by side are filled as one rectangle.
-        let mut pending: Option<BackgroundRun> = None;
-        let samples = self.samples;
-        let first_tx = self.region.x0 as usize / TILE;
-        let end_tx = (self.region.x1 as usize).div_ceil(TILE).min(self.tiles_x);
-        for tx in first_tx..end_tx {
-            let tile = TileRect {
-                x: (tx * TILE) as i32,
-                y: (ty * TILE) as i32,
-                w: (self.width - tx * TILE).min(TILE) as i32,
-                h: (self.height - ty * TILE).min(TILE) as i32,
-            };
-            let Some(clip) = Clip::new(&tile, self.region, self.px_stride) else {
-                continue;
-            };
-            let ti = ty * self.tiles_x + tx;
-            let triangles = self.shade.chunks.iter().map(|c| c.bins[ti].len()).sum();
-            if triangles == 0 {
-                let run = BackgroundRun {
-                    start: clip.px(clip.x0, clip.y0),
-                    w: clip.x1 - clip.x0,
-                    h: clip.y1 - clip.y0,
-                };
-                pending = match pending.map(|p| p.joined(run)) {
-                    Some(Ok(joined)) => Some(joined),
-                    Some(Err(done)) => {
-                        spent += done.fill(out, background, clip.px_stride);
-                        Some(run)
-                    }
-                    None => Some(run),
-                };
-                if let Some(cov) = cov.as_deref_mut() {
-                    for y in clip.y0..clip.y1 {
-                        let row = clip.at(clip.x0, y) * samples;
-                        cov[row..row + (clip.x1 - clip.x0) * samples].fill(NO_TRIANGLE);
-                    }
-                }
-                continue;
-            }
-            self.raster(&tile, ti, triangles, &mut scratch.vis);
-            let mut store = GroupStore::new(&clip, &tile, &mut *out, background, enc);
-            let (vis, sp) = (&scratch.vis, self.shade);
-            if samples == 1 {
-                match sp.interp {
-                    Shading::Flat => shade::shade_groups::<0, { Shading::Flat as u8 }>(
-                        &tile, vis, triangles, sp, &mut store,
-                    ),
-                    Shading::Gouraud => shade::shade_groups::<0, { Shading::Gouraud as u8 }>(
-                        &tile, vis, triangles, sp, &mut store,
-                    ),
-                    Shading::Phong => with_kernel!(self.features, F => {
-                        shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, triangles, sp, &mut store)
-                    }),
-                }
-            } else {
-                let (n, bg) = (samples, linear_background);
-                match sp.interp {
-                    Shading::Flat => shade::shade_samples::<0, { Shading::Flat as u8 }>(
-                        &tile, vis, triangles, n, bg, sp, &mut store,
-                    ),
-                    Shading::Gouraud => shade::shade_samples::<0, { Shading::Gouraud as u8 }>(
-                        &tile, vis, triangles, n, bg, sp, &mut store,
-                    ),
-                    Shading::Phong => with_kernel!(self.features, F => {
-                        shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, triangles, n, bg, sp, &mut store)
-                    }),
-                }
-            }
-            if let Some(cov) = cov.as_deref_mut() {
-                write_coverage(&clip, scratch, samples, self.shade.chunks, cov);
-            }
-        }
-        if let Some(run) = pending {
-            spent += run.fill(out, background, self.px_stride);
-        }
-        self.resolve_ns
-            .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
-    }
-}
-
 /// Reports `done` of `total` rows of tiles to the progress callback, if any; its `Break`
 /// becomes [`Error::Cancelled`].
 fn report_rows(
@@ -1743,31 +1472,6 @@ fn occluder_candidates(
     }
     first.copy_within(1.., 0);
     first[tiles] = total;
-}
-
-/// Writes the per-sample source triangle ids (pixel-major) of a tile's clip into its
-/// coverage rows.
-fn write_coverage(
-    clip: &Clip,
-    scratch: &TileScratch,
-    samples: usize,
-    chunks: &[SetupChunk],
-    cov: &mut [u32],
-) {
-    for y in clip.y0..clip.y1 {
-        for x in clip.x0..clip.x1 {
-            for s in 0..samples {
-                let id = scratch.vis.ids[s * PLANE + y * TILE + x];
-                let src = if id == NONE {
-                    NO_TRIANGLE
-                } else {
-                    let (c, i) = decode(id);
-                    chunks[c].tris[i].id
-                };
-                cov[clip.at(x, y) * samples + s] = src;
-            }
-        }
-    }
 }
 
 #[cfg(test)]
@@ -1904,19 +1608,15 @@ scale = 0.5
         }
     }
 
-    /// The hash of every frame [`same_bytes_in_every_build`] renders, from the x86-64-v3
-    /// build of this repository. The baseline x86-64 build (`.ci/run`) must give the same.
+    /// The hash of every frame [`frames_hash`] renders, from the x86-64-v3 build of this
+    /// repository. Every other build and SIMD level must give the same.
     const FRAMES_HASH: u64 = 0xaa2d_19e6_6d6e_df9e;
 
-    /// The same bytes at every SIMD level: each scene of `assets/scenes/*.toml` at 64 x 48,
-    /// in every shading mode, both specular models, 1 and 4 samples, as linear f32 (every
-    /// bit of the colour) and as RGBA8 in both encodings, hashed against one committed
-    /// value. Run in the x86-64-v3 build (the repository's `.cargo/config.toml`) and in the
-    /// baseline x86-64 build of `.ci/run`: a result that depends on a compile-time feature
-    /// (e.g. a `mul_add` that fuses only with FMA) changes the hash in one of them.
-    /// A change meant to alter the pictures updates `FRAMES_HASH` to the printed value.
-    #[test]
-    fn same_bytes_in_every_build() {
+    /// Each scene of `assets/scenes/*.toml` at 64 x 48, in every shading mode, both
+    /// specular models, 1 and 4 samples, as linear f32 (every bit of the colour) and as
+    /// RGBA8 in both encodings, rendered at SIMD level `level`: the FNV-1a hash of all
+    /// the bytes, and the number of frames.
+    fn frames_hash(level: SimdLevel) -> (u64, usize) {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
         let mut paths: Vec<_> = std::fs::read_dir(&dir)
             .expect("assets/scenes")
@@ -1926,6 +1626,7 @@ scale = 0.5
         paths.sort();
         assert!(paths.len() >= 10, "scenes: {paths:?}");
         let mut r = Renderer::new(1).expect("renderer");
+        assert_eq!(r.set_simd_level(level), level, "{level:?} is not available");
         let mut hash = 0xcbf2_9ce4_8422_2325u64;
         let mut frames = 0;
         for path in &paths {
@@ -1965,11 +1666,44 @@ scale = 0.5
                 }
             }
         }
-        assert_eq!(
-            hash, FRAMES_HASH,
-            "the {frames} frames hash to {hash:#018x}, not {FRAMES_HASH:#018x}: a change that \
-             alters the pictures updates FRAMES_HASH; if only one build (x86-64-v3 or the \
-             baseline of .ci/run) differs, a result depends on the SIMD level"
-        );
+        (hash, frames)
+    }
+
+    /// The same bytes at every SIMD level: [`frames_hash`] at each level this build runs
+    /// on this CPU, against one committed value. Run in the x86-64-v3 build (the
+    /// repository's `.cargo/config.toml`: one level) and in the baseline x86-64 build of
+    /// `.ci/run` (its SSE2 lanes, and the AVX2/FMA level chosen at run time): a result that
+    /// depends on the lanes (e.g. a `mul_add` that fuses only with FMA) changes the hash at
+    /// one of them. A change meant to alter the pictures updates `FRAMES_HASH` to the
+    /// printed value.
+    #[test]
+    fn same_bytes_at_every_simd_level() {
+        let levels = [SimdLevel::Build, SimdLevel::Avx2Fma];
+        for level in levels.into_iter().filter(|l| l.available()) {
+            let (hash, frames) = frames_hash(level);
+            eprintln!("{}: {frames} frames, hash {hash:#018x}", level.describe());
+            assert_eq!(
+                hash, FRAMES_HASH,
+                "at {level:?} the {frames} frames hash to {hash:#018x}, not \
+                 {FRAMES_HASH:#018x}: a change that alters the pictures updates FRAMES_HASH; \
+                 if only one build or level differs, a result depends on the SIMD level"
+            );
+        }
+    }
+
+    /// A level the build or the CPU lacks is refused, and the renderer keeps its own.
+    #[test]
+    fn an_unavailable_simd_level_falls_back_to_the_build() {
+        let mut r = Renderer::new(1).expect("renderer");
+        assert_eq!(r.simd_level(), SimdLevel::best());
+        assert_eq!(r.set_simd_level(SimdLevel::Build), SimdLevel::Build);
+        let avx2 = SimdLevel::Avx2Fma;
+        let want = if avx2.available() {
+            avx2
+        } else {
+            SimdLevel::Build
+        };
+        assert_eq!(r.set_simd_level(avx2), want);
+        assert_eq!(r.simd_level(), want);
     }
 }

@@ -10,11 +10,8 @@
 //! 64-pixel tile are then bounded by 64 (|ga| + |gb|) < 2^31, which is what makes i32
 //! lanes exact (see [`super::data::SMALL_EXTENT`]).
 
-use super::data::{BigEdges, NONE, PLANE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
-use super::simd::{bit_lanes, cast, f32x8, f64x4, i32x8, i64x4, imask};
-
-/// Blocks (8x8 pixels) per tile side.
-const BLOCKS: usize = TILE / 8;
+use super::data::{BLOCKS, BigEdges, PLANE, TILE, TileRect, TriSetup, Visibility, uses_coarse};
+use super::simd::{at_level, bit_lanes, cast, f32x8, f64x4, i32x8, i64x4, imask};
 
 /// Where rasterized fragments go: 8 consecutive samples of a tile row at buffer index
 /// `i` (multiple of 8), the lanes inside the triangle, their depth keys and the id.
@@ -117,40 +114,6 @@ impl Fragments for CoverageCount {
         for (l, c) in self.counts[i..i + 8].iter_mut().enumerate() {
             *c += (bits >> l) & 1;
         }
-    }
-}
-
-impl Visibility {
-    /// Makes every sample empty again. Only the rows the last tile drew into are reset
-    /// (the buffer stays clean outside them), so a tile that a few small triangles touch
-    /// costs little.
-    pub fn clear(&mut self, samples: usize) {
-        let n = PLANE * samples;
-        if self.depth.len() != n {
-            self.depth.clear();
-            self.depth.resize(n, f32::NEG_INFINITY);
-            self.ids.clear();
-            self.ids.resize(n, NONE);
-        } else if self.rows.0 < self.rows.1 {
-            let (lo, hi) = (self.rows.0 as usize * TILE, self.rows.1 as usize * TILE);
-            for s in 0..samples {
-                let plane = s * PLANE;
-                self.depth[plane + lo..plane + hi].fill(f32::NEG_INFINITY);
-                self.ids[plane + lo..plane + hi].fill(NONE);
-            }
-        }
-        self.rows = (TILE as u32, 0);
-        // Every sample is empty again.
-        self.floor.clear();
-        self.floor
-            .resize(BLOCKS * BLOCKS * samples, f32::NEG_INFINITY);
-        self.floored.clear();
-        self.floored.resize(samples, 0);
-    }
-
-    /// The tile rows that may hold fragments: [lo, hi).
-    pub fn dirty_rows(&self) -> (usize, usize) {
-        (self.rows.0 as usize, self.rows.1 as usize)
     }
 }
 
@@ -752,76 +715,81 @@ fn coarse_test(
     (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
     raise: bool,
 ) -> [u8; BLOCKS] {
-    let (lx0, lx1, ly0, ly1) = (rx0 - tile.x, rx1 - tile.x, ry0 - tile.y, ry1 - tile.y);
-    let gx0 = lx0 & !7;
-    let err = zev.error(ry1 - ry0, lx1 - gx0);
-    // The rows of block row `by` that are in the box, as offsets from ry0.
-    let band = |by: i32| ((by * 8).max(ly0) - ly0, (by * 8 + 7).min(ly1) - ly0);
-    let mut hidden = [0u8; BLOCKS];
-    // Blocks with a floor in the box: is the triangle behind it?
-    let cols = ((2u64 << (lx1 >> 3)) - 1) & !((1u64 << (lx0 >> 3)) - 1);
-    let rows =
-        (0x0101_0101_0101_0101u64 << (8 * (ly0 >> 3))) & (u64::MAX >> (8 * (7 - (ly1 >> 3))));
-    let mut cand = vis.floored(s) & (cols * rows);
-    while cand != 0 {
-        let b = cand.trailing_zeros() as i32;
-        cand &= cand - 1;
-        let (by, c) = (b >> 3, b & 7);
-        let (dy0, dy1) = band(by);
-        let zhi = zev.row_part(dy0, dy1).1 + zev.column_part(8 * c - gx0).1 + err;
-        if zhi <= f64::from(vis.block_floor(s, b as usize)) {
-            hidden[by as usize] |= 1 << c;
-        }
-    }
-    // Blocks it covers: rows of blocks wholly in the box, and in each the block columns
-    // wholly in the box and inside every crossing edge (an interval per edge: its least
-    // value over a block changes by 8 a from one block column to the next).
-    let (c_lo, c_hi) = ((lx0 + 7) >> 3, ((lx1 + 1) >> 3) - 1);
-    if !raise || c_lo > c_hi {
-        return hidden;
-    }
-    for by in (ly0 + 7) >> 3..=((ly1 + 1) >> 3) - 1 {
-        let (mut lo, mut hi) = (c_lo, c_hi);
-        for &(e, a, b) in crossing {
-            let emin = e
-                + i64::from(tile.x + 8 * lo - rx0) * a
-                + i64::from(tile.y + 8 * by - ry0) * b
-                + (7 * a).min(0)
-                + (7 * b).min(0);
-            let step = 8 * a;
-            if step > 0 {
-                if emin < 0 {
-                    lo += ((-emin + step - 1) / step).min(9) as i32;
+    at_level(
+        #[inline(always)]
+        || {
+            let (lx0, lx1, ly0, ly1) = (rx0 - tile.x, rx1 - tile.x, ry0 - tile.y, ry1 - tile.y);
+            let gx0 = lx0 & !7;
+            let err = zev.error(ry1 - ry0, lx1 - gx0);
+            // The rows of block row `by` that are in the box, as offsets from ry0.
+            let band = |by: i32| ((by * 8).max(ly0) - ly0, (by * 8 + 7).min(ly1) - ly0);
+            let mut hidden = [0u8; BLOCKS];
+            // Blocks with a floor in the box: is the triangle behind it?
+            let cols = ((2u64 << (lx1 >> 3)) - 1) & !((1u64 << (lx0 >> 3)) - 1);
+            let rows = (0x0101_0101_0101_0101u64 << (8 * (ly0 >> 3)))
+                & (u64::MAX >> (8 * (7 - (ly1 >> 3))));
+            let mut cand = vis.floored(s) & (cols * rows);
+            while cand != 0 {
+                let b = cand.trailing_zeros() as i32;
+                cand &= cand - 1;
+                let (by, c) = (b >> 3, b & 7);
+                let (dy0, dy1) = band(by);
+                let zhi = zev.row_part(dy0, dy1).1 + zev.column_part(8 * c - gx0).1 + err;
+                if zhi <= f64::from(vis.block_floor(s, b as usize)) {
+                    hidden[by as usize] |= 1 << c;
                 }
-            } else if step < 0 {
-                let k = if emin < 0 { -1 } else { (emin / -step).min(9) };
-                hi = hi.min(lo + k as i32);
-            } else if emin < 0 {
-                hi = lo - 1;
             }
-        }
-        if lo > hi {
-            continue;
-        }
-        let (dy0, dy1) = band(by);
-        let zlo = zev.row_part(dy0, dy1).0
-            + zev
-                .column_part(8 * lo - gx0)
-                .0
-                .min(zev.column_part(8 * hi - gx0).0)
-            - err;
-        if !zlo.is_finite() {
-            return hidden;
-        }
-        // Rounded down: the floor must not exceed any key.
-        let mut z = zlo as f32;
-        if f64::from(z) > zlo {
-            z = z.next_down();
-        }
-        let cols = (((2u32 << hi) - 1) & !((1u32 << lo) - 1)) as u8 & !hidden[by as usize];
-        vis.raise_floors(s, by as usize, cols, z);
-    }
-    hidden
+            // Blocks it covers: rows of blocks wholly in the box, and in each the block columns
+            // wholly in the box and inside every crossing edge (an interval per edge: its least
+            // value over a block changes by 8 a from one block column to the next).
+            let (c_lo, c_hi) = ((lx0 + 7) >> 3, ((lx1 + 1) >> 3) - 1);
+            if !raise || c_lo > c_hi {
+                return hidden;
+            }
+            for by in (ly0 + 7) >> 3..=((ly1 + 1) >> 3) - 1 {
+                let (mut lo, mut hi) = (c_lo, c_hi);
+                for &(e, a, b) in crossing {
+                    let emin = e
+                        + i64::from(tile.x + 8 * lo - rx0) * a
+                        + i64::from(tile.y + 8 * by - ry0) * b
+                        + (7 * a).min(0)
+                        + (7 * b).min(0);
+                    let step = 8 * a;
+                    if step > 0 {
+                        if emin < 0 {
+                            lo += ((-emin + step - 1) / step).min(9) as i32;
+                        }
+                    } else if step < 0 {
+                        let k = if emin < 0 { -1 } else { (emin / -step).min(9) };
+                        hi = hi.min(lo + k as i32);
+                    } else if emin < 0 {
+                        hi = lo - 1;
+                    }
+                }
+                if lo > hi {
+                    continue;
+                }
+                let (dy0, dy1) = band(by);
+                let zlo = zev.row_part(dy0, dy1).0
+                    + zev
+                        .column_part(8 * lo - gx0)
+                        .0
+                        .min(zev.column_part(8 * hi - gx0).0)
+                    - err;
+                if !zlo.is_finite() {
+                    return hidden;
+                }
+                // Rounded down: the floor must not exceed any key.
+                let mut z = zlo as f32;
+                if f64::from(z) > zlo {
+                    z = z.next_down();
+                }
+                let cols = (((2u32 << hi) - 1) & !((1u32 << lo) - 1)) as u8 & !hidden[by as usize];
+                vis.raise_floors(s, by as usize, cols, z);
+            }
+            hidden
+        },
+    )
 }
 
 /// The path for triangles larger than [`super::data::SMALL_EXTENT`] (rare, but a clipped
@@ -906,7 +874,7 @@ fn draw_big(
 
 #[cfg(test)]
 mod tests {
-    use super::super::data::SampleOffsets;
+    use super::super::data::{NONE, SampleOffsets};
     use super::*;
 
     /// A small deterministic generator (no dependency for a test).

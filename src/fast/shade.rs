@@ -8,28 +8,23 @@
 //! edge group is split into layers (layer j holds each pixel's j-th distinct triangle, in
 //! the order of their first samples), each layer shaded as above and the layers summed
 //! with their shares of the pixel's samples, then the uncovered share of the background.
-use super::data::{
-    Groups, NONE, PLANE, SampleOffsets, SetupChunk, TILE, TileRect, Visibility, decode,
-    plane_stride,
-};
+use super::data::{NONE, PLANE, TILE, TileRect, Visibility, decode, plane_stride};
+use super::frame::ShadeParams;
 use super::kernel::features::needs_positions;
-use super::kernel::{LightKernel, MatX8, MaterialF32};
-use super::shadow::Shadows;
-use super::simd::{V3, cast, f32x8, i32x8};
+use super::light::{self, MatX8};
+use super::simd::{V3, at_level, cast, f32x8, i32x8};
 use crate::scene::Shading;
 
-/// Frame-wide inputs of the tile shader.
-pub struct ShadeParams<'a> {
-    pub chunks: &'a [SetupChunk],
-    pub interp: Shading,
-    pub kernel: &'a LightKernel,
-    pub materials: &'a [MaterialF32],
-    pub clamp: bool,
-    pub shadows: Option<&'a Shadows>,
-    /// q = 1 everywhere (orthographic or `perspective_correct = false`): no divide.
-    pub linear: bool,
-    /// The frame's sample offsets.
-    pub offsets: SampleOffsets,
+/// Where the shading stage puts a tile's colours (the tile store's side of the seam).
+pub trait Groups {
+    /// The group of 8 pixels from tile pixel (gx, y): `c` on the `covered` lanes; the
+    /// others hold no colour (the background). Every group of the tile comes once.
+    fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3);
+    /// Flat shading: the group from tile pixel (gx, y) whose lane l shows triangle
+    /// `ids[l]` ([`NONE`]: none, the background) in the colour `colour(id)` gives. A
+    /// triangle has one colour, so the sink may make its pixel once and reuse it for the
+    /// rest of the tile.
+    fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]);
 }
 
 /// Flat shading hands groups to [`Groups::flat`] (each triangle's pixel made once) in a
@@ -49,34 +44,39 @@ pub fn shade_groups<const F: u32, const I: u8>(
     p: &ShadeParams,
     out: &mut impl Groups,
 ) {
-    let few = triangles <= FLAT_REUSE_TRIANGLES;
-    let (lo, hi) = vis.dirty_rows();
-    for y in 0..tile.h as usize {
-        if y < lo || y >= hi {
-            // No triangle reached this row.
-            for gx in (0..tile.w as usize).step_by(8) {
-                out.group(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
+    at_level(
+        #[inline(always)]
+        || {
+            let few = triangles <= FLAT_REUSE_TRIANGLES;
+            let (lo, hi) = vis.dirty_rows();
+            for y in 0..tile.h as usize {
+                if y < lo || y >= hi {
+                    // No triangle reached this row.
+                    for gx in (0..tile.w as usize).step_by(8) {
+                        out.group(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
+                    }
+                    continue;
+                }
+                // The row's pixel centres, and its row of the frame (where jitter is hashed).
+                let py = (tile.y as usize + y) as f32 + 0.5;
+                let row = (tile.y as usize + y) as u32;
+                for gx in (0..tile.w as usize).step_by(8) {
+                    let ids = group_ids(vis, 0, y * TILE + gx);
+                    let covered = ids.simd_ne(i32x8::splat(NONE as i32));
+                    if covered.to_bitmask() == 0 {
+                        out.group(y, gx, cast(covered), V3::splat([0.0; 3]));
+                        continue;
+                    }
+                    if I == Shading::Flat as u8 && few {
+                        out.flat(y, gx, cast(ids), flat_colour(p));
+                        continue;
+                    }
+                    let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p);
+                    out.group(y, gx, covered, c);
+                }
             }
-            continue;
-        }
-        // The row's pixel centres, and its row of the frame (where jitter is hashed).
-        let py = (tile.y as usize + y) as f32 + 0.5;
-        let row = (tile.y as usize + y) as u32;
-        for gx in (0..tile.w as usize).step_by(8) {
-            let ids = group_ids(vis, 0, y * TILE + gx);
-            let covered = ids.simd_ne(i32x8::splat(NONE as i32));
-            if covered.to_bitmask() == 0 {
-                out.group(y, gx, cast(covered), V3::splat([0.0; 3]));
-                continue;
-            }
-            if I == Shading::Flat as u8 && few {
-                out.flat(y, gx, cast(ids), flat_colour(p));
-                continue;
-            }
-            let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p);
-            out.group(y, gx, covered, c);
-        }
-    }
+        },
+    )
 }
 
 /// Several samples per pixel: shades a tile of `triangles` binned triangles from its
@@ -92,59 +92,64 @@ pub fn shade_samples<const F: u32, const I: u8>(
     p: &ShadeParams,
     out: &mut impl Groups,
 ) {
-    let few = triangles <= FLAT_REUSE_TRIANGLES;
-    let (lo, hi) = vis.dirty_rows();
-    let share = f32x8::splat(1.0 / samples as f32);
-    let bg = V3::splat(background);
-    let first = p.offsets.pixel(0);
-    let first = (f32x8::splat(first.0), f32x8::splat(first.1));
-    let first = Some(|| first);
-    let mut layer = [Layer::default(); 16];
-    for y in 0..tile.h as usize {
-        if y < lo || y >= hi {
-            for gx in (0..tile.w as usize).step_by(8) {
-                out.group(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
-            }
-            continue;
-        }
-        // The row's pixel centres, and its row of the frame (where jitter is hashed).
-        let py = (tile.y as usize + y) as f32 + 0.5;
-        let row = (tile.y as usize + y) as u32;
-        for gx in (0..tile.w as usize).step_by(8) {
-            let i = y * TILE + gx;
-            let ids = group_ids(vis, 0, i);
-            if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
-                // Every pixel wholly one triangle's or wholly background.
-                if I == Shading::Flat as u8 && few {
-                    out.flat(y, gx, cast(ids), flat_colour(p));
+    at_level(
+        #[inline(always)]
+        || {
+            let few = triangles <= FLAT_REUSE_TRIANGLES;
+            let (lo, hi) = vis.dirty_rows();
+            let share = f32x8::splat(1.0 / samples as f32);
+            let bg = V3::splat(background);
+            let first = p.offsets.pixel(0);
+            let first = (f32x8::splat(first.0), f32x8::splat(first.1));
+            let first = Some(|| first);
+            let mut layer = [Layer::default(); 16];
+            for y in 0..tile.h as usize {
+                if y < lo || y >= hi {
+                    for gx in (0..tile.w as usize).step_by(8) {
+                        out.group(y, gx, f32x8::ZERO, V3::splat([0.0; 3]));
+                    }
                     continue;
                 }
-                let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, first, p);
-                out.group(y, gx, covered, c);
-                continue;
+                // The row's pixel centres, and its row of the frame (where jitter is hashed).
+                let py = (tile.y as usize + y) as f32 + 0.5;
+                let row = (tile.y as usize + y) as u32;
+                for gx in (0..tile.w as usize).step_by(8) {
+                    let i = y * TILE + gx;
+                    let ids = group_ids(vis, 0, i);
+                    if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
+                        // Every pixel wholly one triangle's or wholly background.
+                        if I == Shading::Flat as u8 && few {
+                            out.flat(y, gx, cast(ids), flat_colour(p));
+                            continue;
+                        }
+                        let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, first, p);
+                        out.group(y, gx, covered, c);
+                        continue;
+                    }
+                    let n = layers(vis, samples, i, &mut layer);
+                    let mut c = V3::splat([0.0; 3]);
+                    let mut covered = f32x8::ZERO;
+                    for l in &layer[..n] {
+                        // Looked up only where a centre is behind the eye (rare).
+                        let at = Some(|| {
+                            let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
+                            (f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1)))
+                        });
+                        let (has, col) = shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p);
+                        let w = l.count.round_float() * share;
+                        let whole = w.simd_eq(f32x8::ONE);
+                        c = V3::select(has, V3::select(whole, col, c + col.scale(w)), c);
+                        covered = has.select(covered + w, covered);
+                    }
+                    let part = covered.simd_lt(f32x8::ONE) & covered.simd_gt(f32x8::ZERO);
+                    if part.any() {
+                        c = V3::select(part, c + bg.scale(f32x8::ONE - covered), c);
+                    }
+                    out.group(y, gx, covered.simd_gt(f32x8::ZERO), c);
+                }
             }
-            let n = layers(vis, samples, i, &mut layer);
-            let mut c = V3::splat([0.0; 3]);
-            let mut covered = f32x8::ZERO;
-            for l in &layer[..n] {
-                // Looked up only where a centre is behind the eye (rare).
-                let at = Some(|| {
-                    let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
-                    (f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1)))
-                });
-                let (has, col) = shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p);
-                let w = l.count.round_float() * share;
-                let whole = w.simd_eq(f32x8::ONE);
-                c = V3::select(has, V3::select(whole, col, c + col.scale(w)), c);
-                covered = has.select(covered + w, covered);
-            }
-            let part = covered.simd_lt(f32x8::ONE) & covered.simd_gt(f32x8::ZERO);
-            if part.any() {
-                c = V3::select(part, c + bg.scale(f32x8::ONE - covered), c);
-            }
-            out.group(y, gx, covered.simd_gt(f32x8::ZERO), c);
-        }
-    }
+        },
+    )
 }
 
 /// A lit flat triangle's colour by id: its first attribute plane (see [`plane_stride`]).
@@ -346,16 +351,14 @@ fn shade_lanes<const F: u32, const I: u8>(
         let n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
         let flip = (flip.to_bitmask() != 0).then_some(flip);
         let fm = first_material.unwrap_or(0);
-        let gathered;
         let mat = if uniform_material {
-            &p.materials[fm as usize].lanes
+            MatX8::splat(&p.materials[fm as usize])
         } else {
             let mats = covered.select(mats, i32x8::splat(fm as i32));
-            gathered = MatX8::gather(p.materials, &cast(mats));
-            &gathered
+            MatX8::gather(p.materials, &cast(mats))
         };
         let pixels = [x0 as u32, row];
-        phong_finish::<F>(p, n, pos, flip, face, mat, covered.to_bitmask(), pixels)
+        phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask(), pixels)
     };
     (covered_f, colour)
 }
@@ -385,9 +388,7 @@ fn phong_finish<const F: u32>(
     if zero.any() {
         n = V3::select(zero, face, n);
     }
-    let mut c = p
-        .kernel
-        .shade_with::<F>(m, pos, n, p.shadows, mask, Some(pixels));
+    let mut c = light::shade::<F>(p.kernel, m, pos, n, p.shadows, mask, Some(pixels));
     if p.clamp {
         c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
     }

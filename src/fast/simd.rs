@@ -1,8 +1,8 @@
-//! The one place that names `wide`: 8-lane types and the few vector helpers the fast
-//! stages share (3-vectors as structures of arrays, masks, a pow for lighting).
+//! The 8-lane types of a SIMD level (`super::lanes`) and the few vector helpers the fast
+//! stages share (3-vectors as structures of arrays, masks, a pow for lighting), written
+//! once over those lanes and compiled per level.
 
-pub use wide::bytemuck::cast;
-pub use wide::{f32x8, f64x4, i32x8, i64x4};
+pub use super::lanes::{FMA, at_level, cast, f32x8, f64x4, i32x8, i64x4};
 
 /// Bounds by a value with no NaN lane (a constant, a light's exponent): the lanes of
 /// `wide`'s `max`/`min`, without the NaN test of the bound those make per call. On x86
@@ -159,7 +159,7 @@ pub fn bit_lanes(bits: u32) -> i32x8 {
 /// An i32 lane mask as an f32 lane mask (same bits).
 #[inline(always)]
 pub fn imask(m: i32x8) -> f32x8 {
-    wide::bytemuck::cast(m)
+    cast(m)
 }
 
 /// The polynomial with coefficients `c` (highest power first) at `x`, by Horner's rule

@@ -14,6 +14,7 @@ use super::data::{
     Geometry, MeshRange, Needed, VERTEX_CHUNK, VertexBuffers, VertexOut, outcode, to_fixed,
 };
 use super::kernel::{LightKernel, MaterialF32, with_kernel};
+use super::light::MatX8;
 use super::shadow::Shadows;
 use super::simd::{V3, f32x8, f64x4};
 use crate::scene::{Mesh, Scene};
@@ -283,12 +284,13 @@ fn light<const F: u32>(
         let mi = geo.meshes.partition_point(|m| m.end_vertex <= i);
         let mesh = &geo.meshes[mi];
         let stop = mesh.end_vertex.min(end);
-        let mat = &p.materials[if back {
-            mesh.back_material
-        } else {
-            mesh.material
-        } as usize]
-            .lanes;
+        let mat = &MatX8::splat(
+            &p.materials[if back {
+                mesh.back_material
+            } else {
+                mesh.material
+            } as usize],
+        );
         while i < stop {
             if mask.is_some_and(|m| !any_bits(m, i - start, (i + 8).min(stop) - start)) {
                 i += 8;
@@ -309,7 +311,7 @@ fn light<const F: u32>(
                 n = -n;
             }
             let active = (1u32 << (stop - i).min(8)) - 1;
-            let mut c = kernel.shade_with::<F>(mat, pos, n, p.shadows, active, None);
+            let mut c = super::light::shade::<F>(kernel, mat, pos, n, p.shadows, active, None);
             if p.clamp {
                 c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
             }

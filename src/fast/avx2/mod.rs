@@ -1,0 +1,48 @@
+//! The tile stages again at the AVX2/FMA level, for a build without those features (a
+//! plain x86-64 build: what a program depending on machband gets without this
+//! repository's `.cargo/config.toml`), run where the CPU has them.
+//!
+//! `wide` picks its lanes when it is compiled, so a baseline build's `f32x8` is two SSE2
+//! halves, whatever the CPU. Here the same source files as the base level's tile stages
+//! (simd, light, framebuffer, raster, shade, tile) are compiled a second time over
+//! [`lanes`], machband's own 256-bit types with `wide`'s lanes and bits; the lane-free
+//! modules they import (data, frame, kernel, shadow) are the base level's, so the frame's data
+//! passes between levels as it is. [`tile::run`] is the level's entry: its body, and that
+//! of every stage function not inlined into it, runs inside `lanes::at_level`, a
+//! `#[target_feature(enable = "avx2,fma")]` function into which the lane methods
+//! (`#[inline(always)]`) inline as single instructions.
+//!
+//! The frame picks the level once ([`available`]); the bytes are the same at every level
+//! (`fast::tests::same_bytes_at_every_simd_level`).
+
+// The base level alone uses some items of these files (the binner's and the vertex
+// stage's lighting, the coverage counts, the BGRA swap); and including each a second
+// time is the point (clippy's `duplicate_mod`).
+#![allow(dead_code, clippy::duplicate_mod)]
+
+use super::{data, frame, kernel, shadow};
+
+mod lanes;
+
+#[path = "../simd.rs"]
+mod simd;
+
+#[path = "../light.rs"]
+mod light;
+
+#[path = "../framebuffer.rs"]
+mod framebuffer;
+
+#[path = "../raster.rs"]
+mod raster;
+
+#[path = "../shade.rs"]
+mod shade;
+
+#[path = "../tile.rs"]
+pub mod tile;
+
+/// Whether this CPU runs this level: it has AVX2 and FMA (checked once by `std`, cached).
+pub fn available() -> bool {
+    is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+}
