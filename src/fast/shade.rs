@@ -10,6 +10,7 @@
 //! with their shares of the pixel's samples, then the uncovered share of the background.
 use super::data::{NONE, PLANE, TILE, TileRect, Visibility, decode, plane_stride};
 use super::frame::ShadeParams;
+use super::kernel::MaterialF32;
 use super::kernel::features::needs_positions;
 use super::light::{self, MatX8};
 use super::simd::{V3, at_level, cast, f32x8, i32x8};
@@ -49,6 +50,7 @@ pub fn shade_groups<const F: u32, const I: u8>(
         || {
             let few = triangles <= FLAT_REUSE_TRIANGLES;
             let (lo, hi) = vis.dirty_rows();
+            let mut mat = OneMaterial::default();
             for y in 0..tile.h as usize {
                 if y < lo || y >= hi {
                     // No triangle reached this row.
@@ -71,7 +73,8 @@ pub fn shade_groups<const F: u32, const I: u8>(
                         out.flat(y, gx, cast(ids), flat_colour(p));
                         continue;
                     }
-                    let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p);
+                    let (covered, c) =
+                        shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p, &mut mat);
                     out.group(y, gx, covered, c);
                 }
             }
@@ -103,6 +106,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
             let first = (f32x8::splat(first.0), f32x8::splat(first.1));
             let first = Some(|| first);
             let mut layer = [Layer::default(); 16];
+            let mut mat = OneMaterial::default();
             for y in 0..tile.h as usize {
                 if y < lo || y >= hi {
                     for gx in (0..tile.w as usize).step_by(8) {
@@ -122,7 +126,8 @@ pub fn shade_samples<const F: u32, const I: u8>(
                             out.flat(y, gx, cast(ids), flat_colour(p));
                             continue;
                         }
-                        let (covered, c) = shade_lanes::<F, I>(tile, py, row, gx, ids, first, p);
+                        let (covered, c) =
+                            shade_lanes::<F, I>(tile, py, row, gx, ids, first, p, &mut mat);
                         out.group(y, gx, covered, c);
                         continue;
                     }
@@ -135,7 +140,8 @@ pub fn shade_samples<const F: u32, const I: u8>(
                             let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
                             (f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1)))
                         });
-                        let (has, col) = shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p);
+                        let (has, col) =
+                            shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p, &mut mat);
                         let w = l.count.round_float() * share;
                         let whole = w.simd_eq(f32x8::ONE);
                         c = V3::select(has, V3::select(whole, col, c + col.scale(w)), c);
@@ -150,6 +156,29 @@ pub fn shade_samples<const F: u32, const I: u8>(
             }
         },
     )
+}
+
+/// The last material a tile's groups were wholly of, on all lanes: most groups of a tile
+/// are of one material, whose lanes are then made once, not per group.
+#[derive(Default)]
+struct OneMaterial {
+    /// Its index plus one (0: none yet).
+    key: u32,
+    lanes: MatX8,
+}
+
+impl OneMaterial {
+    /// Material `m` of `materials` on all lanes.
+    #[inline(always)]
+    fn lanes(&mut self, materials: &[MaterialF32], m: u32) -> &MatX8 {
+        if self.key != m + 1 {
+            *self = OneMaterial {
+                key: m + 1,
+                lanes: MatX8::splat(&materials[m as usize]),
+            };
+        }
+        &self.lanes
+    }
 }
 
 /// A lit flat triangle's colour by id: its first attribute plane (see [`plane_stride`]).
@@ -222,6 +251,7 @@ fn layers(vis: &Visibility, samples: usize, i: usize, out: &mut [Layer; 16]) -> 
 /// `at`, a lane whose centre lies behind the eye (1/w <= 0: extrapolated outside a
 /// sliver) is shaded at the offset `at()` gives from its centre instead (a sample it
 /// covers; called only then).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn shade_lanes<const F: u32, const I: u8>(
     tile: &TileRect,
@@ -231,6 +261,7 @@ fn shade_lanes<const F: u32, const I: u8>(
     ids: i32x8,
     at: Option<impl Fn() -> (f32x8, f32x8)>,
     p: &ShadeParams,
+    one: &mut OneMaterial,
 ) -> (f32x8, V3) {
     let interp = Shading::from_code(I);
     let stride = plane_stride(interp);
@@ -351,14 +382,16 @@ fn shade_lanes<const F: u32, const I: u8>(
         let n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
         let flip = (flip.to_bitmask() != 0).then_some(flip);
         let fm = first_material.unwrap_or(0);
+        let gathered;
         let mat = if uniform_material {
-            MatX8::splat(&p.materials[fm as usize])
+            one.lanes(p.materials, fm)
         } else {
             let mats = covered.select(mats, i32x8::splat(fm as i32));
-            MatX8::gather(p.materials, &cast(mats))
+            gathered = MatX8::gather(p.materials, &cast(mats));
+            &gathered
         };
         let pixels = [x0 as u32, row];
-        phong_finish::<F>(p, n, pos, flip, face, &mat, covered.to_bitmask(), pixels)
+        phong_finish::<F>(p, n, pos, flip, face, mat, covered.to_bitmask(), pixels)
     };
     (covered_f, colour)
 }
