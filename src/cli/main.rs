@@ -430,7 +430,7 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
     if !args.json {
         let _ = writeln!(
             out,
-            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output{}",
+            "machband bench: {} threads, {} frames after 1 warm-up frame{}, RGBA8 output{}, SIMD {}",
             renderer.threads(),
             args.frames,
             if args.ablate {
@@ -441,7 +441,8 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
             match args.samples {
                 Some(n) => format!(", {n} samples per pixel"),
                 None => String::new(),
-            }
+            },
+            renderer.simd_level().describe()
         );
         let header = if args.ablate {
             crate::bench::AblationRow::header(&variants)
