@@ -9,31 +9,12 @@ use super::data::{
     CHUNK_TRIANGLES, Class, ClipVertex, FAR, Geometry, MeshRange, NEAR, Needed, SetupChunk,
     VertexBuffers, VertexOut, to_fixed, uses_coarse,
 };
+use super::frame::BinParams;
 use super::kernel::{LightKernel, MaterialF32, with_kernel};
 use super::light::{self, MatX8};
-use super::setup::{
-    Attributes, SetupParams, SetupSink, classify, classify4, setup, setup_classified,
-};
+use super::setup::{Attributes, SetupSink, classify, classify4, setup, setup_classified};
 use super::shadow::Shadows;
-use super::simd::{V3, f32x8, f64x4};
-
-/// Frame-wide inputs of the binning stage.
-pub struct BinParams<'a> {
-    pub setup: SetupParams,
-    /// The tile grid: tiles of 2^tile_shift pixels, tiles_x a row, `tiles` in all.
-    pub tile_shift: u32,
-    pub tiles_x: i32,
-    pub tiles: usize,
-    pub orthographic: bool,
-    pub width: u32,
-    pub height: u32,
-    /// Flat shading: lights the per-triangle colour after setup.
-    pub flat: Option<(&'a LightKernel, bool)>,
-    pub materials: &'a [MaterialF32],
-    pub shadows: Option<&'a Shadows>,
-    /// The lighting kernel's feature set ([`super::kernel::features`]).
-    pub features: u32,
-}
+use super::simd::{V3, at_level, f32x8, f64x4};
 
 /// Sets up and bins every triangle into `chunks` (resized to the scene's chunk count);
 /// with `visible`, only the triangles of the clusters that culling keeps (the others would
@@ -48,46 +29,51 @@ pub fn run(
     let n = geo.triangles.len().div_ceil(CHUNK_TRIANGLES);
     chunks.resize_with(n, SetupChunk::default);
     chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
-        chunk.tris.clear();
-        chunk.planes.clear();
-        chunk.big.clear();
-        chunk.large.clear();
-        chunk.coarse.clear();
-        chunk.bins.resize_with(p.tiles, Vec::new);
-        for b in &mut chunk.bins {
-            b.clear();
-        }
-        let start = c * CHUNK_TRIANGLES;
-        let end = (start + CHUNK_TRIANGLES).min(geo.triangles.len());
-        // The runs of triangles to bin: the chunk, or its visible clusters (one call site
-        // of bin_range, so that it inlines as the loop did).
-        let (mut k, kend) = match visible {
-            Some(nd) => (
-                nd.clusters.chunk_first[c] as usize,
-                nd.clusters.chunk_first[c + 1] as usize,
-            ),
-            None => (0, 1),
-        };
-        while k < kend {
-            let (t0, t1) = match visible {
-                Some(nd) => {
-                    let cl = &nd.clusters.list[k];
-                    k += 1;
-                    if nd.visible[k - 1] == 0 {
-                        continue;
-                    }
-                    (cl.first_triangle as usize, cl.end_triangle as usize)
+        at_level(
+            #[inline(always)]
+            || {
+                chunk.tris.clear();
+                chunk.planes.clear();
+                chunk.big.clear();
+                chunk.large.clear();
+                chunk.coarse.clear();
+                chunk.bins.resize_with(p.tiles, Vec::new);
+                for b in &mut chunk.bins {
+                    b.clear();
                 }
-                None => {
-                    k = kend;
-                    (start, end)
+                let start = c * CHUNK_TRIANGLES;
+                let end = (start + CHUNK_TRIANGLES).min(geo.triangles.len());
+                // The runs of triangles to bin: the chunk, or its visible clusters (one call site
+                // of bin_range, so that it inlines as the loop did).
+                let (mut k, kend) = match visible {
+                    Some(nd) => (
+                        nd.clusters.chunk_first[c] as usize,
+                        nd.clusters.chunk_first[c + 1] as usize,
+                    ),
+                    None => (0, 1),
+                };
+                while k < kend {
+                    let (t0, t1) = match visible {
+                        Some(nd) => {
+                            let cl = &nd.clusters.list[k];
+                            k += 1;
+                            if nd.visible[k - 1] == 0 {
+                                continue;
+                            }
+                            (cl.first_triangle as usize, cl.end_triangle as usize)
+                        }
+                        None => {
+                            k = kend;
+                            (start, end)
+                        }
+                    };
+                    bin_range(geo, vb, p, chunk, t0, t1);
                 }
-            };
-            bin_range(geo, vb, p, chunk, t0, t1);
-        }
-        if let Some((kernel, clamp)) = p.flat {
-            with_kernel!(p.features, F => light_flat::<F>(chunk, kernel, p.materials, clamp, p.shadows));
-        }
+                if let Some((kernel, clamp)) = p.flat {
+                    with_kernel!(p.features, F => light_flat::<F>(chunk, kernel, p.materials, clamp, p.shadows));
+                }
+            },
+        )
     });
 }
 
@@ -101,26 +87,31 @@ fn bin_range(
     start: usize,
     end: usize,
 ) {
-    let mut mesh = geo.mesh_of_triangle(start);
-    let mut t = start;
-    while t < end {
-        if t >= mesh.end_triangle {
-            mesh = geo.mesh_of_triangle(t);
-        }
-        // Four triangles of one mesh at a time, classified in f64x4 lanes; a group where
-        // one needs clipping goes one triangle at a time.
-        if t + 4 <= end.min(mesh.end_triangle) {
-            if !bin_group(geo, vb, p, chunk, t, mesh) {
-                for k in t..t + 4 {
-                    bin_one(geo, vb, p, chunk, k, mesh);
+    at_level(
+        #[inline(always)]
+        || {
+            let mut mesh = geo.mesh_of_triangle(start);
+            let mut t = start;
+            while t < end {
+                if t >= mesh.end_triangle {
+                    mesh = geo.mesh_of_triangle(t);
+                }
+                // Four triangles of one mesh at a time, classified in f64x4 lanes; a group where
+                // one needs clipping goes one triangle at a time.
+                if t + 4 <= end.min(mesh.end_triangle) {
+                    if !bin_group(geo, vb, p, chunk, t, mesh) {
+                        for k in t..t + 4 {
+                            bin_one(geo, vb, p, chunk, k, mesh);
+                        }
+                    }
+                    t += 4;
+                } else {
+                    bin_one(geo, vb, p, chunk, t, mesh);
+                    t += 1;
                 }
             }
-            t += 4;
-        } else {
-            bin_one(geo, vb, p, chunk, t, mesh);
-            t += 1;
-        }
-    }
+        },
+    )
 }
 
 /// Bins triangles `t .. t + 4` (of `mesh`, none needing clipping) with one [`classify4`];
@@ -440,40 +431,46 @@ fn bin_box(chunk: &mut SetupChunk, i: usize, t: Box4, p: &BinParams) {
 /// and the tiles it holds whole.
 #[inline(never)]
 fn note_large(chunk: &mut SetupChunk, i: usize, t: Box4, p: &BinParams) {
-    let shift = p.tile_shift;
-    let tile = 1i32 << shift;
-    let (w, h) = (p.width as i32, p.height as i32);
-    // The tiles where the box's part uses the coarse depth test.
-    for ty in (t.y0 >> shift)..=(t.y1 >> shift) {
-        let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
-        for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
-            let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
-            if uses_coarse(bw, bh) {
-                chunk.coarse.push(((ty * p.tiles_x + tx) as u32, i as u32));
+    at_level(
+        #[inline(always)]
+        || {
+            let shift = p.tile_shift;
+            let tile = 1i32 << shift;
+            let (w, h) = (p.width as i32, p.height as i32);
+            // The tiles where the box's part uses the coarse depth test.
+            for ty in (t.y0 >> shift)..=(t.y1 >> shift) {
+                let bh = t.y1.min((ty << shift) + tile - 1) - t.y0.max(ty << shift) + 1;
+                for tx in (t.x0 >> shift)..=(t.x1 >> shift) {
+                    let bw = t.x1.min((tx << shift) + tile - 1) - t.x0.max(tx << shift) + 1;
+                    if uses_coarse(bw, bh) {
+                        chunk.coarse.push(((ty * p.tiles_x + tx) as u32, i as u32));
+                    }
+                }
             }
-        }
-    }
-    if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1) {
-        return;
-    }
-    // Tiles [a, b] along an axis whose span [a 64, min(a 64 + 63, size - 1)] lies in
-    // [lo, hi].
-    let span = |lo: i32, hi: i32, size: i32| {
-        let a = (lo + tile - 1) >> shift;
-        let b = if hi >= size - 1 {
-            (size - 1) >> shift
-        } else {
-            ((hi + 1) >> shift) - 1
-        };
-        (a, b)
-    };
-    let (tx0, tx1) = span(t.x0, t.x1, w);
-    let (ty0, ty1) = span(t.y0, t.y1, h);
-    for ty in ty0..=ty1 {
-        for tx in tx0..=tx1 {
-            chunk.large.push(((ty * p.tiles_x + tx) as u32, i as u32));
-        }
-    }
+            if (t.x1 - t.x0 + 1 < tile && t.x1 < w - 1) || (t.y1 - t.y0 + 1 < tile && t.y1 < h - 1)
+            {
+                return;
+            }
+            // Tiles [a, b] along an axis whose span [a 64, min(a 64 + 63, size - 1)] lies in
+            // [lo, hi].
+            let span = |lo: i32, hi: i32, size: i32| {
+                let a = (lo + tile - 1) >> shift;
+                let b = if hi >= size - 1 {
+                    (size - 1) >> shift
+                } else {
+                    ((hi + 1) >> shift) - 1
+                };
+                (a, b)
+            };
+            let (tx0, tx1) = span(t.x0, t.x1, w);
+            let (ty0, ty1) = span(t.y0, t.y1, h);
+            for ty in ty0..=ty1 {
+                for tx in tx0..=tx1 {
+                    chunk.large.push(((ty * p.tiles_x + tx) as u32, i as u32));
+                }
+            }
+        },
+    )
 }
 
 /// All three vertices beyond one side plane (only valid when none needs clipping, so w > 0).
@@ -506,43 +503,48 @@ fn light_flat<const F: u32>(
     clamp: bool,
     shadows: Option<&Shadows>,
 ) {
-    let n = chunk.tris.len();
-    let mut i = 0;
-    while i < n {
-        let lanes = (n - i).min(8);
-        let mut ids = [0u32; 8];
-        let mut p = [[0f32; 8]; 3];
-        let mut nn = [[0f32; 8]; 3];
-        for l in 0..8 {
-            let k = i + l.min(lanes - 1);
-            ids[l] = chunk.tris[k].material;
-            for ch in 0..3 {
-                p[ch][l] = chunk.planes[2 * k][ch];
-                nn[ch][l] = chunk.planes[2 * k + 1][ch];
+    at_level(
+        #[inline(always)]
+        || {
+            let n = chunk.tris.len();
+            let mut i = 0;
+            while i < n {
+                let lanes = (n - i).min(8);
+                let mut ids = [0u32; 8];
+                let mut p = [[0f32; 8]; 3];
+                let mut nn = [[0f32; 8]; 3];
+                for l in 0..8 {
+                    let k = i + l.min(lanes - 1);
+                    ids[l] = chunk.tris[k].material;
+                    for ch in 0..3 {
+                        p[ch][l] = chunk.planes[2 * k][ch];
+                        nn[ch][l] = chunk.planes[2 * k + 1][ch];
+                    }
+                }
+                let v3 = |a: [[f32; 8]; 3]| V3 {
+                    x: f32x8::new(a[0]),
+                    y: f32x8::new(a[1]),
+                    z: f32x8::new(a[2]),
+                };
+                let m = MatX8::gather(materials, &ids);
+                let mut c = light::shade::<F>(
+                    kernel,
+                    &m,
+                    v3(p),
+                    v3(nn),
+                    shadows,
+                    (1u32 << lanes) - 1,
+                    None,
+                );
+                if clamp {
+                    c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
+                }
+                let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                for l in 0..lanes {
+                    chunk.planes[2 * (i + l)] = [r[l], g[l], b[l]];
+                }
+                i += 8;
             }
-        }
-        let v3 = |a: [[f32; 8]; 3]| V3 {
-            x: f32x8::new(a[0]),
-            y: f32x8::new(a[1]),
-            z: f32x8::new(a[2]),
-        };
-        let m = MatX8::gather(materials, &ids);
-        let mut c = light::shade::<F>(
-            kernel,
-            &m,
-            v3(p),
-            v3(nn),
-            shadows,
-            (1u32 << lanes) - 1,
-            None,
-        );
-        if clamp {
-            c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
-        }
-        let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-        for l in 0..lanes {
-            chunk.planes[2 * (i + l)] = [r[l], g[l], b[l]];
-        }
-        i += 8;
-    }
+        },
+    )
 }

@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use crate::scene::{Encoding, Shading};
+use crate::scene::{Encoding, Mesh, Scene, Shading};
 
 // ---- Scene geometry and its clusters (built once per scene) --------------------
 
@@ -41,6 +41,59 @@ pub struct Geometry {
     pub triangles: Vec<[u32; 3]>,
     pub meshes: Vec<MeshRange>,
     pub vertex_count: usize,
+}
+
+impl Geometry {
+    /// The scene's meshes in one vertex array (padded by 8 lanes) and one triangle list.
+    pub fn new(scene: &Scene) -> Geometry {
+        let mut g = Geometry::default();
+        for mesh in &scene.meshes {
+            let base = g.vertex_count as u32;
+            let first_triangle = g.triangles.len();
+            g.vertex_count += mesh.positions.len();
+            g.triangles
+                .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
+            g.meshes.push(MeshRange {
+                end_vertex: g.vertex_count,
+                first_triangle,
+                end_triangle: g.triangles.len(),
+                material: mesh.material,
+                back_material: mesh.back_material,
+            });
+        }
+        let n = g.vertex_count + 8;
+        for v in [&mut g.px, &mut g.py, &mut g.pz] {
+            v.resize(n, 0.0);
+        }
+        for v in [
+            &mut g.wx, &mut g.wy, &mut g.wz, &mut g.nx, &mut g.ny, &mut g.nz,
+        ] {
+            v.resize(n, 0.0);
+        }
+        let mut start = 0;
+        for mesh in &scene.meshes {
+            g.write_vertices(start, mesh);
+            start += mesh.positions.len();
+        }
+        g
+    }
+
+    /// Writes `mesh`'s positions (f64 and f32) and normals (f32) from global vertex
+    /// `start` on: building the geometry, and a prepared scene's moved mesh.
+    pub fn write_vertices(&mut self, start: usize, mesh: &Mesh) {
+        for (k, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
+            let v = start + k;
+            (self.px[v], self.py[v], self.pz[v]) = (p.x, p.y, p.z);
+            (self.wx[v], self.wy[v], self.wz[v]) = (p.x as f32, p.y as f32, p.z as f32);
+            (self.nx[v], self.ny[v], self.nz[v]) = (n.x as f32, n.y as f32, n.z as f32);
+        }
+    }
+
+    /// The mesh that owns global triangle `t`.
+    pub fn mesh_of_triangle(&self, t: usize) -> &MeshRange {
+        let i = self.meshes.partition_point(|m| m.end_triangle <= t);
+        &self.meshes[i]
+    }
 }
 
 /// At most this many triangles per cluster.
@@ -102,6 +155,54 @@ pub struct CullStats {
 pub struct Needed<'a> {
     pub clusters: &'a Clusters,
     pub visible: &'a [u8],
+}
+
+/// Which vertices of one [`VERTEX_CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
+/// word `i / 64`, relative to the chunk's first vertex).
+pub type ChunkMask = [u64; VERTEX_CHUNK / 64];
+
+impl Needed<'_> {
+    /// The vertices of chunk `c` (first vertex `start`, `len` of them) that visible
+    /// clusters use: `None` when there are none, all of them (`Some(None)`) when no
+    /// cluster that uses the chunk is culled.
+    pub fn mask(&self, c: usize, start: usize, len: usize) -> Option<Option<ChunkMask>> {
+        let k = self.clusters;
+        let (a, b) = (k.vchunk_first[c] as usize, k.vchunk_first[c + 1] as usize);
+        let users = &k.vchunk_list[a..b];
+        if users.iter().all(|&i| self.visible[i as usize] != 0) {
+            return Some(None);
+        }
+        let mut mask = [0u64; VERTEX_CHUNK / 64];
+        let mut any = false;
+        for &i in users {
+            if self.visible[i as usize] == 0 {
+                continue;
+            }
+            let cl = &k.list[i as usize];
+            let lo = (cl.first_vertex as usize).max(start) - start;
+            let hi = (cl.end_vertex as usize).min(start + len) - start;
+            if lo < hi {
+                set_bits(&mut mask, lo, hi);
+                any = true;
+            }
+        }
+        any.then_some(Some(mask))
+    }
+}
+
+/// Sets bits lo .. hi.
+fn set_bits(mask: &mut ChunkMask, lo: usize, hi: usize) {
+    let (wa, wb) = (lo / 64, (hi - 1) / 64);
+    for (w, word) in mask.iter_mut().enumerate().take(wb + 1).skip(wa) {
+        let from = if w == wa { lo % 64 } else { 0 };
+        let to = if w == wb { (hi - 1) % 64 + 1 } else { 64 };
+        let bits = if to - from == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << (to - from)) - 1) << from
+        };
+        *word |= bits;
+    }
 }
 
 /// A transformed vertex.

@@ -36,7 +36,7 @@ mod avx2;
     not(all(target_feature = "avx2", target_feature = "fma"))
 )))]
 mod avx2 {
-    pub(super) use super::tile;
+    pub(super) use super::{binner, tile, vertex};
     pub fn available() -> bool {
         false
     }
@@ -54,18 +54,15 @@ use crate::progress::{Progress, ProgressFn};
 use crate::region::Region;
 use crate::scene::{Camera, Cull, Encoding, Light, Material, Mesh, Scene, Shading, validate};
 use crate::{Error, Result, memory};
-use binner::BinParams;
 use data::{
     CHUNK_TRIANGLES, Clusters, Geometry, Needed, PLANE, SampleOffsets, SetupChunk, TILE,
     TILE_SHIFT, TileRect, TileScratch, VertexBuffers, encode,
 };
-use frame::{ShadeParams, TileJob};
+use frame::{BinParams, SetupParams, ShadeParams, TileJob, VertexParams};
 use framebuffer::swap_red_blue;
 use kernel::{LightKernel, MaterialF32};
 use plan::Plan;
-use setup::SetupParams;
 use shadow::Shadows;
-use vertex::VertexParams;
 
 pub use data::CullStats;
 pub use data::Target;
@@ -1057,6 +1054,7 @@ impl FrameBuffers {
                 },
                 p,
                 interp,
+                simd,
             );
             let report = |done: usize| report_rows(progress, done, region_rows, frame_start);
             report(0)?;
@@ -1206,8 +1204,10 @@ impl Renderer {
             buffers,
             times,
             cull_stats,
+            simd,
             ..
         } = self;
+        let simd = *simd;
         buffers.kernel.update(&p.lighting);
         let FrameBuffers {
             kernel,
@@ -1228,6 +1228,7 @@ impl Renderer {
                 },
                 p,
                 scene.render.shading,
+                simd,
             )
         });
         let offsets = SampleOffsets::new(samples as u32);
@@ -1280,7 +1281,13 @@ struct FrontBuffers<'a> {
 
 /// The stages before the tiles (cluster culling, vertex, then clip, setup and binning), on
 /// the calling pool thread; returns the tile grid. The culling time counts as vertex time.
-fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Shading) -> (usize, usize) {
+fn front(
+    kernel: &LightKernel,
+    b: FrontBuffers,
+    p: &Prepared,
+    interp: Shading,
+    simd: SimdLevel,
+) -> (usize, usize) {
     let FrontBuffers {
         vb,
         chunks,
@@ -1322,7 +1329,11 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Shading) -
             shadows: p.shadows.as_ref(),
             features: p.plan.features,
         };
-        vertex::run(&p.geometry, &vparams, needed, vb);
+        if simd == SimdLevel::Avx2Fma {
+            avx2::vertex::run(&p.geometry, &vparams, needed, vb);
+        } else {
+            vertex::run(&p.geometry, &vparams, needed, vb);
+        }
         let t1 = Instant::now();
         // Clip, set up, bin.
         let bparams = BinParams {
@@ -1347,7 +1358,11 @@ fn front(kernel: &LightKernel, b: FrontBuffers, p: &Prepared, interp: Shading) -
             shadows: p.shadows.as_ref(),
             features: p.plan.features,
         };
-        binner::run(&p.geometry, vb, &bparams, needed, chunks);
+        if simd == SimdLevel::Avx2Fma {
+            avx2::binner::run(&p.geometry, vb, &bparams, needed, chunks);
+        } else {
+            binner::run(&p.geometry, vb, &bparams, needed, chunks);
+        }
         let t2 = Instant::now();
         times.vertex = t1 - t0;
         times.setup_bin = t2 - t1;

@@ -13,9 +13,9 @@
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
 
 use super::data::{BigEdges, Class, SMALL_EXTENT, TriSetup, VertexOut};
-use super::simd::cast;
+use super::frame::SetupParams;
+use super::simd::{at_level, cast, f64x4};
 use crate::scene::Shading;
-use wide::f64x4;
 
 /// Where setup reads the attributes of a triangle's three vertices (`k` = 0, 1, 2 in the
 /// order of the vertices given to [`setup`]): the source mesh's buffers for a triangle
@@ -37,22 +37,6 @@ pub trait Attributes {
     /// Flat and Phong: the world positions of the source triangle's vertices (its
     /// centroid, its face normal), in submission order.
     fn source(&self) -> [[f32; 3]; 3];
-}
-
-/// Frame-wide setup parameters.
-#[derive(Clone, Copy, Debug)]
-pub struct SetupParams {
-    pub width: i32,
-    pub height: i32,
-    pub cull_back: bool,
-    pub cull_front: bool,
-    pub two_sided: bool,
-    pub interp: Shading,
-    /// Extra pixels of bounding box for multisample offsets.
-    pub msaa: bool,
-    /// Perspective-correct interpolation: q = 1/w, which is a vertex's depth key
-    /// (never with an orthographic camera); otherwise q = 1.
-    pub perspective_correct: bool,
 }
 
 /// What setup appends to.
@@ -223,7 +207,12 @@ pub fn classify4(p: &SetupParams, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
         small,
         // (An integer-valued f64 within 2^31 plus 1.5 2^52 holds the integer's two's
         // complement in its low 32 bits.)
-        bounds: [px0, py0, px1, py1].map(|v| cast::<f64x4, [i64; 4]>(v + s(MAGIC))),
+        bounds: [
+            cast::<f64x4, [i64; 4]>(px0 + s(MAGIC)),
+            cast::<f64x4, [i64; 4]>(py0 + s(MAGIC)),
+            cast::<f64x4, [i64; 4]>(px1 + s(MAGIC)),
+            cast::<f64x4, [i64; 4]>(py1 + s(MAGIC)),
+        ],
     }
 }
 
@@ -238,13 +227,18 @@ pub fn setup<A: Attributes>(
     attrs: &A,
     out: &mut SetupSink,
 ) -> bool {
-    let xs = [vs[0].ix, vs[1].ix, vs[2].ix];
-    let ys = [vs[0].iy, vs[1].iy, vs[2].iy];
-    let Some(class) = classify(p, xs, ys) else {
-        return false;
-    };
-    setup_classified(p, class, id, material, back_material, vs, attrs, out);
-    true
+    at_level(
+        #[inline(always)]
+        || {
+            let xs = [vs[0].ix, vs[1].ix, vs[2].ix];
+            let ys = [vs[0].iy, vs[1].iy, vs[2].iy];
+            let Some(class) = classify(p, xs, ys) else {
+                return false;
+            };
+            setup_classified(p, class, id, material, back_material, vs, attrs, out);
+            true
+        },
+    )
 }
 
 /// The edge function of a -> b: (ga, gb, t - E(centre of pixel 0, 0)), in i128 (exact
@@ -354,7 +348,10 @@ fn planes_from<A: Attributes>(
     attrs: &A,
     out: &mut SetupSink,
 ) {
-    planes(p, t, vs, [o, (o + 1) % 3, (o + 2) % 3], attrs, out);
+    at_level(
+        #[inline(always)]
+        || planes(p, t, vs, [o, (o + 1) % 3, (o + 2) % 3], attrs, out),
+    )
 }
 
 /// The depth key plane into `t` and the attribute planes into `out`, relative to the
@@ -376,7 +373,9 @@ fn planes<A: Attributes>(
     let inv_det = 1.0 / (dx1 * dy2 - dx2 * dy1);
     let at = ((corner.0 - rv[0].sx) / 256.0, (corner.1 - rv[0].sy) / 256.0);
     // (Rotated into the origin's order.)
-    let pl4 = |f: [f64x4; 3]| plane4(dx1, dy1, dx2, dy2, inv_det, at, r.map(|k| f[k]));
+    // (Written out, not by closures or `map` over lanes: those need not inline, and the
+    // AVX2 level would then call its intrinsics out of line.)
+    let rot = |f: [f64x4; 3]| [f[r[0]], f[r[1]], f[r[2]]];
     // The value at the top-left corner of the pixel box (the raster evaluates near it),
     // gradients per pixel (an exact power-of-two scaling of the per-unit ones).
     let [gx, gy, corner] = crate::scene::camera::key_plane(
@@ -402,12 +401,12 @@ fn planes<A: Attributes>(
             // colour / w and q (q = 1 x q exactly), four planes in the lanes r, g, b, q
             // (stored q, r, g, b).
             let last = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(f64x4::ZERO);
-            let f = [0, 1, 2].map(|k| {
-                let c = attrs.colour4(k, t.flip);
-                let c = f64x4::new([c[0].into(), c[1].into(), c[2].into(), c[3].into()]);
-                last.bitselect(f64x4::ONE, c) * f64x4::splat(q[k])
-            });
-            let planes = pl4(f);
+            let f = [
+                colour_q(attrs.colour4(0, t.flip), q[0], last),
+                colour_q(attrs.colour4(1, t.flip), q[1], last),
+                colour_q(attrs.colour4(2, t.flip), q[2], last),
+            ];
+            let planes = plane4(dx1, dy1, dx2, dy2, inv_det, at, rot(f));
             if (f[0].is_finite() & f[1].is_finite() & f[2].is_finite()).all() {
                 out.planes
                     .extend_from_slice(&[planes[3], planes[0], planes[1], planes[2]]);
@@ -422,16 +421,36 @@ fn planes<A: Attributes>(
         }
         Shading::Phong => {
             // q, normal / w, then position / w: the same values as one plane at a time.
-            let vec = |k: usize, w: f64, v: [f32; 3]| {
-                f64x4::new([w, v[0].into(), v[1].into(), v[2].into()]) * f64x4::splat(q[k])
-            };
-            let n = pl4([0, 1, 2].map(|k| vec(k, 1.0, attrs.normal(k))));
-            let pp = pl4([0, 1, 2].map(|k| vec(k, 0.0, attrs.position(k))));
+            let n = [
+                vec_q(1.0, attrs.normal(0), q[0]),
+                vec_q(1.0, attrs.normal(1), q[1]),
+                vec_q(1.0, attrs.normal(2), q[2]),
+            ];
+            let pp = [
+                vec_q(0.0, attrs.position(0), q[0]),
+                vec_q(0.0, attrs.position(1), q[1]),
+                vec_q(0.0, attrs.position(2), q[2]),
+            ];
+            let n = plane4(dx1, dy1, dx2, dy2, inv_det, at, rot(n));
+            let pp = plane4(dx1, dy1, dx2, dy2, inv_det, at, rot(pp));
             out.planes.extend_from_slice(&n);
             out.planes.extend_from_slice(&pp[1..]);
             out.planes.push(face_normal(attrs.source(), t.flip));
         }
     }
+}
+
+/// A vertex's colour (r, g, b, and 1 in the `last` lane) times `q`, as f64 lanes.
+#[inline(always)]
+fn colour_q(c: [f32; 4], q: f64, last: f64x4) -> f64x4 {
+    let c = f64x4::new([c[0].into(), c[1].into(), c[2].into(), c[3].into()]);
+    last.bitselect(f64x4::ONE, c) * f64x4::splat(q)
+}
+
+/// (w, v) times `q`, as f64 lanes.
+#[inline(always)]
+fn vec_q(w: f64, v: [f32; 3], q: f64) -> f64x4 {
+    f64x4::new([w, v[0].into(), v[1].into(), v[2].into()]) * f64x4::splat(q)
 }
 
 /// The world-space face normal of the format of the source triangle (from its f32 world

@@ -7,140 +7,20 @@
 //! [`crate::scene::Camera::window`], so the snapped coordinates are bit-identical to the reference
 //! renderer's: coverage can then be compared exactly.
 
-use glam::DMat4;
 use rayon::prelude::*;
 
 use super::data::{
-    Geometry, MeshRange, Needed, VERTEX_CHUNK, VertexBuffers, VertexOut, outcode, to_fixed,
+    ChunkMask, Geometry, Needed, VERTEX_CHUNK, VertexBuffers, VertexOut, outcode, to_fixed,
 };
-use super::kernel::{LightKernel, MaterialF32, with_kernel};
+use super::frame::VertexParams;
+use super::kernel::{LightKernel, with_kernel};
 use super::light::MatX8;
-use super::shadow::Shadows;
-use super::simd::{V3, f32x8, f64x4};
-use crate::scene::{Mesh, Scene};
-
-/// Which vertices of one [`VERTEX_CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
-/// word `i / 64`, relative to the chunk's first vertex).
-type ChunkMask = [u64; VERTEX_CHUNK / 64];
-
-impl Needed<'_> {
-    /// The vertices of chunk `c` (first vertex `start`, `len` of them) that visible
-    /// clusters use: `None` when there are none, all of them (`Some(None)`) when no
-    /// cluster that uses the chunk is culled.
-    fn mask(&self, c: usize, start: usize, len: usize) -> Option<Option<ChunkMask>> {
-        let k = self.clusters;
-        let (a, b) = (k.vchunk_first[c] as usize, k.vchunk_first[c + 1] as usize);
-        let users = &k.vchunk_list[a..b];
-        if users.iter().all(|&i| self.visible[i as usize] != 0) {
-            return Some(None);
-        }
-        let mut mask = [0u64; VERTEX_CHUNK / 64];
-        let mut any = false;
-        for &i in users {
-            if self.visible[i as usize] == 0 {
-                continue;
-            }
-            let cl = &k.list[i as usize];
-            let lo = (cl.first_vertex as usize).max(start) - start;
-            let hi = (cl.end_vertex as usize).min(start + len) - start;
-            if lo < hi {
-                set_bits(&mut mask, lo, hi);
-                any = true;
-            }
-        }
-        any.then_some(Some(mask))
-    }
-}
-
-/// Sets bits lo .. hi.
-fn set_bits(mask: &mut ChunkMask, lo: usize, hi: usize) {
-    let (wa, wb) = (lo / 64, (hi - 1) / 64);
-    for (w, word) in mask.iter_mut().enumerate().take(wb + 1).skip(wa) {
-        let from = if w == wa { lo % 64 } else { 0 };
-        let to = if w == wb { (hi - 1) % 64 + 1 } else { 64 };
-        let bits = if to - from == 64 {
-            u64::MAX
-        } else {
-            ((1u64 << (to - from)) - 1) << from
-        };
-        *word |= bits;
-    }
-}
+use super::simd::{V3, at_level, f32x8, f64x4};
 
 /// Whether any of bits lo .. hi is set (hi - lo <= 8).
 #[inline]
 fn any_bits(mask: &ChunkMask, lo: usize, hi: usize) -> bool {
     (lo..hi).any(|i| mask[i / 64] >> (i % 64) & 1 != 0)
-}
-
-impl Geometry {
-    /// The scene's meshes in one vertex array (padded by 8 lanes) and one triangle list.
-    pub fn new(scene: &Scene) -> Geometry {
-        let mut g = Geometry::default();
-        for mesh in &scene.meshes {
-            let base = g.vertex_count as u32;
-            let first_triangle = g.triangles.len();
-            g.vertex_count += mesh.positions.len();
-            g.triangles
-                .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
-            g.meshes.push(MeshRange {
-                end_vertex: g.vertex_count,
-                first_triangle,
-                end_triangle: g.triangles.len(),
-                material: mesh.material,
-                back_material: mesh.back_material,
-            });
-        }
-        let n = g.vertex_count + 8;
-        for v in [&mut g.px, &mut g.py, &mut g.pz] {
-            v.resize(n, 0.0);
-        }
-        for v in [
-            &mut g.wx, &mut g.wy, &mut g.wz, &mut g.nx, &mut g.ny, &mut g.nz,
-        ] {
-            v.resize(n, 0.0);
-        }
-        let mut start = 0;
-        for mesh in &scene.meshes {
-            g.write_vertices(start, mesh);
-            start += mesh.positions.len();
-        }
-        g
-    }
-
-    /// Writes `mesh`'s positions (f64 and f32) and normals (f32) from global vertex
-    /// `start` on: building the geometry, and a prepared scene's moved mesh.
-    pub fn write_vertices(&mut self, start: usize, mesh: &Mesh) {
-        for (k, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
-            let v = start + k;
-            (self.px[v], self.py[v], self.pz[v]) = (p.x, p.y, p.z);
-            (self.wx[v], self.wy[v], self.wz[v]) = (p.x as f32, p.y as f32, p.z as f32);
-            (self.nx[v], self.ny[v], self.nz[v]) = (n.x as f32, n.y as f32, n.z as f32);
-        }
-    }
-
-    /// The mesh that owns global triangle `t`.
-    pub fn mesh_of_triangle(&self, t: usize) -> &MeshRange {
-        let i = self.meshes.partition_point(|m| m.end_triangle <= t);
-        &self.meshes[i]
-    }
-}
-
-/// What the vertex stage needs to know about the frame.
-pub struct VertexParams<'a> {
-    pub view_projection: DMat4,
-    pub view: DMat4,
-    pub width: u32,
-    pub height: u32,
-    pub orthographic: bool,
-    /// Light per vertex (Gouraud).
-    pub light: Option<&'a LightKernel>,
-    pub two_sided: bool,
-    pub clamp: bool,
-    pub materials: &'a [MaterialF32],
-    pub shadows: Option<&'a Shadows>,
-    /// The lighting kernel's feature set ([`super::kernel::features`]).
-    pub features: u32,
 }
 
 /// Runs the vertex stage over all vertices, or with `needed` only over those that
@@ -154,27 +34,32 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
         .resize(if lit && params.two_sided { n } else { 0 }, [0.0; 4]);
     let (front, back) = (&mut out.front, &mut out.back);
     let job = |c: usize, v: &mut [VertexOut], f: &mut [[f32; 4]], b: &mut [[f32; 4]]| {
-        let start = c * VERTEX_CHUNK;
-        let mask = match needed {
-            Some(nd) => match nd.mask(c, start, v.len()) {
-                Some(m) => m,
-                None => return,
-            },
-            None => None,
-        };
-        let mask = mask.as_ref();
-        match mask {
-            Some(m) => transform::<true>(geo, params, start, v, m),
-            None => transform::<false>(geo, params, start, v, &[0; VERTEX_CHUNK / 64]),
-        }
-        if let Some(kernel) = params.light {
-            with_kernel!(params.features, F => {
-                light::<F>(geo, params, kernel, start, f, false, mask);
-                if params.two_sided {
-                    light::<F>(geo, params, kernel, start, b, true, mask);
+        at_level(
+            #[inline(always)]
+            || {
+                let start = c * VERTEX_CHUNK;
+                let mask = match needed {
+                    Some(nd) => match nd.mask(c, start, v.len()) {
+                        Some(m) => m,
+                        None => return,
+                    },
+                    None => None,
+                };
+                let mask = mask.as_ref();
+                match mask {
+                    Some(m) => transform::<true>(geo, params, start, v, m),
+                    None => transform::<false>(geo, params, start, v, &[0; VERTEX_CHUNK / 64]),
                 }
-            })
-        }
+                if let Some(kernel) = params.light {
+                    with_kernel!(params.features, F => {
+                        light::<F>(geo, params, kernel, start, f, false, mask);
+                        if params.two_sided {
+                            light::<F>(geo, params, kernel, start, b, true, mask);
+                        }
+                    })
+                }
+            },
+        )
     };
     // The colour buffers are empty when unlit: chunk them as the vertices, or not at all.
     match (lit, params.two_sided) {
@@ -278,49 +163,55 @@ fn light<const F: u32>(
     back: bool,
     mask: Option<&ChunkMask>,
 ) {
-    let end = start + dst.len();
-    let mut i = start;
-    while i < end {
-        let mi = geo.meshes.partition_point(|m| m.end_vertex <= i);
-        let mesh = &geo.meshes[mi];
-        let stop = mesh.end_vertex.min(end);
-        let mat = &MatX8::splat(
-            &p.materials[if back {
-                mesh.back_material
-            } else {
-                mesh.material
-            } as usize],
-        );
-        while i < stop {
-            if mask.is_some_and(|m| !any_bits(m, i - start, (i + 8).min(stop) - start)) {
-                i += 8;
-                continue;
+    at_level(
+        #[inline(always)]
+        || {
+            let end = start + dst.len();
+            let mut i = start;
+            while i < end {
+                let mi = geo.meshes.partition_point(|m| m.end_vertex <= i);
+                let mesh = &geo.meshes[mi];
+                let stop = mesh.end_vertex.min(end);
+                let mat = &MatX8::splat(
+                    &p.materials[if back {
+                        mesh.back_material
+                    } else {
+                        mesh.material
+                    } as usize],
+                );
+                while i < stop {
+                    if mask.is_some_and(|m| !any_bits(m, i - start, (i + 8).min(stop) - start)) {
+                        i += 8;
+                        continue;
+                    }
+                    let ld = |v: &[f32]| f32x8::new(v[i..i + 8].try_into().unwrap_or([0.0; 8]));
+                    let pos = V3 {
+                        x: ld(&geo.wx),
+                        y: ld(&geo.wy),
+                        z: ld(&geo.wz),
+                    };
+                    let mut n = V3 {
+                        x: ld(&geo.nx),
+                        y: ld(&geo.ny),
+                        z: ld(&geo.nz),
+                    };
+                    if back {
+                        n = -n;
+                    }
+                    let active = (1u32 << (stop - i).min(8)) - 1;
+                    let mut c =
+                        super::light::shade::<F>(kernel, mat, pos, n, p.shadows, active, None);
+                    if p.clamp {
+                        c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
+                    }
+                    let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                    for l in 0..8.min(stop - i) {
+                        dst[i - start + l] = [r[l], g[l], b[l], 1.0];
+                    }
+                    i += 8;
+                }
+                i = stop;
             }
-            let ld = |v: &[f32]| f32x8::new(v[i..i + 8].try_into().unwrap_or([0.0; 8]));
-            let pos = V3 {
-                x: ld(&geo.wx),
-                y: ld(&geo.wy),
-                z: ld(&geo.wz),
-            };
-            let mut n = V3 {
-                x: ld(&geo.nx),
-                y: ld(&geo.ny),
-                z: ld(&geo.nz),
-            };
-            if back {
-                n = -n;
-            }
-            let active = (1u32 << (stop - i).min(8)) - 1;
-            let mut c = super::light::shade::<F>(kernel, mat, pos, n, p.shadows, active, None);
-            if p.clamp {
-                c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
-            }
-            let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
-            for l in 0..8.min(stop - i) {
-                dst[i - start + l] = [r[l], g[l], b[l], 1.0];
-            }
-            i += 8;
-        }
-        i = stop;
-    }
+        },
+    )
 }

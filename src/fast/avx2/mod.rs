@@ -3,20 +3,22 @@
 //! repository's `.cargo/config.toml`), run where the CPU has them.
 //!
 //! `wide` picks its lanes when it is compiled, so a baseline build's `f32x8` is two SSE2
-//! halves, whatever the CPU. Here the same source files as the base level's tile stages
-//! (simd, light, framebuffer, raster, shade, tile) are compiled a second time over
+//! halves, whatever the CPU. Here the same source files as the base level's stages that
+//! use lanes (simd, light, vertex, setup, binner, framebuffer, raster, shade, tile) are
+//! compiled a second time over
 //! [`lanes`], machband's own 256-bit types with `wide`'s lanes and bits; the lane-free
 //! modules they import (data, frame, kernel, shadow) are the base level's, so the frame's data
-//! passes between levels as it is. [`tile::run`] is the level's entry: its body, and that
-//! of every stage function not inlined into it, runs inside `lanes::at_level`, a
+//! passes between levels as it is. [`vertex::run`], [`binner::run`] and [`tile::run`] are
+//! the level's entries: their bodies (per chunk, per row of tiles), and those of the
+//! stage functions not inlined into them, run inside `lanes::at_level`, a
 //! `#[target_feature(enable = "avx2,fma")]` function into which the lane methods
 //! (`#[inline(always)]`) inline as single instructions.
 //!
 //! The frame picks the level once ([`available`]); the bytes are the same at every level
 //! (`fast::tests::same_bytes_at_every_simd_level`).
 
-// The base level alone uses some items of these files (the binner's and the vertex
-// stage's lighting, the coverage counts, the BGRA swap); and including each a second
+// The base level alone uses some items of these files (the coverage counts, the BGRA
+// swap); and including each a second
 // time is the point (clippy's `duplicate_mod`).
 #![allow(dead_code, clippy::duplicate_mod)]
 
@@ -32,6 +34,15 @@ mod light;
 
 #[path = "../framebuffer.rs"]
 mod framebuffer;
+
+#[path = "../vertex.rs"]
+pub mod vertex;
+
+#[path = "../setup.rs"]
+mod setup;
+
+#[path = "../binner.rs"]
+pub mod binner;
 
 #[path = "../raster.rs"]
 mod raster;
