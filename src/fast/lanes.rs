@@ -1,6 +1,6 @@
 //! The lanes of the build's own SIMD level: `wide`'s 8-lane types, as wide as the build's
 //! target features make them (two SSE2 halves in a baseline x86-64 build, one AVX2
-//! register under `-C target-cpu=x86-64-v3`). `super::simd` builds on these; the tile
+//! register under `-C target-cpu=x86-64-v3`). `super::simd` builds on these; the
 //! stages compiled again for a level the build lacks take their lanes from that level's
 //! own file instead (`avx2/lanes.rs`).
 

@@ -2,8 +2,9 @@
 //! framebuffer) on its own thread pool and keeps every buffer between frames, so a
 //! second frame of the same scene allocates nothing.
 
-// Shared by the stages: SIMD lanes, the data passed between stages, the shadow rays and
-// the SIMD lighting kernel (used by vertex, setup and shade).
+// Shared by the stages: SIMD lanes, the data passed between stages, the frame's inputs to
+// them, the shadow rays, and the lighting kernel's data and its 8-lane evaluation (used by
+// vertex, setup and shade).
 mod data;
 mod frame;
 mod kernel;
