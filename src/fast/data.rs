@@ -6,8 +6,7 @@
 
 use glam::DVec3;
 
-use super::simd::{V3, f32x8};
-use crate::scene::Shading;
+use crate::scene::{Encoding, Mesh, Scene, Shading};
 
 // ---- Scene geometry and its clusters (built once per scene) --------------------
 
@@ -42,6 +41,59 @@ pub struct Geometry {
     pub triangles: Vec<[u32; 3]>,
     pub meshes: Vec<MeshRange>,
     pub vertex_count: usize,
+}
+
+impl Geometry {
+    /// The scene's meshes in one vertex array (padded by 8 lanes) and one triangle list.
+    pub fn new(scene: &Scene) -> Geometry {
+        let mut g = Geometry::default();
+        for mesh in &scene.meshes {
+            let base = g.vertex_count as u32;
+            let first_triangle = g.triangles.len();
+            g.vertex_count += mesh.positions.len();
+            g.triangles
+                .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
+            g.meshes.push(MeshRange {
+                end_vertex: g.vertex_count,
+                first_triangle,
+                end_triangle: g.triangles.len(),
+                material: mesh.material,
+                back_material: mesh.back_material,
+            });
+        }
+        let n = g.vertex_count + 8;
+        for v in [&mut g.px, &mut g.py, &mut g.pz] {
+            v.resize(n, 0.0);
+        }
+        for v in [
+            &mut g.wx, &mut g.wy, &mut g.wz, &mut g.nx, &mut g.ny, &mut g.nz,
+        ] {
+            v.resize(n, 0.0);
+        }
+        let mut start = 0;
+        for mesh in &scene.meshes {
+            g.write_vertices(start, mesh);
+            start += mesh.positions.len();
+        }
+        g
+    }
+
+    /// Writes `mesh`'s positions (f64 and f32) and normals (f32) from global vertex
+    /// `start` on: building the geometry, and a prepared scene's moved mesh.
+    pub fn write_vertices(&mut self, start: usize, mesh: &Mesh) {
+        for (k, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
+            let v = start + k;
+            (self.px[v], self.py[v], self.pz[v]) = (p.x, p.y, p.z);
+            (self.wx[v], self.wy[v], self.wz[v]) = (p.x as f32, p.y as f32, p.z as f32);
+            (self.nx[v], self.ny[v], self.nz[v]) = (n.x as f32, n.y as f32, n.z as f32);
+        }
+    }
+
+    /// The mesh that owns global triangle `t`.
+    pub fn mesh_of_triangle(&self, t: usize) -> &MeshRange {
+        let i = self.meshes.partition_point(|m| m.end_triangle <= t);
+        &self.meshes[i]
+    }
 }
 
 /// At most this many triangles per cluster.
@@ -103,6 +155,54 @@ pub struct CullStats {
 pub struct Needed<'a> {
     pub clusters: &'a Clusters,
     pub visible: &'a [u8],
+}
+
+/// Which vertices of one [`VERTEX_CHUNK`] the visible clusters use, one bit each (bit `i % 64` of
+/// word `i / 64`, relative to the chunk's first vertex).
+pub type ChunkMask = [u64; VERTEX_CHUNK / 64];
+
+impl Needed<'_> {
+    /// The vertices of chunk `c` (first vertex `start`, `len` of them) that visible
+    /// clusters use: `None` when there are none, all of them (`Some(None)`) when no
+    /// cluster that uses the chunk is culled.
+    pub fn mask(&self, c: usize, start: usize, len: usize) -> Option<Option<ChunkMask>> {
+        let k = self.clusters;
+        let (a, b) = (k.vchunk_first[c] as usize, k.vchunk_first[c + 1] as usize);
+        let users = &k.vchunk_list[a..b];
+        if users.iter().all(|&i| self.visible[i as usize] != 0) {
+            return Some(None);
+        }
+        let mut mask = [0u64; VERTEX_CHUNK / 64];
+        let mut any = false;
+        for &i in users {
+            if self.visible[i as usize] == 0 {
+                continue;
+            }
+            let cl = &k.list[i as usize];
+            let lo = (cl.first_vertex as usize).max(start) - start;
+            let hi = (cl.end_vertex as usize).min(start + len) - start;
+            if lo < hi {
+                set_bits(&mut mask, lo, hi);
+                any = true;
+            }
+        }
+        any.then_some(Some(mask))
+    }
+}
+
+/// Sets bits lo .. hi.
+fn set_bits(mask: &mut ChunkMask, lo: usize, hi: usize) {
+    let (wa, wb) = (lo / 64, (hi - 1) / 64);
+    for (w, word) in mask.iter_mut().enumerate().take(wb + 1).skip(wa) {
+        let from = if w == wa { lo % 64 } else { 0 };
+        let to = if w == wb { (hi - 1) % 64 + 1 } else { 64 };
+        let bits = if to - from == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << (to - from)) - 1) << from
+        };
+        *word |= bits;
+    }
 }
 
 /// A transformed vertex.
@@ -287,6 +387,9 @@ pub struct TileRect {
     pub h: i32,
 }
 
+/// Blocks (8x8 pixels) per tile side.
+pub const BLOCKS: usize = TILE / 8;
+
 /// Per-sample visibility of one tile, sample-major: index `(s * TILE + y) * TILE + x`.
 #[derive(Clone, Debug, Default)]
 pub struct Visibility {
@@ -308,6 +411,40 @@ pub struct Visibility {
     /// The tile's last triangle (encoded id) that uses the coarse test; the ones before it
     /// raise floors for it (0: none do).
     pub raise_before: u32,
+}
+
+impl Visibility {
+    /// Makes every sample empty again. Only the rows the last tile drew into are reset
+    /// (the buffer stays clean outside them), so a tile that a few small triangles touch
+    /// costs little.
+    pub fn clear(&mut self, samples: usize) {
+        let n = PLANE * samples;
+        if self.depth.len() != n {
+            self.depth.clear();
+            self.depth.resize(n, f32::NEG_INFINITY);
+            self.ids.clear();
+            self.ids.resize(n, NONE);
+        } else if self.rows.0 < self.rows.1 {
+            let (lo, hi) = (self.rows.0 as usize * TILE, self.rows.1 as usize * TILE);
+            for s in 0..samples {
+                let plane = s * PLANE;
+                self.depth[plane + lo..plane + hi].fill(f32::NEG_INFINITY);
+                self.ids[plane + lo..plane + hi].fill(NONE);
+            }
+        }
+        self.rows = (TILE as u32, 0);
+        // Every sample is empty again.
+        self.floor.clear();
+        self.floor
+            .resize(BLOCKS * BLOCKS * samples, f32::NEG_INFINITY);
+        self.floored.clear();
+        self.floored.resize(samples, 0);
+    }
+
+    /// The tile rows that may hold fragments: [lo, hi).
+    pub fn dirty_rows(&self) -> (usize, usize) {
+        (self.rows.0 as usize, self.rows.1 as usize)
+    }
 }
 
 /// A triangle uses the coarse depth bound where its box in a tile has at least this many
@@ -376,14 +513,16 @@ impl SampleOffsets {
     }
 }
 
-/// Where the shading stage puts a tile's colours (the output stage's side of the seam).
-pub trait Groups {
-    /// The group of 8 pixels from tile pixel (gx, y): `c` on the `covered` lanes; the
-    /// others hold no colour (the background). Every group of the tile comes once.
-    fn group(&mut self, y: usize, gx: usize, covered: f32x8, c: V3);
-    /// Flat shading: the group from tile pixel (gx, y) whose lane l shows triangle
-    /// `ids[l]` ([`NONE`]: none, the background) in the colour `colour(id)` gives. A
-    /// triangle has one colour, so the sink may make its pixel once and reuse it for the
-    /// rest of the tile.
-    fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]);
+/// Where a frame's pixels go.
+pub enum Target<'a> {
+    /// Linear RGBA f32, alpha 1 (EXR, tests).
+    Linear(&'a mut [[f32; 4]]),
+    /// RGBA8 with the scene's encoding (PNG, benchmarks).
+    Rgba8(&'a mut [[u8; 4]], Encoding),
+}
+
+/// One tile row's scratch, reused across frames.
+#[derive(Clone, Debug, Default)]
+pub struct TileScratch {
+    pub vis: Visibility,
 }
