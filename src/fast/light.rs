@@ -81,66 +81,74 @@ pub struct MatX8 {
 
 impl MatX8 {
     pub fn splat(m: &MaterialF32) -> MatX8 {
-        MatX8 {
-            ambient: V3::splat(m.ambient),
-            diffuse: V3::splat(m.diffuse),
-            specular: V3::splat(m.specular),
-            base: V3::splat(m.base),
-            shininess: V3::splat(m.shininess),
-            schlick: if m.schlick {
-                f32x8::splat(f32::from_bits(u32::MAX))
-            } else {
-                f32x8::ZERO
+        at_level(
+            #[inline(always)]
+            || MatX8 {
+                ambient: V3::splat(m.ambient),
+                diffuse: V3::splat(m.diffuse),
+                specular: V3::splat(m.specular),
+                base: V3::splat(m.base),
+                shininess: V3::splat(m.shininess),
+                schlick: if m.schlick {
+                    f32x8::splat(f32::from_bits(u32::MAX))
+                } else {
+                    f32x8::ZERO
+                },
+                grey_shininess: m.grey_shininess,
+                int_shininess: m.int_shininess,
+                any_specular: m.has_specular(),
             },
-            grey_shininess: m.grey_shininess,
-            int_shininess: m.int_shininess,
-            any_specular: m.has_specular(),
-        }
+        )
     }
 
     /// Lane i takes `mats[ids[i]]`.
     pub fn gather(mats: &[MaterialF32], ids: &[u32; 8]) -> MatX8 {
-        if ids.iter().all(|&i| i == ids[0]) {
-            return MatX8::splat(&mats[ids[0] as usize]);
-        }
-        let g = |f: &dyn Fn(&MaterialF32) -> [f32; 3]| -> V3 {
-            let mut x = [0f32; 8];
-            let mut y = [0f32; 8];
-            let mut z = [0f32; 8];
-            for l in 0..8 {
-                let v = f(&mats[ids[l] as usize]);
-                x[l] = v[0];
-                y[l] = v[1];
-                z[l] = v[2];
-            }
-            V3 {
-                x: f32x8::new(x),
-                y: f32x8::new(y),
-                z: f32x8::new(z),
-            }
-        };
-        let mut schlick = [0f32; 8];
-        let mut grey = true;
-        let mut any_specular = false;
-        for l in 0..8 {
-            let m = &mats[ids[l] as usize];
-            if m.schlick {
-                schlick[l] = f32::from_bits(u32::MAX);
-            }
-            grey &= m.grey_shininess;
-            any_specular |= m.has_specular();
-        }
-        MatX8 {
-            ambient: g(&|m| m.ambient),
-            diffuse: g(&|m| m.diffuse),
-            specular: g(&|m| m.specular),
-            base: g(&|m| m.base),
-            shininess: g(&|m| m.shininess),
-            schlick: f32x8::new(schlick),
-            grey_shininess: grey,
-            int_shininess: None,
-            any_specular,
-        }
+        at_level(
+            #[inline(always)]
+            || {
+                if ids.iter().all(|&i| i == ids[0]) {
+                    return MatX8::splat(&mats[ids[0] as usize]);
+                }
+                let g = |f: &dyn Fn(&MaterialF32) -> [f32; 3]| -> V3 {
+                    let mut x = [0f32; 8];
+                    let mut y = [0f32; 8];
+                    let mut z = [0f32; 8];
+                    for l in 0..8 {
+                        let v = f(&mats[ids[l] as usize]);
+                        x[l] = v[0];
+                        y[l] = v[1];
+                        z[l] = v[2];
+                    }
+                    V3 {
+                        x: f32x8::new(x),
+                        y: f32x8::new(y),
+                        z: f32x8::new(z),
+                    }
+                };
+                let mut schlick = [0f32; 8];
+                let mut grey = true;
+                let mut any_specular = false;
+                for l in 0..8 {
+                    let m = &mats[ids[l] as usize];
+                    if m.schlick {
+                        schlick[l] = f32::from_bits(u32::MAX);
+                    }
+                    grey &= m.grey_shininess;
+                    any_specular |= m.has_specular();
+                }
+                MatX8 {
+                    ambient: g(&|m| m.ambient),
+                    diffuse: g(&|m| m.diffuse),
+                    specular: g(&|m| m.specular),
+                    base: g(&|m| m.base),
+                    shininess: g(&|m| m.shininess),
+                    schlick: f32x8::new(schlick),
+                    grey_shininess: grey,
+                    int_shininess: None,
+                    any_specular,
+                }
+            },
+        )
     }
 }
 

@@ -806,70 +806,76 @@ fn draw_big(
     (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
     vis: &mut impl Fragments,
 ) {
-    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
-    let gx0 = lx0 & !7;
-    let x_start = tile.x + gx0;
-    let idv = i32x8::splat(id as i32);
-    for (s, &(ox, oy)) in offsets.iter().enumerate() {
-        let mut start = [(i64x4::ZERO, i64x4::ZERO); 3];
-        let mut step_x = [0i64; 3];
-        let mut step_y = [0i64; 3];
-        let mut skip = false;
-        for k in 0..3 {
-            let (a, b) = (i128::from(e.ga[k]), i128::from(e.gb[k]));
-            let (v, least, most) = edge_range_wide(a, b, e.base[k], (ox, oy), [rx0, rx1, ry0, ry1]);
-            if most < 0 {
-                skip = true;
-                break;
-            }
-            if least < 0 {
-                let v0 = (v - i128::from(rx0 - x_start) * a) as i64;
-                let (a, b) = (e.ga[k], e.gb[k]);
-                start[k] = (
-                    i64x4::new([v0, v0 + a, v0 + 2 * a, v0 + 3 * a]),
-                    i64x4::new([v0 + 4 * a, v0 + 5 * a, v0 + 6 * a, v0 + 7 * a]),
-                );
-                step_x[k] = 8 * a;
-                step_y[k] = b;
-            }
-        }
-        if skip {
-            continue;
-        }
-        let plane = s * PLANE;
-        let zev = DepthEval::new(t, x_start, ry0, ox, oy);
-        let mut row = start;
-        for y in ry0..=ry1 {
-            let zrow = zev.row(y - ry0);
-            let base = plane + ((y - tile.y) as usize) * TILE;
-            let mut ev = row;
-            let mut gx = gx0;
-            while gx <= lx1 {
-                let lo = ev[0].0 | ev[1].0 | ev[2].0;
-                let hi = ev[0].1 | ev[1].1 | ev[2].1;
-                // Sign bits of the OR: set where some edge is negative.
-                let outside = lo.to_bitmask() | (hi.to_bitmask() << 4);
-                let mut bits = !outside & 0xff;
-                let first = (lx0 - gx).max(0);
-                let last = (lx1 - gx).min(7);
-                bits &= (0xffu32 << first) & (0xffu32 >> (7 - last));
-                if bits != 0 {
-                    let inside: f32x8 = cast(bit_lanes(bits));
-                    let z = zev.lanes(zrow, gx - gx0);
-                    vis.fragments(base + gx as usize, inside, z, idv);
-                }
+    at_level(
+        #[inline(always)]
+        || {
+            let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+            let gx0 = lx0 & !7;
+            let x_start = tile.x + gx0;
+            let idv = i32x8::splat(id as i32);
+            for (s, &(ox, oy)) in offsets.iter().enumerate() {
+                let mut start = [(i64x4::ZERO, i64x4::ZERO); 3];
+                let mut step_x = [0i64; 3];
+                let mut step_y = [0i64; 3];
+                let mut skip = false;
                 for k in 0..3 {
-                    let sx = i64x4::splat(step_x[k]);
-                    ev[k] = (ev[k].0 + sx, ev[k].1 + sx);
+                    let (a, b) = (i128::from(e.ga[k]), i128::from(e.gb[k]));
+                    let (v, least, most) =
+                        edge_range_wide(a, b, e.base[k], (ox, oy), [rx0, rx1, ry0, ry1]);
+                    if most < 0 {
+                        skip = true;
+                        break;
+                    }
+                    if least < 0 {
+                        let v0 = (v - i128::from(rx0 - x_start) * a) as i64;
+                        let (a, b) = (e.ga[k], e.gb[k]);
+                        start[k] = (
+                            i64x4::new([v0, v0 + a, v0 + 2 * a, v0 + 3 * a]),
+                            i64x4::new([v0 + 4 * a, v0 + 5 * a, v0 + 6 * a, v0 + 7 * a]),
+                        );
+                        step_x[k] = 8 * a;
+                        step_y[k] = b;
+                    }
                 }
-                gx += 8;
+                if skip {
+                    continue;
+                }
+                let plane = s * PLANE;
+                let zev = DepthEval::new(t, x_start, ry0, ox, oy);
+                let mut row = start;
+                for y in ry0..=ry1 {
+                    let zrow = zev.row(y - ry0);
+                    let base = plane + ((y - tile.y) as usize) * TILE;
+                    let mut ev = row;
+                    let mut gx = gx0;
+                    while gx <= lx1 {
+                        let lo = ev[0].0 | ev[1].0 | ev[2].0;
+                        let hi = ev[0].1 | ev[1].1 | ev[2].1;
+                        // Sign bits of the OR: set where some edge is negative.
+                        let outside = lo.to_bitmask() | (hi.to_bitmask() << 4);
+                        let mut bits = !outside & 0xff;
+                        let first = (lx0 - gx).max(0);
+                        let last = (lx1 - gx).min(7);
+                        bits &= (0xffu32 << first) & (0xffu32 >> (7 - last));
+                        if bits != 0 {
+                            let inside: f32x8 = cast(bit_lanes(bits));
+                            let z = zev.lanes(zrow, gx - gx0);
+                            vis.fragments(base + gx as usize, inside, z, idv);
+                        }
+                        for k in 0..3 {
+                            let sx = i64x4::splat(step_x[k]);
+                            ev[k] = (ev[k].0 + sx, ev[k].1 + sx);
+                        }
+                        gx += 8;
+                    }
+                    for k in 0..3 {
+                        let sy = i64x4::splat(step_y[k]);
+                        row[k] = (row[k].0 + sy, row[k].1 + sy);
+                    }
+                }
             }
-            for k in 0..3 {
-                let sy = i64x4::splat(step_y[k]);
-                row[k] = (row[k].0 + sy, row[k].1 + sy);
-            }
-        }
-    }
+        },
+    )
 }
 
 #[cfg(test)]

@@ -93,62 +93,67 @@ fn transform<const MASKED: bool>(
     dst: &mut [VertexOut],
     mask: &ChunkMask,
 ) {
-    let m = p.view_projection;
-    let cols = [m.x_axis, m.y_axis, m.z_axis, m.w_axis];
-    let row = |r: usize| -> [f64x4; 4] {
-        let pick = |c: glam::DVec4| [c.x, c.y, c.z, c.w][r];
-        [
-            f64x4::splat(pick(cols[0])),
-            f64x4::splat(pick(cols[1])),
-            f64x4::splat(pick(cols[2])),
-            f64x4::splat(pick(cols[3])),
-        ]
-    };
-    let rows = [row(0), row(1), row(2), row(3)];
-    let vz = p.view.row(2);
-    let (w, h) = (
-        f64x4::splat(f64::from(p.width)),
-        f64x4::splat(f64::from(p.height)),
-    );
-    let (one, half, sub) = (f64x4::ONE, f64x4::splat(0.5), f64x4::splat(256.0));
-    for (k, out) in dst.chunks_mut(4).enumerate() {
-        if MASKED && (mask[k / 16] >> (k % 16 * 4)) & 0xf == 0 {
-            continue;
-        }
-        let i = start + k * 4;
-        let x = f64x4::new(geo.px[i..i + 4].try_into().unwrap_or([0.0; 4]));
-        let y = f64x4::new(geo.py[i..i + 4].try_into().unwrap_or([0.0; 4]));
-        let z = f64x4::new(geo.pz[i..i + 4].try_into().unwrap_or([0.0; 4]));
-        // glam's order: ((c0 * x + c1 * y) + c2 * z) + c3 * 1.
-        let tr = |r: &[f64x4; 4]| ((r[0] * x + r[1] * y) + r[2] * z) + r[3];
-        let (cx, cy, cz, cw) = (tr(&rows[0]), tr(&rows[1]), tr(&rows[2]), tr(&rows[3]));
-        let wx = (cx / cw + one) * half * w;
-        let wy = (one - cy / cw) * half * h;
-        let (ux, uy) = (wx * sub, wy * sub);
-        let (sx, sy) = (ux.round_ties_even(), uy.round_ties_even());
-        let key = if p.orthographic {
-            ((f64x4::splat(vz.x) * x + f64x4::splat(vz.y) * y) + f64x4::splat(vz.z) * z)
-                + f64x4::splat(vz.w)
-        } else {
-            one / cw
-        };
-        let (cx, cy, cz, cw) = (cx.to_array(), cy.to_array(), cz.to_array(), cw.to_array());
-        let (sx, sy, key) = (sx.to_array(), sy.to_array(), key.to_array());
-        let (ux, uy) = (ux.to_array(), uy.to_array());
-        for (l, o) in out.iter_mut().enumerate() {
-            *o = VertexOut {
-                clip: [cx[l], cy[l], cz[l], cw[l]],
-                sx: sx[l],
-                sy: sy[l],
-                ix: to_fixed(sx[l]),
-                iy: to_fixed(sy[l]),
-                ux: ux[l],
-                uy: uy[l],
-                key: key[l],
-                code: outcode(&[cx[l], cy[l], cz[l], cw[l]]),
+    at_level(
+        #[inline(always)]
+        || {
+            let m = p.view_projection;
+            let cols = [m.x_axis, m.y_axis, m.z_axis, m.w_axis];
+            let row = |r: usize| -> [f64x4; 4] {
+                let pick = |c: glam::DVec4| [c.x, c.y, c.z, c.w][r];
+                [
+                    f64x4::splat(pick(cols[0])),
+                    f64x4::splat(pick(cols[1])),
+                    f64x4::splat(pick(cols[2])),
+                    f64x4::splat(pick(cols[3])),
+                ]
             };
-        }
-    }
+            let rows = [row(0), row(1), row(2), row(3)];
+            let vz = p.view.row(2);
+            let (w, h) = (
+                f64x4::splat(f64::from(p.width)),
+                f64x4::splat(f64::from(p.height)),
+            );
+            let (one, half, sub) = (f64x4::ONE, f64x4::splat(0.5), f64x4::splat(256.0));
+            for (k, out) in dst.chunks_mut(4).enumerate() {
+                if MASKED && (mask[k / 16] >> (k % 16 * 4)) & 0xf == 0 {
+                    continue;
+                }
+                let i = start + k * 4;
+                let x = f64x4::new(geo.px[i..i + 4].try_into().unwrap_or([0.0; 4]));
+                let y = f64x4::new(geo.py[i..i + 4].try_into().unwrap_or([0.0; 4]));
+                let z = f64x4::new(geo.pz[i..i + 4].try_into().unwrap_or([0.0; 4]));
+                // glam's order: ((c0 * x + c1 * y) + c2 * z) + c3 * 1.
+                let tr = |r: &[f64x4; 4]| ((r[0] * x + r[1] * y) + r[2] * z) + r[3];
+                let (cx, cy, cz, cw) = (tr(&rows[0]), tr(&rows[1]), tr(&rows[2]), tr(&rows[3]));
+                let wx = (cx / cw + one) * half * w;
+                let wy = (one - cy / cw) * half * h;
+                let (ux, uy) = (wx * sub, wy * sub);
+                let (sx, sy) = (ux.round_ties_even(), uy.round_ties_even());
+                let key = if p.orthographic {
+                    ((f64x4::splat(vz.x) * x + f64x4::splat(vz.y) * y) + f64x4::splat(vz.z) * z)
+                        + f64x4::splat(vz.w)
+                } else {
+                    one / cw
+                };
+                let (cx, cy, cz, cw) = (cx.to_array(), cy.to_array(), cz.to_array(), cw.to_array());
+                let (sx, sy, key) = (sx.to_array(), sy.to_array(), key.to_array());
+                let (ux, uy) = (ux.to_array(), uy.to_array());
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = VertexOut {
+                        clip: [cx[l], cy[l], cz[l], cw[l]],
+                        sx: sx[l],
+                        sy: sy[l],
+                        ix: to_fixed(sx[l]),
+                        iy: to_fixed(sy[l]),
+                        ux: ux[l],
+                        uy: uy[l],
+                        key: key[l],
+                        code: outcode(&[cx[l], cy[l], cz[l], cw[l]]),
+                    };
+                }
+            }
+        },
+    )
 }
 
 /// Lights vertices `start .. start + dst.len()` eight at a time, per mesh (one material
