@@ -416,7 +416,9 @@ pub struct Visibility {
 impl Visibility {
     /// Makes every sample empty again. Only the rows the last tile drew into are reset
     /// (the buffer stays clean outside them), so a tile that a few small triangles touch
-    /// costs little.
+    /// costs little. Inlined, so that its fills are vectorized at the caller's SIMD level
+    /// (the tile job's; out of line they ran on SSE2 in a baseline build).
+    #[inline(always)]
     pub fn clear(&mut self, samples: usize) {
         let n = PLANE * samples;
         if self.depth.len() != n {

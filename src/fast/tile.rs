@@ -105,7 +105,11 @@ impl BackgroundRun {
             w: self.w as i32,
             h: self.h as i32,
         };
-        fill(&rect, background, &mut out[self.start..], px_stride);
+        // At the level's width: the fill is a loop the compiler vectorizes.
+        at_level(
+            #[inline(always)]
+            || fill(&rect, background, &mut out[self.start..], px_stride),
+        );
         r0.elapsed()
     }
 }
