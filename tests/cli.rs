@@ -238,6 +238,7 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
             "\"frames\":2",
             "\"median_ms\":",
             "\"min_ms\":",
+            "\"simd\":\"",
         ] {
             assert!(line.contains(key), "{key} missing from {line}");
         }
@@ -255,6 +256,18 @@ fn bench_prints_one_json_object_per_scene_and_mode() {
         1,
         "--shading limits the modes:\n{text}"
     );
+    // The JSON names the SIMD level the table's header names.
+    let level = text
+        .lines()
+        .next()
+        .and_then(|h| h.split(", SIMD ").nth(1))
+        .unwrap_or_else(|| panic!("no SIMD level in the header:\n{text}"));
+    for line in &lines {
+        assert!(
+            line.contains(&format!("\"simd\":\"{level}\"")),
+            "{level}: {line}"
+        );
+    }
 }
 
 /// `--progress always` prints progress lines on stderr (into a pipe: whole lines of the

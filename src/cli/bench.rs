@@ -20,6 +20,8 @@ pub struct BenchRow {
     pub height: u32,
     pub samples: u32,
     pub threads: usize,
+    /// The SIMD level the frames ran at (`SimdLevel::describe`).
+    pub simd: String,
     pub frames: usize,
     pub median_ms: f64,
     pub min_ms: f64,
@@ -45,7 +47,7 @@ impl BenchRow {
     /// One JSON object (one line).
     pub fn json(&self) -> String {
         format!(
-            "{{\"scene\":{},\"mode\":\"{}\",\"triangles\":{},\"width\":{},\"height\":{},\"samples\":{},\"threads\":{},\"frames\":{},\"median_ms\":{:.4},\"min_ms\":{:.4},\"mtris_per_s\":{:.3},\"mpix_per_s\":{:.3},\"vertex_ms\":{:.4},\"setup_bin_ms\":{:.4},\"raster_shade_ms\":{:.4},\"resolve_ms\":{:.4}}}",
+            "{{\"scene\":{},\"mode\":\"{}\",\"triangles\":{},\"width\":{},\"height\":{},\"samples\":{},\"threads\":{},\"simd\":{},\"frames\":{},\"median_ms\":{:.4},\"min_ms\":{:.4},\"mtris_per_s\":{:.3},\"mpix_per_s\":{:.3},\"vertex_ms\":{:.4},\"setup_bin_ms\":{:.4},\"raster_shade_ms\":{:.4},\"resolve_ms\":{:.4}}}",
             json_string(&self.scene),
             self.mode_name(),
             self.triangles,
@@ -53,6 +55,7 @@ impl BenchRow {
             self.height,
             self.samples,
             self.threads,
+            json_string(&self.simd),
             self.frames,
             self.median_ms,
             self.min_ms,
@@ -190,6 +193,7 @@ pub fn bench_scene(
         height: scene.output.height,
         samples: scene.output.samples,
         threads: renderer.threads(),
+        simd: renderer.simd_level().describe().to_string(),
         frames: total_ms.len(),
         median_ms: median(&mut total_ms),
         min_ms,

@@ -174,7 +174,10 @@ pub fn powi(x: f32x8, mut e: u32) -> f32x8 {
 /// the general kernel of `k`, at the 8 pixels from `pixels` if given.
 #[cfg(test)]
 pub fn shade_general(k: &LightKernel, m: &MatX8, p: V3, n: V3, pixels: Option<[u32; 2]>) -> V3 {
-    super::kernel::with_kernel!(k.general_flags(), F => shade::<F>(k, m, p, n, None, 0, pixels))
+    at_level(
+        #[inline(always)]
+        || super::kernel::with_kernel!(k.general_flags(), F => shade::<F>(k, m, p, n, None, 0, pixels)),
+    )
 }
 
 /// The lit colour at 8 points by kernel `F`; with `shadows` (and `F` has SHADOWS),
