@@ -62,20 +62,34 @@ pub fn shade_groups<const F: u32, const I: u8>(
                 // The row's pixel centres, and its row of the frame (where jitter is hashed).
                 let py = (tile.y as usize + y) as f32 + 0.5;
                 let row = (tile.y as usize + y) as u32;
-                for gx in (0..tile.w as usize).step_by(8) {
+                let w = tile.w as usize;
+                let mut gx = 0;
+                while gx < w {
                     let ids = group_ids(vis, 0, y * TILE + gx);
                     let covered = ids.simd_ne(i32x8::splat(NONE as i32));
                     if covered.to_bitmask() == 0 {
                         out.group(y, gx, cast(covered), V3::splat([0.0; 3]));
+                        gx += 8;
                         continue;
                     }
                     if I == Shading::Flat as u8 && few {
                         out.flat(y, gx, cast(ids), flat_colour(p));
+                        gx += 8;
                         continue;
+                    }
+                    if I == Shading::Gouraud as u8 {
+                        let id = ids.to_array()[0];
+                        if ids.simd_eq(i32x8::splat(id)).all() {
+                            let end = uniform_run(vis, y, gx + 8, w, id);
+                            gouraud_run(tile, py, y, (gx, end), id as u32, p, out);
+                            gx = end;
+                            continue;
+                        }
                     }
                     let (covered, c) =
                         shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p, &mut mat);
                     out.group(y, gx, covered, c);
+                    gx += 8;
                 }
             }
         },
@@ -299,9 +313,7 @@ fn shade_lanes<const F: u32, const I: u8>(
         let pl = &chunk.planes[k * stride..(k + 1) * stride];
         let mut fx = px - f32x8::splat(t.rx);
         let mut fy = f32x8::splat(py - t.ry);
-        let plane = |k: usize, fx: f32x8, fy: f32x8| {
-            f32x8::splat(pl[k][2]) + f32x8::splat(pl[k][0]) * fx + f32x8::splat(pl[k][1]) * fy
-        };
+        let plane = |k: usize, fx: f32x8, fy: f32x8| Plane::new(pl[k], fy).at(fx);
         if let Some(at) = &at
             && interp != Shading::Flat
             && !p.linear
@@ -321,13 +333,9 @@ fn shade_lanes<const F: u32, const I: u8>(
                 }
             }
             Shading::Gouraud => {
-                let inv_q = if p.linear {
-                    f32x8::ONE
-                } else {
-                    f32x8::ONE / ev(0)
-                };
-                for (ch, a) in a.iter_mut().enumerate().take(3) {
-                    *a = m.select(ev(ch + 1) * inv_q, *a);
+                let c = gouraud_colour(p.linear, ev);
+                for (a, c) in a.iter_mut().zip(c) {
+                    *a = m.select(c, *a);
                 }
             }
             Shading::Phong => {
@@ -362,8 +370,8 @@ fn shade_lanes<const F: u32, const I: u8>(
             y: a[1],
             z: a[2],
         };
-        if p.clamp && interp == Shading::Gouraud {
-            c.at_least(zero).at_most(f32x8::ONE)
+        if interp == Shading::Gouraud {
+            gouraud_clamp(p.clamp, c)
         } else {
             c
         }
@@ -394,6 +402,107 @@ fn shade_lanes<const F: u32, const I: u8>(
         phong_finish::<F>(p, n, pos, flip, face, mat, covered.to_bitmask(), pixels)
     };
     (covered_f, colour)
+}
+
+/// An attribute plane on a row of pixels: `c + a fx + b fy` at offsets (fx, fy) from the
+/// triangle's reference point, with `b fy` made once for the row (or per lane, where a
+/// lane's centre moved).
+#[derive(Clone, Copy)]
+struct Plane {
+    a: f32x8,
+    b_fy: f32x8,
+    c: f32x8,
+}
+
+impl Plane {
+    #[inline(always)]
+    fn new(plane: [f32; 3], fy: f32x8) -> Plane {
+        Plane {
+            a: f32x8::splat(plane[0]),
+            b_fy: f32x8::splat(plane[1]) * fy,
+            c: f32x8::splat(plane[2]),
+        }
+    }
+
+    /// The plane's values at the lanes' x offsets `fx`.
+    #[inline(always)]
+    fn at(&self, fx: f32x8) -> f32x8 {
+        self.c + self.a * fx + self.b_fy
+    }
+}
+
+/// A Gouraud triangle's colour from its planes `ev(k)` (q = 1/w, then the colour over w),
+/// before the clamp.
+#[inline(always)]
+fn gouraud_colour(linear: bool, ev: impl Fn(usize) -> f32x8) -> [f32x8; 3] {
+    let inv_q = if linear {
+        f32x8::ONE
+    } else {
+        f32x8::ONE / ev(0)
+    };
+    [ev(1) * inv_q, ev(2) * inv_q, ev(3) * inv_q]
+}
+
+/// A Gouraud colour clamped to [0, 1] where the scene asks.
+#[inline(always)]
+fn gouraud_clamp(clamp: bool, c: V3) -> V3 {
+    if clamp {
+        c.at_least(f32x8::ZERO).at_most(f32x8::ONE)
+    } else {
+        c
+    }
+}
+
+/// The end (a group column, at most `w`) of the run of groups from column `gx` on tile row
+/// `y` that are wholly triangle `id`'s.
+#[inline(always)]
+fn uniform_run(vis: &Visibility, y: usize, mut gx: usize, w: usize, id: i32) -> usize {
+    while gx < w
+        && group_ids(vis, 0, y * TILE + gx)
+            .simd_eq(i32x8::splat(id))
+            .all()
+    {
+        gx += 8;
+    }
+    gx
+}
+
+/// Gouraud shading of the groups `gx0..gx1` of tile row `y` (pixel centres at `py`), every
+/// lane of them triangle `id`'s: its planes are looked up and set up for the row once, and
+/// each group's lanes are what [`shade_lanes`] gives them.
+#[inline(always)]
+fn gouraud_run(
+    tile: &TileRect,
+    py: f32,
+    y: usize,
+    (gx0, gx1): (usize, usize),
+    id: u32,
+    p: &ShadeParams,
+    out: &mut impl Groups,
+) {
+    let stride = plane_stride(Shading::Gouraud);
+    let (c, k) = decode(id);
+    let chunk = &p.chunks[c];
+    let t = &chunk.tris[k];
+    let pl = &chunk.planes[k * stride..(k + 1) * stride];
+    let fy = f32x8::splat(py - t.ry);
+    let planes = [
+        Plane::new(pl[0], fy),
+        Plane::new(pl[1], fy),
+        Plane::new(pl[2], fy),
+        Plane::new(pl[3], fy),
+    ];
+    let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let all: f32x8 = cast(i32x8::splat(-1));
+    let mut gx = gx0;
+    while gx < gx1 {
+        let px = f32x8::splat((tile.x as usize + gx) as f32 + 0.5) + iota;
+        let fx = px - f32x8::splat(t.rx);
+        let [x, y_, z] = gouraud_colour(p.linear, |k| planes[k].at(fx));
+        let colour = gouraud_clamp(p.clamp, V3 { x, y: y_, z });
+        out.group(y, gx, all, colour);
+        gx += 8;
+    }
 }
 
 /// The Phong finish of 8 lanes: the interpolated normal `n` normalised and negated on the
