@@ -26,6 +26,9 @@ pub trait Groups {
     /// triangle has one colour, so the sink may make its pixel once and reuse it for the
     /// rest of the tile.
     fn flat(&mut self, y: usize, gx: usize, ids: [u32; 8], colour: impl Fn(u32) -> [f32; 3]);
+    /// Flat shading: the groups from tile pixel (gx0, y) up to column gx1, every lane of
+    /// them triangle `id`'s, as [`Groups::flat`] would get them one by one.
+    fn flat_run(&mut self, y: usize, gx: (usize, usize), id: u32, colour: impl Fn(u32) -> [f32; 3]);
 }
 
 /// Flat shading hands groups to [`Groups::flat`] (each triangle's pixel made once) in a
@@ -72,19 +75,24 @@ pub fn shade_groups<const F: u32, const I: u8>(
                         gx += 8;
                         continue;
                     }
+                    let id = ids.to_array()[0];
+                    let uniform = I != Shading::Phong as u8
+                        && (I == Shading::Gouraud as u8 || few)
+                        && ids.simd_eq(i32x8::splat(id)).all();
+                    if uniform {
+                        let end = uniform_run(vis, y, gx + 8, w, id);
+                        if I == Shading::Flat as u8 {
+                            out.flat_run(y, (gx, end), id as u32, flat_colour(p));
+                        } else {
+                            gouraud_run(tile, py, y, (gx, end), id as u32, p, out);
+                        }
+                        gx = end;
+                        continue;
+                    }
                     if I == Shading::Flat as u8 && few {
                         out.flat(y, gx, cast(ids), flat_colour(p));
                         gx += 8;
                         continue;
-                    }
-                    if I == Shading::Gouraud as u8 {
-                        let id = ids.to_array()[0];
-                        if ids.simd_eq(i32x8::splat(id)).all() {
-                            let end = uniform_run(vis, y, gx + 8, w, id);
-                            gouraud_run(tile, py, y, (gx, end), id as u32, p, out);
-                            gx = end;
-                            continue;
-                        }
                     }
                     let (covered, c) =
                         shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p, &mut mat);

@@ -234,6 +234,24 @@ impl<T: Pixel> Groups for GroupStore<'_, T> {
             Dst::Outside => {}
         }
     }
+
+    #[inline(always)]
+    fn flat_run(
+        &mut self,
+        y: usize,
+        gx: (usize, usize),
+        id: u32,
+        colour: impl Fn(u32) -> [f32; 3],
+    ) {
+        let px = self.flat_pixel(id, &colour);
+        for gx in (gx.0..gx.1).step_by(8) {
+            match self.dst(y, gx) {
+                Dst::Whole(dst) => *dst = [px; 8],
+                Dst::Part(dst, _) => dst.fill(px),
+                Dst::Outside => {}
+            }
+        }
+    }
 }
 
 /// Rasterizes tile `ti`'s `triangles` binned triangles, in submission order, into
