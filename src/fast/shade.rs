@@ -8,6 +8,8 @@
 //! edge group is split into layers (layer j holds each pixel's j-th distinct triangle, in
 //! the order of their first samples), each layer shaded as above and the layers summed
 //! with their shares of the pixel's samples, then the uncovered share of the background.
+//! With one sample, a run of groups along a row that are wholly one triangle's (Gouraud,
+//! or flat in a tile of few triangles) looks the triangle up and sets its planes up once.
 use super::data::{NONE, PLANE, TILE, TileRect, Visibility, decode, plane_stride};
 use super::frame::ShadeParams;
 use super::kernel::MaterialF32;
