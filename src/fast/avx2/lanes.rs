@@ -1254,3 +1254,7 @@ impl i64x4 {
         !self.any()
     }
 }
+
+#[cfg(test)]
+#[path = "lanes_tests.rs"]
+mod tests;
