@@ -195,10 +195,10 @@ lanes_common!(i32x8, i32, 8);
 lanes_common!(f64x4, f64, 4);
 lanes_common!(i64x4, i64, 4);
 
-/// A binary operator from one intrinsic, with its assign form and the scalar operand on
-/// either side (splat, as `wide` has them).
-macro_rules! binop {
-    ($t:ident, $s:ty, $tr:ident, $f:ident, $tra:ident, $fa:ident, $intr:ident) => {
+/// The binary operators of one type, each from one intrinsic, with their assign forms and
+/// the scalar operand on either side (splat, as `wide` has them).
+macro_rules! binops {
+    ($t:ident, $s:ty; $($tr:ident $f:ident $tra:ident $fa:ident $intr:ident,)*) => {$(
         impl $tr for $t {
             type Output = $t;
             #[inline(always)]
@@ -232,190 +232,44 @@ macro_rules! binop {
                 *self = $tr::$f(*self, $t::splat(rhs));
             }
         }
-    };
+    )*};
 }
 
-binop!(f32x8, f32, Add, add, AddAssign, add_assign, _mm256_add_ps);
-binop!(f32x8, f32, Sub, sub, SubAssign, sub_assign, _mm256_sub_ps);
-binop!(f32x8, f32, Mul, mul, MulAssign, mul_assign, _mm256_mul_ps);
-binop!(f32x8, f32, Div, div, DivAssign, div_assign, _mm256_div_ps);
-binop!(
-    f32x8,
-    f32,
-    BitAnd,
-    bitand,
-    BitAndAssign,
-    bitand_assign,
-    _mm256_and_ps
-);
-binop!(
-    f32x8,
-    f32,
-    BitOr,
-    bitor,
-    BitOrAssign,
-    bitor_assign,
-    _mm256_or_ps
-);
-binop!(
-    f32x8,
-    f32,
-    BitXor,
-    bitxor,
-    BitXorAssign,
-    bitxor_assign,
-    _mm256_xor_ps
-);
-
-binop!(
-    i32x8,
-    i32,
-    Add,
-    add,
-    AddAssign,
-    add_assign,
-    _mm256_add_epi32
-);
-binop!(
-    i32x8,
-    i32,
-    Sub,
-    sub,
-    SubAssign,
-    sub_assign,
-    _mm256_sub_epi32
-);
-binop!(
-    i32x8,
-    i32,
-    Mul,
-    mul,
-    MulAssign,
-    mul_assign,
-    _mm256_mullo_epi32
-);
-binop!(
-    i32x8,
-    i32,
-    BitAnd,
-    bitand,
-    BitAndAssign,
-    bitand_assign,
-    _mm256_and_si256
-);
-binop!(
-    i32x8,
-    i32,
-    BitOr,
-    bitor,
-    BitOrAssign,
-    bitor_assign,
-    _mm256_or_si256
-);
-binop!(
-    i32x8,
-    i32,
-    BitXor,
-    bitxor,
-    BitXorAssign,
-    bitxor_assign,
-    _mm256_xor_si256
-);
-
-binop!(f64x4, f64, Add, add, AddAssign, add_assign, _mm256_add_pd);
-binop!(f64x4, f64, Sub, sub, SubAssign, sub_assign, _mm256_sub_pd);
-binop!(f64x4, f64, Mul, mul, MulAssign, mul_assign, _mm256_mul_pd);
-binop!(f64x4, f64, Div, div, DivAssign, div_assign, _mm256_div_pd);
-binop!(
-    f64x4,
-    f64,
-    BitAnd,
-    bitand,
-    BitAndAssign,
-    bitand_assign,
-    _mm256_and_pd
-);
-binop!(
-    f64x4,
-    f64,
-    BitOr,
-    bitor,
-    BitOrAssign,
-    bitor_assign,
-    _mm256_or_pd
-);
-binop!(
-    f64x4,
-    f64,
-    BitXor,
-    bitxor,
-    BitXorAssign,
-    bitxor_assign,
-    _mm256_xor_pd
-);
-
-binop!(
-    i64x4,
-    i64,
-    Add,
-    add,
-    AddAssign,
-    add_assign,
-    _mm256_add_epi64
-);
-binop!(
-    i64x4,
-    i64,
-    Sub,
-    sub,
-    SubAssign,
-    sub_assign,
-    _mm256_sub_epi64
-);
-binop!(
-    i64x4,
-    i64,
-    BitAnd,
-    bitand,
-    BitAndAssign,
-    bitand_assign,
-    _mm256_and_si256
-);
-binop!(
-    i64x4,
-    i64,
-    BitOr,
-    bitor,
-    BitOrAssign,
-    bitor_assign,
-    _mm256_or_si256
-);
-binop!(
-    i64x4,
-    i64,
-    BitXor,
-    bitxor,
-    BitXorAssign,
-    bitxor_assign,
-    _mm256_xor_si256
-);
-
-impl Neg for f32x8 {
-    type Output = f32x8;
-    /// Flips the sign bit only (NaN payloads kept), as `wide`.
-    #[inline(always)]
-    fn neg(self) -> f32x8 {
-        self ^ f32x8::splat(-0.0)
-    }
+binops! { f32x8, f32;
+    Add add AddAssign add_assign _mm256_add_ps,
+    Sub sub SubAssign sub_assign _mm256_sub_ps,
+    Mul mul MulAssign mul_assign _mm256_mul_ps,
+    Div div DivAssign div_assign _mm256_div_ps,
+    BitAnd bitand BitAndAssign bitand_assign _mm256_and_ps,
+    BitOr bitor BitOrAssign bitor_assign _mm256_or_ps,
+    BitXor bitxor BitXorAssign bitxor_assign _mm256_xor_ps,
 }
 
-impl Neg for f64x4 {
-    type Output = f64x4;
-    /// Flips the sign bit only (NaN payloads kept), as `wide`.
-    #[inline(always)]
-    fn neg(self) -> f64x4 {
-        self ^ f64x4::splat(-0.0)
-    }
+binops! { i32x8, i32;
+    Add add AddAssign add_assign _mm256_add_epi32,
+    Sub sub SubAssign sub_assign _mm256_sub_epi32,
+    Mul mul MulAssign mul_assign _mm256_mullo_epi32,
+    BitAnd bitand BitAndAssign bitand_assign _mm256_and_si256,
+    BitOr bitor BitOrAssign bitor_assign _mm256_or_si256,
+    BitXor bitxor BitXorAssign bitxor_assign _mm256_xor_si256,
+}
+
+binops! { f64x4, f64;
+    Add add AddAssign add_assign _mm256_add_pd,
+    Sub sub SubAssign sub_assign _mm256_sub_pd,
+    Mul mul MulAssign mul_assign _mm256_mul_pd,
+    Div div DivAssign div_assign _mm256_div_pd,
+    BitAnd bitand BitAndAssign bitand_assign _mm256_and_pd,
+    BitOr bitor BitOrAssign bitor_assign _mm256_or_pd,
+    BitXor bitxor BitXorAssign bitxor_assign _mm256_xor_pd,
+}
+
+binops! { i64x4, i64;
+    Add add AddAssign add_assign _mm256_add_epi64,
+    Sub sub SubAssign sub_assign _mm256_sub_epi64,
+    BitAnd bitand BitAndAssign bitand_assign _mm256_and_si256,
+    BitOr bitor BitOrAssign bitor_assign _mm256_or_si256,
+    BitXor bitxor BitXorAssign bitxor_assign _mm256_xor_si256,
 }
 
 impl Neg for i32x8 {
@@ -433,22 +287,6 @@ impl Neg for i64x4 {
     #[inline(always)]
     fn neg(self) -> i64x4 {
         i64x4(avx!(_mm256_sub_epi64(_mm256_setzero_si256(), self.0)))
-    }
-}
-
-impl Not for f32x8 {
-    type Output = f32x8;
-    #[inline(always)]
-    fn not(self) -> f32x8 {
-        self ^ f32x8(avx!(_mm256_castsi256_ps(_mm256_set1_epi32(-1))))
-    }
-}
-
-impl Not for f64x4 {
-    type Output = f64x4;
-    #[inline(always)]
-    fn not(self) -> f64x4 {
-        self ^ f64x4(avx!(_mm256_castsi256_pd(_mm256_set1_epi32(-1))))
     }
 }
 
@@ -533,22 +371,6 @@ impl Shr<i32x8> for i32x8 {
     }
 }
 
-impl PartialEq for f32x8 {
-    /// All lanes equal as numbers (`wide`'s: NaN unequal, -0 equal to +0).
-    #[inline(always)]
-    fn eq(&self, other: &f32x8) -> bool {
-        self.simd_eq(*other).all()
-    }
-}
-
-impl PartialEq for f64x4 {
-    /// All lanes equal as numbers (`wide`'s: NaN unequal, -0 equal to +0).
-    #[inline(always)]
-    fn eq(&self, other: &f64x4) -> bool {
-        self.simd_eq(*other).all()
-    }
-}
-
 impl PartialEq for i32x8 {
     #[inline(always)]
     fn eq(&self, other: &i32x8) -> bool {
@@ -567,10 +389,244 @@ impl PartialEq for i64x4 {
 
 impl Eq for i64x4 {}
 
+/// What `f32x8` and `f64x4` share, written once over the type, its element, its lane count
+/// and its intrinsics (the `_ps` or `_pd` forms): `-`, `!` and `==`, the constants `ZERO`,
+/// `ONE` and `HALF`, the compares, selects and masks, `max`/`min` with `wide`'s NaN rule,
+/// `abs`, `sqrt`, the roundings to integral values and the fused `mul_add`. The
+/// instructions named in the docs are the `ps` forms; the `f64x4` ones are the `pd` forms.
+macro_rules! float_lanes {
+    ($t:ident, $s:ty, $n:literal;
+     cmp $cmp:ident, blendv $blendv:ident, andnot $andnot:ident, movemask $movemask:ident,
+     max $max:ident, min $min:ident, sqrt $sqrt:ident, floor $floor:ident, ceil $ceil:ident,
+     round $round:ident, fmadd $fmadd:ident, from_si256 $from_si256:ident) => {
+        impl Neg for $t {
+            type Output = $t;
+            /// Flips the sign bit only (NaN payloads kept), as `wide`.
+            #[inline(always)]
+            fn neg(self) -> $t {
+                self ^ $t::splat(-0.0)
+            }
+        }
+
+        impl Not for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn not(self) -> $t {
+                self ^ $t(avx!($from_si256(_mm256_set1_epi32(-1))))
+            }
+        }
+
+        impl PartialEq for $t {
+            /// All lanes equal as numbers (`wide`'s: NaN unequal, -0 equal to +0).
+            #[inline(always)]
+            fn eq(&self, other: &$t) -> bool {
+                self.simd_eq(*other).all()
+            }
+        }
+
+        impl $t {
+            pub const ZERO: $t = $t::splat(0.0);
+            pub const ONE: $t = $t::splat(1.0);
+            pub const HALF: $t = $t::splat(0.5);
+
+            /// Mask of `self == rhs` (ordered: false where either is NaN).
+            #[inline(always)]
+            #[must_use]
+            pub fn simd_eq(self, rhs: $t) -> $t {
+                $t(avx!($cmp::<_CMP_EQ_OQ>(self.0, rhs.0)))
+            }
+
+            /// Mask of `self != rhs` (unordered: true where either is NaN).
+            #[inline(always)]
+            #[must_use]
+            pub fn simd_ne(self, rhs: $t) -> $t {
+                $t(avx!($cmp::<_CMP_NEQ_UQ>(self.0, rhs.0)))
+            }
+
+            /// Mask of `self < rhs` (false where either is NaN).
+            #[inline(always)]
+            #[must_use]
+            pub fn simd_lt(self, rhs: $t) -> $t {
+                $t(avx!($cmp::<_CMP_LT_OQ>(self.0, rhs.0)))
+            }
+
+            /// Mask of `self <= rhs` (false where either is NaN).
+            #[inline(always)]
+            #[must_use]
+            pub fn simd_le(self, rhs: $t) -> $t {
+                $t(avx!($cmp::<_CMP_LE_OQ>(self.0, rhs.0)))
+            }
+
+            /// Mask of `self > rhs` (false where either is NaN).
+            #[inline(always)]
+            #[must_use]
+            pub fn simd_gt(self, rhs: $t) -> $t {
+                $t(avx!($cmp::<_CMP_GT_OQ>(self.0, rhs.0)))
+            }
+
+            /// Mask of `self >= rhs` (false where either is NaN).
+            #[inline(always)]
+            #[must_use]
+            pub fn simd_ge(self, rhs: $t) -> $t {
+                $t(avx!($cmp::<_CMP_GE_OQ>(self.0, rhs.0)))
+            }
+
+            /// Per lane `if_true` where the lane's sign bit is set, else `if_false`
+            /// (`vblendvps`: for a mask, all-ones lanes).
+            #[inline(always)]
+            #[must_use]
+            pub fn select(self, if_true: $t, if_false: $t) -> $t {
+                $t(avx!($blendv(if_false.0, if_true.0, self.0)))
+            }
+
+            /// Per bit `if_one` where `self` has a 1, else `if_zero`.
+            #[inline(always)]
+            #[must_use]
+            pub fn bitselect(self, if_one: $t, if_zero: $t) -> $t {
+                (if_one & self) | $t(avx!($andnot(self.0, if_zero.0)))
+            }
+
+            /// The lanes' sign bits, lane `l` in bit `l`.
+            #[inline(always)]
+            #[must_use]
+            pub fn to_bitmask(self) -> u32 {
+                avx!($movemask(self.0)) as u32
+            }
+
+            /// Some lane's sign bit set.
+            #[inline(always)]
+            #[must_use]
+            pub fn any(self) -> bool {
+                self.to_bitmask() != 0
+            }
+
+            /// Every lane's sign bit set.
+            #[inline(always)]
+            #[must_use]
+            pub fn all(self) -> bool {
+                self.to_bitmask() == (1 << $n) - 1
+            }
+
+            /// No lane's sign bit set.
+            #[inline(always)]
+            #[must_use]
+            pub fn none(self) -> bool {
+                !self.any()
+            }
+
+            /// Mask of the NaN lanes.
+            #[inline(always)]
+            #[must_use]
+            pub fn is_nan(self) -> $t {
+                $t(avx!($cmp::<_CMP_UNORD_Q>(self.0, self.0)))
+            }
+
+            /// `vmaxps` with `wide`'s NaN rule: `self` where `rhs` is NaN, else
+            /// `vmaxps(self, rhs)` (which gives `rhs` where `self` is NaN, and `rhs` for -0
+            /// against +0).
+            #[inline(always)]
+            #[must_use]
+            pub fn max(self, rhs: $t) -> $t {
+                rhs.is_nan().select(self, self.fast_max(rhs))
+            }
+
+            /// `vmaxps(self, rhs)` alone: `rhs` where either is NaN.
+            #[inline(always)]
+            #[must_use]
+            pub fn fast_max(self, rhs: $t) -> $t {
+                $t(avx!($max(self.0, rhs.0)))
+            }
+
+            /// `vminps` with `wide`'s NaN rule: `self` where `rhs` is NaN, else
+            /// `vminps(self, rhs)` (which gives `rhs` where `self` is NaN, and `rhs` for -0
+            /// against +0).
+            #[inline(always)]
+            #[must_use]
+            pub fn min(self, rhs: $t) -> $t {
+                rhs.is_nan().select(self, self.fast_min(rhs))
+            }
+
+            /// `vminps(self, rhs)` alone: `rhs` where either is NaN.
+            #[inline(always)]
+            #[must_use]
+            pub fn fast_min(self, rhs: $t) -> $t {
+                $t(avx!($min(self.0, rhs.0)))
+            }
+
+            /// The sign bit cleared (and with every bit but the top one).
+            #[inline(always)]
+            #[must_use]
+            pub fn abs(self) -> $t {
+                self & $t::splat(<$s>::from_bits(!0 >> 1))
+            }
+
+            /// Correctly rounded square root (NaN below -0).
+            #[inline(always)]
+            #[must_use]
+            pub fn sqrt(self) -> $t {
+                $t(avx!($sqrt(self.0)))
+            }
+
+            /// Rounded toward -inf (`vroundps` 0x1; NaN quieted, -0 kept).
+            #[inline(always)]
+            #[must_use]
+            pub fn floor(self) -> $t {
+                $t(avx!($floor(self.0)))
+            }
+
+            /// Rounded toward +inf (`vroundps` 0x2).
+            #[inline(always)]
+            #[must_use]
+            pub fn ceil(self) -> $t {
+                $t(avx!($ceil(self.0)))
+            }
+
+            /// Rounded toward zero.
+            #[inline(always)]
+            #[must_use]
+            pub fn trunc(self) -> $t {
+                $t(avx!($round::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(
+                    self.0
+                )))
+            }
+
+            /// Rounded to nearest, ties to even.
+            #[inline(always)]
+            #[must_use]
+            pub fn round_ties_even(self) -> $t {
+                $t(avx!($round::<
+                    { _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC },
+                >(self.0)))
+            }
+
+            /// `self * a + b` rounded once (`vfmadd`; `wide` fuses it only with FMA at
+            /// compile time, so this equals the x86-64-v3 build, not the baseline one).
+            #[inline(always)]
+            #[must_use]
+            pub fn mul_add(self, a: $t, b: $t) -> $t {
+                $t(avx!($fmadd(self.0, a.0, b.0)))
+            }
+        }
+    };
+}
+
+float_lanes! { f32x8, f32, 8;
+    cmp _mm256_cmp_ps, blendv _mm256_blendv_ps, andnot _mm256_andnot_ps,
+    movemask _mm256_movemask_ps, max _mm256_max_ps, min _mm256_min_ps, sqrt _mm256_sqrt_ps,
+    floor _mm256_floor_ps, ceil _mm256_ceil_ps, round _mm256_round_ps,
+    fmadd _mm256_fmadd_ps, from_si256 _mm256_castsi256_ps
+}
+
+float_lanes! { f64x4, f64, 4;
+    cmp _mm256_cmp_pd, blendv _mm256_blendv_pd, andnot _mm256_andnot_pd,
+    movemask _mm256_movemask_pd, max _mm256_max_pd, min _mm256_min_pd, sqrt _mm256_sqrt_pd,
+    floor _mm256_floor_pd, ceil _mm256_ceil_pd, round _mm256_round_pd,
+    fmadd _mm256_fmadd_pd, from_si256 _mm256_castsi256_pd
+}
+
+// What only `f32x8` has: the limits, `blend`, `is_finite`/`is_inf` (by the bits), `round`, the
+// conversions to and from `i32x8`, the other fused forms.
 impl f32x8 {
-    pub const ZERO: f32x8 = f32x8::splat(0.0);
-    pub const ONE: f32x8 = f32x8::splat(1.0);
-    pub const HALF: f32x8 = f32x8::splat(0.5);
     pub const MAX: f32x8 = f32x8::splat(f32::MAX);
     pub const MIN: f32x8 = f32x8::splat(f32::MIN);
     pub const MIN_POSITIVE: f32x8 = f32x8::splat(f32::MIN_POSITIVE);
@@ -579,103 +635,11 @@ impl f32x8 {
     pub const NEG_INFINITY: f32x8 = f32x8::splat(f32::NEG_INFINITY);
     pub const NAN: f32x8 = f32x8::splat(f32::NAN);
 
-    /// Mask of `self == rhs` (ordered: false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_eq(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self != rhs` (unordered: true where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_ne(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self < rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_lt(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_LT_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self <= rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_le(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self > rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_gt(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_GT_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self >= rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_ge(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_GE_OQ>(self.0, rhs.0)))
-    }
-
-    /// Per lane `if_true` where the lane's sign bit is set, else `if_false`
-    /// (`vblendvps`: for a mask, all-ones lanes).
-    #[inline(always)]
-    #[must_use]
-    pub fn select(self, if_true: f32x8, if_false: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_blendv_ps(if_false.0, if_true.0, self.0)))
-    }
-
     /// Deprecated name of [`f32x8::select`] in `wide`.
     #[inline(always)]
     #[must_use]
     pub fn blend(self, if_true: f32x8, if_false: f32x8) -> f32x8 {
         self.select(if_true, if_false)
-    }
-
-    /// Per bit `if_one` where `self` has a 1, else `if_zero`.
-    #[inline(always)]
-    #[must_use]
-    pub fn bitselect(self, if_one: f32x8, if_zero: f32x8) -> f32x8 {
-        (if_one & self) | f32x8(avx!(_mm256_andnot_ps(self.0, if_zero.0)))
-    }
-
-    /// The lanes' sign bits, lane `l` in bit `l`.
-    #[inline(always)]
-    #[must_use]
-    pub fn to_bitmask(self) -> u32 {
-        avx!(_mm256_movemask_ps(self.0)) as u32
-    }
-
-    /// Some lane's sign bit set.
-    #[inline(always)]
-    #[must_use]
-    pub fn any(self) -> bool {
-        self.to_bitmask() != 0
-    }
-
-    /// Every lane's sign bit set.
-    #[inline(always)]
-    #[must_use]
-    pub fn all(self) -> bool {
-        self.to_bitmask() == 0xff
-    }
-
-    /// No lane's sign bit set.
-    #[inline(always)]
-    #[must_use]
-    pub fn none(self) -> bool {
-        !self.any()
-    }
-
-    /// Mask of the NaN lanes.
-    #[inline(always)]
-    #[must_use]
-    pub fn is_nan(self) -> f32x8 {
-        f32x8(avx!(_mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0)))
     }
 
     /// Mask of the lanes that are neither infinite nor NaN (`wide`'s exponent test).
@@ -695,82 +659,6 @@ impl f32x8 {
         let exp = avx!(_mm256_set1_epi32(0xff00_0000_u32 as i32));
         let u = avx!(_mm256_slli_epi32::<1>(_mm256_castps_si256(self.0)));
         f32x8(avx!(_mm256_castsi256_ps(_mm256_cmpeq_epi32(u, exp))))
-    }
-
-    /// `vmaxps` with `wide`'s NaN rule: `self` where `rhs` is NaN, else `vmaxps(self,
-    /// rhs)` (which gives `rhs` where `self` is NaN, and `rhs` for -0 against +0).
-    #[inline(always)]
-    #[must_use]
-    pub fn max(self, rhs: f32x8) -> f32x8 {
-        rhs.is_nan().select(self, self.fast_max(rhs))
-    }
-
-    /// `vmaxps(self, rhs)` alone: `rhs` where either is NaN.
-    #[inline(always)]
-    #[must_use]
-    pub fn fast_max(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_max_ps(self.0, rhs.0)))
-    }
-
-    /// `vminps` with `wide`'s NaN rule: `self` where `rhs` is NaN, else `vminps(self,
-    /// rhs)` (which gives `rhs` where `self` is NaN, and `rhs` for -0 against +0).
-    #[inline(always)]
-    #[must_use]
-    pub fn min(self, rhs: f32x8) -> f32x8 {
-        rhs.is_nan().select(self, self.fast_min(rhs))
-    }
-
-    /// `vminps(self, rhs)` alone: `rhs` where either is NaN.
-    #[inline(always)]
-    #[must_use]
-    pub fn fast_min(self, rhs: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_min_ps(self.0, rhs.0)))
-    }
-
-    /// The sign bit cleared.
-    #[inline(always)]
-    #[must_use]
-    pub fn abs(self) -> f32x8 {
-        self & f32x8::splat(f32::from_bits(0x7fff_ffff))
-    }
-
-    /// Correctly rounded square root (NaN below -0).
-    #[inline(always)]
-    #[must_use]
-    pub fn sqrt(self) -> f32x8 {
-        f32x8(avx!(_mm256_sqrt_ps(self.0)))
-    }
-
-    /// Rounded toward -inf (`vroundps` 0x1; NaN quieted, -0 kept).
-    #[inline(always)]
-    #[must_use]
-    pub fn floor(self) -> f32x8 {
-        f32x8(avx!(_mm256_floor_ps(self.0)))
-    }
-
-    /// Rounded toward +inf (`vroundps` 0x2).
-    #[inline(always)]
-    #[must_use]
-    pub fn ceil(self) -> f32x8 {
-        f32x8(avx!(_mm256_ceil_ps(self.0)))
-    }
-
-    /// Rounded toward zero.
-    #[inline(always)]
-    #[must_use]
-    pub fn trunc(self) -> f32x8 {
-        f32x8(avx!(_mm256_round_ps::<
-            { _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC },
-        >(self.0)))
-    }
-
-    /// Rounded to nearest, ties to even.
-    #[inline(always)]
-    #[must_use]
-    pub fn round_ties_even(self) -> f32x8 {
-        f32x8(avx!(_mm256_round_ps::<
-            { _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC },
-        >(self.0)))
     }
 
     /// Rounded to nearest, ties away from zero (as `f32::round`), by `wide`'s AVX2 rule:
@@ -820,14 +708,6 @@ impl f32x8 {
     #[must_use]
     pub fn fast_trunc_int(self) -> i32x8 {
         i32x8(avx!(_mm256_cvttps_epi32(self.0)))
-    }
-
-    /// `self * a + b` rounded once (`vfmadd`; `wide` fuses it only with FMA at compile
-    /// time, so this equals the x86-64-v3 build, not the baseline one).
-    #[inline(always)]
-    #[must_use]
-    pub fn mul_add(self, a: f32x8, b: f32x8) -> f32x8 {
-        f32x8(avx!(_mm256_fmadd_ps(self.0, a.0, b.0)))
     }
 
     /// `self * a - b` rounded once (`vfmsub`).
@@ -979,102 +859,8 @@ impl i32x8 {
     }
 }
 
+// `is_finite`, as `f32x8`'s over 64-bit lanes.
 impl f64x4 {
-    pub const ZERO: f64x4 = f64x4::splat(0.0);
-    pub const ONE: f64x4 = f64x4::splat(1.0);
-    pub const HALF: f64x4 = f64x4::splat(0.5);
-
-    /// Mask of `self == rhs` (ordered: false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_eq(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_EQ_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self != rhs` (unordered: true where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_ne(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_NEQ_UQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self < rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_lt(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self <= rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_le(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_LE_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self > rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_gt(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, rhs.0)))
-    }
-
-    /// Mask of `self >= rhs` (false where either is NaN).
-    #[inline(always)]
-    #[must_use]
-    pub fn simd_ge(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_GE_OQ>(self.0, rhs.0)))
-    }
-
-    /// Per lane `if_true` where the lane's sign bit is set, else `if_false` (`vblendvpd`).
-    #[inline(always)]
-    #[must_use]
-    pub fn select(self, if_true: f64x4, if_false: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_blendv_pd(if_false.0, if_true.0, self.0)))
-    }
-
-    /// Per bit `if_one` where `self` has a 1, else `if_zero`.
-    #[inline(always)]
-    #[must_use]
-    pub fn bitselect(self, if_one: f64x4, if_zero: f64x4) -> f64x4 {
-        (if_one & self) | f64x4(avx!(_mm256_andnot_pd(self.0, if_zero.0)))
-    }
-
-    /// The lanes' sign bits, lane `l` in bit `l`.
-    #[inline(always)]
-    #[must_use]
-    pub fn to_bitmask(self) -> u32 {
-        avx!(_mm256_movemask_pd(self.0)) as u32
-    }
-
-    /// Some lane's sign bit set.
-    #[inline(always)]
-    #[must_use]
-    pub fn any(self) -> bool {
-        self.to_bitmask() != 0
-    }
-
-    /// Every lane's sign bit set.
-    #[inline(always)]
-    #[must_use]
-    pub fn all(self) -> bool {
-        self.to_bitmask() == 0b1111
-    }
-
-    /// No lane's sign bit set.
-    #[inline(always)]
-    #[must_use]
-    pub fn none(self) -> bool {
-        !self.any()
-    }
-
-    /// Mask of the NaN lanes.
-    #[inline(always)]
-    #[must_use]
-    pub fn is_nan(self) -> f64x4 {
-        f64x4(avx!(_mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0)))
-    }
-
     /// Mask of the lanes that are neither infinite nor NaN (`wide`'s exponent test).
     #[inline(always)]
     #[must_use]
@@ -1083,90 +869,6 @@ impl f64x4 {
         let u = avx!(_mm256_slli_epi64::<1>(_mm256_castpd_si256(self.0)));
         let not_finite = avx!(_mm256_cmpeq_epi64(_mm256_and_si256(u, exp), exp));
         !f64x4(avx!(_mm256_castsi256_pd(not_finite)))
-    }
-
-    /// `vmaxpd` with `wide`'s NaN rule: `self` where `rhs` is NaN, else `vmaxpd(self,
-    /// rhs)` (which gives `rhs` where `self` is NaN, and `rhs` for -0 against +0).
-    #[inline(always)]
-    #[must_use]
-    pub fn max(self, rhs: f64x4) -> f64x4 {
-        rhs.is_nan().select(self, self.fast_max(rhs))
-    }
-
-    /// `vmaxpd(self, rhs)` alone: `rhs` where either is NaN.
-    #[inline(always)]
-    #[must_use]
-    pub fn fast_max(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_max_pd(self.0, rhs.0)))
-    }
-
-    /// `vminpd` with `wide`'s NaN rule: `self` where `rhs` is NaN, else `vminpd(self,
-    /// rhs)` (which gives `rhs` where `self` is NaN, and `rhs` for -0 against +0).
-    #[inline(always)]
-    #[must_use]
-    pub fn min(self, rhs: f64x4) -> f64x4 {
-        rhs.is_nan().select(self, self.fast_min(rhs))
-    }
-
-    /// `vminpd(self, rhs)` alone: `rhs` where either is NaN.
-    #[inline(always)]
-    #[must_use]
-    pub fn fast_min(self, rhs: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_min_pd(self.0, rhs.0)))
-    }
-
-    /// The sign bit cleared.
-    #[inline(always)]
-    #[must_use]
-    pub fn abs(self) -> f64x4 {
-        self & f64x4::splat(f64::from_bits(0x7fff_ffff_ffff_ffff))
-    }
-
-    /// Correctly rounded square root (NaN below -0).
-    #[inline(always)]
-    #[must_use]
-    pub fn sqrt(self) -> f64x4 {
-        f64x4(avx!(_mm256_sqrt_pd(self.0)))
-    }
-
-    /// Rounded toward -inf (`vroundpd` 0x1; NaN quieted, -0 kept).
-    #[inline(always)]
-    #[must_use]
-    pub fn floor(self) -> f64x4 {
-        f64x4(avx!(_mm256_floor_pd(self.0)))
-    }
-
-    /// Rounded toward +inf (`vroundpd` 0x2).
-    #[inline(always)]
-    #[must_use]
-    pub fn ceil(self) -> f64x4 {
-        f64x4(avx!(_mm256_ceil_pd(self.0)))
-    }
-
-    /// Rounded toward zero.
-    #[inline(always)]
-    #[must_use]
-    pub fn trunc(self) -> f64x4 {
-        f64x4(avx!(_mm256_round_pd::<
-            { _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC },
-        >(self.0)))
-    }
-
-    /// Rounded to nearest, ties to even.
-    #[inline(always)]
-    #[must_use]
-    pub fn round_ties_even(self) -> f64x4 {
-        f64x4(avx!(_mm256_round_pd::<
-            { _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC },
-        >(self.0)))
-    }
-
-    /// `self * a + b` rounded once (`vfmadd`; `wide` fuses it only with FMA at compile
-    /// time, so this equals the x86-64-v3 build, not the baseline one).
-    #[inline(always)]
-    #[must_use]
-    pub fn mul_add(self, a: f64x4, b: f64x4) -> f64x4 {
-        f64x4(avx!(_mm256_fmadd_pd(self.0, a.0, b.0)))
     }
 }
 
