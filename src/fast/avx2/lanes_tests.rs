@@ -11,7 +11,7 @@
 //! result, this the parts).
 //!
 //! This build's `wide` is its SSE2 form, whose answers its documentation gives as those of
-//! its AVX2 form, which these types copy. Three kinds of methods are the exception (seen in
+//! its AVX2 form, which these types copy. Four kinds of methods are the exception (seen in
 //! this test against `wide` itself), and are checked against what the AVX2 instruction is
 //! specified to give instead:
 //! - `floor`, `ceil`, `trunc`, `round_ties_even`: SSE2 `wide` uses `std`'s scalar
@@ -22,6 +22,11 @@
 //!   as `wide` does with FMA, so they are checked against `std`'s fused `mul_add`; a NaN
 //!   lane only as a NaN (fused, 0 * inf + NaN passes the NaN operand, not the default NaN,
 //!   and which NaN operand wins depends on the `vfmadd132/213/231` form the compiler picks).
+//! - The arithmetic operators (`+ - * /`, with a scalar, assigning): a NaN lane only as a
+//!   NaN. IEEE arithmetic does not say which NaN operand's payload a result carries, and
+//!   LLVM may commute `+` and `*` (so `vaddps` gets its operands either way round): with 16
+//!   codegen units `NaN(+) + NaN(-)` gave the other sign than with 1. The renderer never
+//!   depends on a NaN's payload (the encodings clamp NaN to 0).
 //! - `select` and `blend` take masks (lanes all ones or all zeros): SSE2 `wide` selects per
 //!   bit, `vblendv` by each lane's top bit, so they are checked on masks only.
 //!
@@ -484,27 +489,30 @@ fn f32_rounding(c: &mut Check, g: &[[[f32; 8]; 3]]) {
 
 /// The operators and methods of `f32x8` of two and three operands.
 fn f32_binary(c: &mut Check, g: &[[[f32; 8]; 3]]) {
-    check! { c, g, f32x8, Bits;
+    // Arithmetic: a NaN lane only as a NaN (see the module doc).
+    check! { c, g, f32x8, Any;
         "f32x8::add" => |x, y, _| x + y,
         "f32x8::sub" => |x, y, _| x - y,
         "f32x8::mul" => |x, y, _| x * y,
         "f32x8::div" => |x, y, _| x / y,
-        "f32x8::bitand" => |x, y, _| x & y,
-        "f32x8::bitor" => |x, y, _| x | y,
-        "f32x8::bitxor" => |x, y, _| x ^ y,
         "f32x8 op f32" => |x, y, _| {
             let s = y.as_array()[0];
             [x + s, s + x, x - s, s - x, x * s, s * x, x / s, s / x]
-        },
-        "f32x8 bit op f32" => |x, y, _| {
-            let s = y.as_array()[1];
-            [x & s, s & x, x | s, s | x, x ^ s, s ^ x]
         },
         "f32x8 op-assign" => |mut x, y, z| {
             let s = z.as_array()[2];
             x += y; x -= z; x *= y; x /= z; x += s; x -= s; x *= s; x /= s;
             x &= y; x |= z; x ^= y; x &= s; x |= s; x ^= s;
             x
+        },
+    }
+    check! { c, g, f32x8, Bits;
+        "f32x8::bitand" => |x, y, _| x & y,
+        "f32x8::bitor" => |x, y, _| x | y,
+        "f32x8::bitxor" => |x, y, _| x ^ y,
+        "f32x8 bit op f32" => |x, y, _| {
+            let s = y.as_array()[1];
+            [x & s, s & x, x | s, s | x, x ^ s, s ^ x]
         },
         "f32x8::simd_eq" => |x, y, _| x.simd_eq(y),
         "f32x8::simd_ne" => |x, y, _| x.simd_ne(y),
@@ -705,27 +713,30 @@ fn f64_unary(c: &mut Check, g: &[[[f64; 4]; 3]]) {
 
 /// The operators and methods of `f64x4` of two and three operands.
 fn f64_binary(c: &mut Check, g: &[[[f64; 4]; 3]]) {
-    check! { c, g, f64x4, Bits;
+    // Arithmetic: a NaN lane only as a NaN (see the module doc).
+    check! { c, g, f64x4, Any;
         "f64x4::add" => |x, y, _| x + y,
         "f64x4::sub" => |x, y, _| x - y,
         "f64x4::mul" => |x, y, _| x * y,
         "f64x4::div" => |x, y, _| x / y,
-        "f64x4::bitand" => |x, y, _| x & y,
-        "f64x4::bitor" => |x, y, _| x | y,
-        "f64x4::bitxor" => |x, y, _| x ^ y,
         "f64x4 op f64" => |x, y, _| {
             let s = y.as_array()[0];
             [x + s, s + x, x - s, s - x, x * s, s * x, x / s, s / x]
-        },
-        "f64x4 bit op f64" => |x, y, _| {
-            let s = y.as_array()[1];
-            [x & s, s & x, x | s, s | x, x ^ s, s ^ x]
         },
         "f64x4 op-assign" => |mut x, y, z| {
             let s = z.as_array()[2];
             x += y; x -= z; x *= y; x /= z; x += s; x -= s; x *= s; x /= s;
             x &= y; x |= z; x ^= y; x &= s; x |= s; x ^= s;
             x
+        },
+    }
+    check! { c, g, f64x4, Bits;
+        "f64x4::bitand" => |x, y, _| x & y,
+        "f64x4::bitor" => |x, y, _| x | y,
+        "f64x4::bitxor" => |x, y, _| x ^ y,
+        "f64x4 bit op f64" => |x, y, _| {
+            let s = y.as_array()[1];
+            [x & s, s & x, x | s, s | x, x ^ s, s ^ x]
         },
         "f64x4::simd_eq" => |x, y, _| x.simd_eq(y),
         "f64x4::simd_ne" => |x, y, _| x.simd_ne(y),
