@@ -187,7 +187,20 @@ impl DepthEval {
     /// The keys of the group `dgx` pixels right of the first, on the row of `zrow`.
     #[inline(always)]
     fn lanes(&self, zrow: f64, dgx: i32) -> f32x8 {
-        let z = f64x4::splat(zrow + self.zdx * f64::from(dgx));
+        self.lanes_at(zrow, self.column(dgx))
+    }
+
+    /// `zdx dgx`: the part of a key [`DepthEval::lanes`] adds for the group `dgx` pixels
+    /// right of the first (the same on every row).
+    #[inline(always)]
+    fn column(&self, dgx: i32) -> f64 {
+        self.zdx * f64::from(dgx)
+    }
+
+    /// [`DepthEval::lanes`] with the group's [`DepthEval::column`] made beforehand.
+    #[inline(always)]
+    fn lanes_at(&self, zrow: f64, column: f64) -> f32x8 {
+        let z = f64x4::splat(zrow + column);
         let (a, b) = (
             (z + self.zlane[0]).to_array(),
             (z + self.zlane[1]).to_array(),
@@ -677,24 +690,29 @@ impl Rows<'_> {
         } = *self;
         let zev = *zev;
         let iota = i32x8::new(IOTA);
+        // Per group of the box's columns, made once for its rows: the lanes inside the box
+        // and the group's part of the depth keys.
+        let groups = ((lx1 - gx0) >> 3) as usize + 1;
+        let mut columns = [(i32x8::ZERO, 0.0); BLOCKS];
+        for (g, c) in columns[..groups].iter_mut().enumerate() {
+            let dgx = 8 * g as i32;
+            let lane_x = i32x8::splat(gx0 + dgx) + iota;
+            *c = (lane_x.simd_gt(lo) & hi.simd_gt(lane_x), zev.column(dgx));
+        }
         for y in y0..=y1 {
             let zrow = zev.row(y - ry0);
             let base = plane + ((y - tile_y) as usize) * TILE;
             let mut e = *row;
-            let mut gx = gx0;
-            while gx <= lx1 {
+            for (g, &(lanes, column)) in columns[..groups].iter().enumerate() {
+                let gx = gx0 + 8 * g as i32;
                 if !MASKED || hidden >> (gx >> 3) & 1 == 0 {
-                    let lane_x = i32x8::splat(gx) + iota;
-                    let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO)
-                        & lane_x.simd_gt(lo)
-                        & hi.simd_gt(lane_x);
+                    let inside = (e[0] | e[1] | e[2]).simd_ge(i32x8::ZERO) & lanes;
                     if inside.any() {
-                        let z = zev.lanes(zrow, gx - gx0);
+                        let z = zev.lanes_at(zrow, column);
                         vis.fragments(base + gx as usize, imask(inside), z, idv);
                     }
                 }
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
-                gx += 8;
             }
             *row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
         }
