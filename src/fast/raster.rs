@@ -606,15 +606,24 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     let hi = i32x8::splat(lx1 + 1);
     let idv = i32x8::splat(id as i32);
     let inside = |e: [i32x8; 3], c: &[i32x8; 3]| (e[0] + c[0]) | (e[1] + c[1]) | (e[2] + c[2]);
+    // Per group of the box's columns, as in the one-sample rows: its lanes inside the box
+    // and its part of the depth keys, made once for the rows. (Written out in both: made by
+    // one shared function, or macro, the same code gave stress's one-sample frames 3.5%
+    // more instructions, by how LLVM then laid out the tile loop; callgrind.)
+    let groups = ((lx1 - gx0) >> 3) as usize + 1;
+    let mut columns = [(i32x8::ZERO, 0.0); BLOCKS];
+    for (g, c) in columns[..groups].iter_mut().enumerate() {
+        let dgx = 8 * g as i32;
+        let lane_x = i32x8::splat(gx0 + dgx) + iota;
+        *c = (lane_x.simd_gt(lo) & hi.simd_gt(lane_x), ev0.column(dgx));
+    }
     let mut row = ev;
     for y in ry0..=ry1 {
         let zrow = zs.map(|z| ev0.row_from(z, y - ry0));
         let base = ((y - tile.y) as usize) * TILE;
         let mut e = row;
-        let mut gx = gx0;
-        while gx <= lx1 {
-            let lane_x = i32x8::splat(gx) + iota;
-            let lanes = lane_x.simd_gt(lo) & hi.simd_gt(lane_x);
+        for (g, &(lanes, column)) in columns[..groups].iter().enumerate() {
+            let gx = gx0 + 8 * g as i32;
             let some = inside(e, &dmax).simd_ge(i32x8::ZERO) & lanes;
             if some.any() {
                 let every = inside(e, &dmin).simd_ge(i32x8::ZERO) & lanes;
@@ -630,14 +639,13 @@ fn draw_samples<const N: usize, const HIZ: bool>(
                         inside(e, &d[s]).simd_ge(i32x8::ZERO) & lanes
                     };
                     if m.any() {
-                        let z = ev0.lanes(zrow[s], gx - gx0);
+                        let z = ev0.lanes_at(zrow[s], column);
                         let at = s * PLANE + base + gx as usize;
                         vis.fragments(at, imask(m), z, idv);
                     }
                 }
             }
             e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
-            gx += 8;
         }
         row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
     }
