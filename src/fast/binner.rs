@@ -165,8 +165,8 @@ fn bin_group(
     let mut xs = [f64x4::ZERO; 3];
     let mut ys = [f64x4::ZERO; 3];
     for k in 0..3 {
-        xs[k] = f64x4::new([v[0][k].sx, v[1][k].sx, v[2][k].sx, v[3][k].sx]);
-        ys[k] = f64x4::new([v[0][k].sy, v[1][k].sy, v[2][k].sy, v[3][k].sy]);
+        xs[k] = f64x4::from_array([v[0][k].sx, v[1][k].sx, v[2][k].sx, v[3][k].sx]);
+        ys[k] = f64x4::from_array([v[0][k].sy, v[1][k].sy, v[2][k].sy, v[3][k].sy]);
     }
     let c4 = classify4(&p.setup, xs, ys);
     // The lanes to set up, in order: those classify4 keeps, and those it leaves to
@@ -522,9 +522,9 @@ fn light_flat<const F: u32>(
                     }
                 }
                 let v3 = |a: [[f32; 8]; 3]| V3 {
-                    x: f32x8::new(a[0]),
-                    y: f32x8::new(a[1]),
-                    z: f32x8::new(a[2]),
+                    x: f32x8::from_array(a[0]),
+                    y: f32x8::from_array(a[1]),
+                    z: f32x8::from_array(a[2]),
                 };
                 let m = MatX8::gather(materials, &ids);
                 let mut c = light::shade::<F>(

@@ -185,10 +185,10 @@ fn srgb8x8(c: f32x8) -> i32x8 {
     let k: [i32; 8] = std::array::from_fn(|l| {
         i32::from(SRGB_BUCKET[(idx[l] as usize).min(SRGB_BUCKET.len() - 1)])
     });
-    let t = f32x8::new(std::array::from_fn(|l| SRGB_T[k[l] as usize + 1]));
+    let t = f32x8::from_array(std::array::from_fn(|l| SRGB_T[k[l] as usize + 1]));
     let up: i32x8 = cast(cc.simd_ge(t));
     // The compare mask is -1 where true.
-    let byte = i32x8::new(k) - up;
+    let byte = i32x8::from_array(k) - up;
     let below: i32x8 = cast(c.simd_ge(first));
     let top: i32x8 = cast(c.simd_ge(f32x8::ONE));
     top.select(i32x8::splat(255), below.select(byte, i32x8::ZERO))
@@ -248,8 +248,8 @@ mod tests {
         let mut b = 0u32;
         while b <= one {
             let v: [f32; 8] = std::array::from_fn(|l| f32::from_bits((b + l as u32).min(one)));
-            let lanes = direct8x8(f32x8::new(v)).to_array();
-            let plain_lanes = direct8x8_plain(f32x8::new(v)).to_array();
+            let lanes = direct8x8(f32x8::from_array(v)).to_array();
+            let plain_lanes = direct8x8_plain(f32x8::from_array(v)).to_array();
             for l in 0..8 {
                 let c = v[l];
                 let exact = (f64::from(c) * 255.0).round() as u8;
@@ -360,7 +360,7 @@ mod tests {
         ]);
         for chunk in lanes.chunks(8) {
             let v: [f32; 8] = std::array::from_fn(|l| chunk[l % chunk.len()]);
-            let got = srgb8x8(f32x8::new(v)).to_array();
+            let got = srgb8x8(f32x8::from_array(v)).to_array();
             for l in 0..8 {
                 assert_eq!(got[l], i32::from(srgb8(v[l])), "lane value {:e}", v[l]);
             }

@@ -16,9 +16,9 @@ fn jittered_points(j: &JitteredF32, pixels: [u32; 2]) -> V3 {
             .point([pixels[0].wrapping_add(k as u32), pixels[1]]))
     });
     V3 {
-        x: f32x8::new(p.map(|q| q[0])),
-        y: f32x8::new(p.map(|q| q[1])),
-        z: f32x8::new(p.map(|q| q[2])),
+        x: f32x8::from_array(p.map(|q| q[0])),
+        y: f32x8::from_array(p.map(|q| q[1])),
+        z: f32x8::from_array(p.map(|q| q[2])),
     }
 }
 
@@ -120,9 +120,9 @@ impl MatX8 {
                         z[l] = v[2];
                     }
                     V3 {
-                        x: f32x8::new(x),
-                        y: f32x8::new(y),
-                        z: f32x8::new(z),
+                        x: f32x8::from_array(x),
+                        y: f32x8::from_array(y),
+                        z: f32x8::from_array(z),
                     }
                 };
                 let mut schlick = [0f32; 8];
@@ -142,7 +142,7 @@ impl MatX8 {
                     specular: g(&|m| m.specular),
                     base: g(&|m| m.base),
                     shininess: g(&|m| m.shininess),
-                    schlick: f32x8::new(schlick),
+                    schlick: f32x8::from_array(schlick),
                     grey_shininess: grey,
                     int_shininess: None,
                     any_specular,
@@ -457,7 +457,7 @@ fn shadowed<P: Place>(direct: V3, sh: &Shadows, point: bool, pos: P, p: V3, lane
     if blocked == 0 {
         return direct;
     }
-    let keep: f32x8 = cast(i32x8::new(std::array::from_fn(|k| {
+    let keep: f32x8 = cast(i32x8::from_array(std::array::from_fn(|k| {
         if blocked >> k & 1 == 0 { -1 } else { 0 }
     })));
     V3::select(keep, direct, V3::splat([0.0; 3]))
@@ -616,8 +616,9 @@ diffuse = [0.7, 0.7, 0.7]
                     if rng.next() < 0.5 {
                         ids = [ids[0]; 8];
                     }
-                    let v =
-                        |f: &dyn Fn(usize) -> f64| f32x8::new(std::array::from_fn(|l| f(l) as f32));
+                    let v = |f: &dyn Fn(usize) -> f64| {
+                        f32x8::from_array(std::array::from_fn(|l| f(l) as f32))
+                    };
                     let p = V3 {
                         x: v(&|l| ps[l].x),
                         y: v(&|l| ps[l].y),

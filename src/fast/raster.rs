@@ -79,7 +79,7 @@ impl Fragments for Visibility {
         let at = s * BLOCKS * BLOCKS + by * BLOCKS;
         let slot: &mut [f32; 8] = (&mut self.floor[at..at + 8]).try_into().expect("8 blocks");
         let lanes: f32x8 = cast(bit_lanes(u32::from(cols)));
-        *slot = f32x8::new(*slot)
+        *slot = f32x8::from_array(*slot)
             .max(lanes.select(f32x8::splat(z), f32x8::splat(f32::NEG_INFINITY)))
             .to_array();
         self.floored[s] |= u64::from(cols) << (8 * by);
@@ -89,7 +89,7 @@ impl Fragments for Visibility {
     #[inline(always)]
     fn fragments(&mut self, i: usize, inside: f32x8, z: f32x8, id: i32x8) {
         let dslot: &mut [f32; 8] = (&mut self.depth[i..i + 8]).try_into().expect("8 lanes");
-        let old = f32x8::new(*dslot);
+        let old = f32x8::from_array(*dslot);
         let win = inside & z.simd_gt(old);
         if win.any() {
             *dslot = win.select(z, old).to_array();
@@ -156,8 +156,8 @@ impl DepthEval {
             zdy,
             zs: Self::start(t, x_start, ry0, ox, oy),
             zlane: [
-                f64x4::new([0.0, 1.0, 2.0, 3.0]) * dx,
-                f64x4::new([4.0, 5.0, 6.0, 7.0]) * dx,
+                f64x4::from_array([0.0, 1.0, 2.0, 3.0]) * dx,
+                f64x4::from_array([4.0, 5.0, 6.0, 7.0]) * dx,
             ],
         }
     }
@@ -205,7 +205,7 @@ impl DepthEval {
             (z + self.zlane[0]).to_array(),
             (z + self.zlane[1]).to_array(),
         );
-        f32x8::new([
+        f32x8::from_array([
             a[0] as f32,
             a[1] as f32,
             a[2] as f32,
@@ -396,7 +396,7 @@ pub fn draw(
     if done {
         return;
     }
-    let iota = i32x8::new(IOTA);
+    let iota = i32x8::from_array(IOTA);
     let idv = i32x8::splat(id as i32);
     for (s, &(ox, oy)) in offsets.iter().enumerate() {
         // Edge values at (group start, ry0) per lane; trivially-inside edges become the
@@ -578,7 +578,7 @@ fn draw_samples<const N: usize, const HIZ: bool>(
             hidden[s] = u64::from_le_bytes(h);
         }
     }
-    let iota = i32x8::new(IOTA);
+    let iota = i32x8::from_array(IOTA);
     // Sample 0's values per lane, and each sample's constant from them (0 for an edge
     // with every sample inside the box: the constant "inside" edge).
     let mut ev = [i32x8::ZERO; 3];
@@ -697,7 +697,7 @@ impl Rows<'_> {
             zev,
         } = *self;
         let zev = *zev;
-        let iota = i32x8::new(IOTA);
+        let iota = i32x8::from_array(IOTA);
         // Per group of the box's columns, made once for its rows: the lanes inside the box
         // and the group's part of the depth keys.
         let groups = ((lx1 - gx0) >> 3) as usize + 1;
@@ -856,8 +856,8 @@ fn draw_big(
                         let v0 = (v - i128::from(rx0 - x_start) * a) as i64;
                         let (a, b) = (e.ga[k], e.gb[k]);
                         start[k] = (
-                            i64x4::new([v0, v0 + a, v0 + 2 * a, v0 + 3 * a]),
-                            i64x4::new([v0 + 4 * a, v0 + 5 * a, v0 + 6 * a, v0 + 7 * a]),
+                            i64x4::from_array([v0, v0 + a, v0 + 2 * a, v0 + 3 * a]),
+                            i64x4::from_array([v0 + 4 * a, v0 + 5 * a, v0 + 6 * a, v0 + 7 * a]),
                         );
                         step_x[k] = 8 * a;
                         step_y[k] = b;

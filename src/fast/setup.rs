@@ -400,7 +400,7 @@ fn planes<A: Attributes>(
         Shading::Gouraud => {
             // colour / w and q (q = 1 x q exactly), four planes in the lanes r, g, b, q
             // (stored q, r, g, b).
-            let last = f64x4::new([0.0, 0.0, 0.0, 1.0]).simd_gt(f64x4::ZERO);
+            let last = f64x4::from_array([0.0, 0.0, 0.0, 1.0]).simd_gt(f64x4::ZERO);
             let f = [
                 colour_q(attrs.colour4(0, t.flip), q[0], last),
                 colour_q(attrs.colour4(1, t.flip), q[1], last),
@@ -443,14 +443,14 @@ fn planes<A: Attributes>(
 /// A vertex's colour (r, g, b, and 1 in the `last` lane) times `q`, as f64 lanes.
 #[inline(always)]
 fn colour_q(c: [f32; 4], q: f64, last: f64x4) -> f64x4 {
-    let c = f64x4::new([c[0].into(), c[1].into(), c[2].into(), c[3].into()]);
+    let c = f64x4::from_array([c[0].into(), c[1].into(), c[2].into(), c[3].into()]);
     last.bitselect(f64x4::ONE, c) * f64x4::splat(q)
 }
 
 /// (w, v) times `q`, as f64 lanes.
 #[inline(always)]
 fn vec_q(w: f64, v: [f32; 3], q: f64) -> f64x4 {
-    f64x4::new([w, v[0].into(), v[1].into(), v[2].into()]) * f64x4::splat(q)
+    f64x4::from_array([w, v[0].into(), v[1].into(), v[2].into()]) * f64x4::splat(q)
 }
 
 /// The world-space face normal of the format of the source triangle (from its f32 world
@@ -516,7 +516,7 @@ mod tests {
                 }
                 let lanes = [tri; 4];
                 let v = |c: usize, k: usize| {
-                    f64x4::new([0, 1, 2, 3].map(|l| {
+                    f64x4::from_array([0, 1, 2, 3].map(|l| {
                         // The lanes: the triangle, mirrored, and two shifted copies.
                         let t = lanes[l];
                         let off = [0, 0, 256 * 7 + 3, -256 * 9][l];

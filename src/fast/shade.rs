@@ -162,7 +162,10 @@ pub fn shade_samples<const F: u32, const I: u8>(
                         // Looked up only where a centre is behind the eye (rare).
                         let at = Some(|| {
                             let o = l.first.to_array().map(|s| p.offsets.pixel(s as usize));
-                            (f32x8::new(o.map(|o| o.0)), f32x8::new(o.map(|o| o.1)))
+                            (
+                                f32x8::from_array(o.map(|o| o.0)),
+                                f32x8::from_array(o.map(|o| o.1)),
+                            )
                         });
                         let (has, col) =
                             shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p, &mut mat);
@@ -289,7 +292,7 @@ fn shade_lanes<const F: u32, const I: u8>(
 ) -> (f32x8, V3) {
     let interp = Shading::from_code(I);
     let stride = plane_stride(interp);
-    let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let iota = f32x8::from_array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let zero = f32x8::ZERO;
     let covered = ids.simd_ne(i32x8::splat(NONE as i32));
     let covered_f: f32x8 = cast(covered);
@@ -502,7 +505,7 @@ fn gouraud_run(
         Plane::new(pl[2], fy),
         Plane::new(pl[3], fy),
     ];
-    let iota = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let iota = f32x8::from_array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let all: f32x8 = cast(i32x8::splat(-1));
     let mut gx = gx0;
     while gx < gx1 {

@@ -153,7 +153,8 @@ impl std::ops::Neg for V3 {
 /// The lane mask (all bits set) of the lanes whose bits are set in `bits` (bit l: lane l).
 #[inline(always)]
 pub fn bit_lanes(bits: u32) -> i32x8 {
-    (i32x8::splat(bits as i32) & i32x8::new([1, 2, 4, 8, 16, 32, 64, 128])).simd_ne(i32x8::ZERO)
+    (i32x8::splat(bits as i32) & i32x8::from_array([1, 2, 4, 8, 16, 32, 64, 128]))
+        .simd_ne(i32x8::ZERO)
 }
 
 /// An i32 lane mask as an f32 lane mask (same bits).
@@ -235,7 +236,7 @@ mod tests {
                 // Dense near 1, where large exponents are most sensitive.
                 let xs = [t, 1.0 - t * t * 1e-3, t * t];
                 let got = pow(
-                    f32x8::new([xs[0], xs[1], xs[2], 0.0, 1.0, t, t, t]),
+                    f32x8::from_array([xs[0], xs[1], xs[2], 0.0, 1.0, t, t, t]),
                     f32x8::splat(n),
                 )
                 .to_array();

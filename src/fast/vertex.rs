@@ -119,9 +119,9 @@ fn transform<const MASKED: bool>(
                     continue;
                 }
                 let i = start + k * 4;
-                let x = f64x4::new(geo.px[i..i + 4].try_into().unwrap_or([0.0; 4]));
-                let y = f64x4::new(geo.py[i..i + 4].try_into().unwrap_or([0.0; 4]));
-                let z = f64x4::new(geo.pz[i..i + 4].try_into().unwrap_or([0.0; 4]));
+                let x = f64x4::from_array(geo.px[i..i + 4].try_into().unwrap_or([0.0; 4]));
+                let y = f64x4::from_array(geo.py[i..i + 4].try_into().unwrap_or([0.0; 4]));
+                let z = f64x4::from_array(geo.pz[i..i + 4].try_into().unwrap_or([0.0; 4]));
                 // glam's order: ((c0 * x + c1 * y) + c2 * z) + c3 * 1.
                 let tr = |r: &[f64x4; 4]| ((r[0] * x + r[1] * y) + r[2] * z) + r[3];
                 let (cx, cy, cz, cw) = (tr(&rows[0]), tr(&rows[1]), tr(&rows[2]), tr(&rows[3]));
@@ -189,7 +189,8 @@ fn light<const F: u32>(
                         i += 8;
                         continue;
                     }
-                    let ld = |v: &[f32]| f32x8::new(v[i..i + 8].try_into().unwrap_or([0.0; 8]));
+                    let ld =
+                        |v: &[f32]| f32x8::from_array(v[i..i + 8].try_into().unwrap_or([0.0; 8]));
                     let pos = V3 {
                         x: ld(&geo.wx),
                         y: ld(&geo.wy),

@@ -107,7 +107,7 @@ macro_rules! lanes_common {
             /// The lanes of an array, lane `l` from element `l`.
             #[inline(always)]
             #[must_use]
-            pub const fn new(a: [$s; $n]) -> $t {
+            pub const fn from_array(a: [$s; $n]) -> $t {
                 // SAFETY: both types are 32 bytes of plain data, every bit pattern valid.
                 unsafe { core::mem::transmute::<[$s; $n], $t>(a) }
             }
@@ -116,7 +116,7 @@ macro_rules! lanes_common {
             #[inline(always)]
             #[must_use]
             pub const fn splat(v: $s) -> $t {
-                $t::new([v; $n])
+                $t::from_array([v; $n])
             }
 
             /// The lanes as an array.
@@ -156,7 +156,7 @@ macro_rules! lanes_common {
         impl From<[$s; $n]> for $t {
             #[inline(always)]
             fn from(a: [$s; $n]) -> $t {
-                $t::new(a)
+                $t::from_array(a)
             }
         }
 

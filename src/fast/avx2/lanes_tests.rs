@@ -213,14 +213,14 @@ macro_rules! check {
             let avx2 = at_level(
                 #[inline(always)]
                 || {
-                    let [$x, $y, $z] = g.map($t::new);
+                    let [$x, $y, $z] = g.map($t::from_array);
                     $e
                 },
             );
             let theirs = {
                 #[allow(unused_imports)]
                 use wide::{f32x8, f64x4, i32x8, i64x4};
-                let [$x, $y, $z] = g.map($t::new);
+                let [$x, $y, $z] = g.map($t::from_array);
                 $e
             };
             let (a, w) = (lanes_of(&avx2), lanes_of(&theirs));
@@ -239,7 +239,7 @@ macro_rules! check_scalar {
             let avx2 = at_level(
                 #[inline(always)]
                 || {
-                    let [$x, $y, $z] = g.map($t::new);
+                    let [$x, $y, $z] = g.map($t::from_array);
                     $e.to_array()
                 },
             );
@@ -441,7 +441,7 @@ fn f32_unary(c: &mut Check, g: &[[[f32; 8]; 3]]) {
             let [p, e] = [f32x8::MIN_POSITIVE, f32x8::EPSILON];
             [p, e, f32x8::INFINITY, f32x8::NEG_INFINITY, f32x8::NAN]
         },
-        "f32x8::new/to_array" => |x, _, _| x,
+        "f32x8::from_array/to_array" => |x, _, _| x,
         "f32x8::from([f32; 8])" => |_, y, _| f32x8::from(y.to_array()),
         "[f32; 8]::from" => |x, _, _| <[f32; 8]>::from(x),
         "f32x8::as_array" => |x, _, _| *x.as_array(),
@@ -560,7 +560,7 @@ fn i32_unary(c: &mut Check, g: &[[[i32; 8]; 3]]) {
         "i32x8 constants" => |_, _, _| {
             [i32x8::ZERO, i32x8::ONE, i32x8::MAX, i32x8::MIN, i32x8::default()]
         },
-        "i32x8::new/to_array" => |x, _, _| x,
+        "i32x8::from_array/to_array" => |x, _, _| x,
         "i32x8::from([i32; 8])" => |_, y, _| i32x8::from(y.to_array()),
         "[i32; 8]::from" => |x, _, _| <[i32; 8]>::from(x),
         "i32x8::as_array" => |x, _, _| *x.as_array(),
@@ -675,7 +675,7 @@ fn i32x8_as_wide() {
 fn f64_unary(c: &mut Check, g: &[[[f64; 4]; 3]]) {
     check! { c, g, f64x4, Bits;
         "f64x4 constants" => |_, _, _| [f64x4::ZERO, f64x4::ONE, f64x4::HALF, f64x4::default()],
-        "f64x4::new/to_array" => |x, _, _| x,
+        "f64x4::from_array/to_array" => |x, _, _| x,
         "f64x4::from([f64; 4])" => |_, y, _| f64x4::from(y.to_array()),
         "[f64; 4]::from" => |x, _, _| <[f64; 4]>::from(x),
         "f64x4::as_array" => |x, _, _| *x.as_array(),
@@ -778,7 +778,7 @@ fn i64_ops(c: &mut Check, g: &[[[i64; 4]; 3]]) {
         "i64x4 constants" => |_, _, _| {
             [i64x4::ZERO, i64x4::ONE, i64x4::MAX, i64x4::MIN, i64x4::default()]
         },
-        "i64x4::new/to_array" => |x, _, _| x,
+        "i64x4::from_array/to_array" => |x, _, _| x,
         "i64x4::from([i64; 4])" => |_, y, _| i64x4::from(y.to_array()),
         "[i64; 4]::from" => |x, _, _| <[i64; 4]>::from(x),
         "i64x4::as_array" => |x, _, _| *x.as_array(),
