@@ -10,7 +10,7 @@
 //! with their shares of the pixel's samples, then the uncovered share of the background.
 //! With one sample, a run of groups along a row that are wholly one triangle's (Gouraud,
 //! or flat in a tile of few triangles) looks the triangle up and sets its planes up once.
-use super::data::{NONE, PLANE, TILE, TileRect, Visibility, decode, plane_stride};
+use super::data::{NONE, PLANE, TILE, TileRect, TriSetup, Visibility, decode, plane_stride};
 use super::frame::ShadeParams;
 use super::kernel::MaterialF32;
 use super::kernel::features::needs_positions;
@@ -218,6 +218,14 @@ fn flat_colour<'a>(p: &'a ShadeParams) -> impl Fn(u32) -> [f32; 3] + 'a {
     }
 }
 
+/// Triangle `id`'s setup and its `stride` attribute planes.
+#[inline(always)]
+fn triangle<'a>(p: &'a ShadeParams, id: u32, stride: usize) -> (&'a TriSetup, &'a [[f32; 3]]) {
+    let (c, k) = decode(id);
+    let chunk = &p.chunks[c];
+    (&chunk.tris[k], &chunk.planes[k * stride..(k + 1) * stride])
+}
+
 /// No sample to move a centre behind the eye to (one sample per pixel).
 const NO_OFFSET: Option<fn() -> (f32x8, f32x8)> = None;
 
@@ -320,10 +328,7 @@ fn shade_lanes<const F: u32, const I: u8>(
         let id = idv[lane];
         let m: f32x8 = cast(ids.simd_eq(i32x8::splat(id)));
         remaining &= !m.to_bitmask();
-        let (c, k) = decode(id as u32);
-        let chunk = &p.chunks[c];
-        let t = &chunk.tris[k];
-        let pl = &chunk.planes[k * stride..(k + 1) * stride];
+        let (t, pl) = triangle(p, id as u32, stride);
         let mut fx = px - f32x8::splat(t.rx);
         let mut fy = f32x8::splat(py - t.ry);
         let plane = |k: usize, fx: f32x8, fy: f32x8| Plane::new(pl[k], fy).at(fx);
@@ -493,11 +498,7 @@ fn gouraud_run(
     p: &ShadeParams,
     out: &mut impl Groups,
 ) {
-    let stride = plane_stride(Shading::Gouraud);
-    let (c, k) = decode(id);
-    let chunk = &p.chunks[c];
-    let t = &chunk.tris[k];
-    let pl = &chunk.planes[k * stride..(k + 1) * stride];
+    let (t, pl) = triangle(p, id, plane_stride(Shading::Gouraud));
     let fy = f32x8::splat(py - t.ry);
     let planes = [
         Plane::new(pl[0], fy),
