@@ -15,7 +15,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 /// The fast renderer's stages in frame order (shared modules first, then the stages).
-const FAST_ORDER: [&str; 17] = [
+const FAST_ORDER: [&str; 18] = [
     "lanes",
     "simd",
     "data",
@@ -29,6 +29,7 @@ const FAST_ORDER: [&str; 17] = [
     "clip",
     "setup",
     "binner",
+    "chunk",
     "raster",
     "shade",
     "framebuffer",

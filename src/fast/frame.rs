@@ -1,102 +1,126 @@
-//! What the driver hands a frame's stages: the vertex stage's, setup's and the binner's
-//! inputs ([`VertexParams`], [`SetupParams`], [`BinParams`]), the shading inputs
-//! ([`ShadeParams`]) and what every row-of-tiles job shares ([`TileJob`]). Lane-free, so
-//! the stages of every SIMD level take the same values.
+//! What a frame's stages share: the [`FrameContext`] (the frame's size, samples and tile
+//! grid, camera, switches and lighting), built once per frame by [`FrameContext::new`],
+//! from which the vertex stage, setup, the binner and shading each read what they need;
+//! and the [`TileJob`], what every row-of-tiles job shares besides it (the setups and
+//! their bins, the region, the occluder lists). Lane-free, so the stages of every SIMD
+//! level take the same values.
 
 use std::sync::atomic::AtomicU64;
 
 use glam::DMat4;
 
-use super::data::{SampleOffsets, SetupChunk};
+use super::data::{SampleOffsets, SetupChunk, TILE};
 use super::kernel::{LightKernel, MaterialF32};
 use super::shadow::Shadows;
 use crate::region::Region;
-use crate::scene::Shading;
+use crate::scene::{Camera, Cull, Scene, Shading};
 
-/// Frame-wide inputs of the tile shader.
-pub struct ShadeParams<'a> {
-    pub chunks: &'a [SetupChunk],
-    pub interp: Shading,
+/// One frame's inputs to its stages, the same for every chunk, tile and pixel.
+#[derive(Clone, Copy)]
+pub struct FrameContext<'a> {
+    /// The frame's size in pixels.
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel, and their offsets.
+    pub samples: usize,
+    pub offsets: SampleOffsets,
+    /// The tile grid: [`TILE`]-pixel tiles, `tiles_x` a row, `tiles_y` rows.
+    pub tiles_x: usize,
+    pub tiles_y: usize,
+    /// The linear colour of a pixel no triangle covers.
+    pub background: [f32; 3],
+    /// The camera: world to clip space for this frame's size, and world to eye space.
+    pub view_projection: DMat4,
+    pub view: DMat4,
+    /// An orthographic camera: the depth key is the eye-space z, not 1/w.
+    pub orthographic: bool,
+    /// Where the lighting is evaluated (per triangle, vertex or pixel).
+    pub shading: Shading,
+    /// The `[render]` switches: back faces lit with their own material and -N, colours
+    /// clamped to [0, 1], the faces dropped.
+    pub two_sided: bool,
+    pub clamp: bool,
+    pub cull: Cull,
+    /// q = 1 everywhere (orthographic, or `perspective_correct = false`: the plan's): setup
+    /// makes no 1/w planes and shading does not divide.
+    pub linear: bool,
+    /// The lights and materials in f32, the lighting kernel's feature set
+    /// ([`super::kernel::features`]) and the shadow rays.
     pub kernel: &'a LightKernel,
     pub materials: &'a [MaterialF32],
-    pub clamp: bool,
+    pub features: u32,
     pub shadows: Option<&'a Shadows>,
-    /// q = 1 everywhere (orthographic or `perspective_correct = false`): no divide.
-    pub linear: bool,
-    /// The frame's sample offsets.
-    pub offsets: SampleOffsets,
 }
 
-/// What every row-of-tiles job shares.
+impl<'a> FrameContext<'a> {
+    /// The context of a frame of `scene` (its output and switches) seen by `camera`, lit
+    /// by `kernel` with `materials` and `shadows`; `features` and `linear` are the plan's.
+    pub fn new(
+        scene: &Scene,
+        camera: &Camera,
+        kernel: &'a LightKernel,
+        materials: &'a [MaterialF32],
+        shadows: Option<&'a Shadows>,
+        features: u32,
+        linear: bool,
+    ) -> FrameContext<'a> {
+        let (o, r) = (&scene.output, &scene.render);
+        let (w, h) = (o.width, o.height);
+        FrameContext {
+            width: w,
+            height: h,
+            samples: o.samples as usize,
+            offsets: SampleOffsets::new(o.samples),
+            tiles_x: (w as usize).div_ceil(TILE),
+            tiles_y: (h as usize).div_ceil(TILE),
+            background: [
+                o.background.x as f32,
+                o.background.y as f32,
+                o.background.z as f32,
+            ],
+            view_projection: camera.view_projection(w, h),
+            view: camera.view(),
+            orthographic: camera.is_orthographic(),
+            shading: r.shading,
+            two_sided: r.two_sided,
+            clamp: r.clamp,
+            cull: r.cull,
+            linear,
+            kernel,
+            materials,
+            features,
+            shadows,
+        }
+    }
+
+    /// Several samples per pixel: a triangle's pixel box grows by the samples' reach.
+    #[inline(always)]
+    pub fn msaa(&self) -> bool {
+        self.samples > 1
+    }
+
+    /// The tiles of the frame.
+    #[inline(always)]
+    pub fn tiles(&self) -> usize {
+        self.tiles_x * self.tiles_y
+    }
+}
+
+/// What every row-of-tiles job shares besides the [`FrameContext`].
 pub struct TileJob<'a> {
-    pub width: usize,
-    /// Pixels from one image row to the next in the target.
-    pub px_stride: usize,
-    pub height: usize,
+    pub ctx: &'a FrameContext<'a>,
+    /// The frame's setups and their bins.
+    pub chunks: &'a [SetupChunk],
     /// The part of the frame drawn; the row jobs' slices are of its image.
     pub region: Region,
-    pub tiles_x: usize,
-    pub samples: usize,
-    pub offsets: &'a [(i32, i32)],
-    pub shade: &'a ShadeParams<'a>,
-    /// The plan's lighting kernel.
-    pub features: u32,
-    pub resolve_ns: &'a AtomicU64,
+    /// Pixels from one image row to the next in the target.
+    pub px_stride: usize,
     /// The coarse depth test ([`super::Culling::coarse_depth`]) and the tiles' occluder
     /// candidates (empty without it).
     pub coarse: bool,
     pub occ_first: &'a [u32],
     pub occ_list: &'a [u32],
     pub coarse_last: &'a [u32],
-}
-
-/// What the vertex stage needs to know about the frame.
-pub struct VertexParams<'a> {
-    pub view_projection: DMat4,
-    pub view: DMat4,
-    pub width: u32,
-    pub height: u32,
-    pub orthographic: bool,
-    /// Light per vertex (Gouraud).
-    pub light: Option<&'a LightKernel>,
-    pub two_sided: bool,
-    pub clamp: bool,
-    pub materials: &'a [MaterialF32],
-    pub shadows: Option<&'a Shadows>,
-    /// The lighting kernel's feature set ([`super::kernel::features`]).
-    pub features: u32,
-}
-
-/// Frame-wide setup parameters.
-#[derive(Clone, Copy, Debug)]
-pub struct SetupParams {
-    pub width: i32,
-    pub height: i32,
-    pub cull_back: bool,
-    pub cull_front: bool,
-    pub two_sided: bool,
-    pub interp: Shading,
-    /// Extra pixels of bounding box for multisample offsets.
-    pub msaa: bool,
-    /// Perspective-correct interpolation: q = 1/w, which is a vertex's depth key
-    /// (never with an orthographic camera); otherwise q = 1.
-    pub perspective_correct: bool,
-}
-
-/// Frame-wide inputs of the binning stage.
-pub struct BinParams<'a> {
-    pub setup: SetupParams,
-    /// The tile grid: tiles of 2^tile_shift pixels, tiles_x a row, `tiles` in all.
-    pub tile_shift: u32,
-    pub tiles_x: i32,
-    pub tiles: usize,
-    pub orthographic: bool,
-    pub width: u32,
-    pub height: u32,
-    /// Flat shading: lights the per-triangle colour after setup.
-    pub flat: Option<(&'a LightKernel, bool)>,
-    pub materials: &'a [MaterialF32],
-    pub shadows: Option<&'a Shadows>,
-    /// The lighting kernel's feature set ([`super::kernel::features`]).
-    pub features: u32,
+    /// The time spent filling empty tiles, summed over the row jobs.
+    pub resolve_ns: &'a AtomicU64,
 }

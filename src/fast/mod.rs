@@ -15,6 +15,7 @@ mod simd;
 
 // The stages, in frame order.
 mod binner;
+mod chunk;
 mod clip;
 mod cull;
 mod framebuffer;
@@ -37,7 +38,7 @@ mod avx2;
     not(all(target_feature = "avx2", target_feature = "fma"))
 )))]
 mod avx2 {
-    pub(super) use super::{binner, tile, vertex};
+    pub(super) use super::{chunk, tile, vertex};
     pub fn available() -> bool {
         false
     }
@@ -53,13 +54,13 @@ use crate::lighting::Lighting;
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::progress::{Progress, ProgressFn};
 use crate::region::Region;
-use crate::scene::{Camera, Cull, Encoding, Light, Material, Mesh, Scene, Shading, validate};
+use crate::scene::{Camera, Encoding, Light, Material, Mesh, Scene, validate};
 use crate::{Error, Result, memory};
 use data::{
-    CHUNK_TRIANGLES, Clusters, Geometry, Needed, PLANE, SampleOffsets, SetupChunk, TILE,
-    TILE_SHIFT, TileRect, TileScratch, VertexBuffers, encode,
+    CHUNK_TRIANGLES, Clusters, Geometry, Needed, PLANE, SampleOffsets, SetupChunk, TILE, TileRect,
+    TileScratch, VertexBuffers, encode,
 };
-use frame::{BinParams, SetupParams, ShadeParams, TileJob, VertexParams};
+use frame::{FrameContext, TileJob};
 use framebuffer::swap_red_blue;
 use kernel::{LightKernel, MaterialF32};
 use plan::Plan;
@@ -1014,13 +1015,10 @@ impl FrameBuffers {
         simd: SimdLevel,
     ) -> Result<()> {
         let frame_start = Instant::now();
-        let scene = p.scene;
-        let (w, h) = (scene.output.width, scene.output.height);
-        let samples = scene.output.samples as usize;
+        let samples = p.scene.output.samples as usize;
         // The rows of tiles that meet the region.
         let first_row = region.y0 as usize / TILE;
         let region_rows = (region.y1 as usize - 1) / TILE + 1 - first_row;
-        let interp = scene.render.shading;
         self.kernel.update(&p.lighting);
         let FrameBuffers {
             kernel,
@@ -1037,15 +1035,15 @@ impl FrameBuffers {
             cull_stats,
             threads,
         } = clocks;
-        let kernel = &*kernel;
+        let ctx = frame_context(p, kernel);
         let Dest {
             mut target,
             stride,
             order,
         } = dest;
         {
-            let (tiles_x, tiles_y) = front(
-                kernel,
+            front(
+                &ctx,
                 FrontBuffers {
                     vb,
                     chunks,
@@ -1054,49 +1052,30 @@ impl FrameBuffers {
                     stats: cull_stats,
                 },
                 p,
-                interp,
                 simd,
             );
             let report = |done: usize| report_rows(progress, done, region_rows, frame_start);
             report(0)?;
             let t2 = Instant::now();
             if p.plan.culling.coarse_depth {
-                coarse_candidates(chunks, tiles_x * tiles_y, occ_first, occ_list, coarse_last);
+                coarse_candidates(chunks, ctx.tiles(), occ_first, occ_list, coarse_last);
             } else {
                 occ_first.clear();
                 coarse_last.clear();
             }
             // Raster, shade, resolve: one job per row of tiles.
             rows.resize_with(region_rows, TileScratch::default);
-            let sparams = ShadeParams {
-                chunks,
-                interp,
-                kernel,
-                materials: &p.materials,
-                shadows: p.shadows.as_ref(),
-                clamp: scene.render.clamp,
-                linear: p.plan.linear,
-                offsets: SampleOffsets::new(samples as u32),
-            };
-            let bg = scene.output.background;
-            let background = [bg.x as f32, bg.y as f32, bg.z as f32];
-            let offsets = sparams.offsets.subpixel();
             let resolve_ns = AtomicU64::new(0);
-            let ctx = TileJob {
-                width: w as usize,
-                px_stride: stride,
-                height: h as usize,
+            let job = TileJob {
+                ctx: &ctx,
+                chunks,
                 region,
-                tiles_x,
-                samples,
-                offsets,
-                shade: &sparams,
-                features: p.plan.features,
-                resolve_ns: &resolve_ns,
+                px_stride: stride,
                 coarse: p.plan.culling.coarse_depth,
                 occ_first,
                 occ_list,
                 coarse_last,
+                resolve_ns: &resolve_ns,
             };
             // With a progress callback: rows after a cancel are skipped, and each finished
             // row reports (without one, a load of a flag per row).
@@ -1114,7 +1093,6 @@ impl FrameBuffers {
             let extent = (region.height() as usize - 1) * stride + region.width() as usize;
             match &mut target {
                 Target::Linear(px) => {
-                    let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
                     let px = &mut px[..extent];
                     rows_parallel(
                         px,
@@ -1125,17 +1103,7 @@ impl FrameBuffers {
                         samples,
                         |ty, s, out, cov| {
                             if go_on() {
-                                run_row!(
-                                    simd,
-                                    &ctx,
-                                    ty,
-                                    s,
-                                    out,
-                                    cov,
-                                    bg,
-                                    Encoding::Direct,
-                                    background
-                                );
+                                run_row!(simd, &job, ty, s, out, cov, Encoding::Direct);
                                 row_done();
                             }
                         },
@@ -1143,7 +1111,6 @@ impl FrameBuffers {
                 }
                 Target::Rgba8(px, enc) => {
                     let enc = *enc;
-                    let bg = <[u8; 4]>::from_linear(background, enc);
                     let px = &mut px[..extent];
                     rows_parallel(
                         px,
@@ -1154,7 +1121,7 @@ impl FrameBuffers {
                         samples,
                         |ty, s, out, cov| {
                             if go_on() {
-                                run_row!(simd, &ctx, ty, s, out, cov, bg, enc, background);
+                                run_row!(simd, &job, ty, s, out, cov, enc);
                                 if order == ByteOrder::Bgra {
                                     let top = (ty * TILE).max(region.y0 as usize);
                                     let end = ((ty + 1) * TILE).min(region.y1 as usize);
@@ -1217,9 +1184,11 @@ impl Renderer {
             visible,
             ..
         } = buffers;
-        let (tiles_x, tiles_y) = Renderer::install(pool, || {
+        let ctx = frame_context(p, kernel);
+        let (tiles_x, tiles_y) = (ctx.tiles_x, ctx.tiles_y);
+        Renderer::install(pool, || {
             front(
-                kernel,
+                &ctx,
                 FrontBuffers {
                     vb,
                     chunks,
@@ -1228,7 +1197,6 @@ impl Renderer {
                     stats: cull_stats,
                 },
                 p,
-                scene.render.shading,
                 simd,
             )
         });
@@ -1280,15 +1248,24 @@ struct FrontBuffers<'a> {
     stats: &'a mut CullStats,
 }
 
-/// The stages before the tiles (cluster culling, vertex, then clip, setup and binning), on
-/// the calling pool thread; returns the tile grid. The culling time counts as vertex time.
-fn front(
-    kernel: &LightKernel,
-    b: FrontBuffers,
-    p: &Prepared,
-    interp: Shading,
-    simd: SimdLevel,
-) -> (usize, usize) {
+/// The frame's context: `p`'s scene, camera, materials, shadows and plan, lit by `kernel`.
+fn frame_context<'a>(p: &'a Prepared, kernel: &'a LightKernel) -> FrameContext<'a> {
+    let plan = &p.plan;
+    FrameContext::new(
+        p.scene,
+        &p.camera,
+        kernel,
+        &p.materials,
+        p.shadows.as_ref(),
+        plan.features,
+        plan.linear,
+    )
+}
+
+/// The stages before the tiles, on the calling pool thread: cluster culling, the vertex
+/// stage, then per chunk of triangles clip -> setup -> light flat -> bin ([`chunk::run`]).
+/// The culling time counts as vertex time.
+fn front(ctx: &FrameContext, b: FrontBuffers, p: &Prepared, simd: SimdLevel) {
     let FrontBuffers {
         vb,
         chunks,
@@ -1296,79 +1273,34 @@ fn front(
         times,
         stats,
     } = b;
-    let scene = p.scene;
-    let (w, h) = (scene.output.width, scene.output.height);
-    let samples = scene.output.samples as usize;
-    let cam = &p.camera;
-    let ortho = cam.is_orthographic();
-    let tiles_x = (w as usize).div_ceil(TILE);
-    let tiles_y = (h as usize).div_ceil(TILE);
-    {
-        // Cluster culling, then the vertex stage.
-        let t0 = Instant::now();
-        let needed = if p.plan.culling.clusters {
-            let view = cull::View::new(cam, w, h, scene.render.cull);
-            *stats = cull::classify(&p.clusters, &view, visible);
-            Some(Needed {
-                clusters: &p.clusters,
-                visible,
-            })
-        } else {
-            *stats = CullStats::default();
-            None
-        };
-        let vparams = VertexParams {
-            view_projection: cam.view_projection(w, h),
-            view: cam.view(),
-            width: w,
-            height: h,
-            orthographic: ortho,
-            light: (interp == Shading::Gouraud).then_some(kernel),
-            two_sided: scene.render.two_sided,
-            clamp: scene.render.clamp,
-            materials: &p.materials,
-            shadows: p.shadows.as_ref(),
-            features: p.plan.features,
-        };
-        if simd == SimdLevel::Avx2Fma {
-            avx2::vertex::run(&p.geometry, &vparams, needed, vb);
-        } else {
-            vertex::run(&p.geometry, &vparams, needed, vb);
-        }
-        let t1 = Instant::now();
-        // Clip, set up, bin.
-        let bparams = BinParams {
-            setup: SetupParams {
-                width: w as i32,
-                height: h as i32,
-                cull_back: scene.render.cull == Cull::Back,
-                cull_front: scene.render.cull == Cull::Front,
-                two_sided: scene.render.two_sided,
-                interp,
-                msaa: samples > 1,
-                perspective_correct: scene.render.perspective_correct && !ortho,
-            },
-            tile_shift: TILE_SHIFT,
-            tiles_x: tiles_x as i32,
-            tiles: tiles_x * tiles_y,
-            orthographic: ortho,
-            width: w,
-            height: h,
-            flat: (interp == Shading::Flat).then_some((kernel, scene.render.clamp)),
-            materials: &p.materials,
-            shadows: p.shadows.as_ref(),
-            features: p.plan.features,
-        };
-        if simd == SimdLevel::Avx2Fma {
-            avx2::binner::run(&p.geometry, vb, &bparams, needed, chunks);
-        } else {
-            binner::run(&p.geometry, vb, &bparams, needed, chunks);
-        }
-        let t2 = Instant::now();
-        times.vertex = t1 - t0;
-        times.setup_bin = t2 - t1;
+    // Cluster culling, then the vertex stage.
+    let t0 = Instant::now();
+    let needed = if p.plan.culling.clusters {
+        let view = cull::View::new(&p.camera, ctx.width, ctx.height, ctx.cull);
+        *stats = cull::classify(&p.clusters, &view, visible);
+        Some(Needed {
+            clusters: &p.clusters,
+            visible,
+        })
+    } else {
+        *stats = CullStats::default();
+        None
+    };
+    if simd == SimdLevel::Avx2Fma {
+        avx2::vertex::run(&p.geometry, ctx, needed, vb);
+    } else {
+        vertex::run(&p.geometry, ctx, needed, vb);
     }
-    (tiles_x, tiles_y)
+    let t1 = Instant::now();
+    // Per chunk: clip -> setup -> light flat -> bin.
+    if simd == SimdLevel::Avx2Fma {
+        avx2::chunk::run(&p.geometry, vb, ctx, needed, chunks);
+    } else {
+        chunk::run(&p.geometry, vb, ctx, needed, chunks);
+    }
+    let t2 = Instant::now();
+    times.vertex = t1 - t0;
+    times.setup_bin = t2 - t1;
 }
 
 /// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles
@@ -1493,6 +1425,7 @@ fn occluder_candidates(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::{Cull, Shading};
     use glam::DVec3;
 
     /// Every triangle of a cluster that culling drops is one the binner drops anyway (no

@@ -11,11 +11,18 @@
 //! with offset o from the centre this is exactly
 //! `px * ga + py * gb >= K`, `K = ceil((t - E(centre of pixel 0,0) - o.x ga - o.y gb) / 256)`
 //! with ga = Ya - Yb, gb = Xb - Xa: one integer compare, no rounding anywhere.
+//!
+//! Takes a triangle's three snapped vertices and its attributes ([`Attributes`]: read in
+//! place, or a clipped piece's); gives its [`TriSetup`] and planes ([`setup`], or
+//! [`classify`] first and then [`setup_classified`]), or drops it. Flat shading's last
+//! step, once a chunk is set up: [`light_flat`] lights each setup at its centroid.
 
-use super::data::{BigEdges, Class, SMALL_EXTENT, TriSetup, VertexOut};
-use super::frame::SetupParams;
-use super::simd::{at_level, cast, f64x4};
-use crate::scene::Shading;
+use super::data::{BigEdges, Class, SMALL_EXTENT, SetupChunk, TriSetup, VertexOut};
+use super::frame::FrameContext;
+use super::kernel::with_kernel;
+use super::light::{self, MatX8};
+use super::simd::{V3, at_level, cast, f32x8, f64x4};
+use crate::scene::{Cull, Shading};
 
 /// Where setup reads the attributes of a triangle's three vertices (`k` = 0, 1, 2 in the
 /// order of the vertices given to [`setup`]): the source mesh's buffers for a triangle
@@ -98,7 +105,7 @@ fn plane4(
 /// window. The binner asks this before it reads a triangle's attributes; [`setup`] asks
 /// it for a clipped triangle's pieces.
 #[inline(always)]
-pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
+pub fn classify(p: &FrameContext, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
     let (x_lo, x_hi) = (xs[0].min(xs[1]).min(xs[2]), xs[0].max(xs[1]).max(xs[2]));
     let (y_lo, y_hi) = (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]));
     // Within 2^52 (as the reference renderer clamps) every difference and edge step
@@ -122,12 +129,12 @@ pub fn classify(p: &SetupParams, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
         area.signum() as i64
     };
     let front = sign < 0;
-    if sign == 0 || (front && p.cull_front) || (!front && p.cull_back) {
+    if sign == 0 || (front && p.cull == Cull::Front) || (!front && p.cull == Cull::Back) {
         return None;
     }
-    let margin = if p.msaa { 128 } else { 0 };
-    let (px0, px1) = pixel_range(x_lo, x_hi, margin, p.width);
-    let (py0, py1) = pixel_range(y_lo, y_hi, margin, p.height);
+    let margin = if p.msaa() { 128 } else { 0 };
+    let (px0, px1) = pixel_range(x_lo, x_hi, margin, p.width as i32);
+    let (py0, py1) = pixel_range(y_lo, y_hi, margin, p.height as i32);
     (px0 <= px1 && py0 <= py1).then_some(Class {
         front,
         bounds: [px0, py0, px1, py1],
@@ -174,7 +181,7 @@ const MAGIC: f64 = 6_755_399_441_055_744.0;
 /// [`classify`] of four triangles, one per lane, from the same integer coordinates (as
 /// f64, exact), every step in f64 lanes; exact in the lanes of [`Class4::sure`].
 #[inline(always)]
-pub fn classify4(p: &SetupParams, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
+pub fn classify4(p: &FrameContext, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
     let s = f64x4::splat;
     let (x_lo, x_hi) = (xs[0].min(xs[1]).min(xs[2]), xs[0].max(xs[1]).max(xs[2]));
     let (y_lo, y_hi) = (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]));
@@ -184,10 +191,11 @@ pub fn classify4(p: &SetupParams, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
     let area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0]);
     let front = area.simd_lt(f64x4::ZERO).to_bitmask();
     let back = area.simd_gt(f64x4::ZERO).to_bitmask();
-    let facing = if p.cull_front { 0 } else { front } | if p.cull_back { 0 } else { back };
+    let facing =
+        if p.cull == Cull::Front { 0 } else { front } | if p.cull == Cull::Back { 0 } else { back };
     // `pixel_range`: the floors of (lo + 127 - margin) / 256 and (hi - 128 + margin) / 256
     // (exact: integers below 2^26, a power-of-two scaling), clamped to the window.
-    let margin = if p.msaa { 128.0 } else { 0.0 };
+    let margin = if p.msaa() { 128.0 } else { 0.0 };
     let k = s(1.0 / 256.0);
     let first = |lo: f64x4| ((lo + s(127.0 - margin)) * k).floor().max(f64x4::ZERO);
     let last = |hi: f64x4, size: i32| {
@@ -195,8 +203,8 @@ pub fn classify4(p: &SetupParams, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
             .floor()
             .min(s(f64::from(size) - 1.0))
     };
-    let (px0, px1) = (first(x_lo), last(x_hi, p.width));
-    let (py0, py1) = (first(y_lo), last(y_hi, p.height));
+    let (px0, px1) = (first(x_lo), last(x_hi, p.width as i32));
+    let (py0, py1) = (first(y_lo), last(y_hi, p.height as i32));
     let inside = (px0.simd_le(px1) & py0.simd_le(py1)).to_bitmask();
     let ext = s(SMALL_EXTENT as f64);
     let small = ((x_hi - x_lo).simd_le(ext) & (y_hi - y_lo).simd_le(ext)).to_bitmask();
@@ -219,7 +227,7 @@ pub fn classify4(p: &SetupParams, xs: [f64x4; 3], ys: [f64x4; 3]) -> Class4 {
 /// Sets up one triangle (vertices in submission order); appends it, or drops it (culled,
 /// zero area, off screen). Returns whether it was kept.
 pub fn setup<A: Attributes>(
-    p: &SetupParams,
+    p: &FrameContext,
     id: u32,
     material: u32,
     back_material: u32,
@@ -257,7 +265,7 @@ fn edge_wide(xa: i64, ya: i64, xb: i64, yb: i64) -> (i64, i64, i128) {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn setup_classified<A: Attributes>(
-    p: &SetupParams,
+    p: &FrameContext,
     class: Class,
     id: u32,
     material: u32,
@@ -341,7 +349,7 @@ pub fn setup_classified<A: Attributes>(
 /// `planes` with the first vertex: rare).
 #[inline(never)]
 fn planes_from<A: Attributes>(
-    p: &SetupParams,
+    p: &FrameContext,
     t: &mut TriSetup,
     vs: [&VertexOut; 3],
     o: usize,
@@ -359,7 +367,7 @@ fn planes_from<A: Attributes>(
 /// the order `r`).
 #[inline(always)]
 fn planes<A: Attributes>(
-    p: &SetupParams,
+    p: &FrameContext,
     t: &mut TriSetup,
     vs: [&VertexOut; 3],
     r: [usize; 3],
@@ -385,8 +393,8 @@ fn planes<A: Attributes>(
         corner,
     );
     t.depth = [gx * 256.0, gy * 256.0, corner];
-    let q = vs.map(|v| if p.perspective_correct { v.key } else { 1.0 });
-    match p.interp {
+    let q = vs.map(|v| if p.linear { 1.0 } else { v.key });
+    match p.shading {
         Shading::Flat => {
             let [a, b, c] = attrs.source();
             let centroid = [
@@ -462,9 +470,73 @@ fn face_normal(vs: [[f32; 3]; 3], flip: bool) -> [f32; 3] {
     [n.x as f32, n.y as f32, n.z as f32]
 }
 
+/// Flat shading, setup's last step for a chunk: each setup's planes [centroid, face
+/// normal] become [colour, -], the triangle lit at its centroid, 8 triangles at a time.
+pub fn light_flat(ctx: &FrameContext, chunk: &mut SetupChunk) {
+    with_kernel!(ctx.features, F => light_flat_with::<F>(ctx, chunk))
+}
+
+/// [`light_flat`] with the lighting kernel of feature set `F`.
+fn light_flat_with<const F: u32>(ctx: &FrameContext, chunk: &mut SetupChunk) {
+    at_level(
+        #[inline(always)]
+        || {
+            let n = chunk.tris.len();
+            let mut i = 0;
+            while i < n {
+                let lanes = (n - i).min(8);
+                let mut ids = [0u32; 8];
+                let mut p = [[0f32; 8]; 3];
+                let mut nn = [[0f32; 8]; 3];
+                for l in 0..8 {
+                    let k = i + l.min(lanes - 1);
+                    ids[l] = chunk.tris[k].material;
+                    for ch in 0..3 {
+                        p[ch][l] = chunk.planes[2 * k][ch];
+                        nn[ch][l] = chunk.planes[2 * k + 1][ch];
+                    }
+                }
+                let v3 = |a: [[f32; 8]; 3]| V3 {
+                    x: f32x8::from_array(a[0]),
+                    y: f32x8::from_array(a[1]),
+                    z: f32x8::from_array(a[2]),
+                };
+                let m = MatX8::gather(ctx.materials, &ids);
+                let active = (1u32 << lanes) - 1;
+                let mut c =
+                    light::shade::<F>(ctx.kernel, &m, v3(p), v3(nn), ctx.shadows, active, None);
+                if ctx.clamp {
+                    c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
+                }
+                let (r, g, b) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
+                for l in 0..lanes {
+                    chunk.planes[2 * (i + l)] = [r[l], g[l], b[l]];
+                }
+                i += 8;
+            }
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fast::kernel::LightKernel;
+    use crate::scene::Scene;
+
+    /// A frame's context of `width` x `height` pixels, `samples` per pixel, culling `cull`.
+    fn context(
+        kernel: &LightKernel,
+        width: u32,
+        height: u32,
+        cull: Cull,
+        samples: u32,
+    ) -> FrameContext<'_> {
+        let mut s = Scene::new();
+        (s.output.width, s.output.height, s.output.samples) = (width, height, samples);
+        s.render.cull = cull;
+        FrameContext::new(&s, &s.camera, kernel, &[], None, 0, false)
+    }
 
     /// `classify4` gives `classify`'s answer in every lane it is sure of, and is sure of
     /// every lane within 2^25 units: small and large, degenerate and slivers, off the
@@ -479,25 +551,23 @@ mod tests {
             ((s >> 11) as i64 % (2 * scale + 1)) - scale
         };
         let mut kept = 0;
-        for (case, &(cull_back, cull_front, msaa)) in [
-            (true, false, false),
-            (false, true, true),
-            (false, false, false),
-            (true, false, true),
+        let kernel = LightKernel::default();
+        for (case, &(cull, samples)) in [
+            (Cull::Back, 1),
+            (Cull::Front, 4),
+            (Cull::None, 1),
+            (Cull::Back, 4),
         ]
         .iter()
         .enumerate()
         {
-            let p = SetupParams {
-                width: 1920 + case as i32,
-                height: 1080 - case as i32,
-                cull_back,
-                cull_front,
-                two_sided: false,
-                interp: Shading::Gouraud,
-                msaa,
-                perspective_correct: true,
-            };
+            let p = context(
+                &kernel,
+                1920 + case as u32,
+                1080 - case as u32,
+                cull,
+                samples,
+            );
             for n in 0..40_000 {
                 let mut tri = [[0i64; 3]; 2];
                 // Around the window, across its edges, then far out to 2^25 and past it.
@@ -536,7 +606,7 @@ mod tests {
                     if sure {
                         let want = classify(&p, lx, ly);
                         let got = (c4.keep >> l & 1 != 0).then(|| c4.class(l));
-                        assert_eq!(got, want, "{lx:?} {ly:?} {p:?}");
+                        assert_eq!(got, want, "{lx:?} {ly:?} case {case}");
                         kept += usize::from(want.is_some());
                     }
                 }
@@ -552,21 +622,13 @@ mod tests {
     /// zero the sign).
     #[test]
     fn classify_agrees_with_the_i128_area() {
-        let p = SetupParams {
-            width: 32768,
-            height: 32768,
-            cull_back: false,
-            cull_front: false,
-            two_sided: false,
-            interp: Shading::Gouraud,
-            msaa: false,
-            perspective_correct: true,
-        };
+        let kernel = LightKernel::default();
+        let p = context(&kernel, 32768, 32768, Cull::None, 1);
         let expect = |xs: [i64; 3], ys: [i64; 3]| {
             let area = i128::from(xs[1] - xs[0]) * i128::from(ys[2] - ys[0])
                 - i128::from(ys[1] - ys[0]) * i128::from(xs[2] - xs[0]);
-            let (px0, px1) = pixel_range(*xs.iter().min()?, *xs.iter().max()?, 0, p.width);
-            let (py0, py1) = pixel_range(*ys.iter().min()?, *ys.iter().max()?, 0, p.height);
+            let (px0, px1) = pixel_range(*xs.iter().min()?, *xs.iter().max()?, 0, 32768);
+            let (py0, py1) = pixel_range(*ys.iter().min()?, *ys.iter().max()?, 0, 32768);
             (area != 0 && px0 <= px1 && py0 <= py1).then_some((area < 0, [px0, py0, px1, py1]))
         };
         let m = (1i64 << 30) - 1;

@@ -1,7 +1,7 @@
 //! Shade: the per-tile shading of visible samples, 8 pixels of a row at a time.
 //!
-//! Takes a tile's visibility buffer (setup id per sample) and the setup chunks; gives
-//! linear colours per 8-pixel group, lit by the [`LightKernel`] the plan chose. Within a
+//! Takes a tile's visibility buffer (setup id per sample), the setup chunks and the
+//! frame's context; gives linear colours per 8-pixel group, lit by the frame's kernel. Within a
 //! group, each distinct triangle's planes are evaluated once for all 8 lanes (broadcast,
 //! no gathers) at the pixel centres and merged by lane mask. With several samples per
 //! pixel a group whose sample planes all hold the same ids is shaded as one sample; an
@@ -10,8 +10,10 @@
 //! with their shares of the pixel's samples, then the uncovered share of the background.
 //! With one sample, a run of groups along a row that are wholly one triangle's (Gouraud,
 //! or flat in a tile of few triangles) looks the triangle up and sets its planes up once.
-use super::data::{NONE, PLANE, TILE, TileRect, TriSetup, Visibility, decode, plane_stride};
-use super::frame::ShadeParams;
+use super::data::{
+    NONE, PLANE, SetupChunk, TILE, TileRect, TriSetup, Visibility, decode, plane_stride,
+};
+use super::frame::FrameContext;
 use super::kernel::MaterialF32;
 use super::kernel::features::needs_positions;
 use super::light::{self, MatX8};
@@ -47,7 +49,8 @@ pub fn shade_groups<const F: u32, const I: u8>(
     tile: &TileRect,
     vis: &Visibility,
     triangles: usize,
-    p: &ShadeParams,
+    p: &FrameContext,
+    chunks: &[SetupChunk],
     out: &mut impl Groups,
 ) {
     at_level(
@@ -84,20 +87,20 @@ pub fn shade_groups<const F: u32, const I: u8>(
                     if uniform {
                         let end = uniform_run(vis, y, gx + 8, w, id);
                         if I == Shading::Flat as u8 {
-                            out.flat_run(y, (gx, end), id as u32, flat_colour(p));
+                            out.flat_run(y, (gx, end), id as u32, flat_colour(chunks));
                         } else {
-                            gouraud_run(tile, py, y, (gx, end), id as u32, p, out);
+                            gouraud_run(tile, py, y, (gx, end), id as u32, p, chunks, out);
                         }
                         gx = end;
                         continue;
                     }
                     if I == Shading::Flat as u8 && few {
-                        out.flat(y, gx, cast(ids), flat_colour(p));
+                        out.flat(y, gx, cast(ids), flat_colour(chunks));
                         gx += 8;
                         continue;
                     }
                     let (covered, c) =
-                        shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p, &mut mat);
+                        shade_lanes::<F, I>(tile, py, row, gx, ids, NO_OFFSET, p, chunks, &mut mat);
                     out.group(y, gx, covered, c);
                     gx += 8;
                 }
@@ -107,21 +110,21 @@ pub fn shade_groups<const F: u32, const I: u8>(
 }
 
 /// Several samples per pixel: shades a tile of `triangles` binned triangles from its
-/// `samples` visibility planes and resolves each pixel to the mean of its samples (the
-/// background for the uncovered ones). `out.group(y, gx, covered, colour)` (or `out.flat`)
+/// visibility planes (one per sample) and resolves each pixel to the mean of its samples
+/// (the background for the uncovered ones). `out.group(y, gx, covered, colour)` (or `out.flat`)
 /// gets every group; lanes with no covered sample hold no colour (the background).
 pub fn shade_samples<const F: u32, const I: u8>(
     tile: &TileRect,
     vis: &Visibility,
     triangles: usize,
-    samples: usize,
-    background: [f32; 3],
-    p: &ShadeParams,
+    p: &FrameContext,
+    chunks: &[SetupChunk],
     out: &mut impl Groups,
 ) {
     at_level(
         #[inline(always)]
         || {
+            let (samples, background) = (p.samples, p.background);
             let few = triangles <= FLAT_REUSE_TRIANGLES;
             let (lo, hi) = vis.dirty_rows();
             let share = f32x8::splat(1.0 / samples as f32);
@@ -147,11 +150,11 @@ pub fn shade_samples<const F: u32, const I: u8>(
                     if (1..samples).all(|s| group_ids(vis, s, i) == ids) {
                         // Every pixel wholly one triangle's or wholly background.
                         if I == Shading::Flat as u8 && few {
-                            out.flat(y, gx, cast(ids), flat_colour(p));
+                            out.flat(y, gx, cast(ids), flat_colour(chunks));
                             continue;
                         }
                         let (covered, c) =
-                            shade_lanes::<F, I>(tile, py, row, gx, ids, first, p, &mut mat);
+                            shade_lanes::<F, I>(tile, py, row, gx, ids, first, p, chunks, &mut mat);
                         out.group(y, gx, covered, c);
                         continue;
                     }
@@ -168,7 +171,7 @@ pub fn shade_samples<const F: u32, const I: u8>(
                             )
                         });
                         let (has, col) =
-                            shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p, &mut mat);
+                            shade_lanes::<F, I>(tile, py, row, gx, l.ids, at, p, chunks, &mut mat);
                         let w = l.count.round_float() * share;
                         let whole = w.simd_eq(f32x8::ONE);
                         c = V3::select(has, V3::select(whole, col, c + col.scale(w)), c);
@@ -210,19 +213,19 @@ impl OneMaterial {
 
 /// A lit flat triangle's colour by id: its first attribute plane (see [`plane_stride`]).
 #[inline(always)]
-fn flat_colour<'a>(p: &'a ShadeParams) -> impl Fn(u32) -> [f32; 3] + 'a {
+fn flat_colour(chunks: &[SetupChunk]) -> impl Fn(u32) -> [f32; 3] + '_ {
     let stride = plane_stride(Shading::Flat);
     move |id| {
         let (c, k) = decode(id);
-        p.chunks[c].planes[k * stride]
+        chunks[c].planes[k * stride]
     }
 }
 
 /// Triangle `id`'s setup and its `stride` attribute planes.
 #[inline(always)]
-fn triangle<'a>(p: &'a ShadeParams, id: u32, stride: usize) -> (&'a TriSetup, &'a [[f32; 3]]) {
+fn triangle(chunks: &[SetupChunk], id: u32, stride: usize) -> (&TriSetup, &[[f32; 3]]) {
     let (c, k) = decode(id);
-    let chunk = &p.chunks[c];
+    let chunk = &chunks[c];
     (&chunk.tris[k], &chunk.planes[k * stride..(k + 1) * stride])
 }
 
@@ -295,7 +298,8 @@ fn shade_lanes<const F: u32, const I: u8>(
     gx: usize,
     ids: i32x8,
     at: Option<impl Fn() -> (f32x8, f32x8)>,
-    p: &ShadeParams,
+    p: &FrameContext,
+    chunks: &[SetupChunk],
     one: &mut OneMaterial,
 ) -> (f32x8, V3) {
     let interp = Shading::from_code(I);
@@ -328,7 +332,7 @@ fn shade_lanes<const F: u32, const I: u8>(
         let id = idv[lane];
         let m: f32x8 = cast(ids.simd_eq(i32x8::splat(id)));
         remaining &= !m.to_bitmask();
-        let (t, pl) = triangle(p, id as u32, stride);
+        let (t, pl) = triangle(chunks, id as u32, stride);
         let mut fx = px - f32x8::splat(t.rx);
         let mut fy = f32x8::splat(py - t.ry);
         let plane = |k: usize, fx: f32x8, fy: f32x8| Plane::new(pl[k], fy).at(fx);
@@ -488,6 +492,7 @@ fn uniform_run(vis: &Visibility, y: usize, mut gx: usize, w: usize, id: i32) -> 
 /// Gouraud shading of the groups `gx0..gx1` of tile row `y` (pixel centres at `py`), every
 /// lane of them triangle `id`'s: its planes are looked up and set up for the row once, and
 /// each group's lanes are what [`shade_lanes`] gives them.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn gouraud_run(
     tile: &TileRect,
@@ -495,10 +500,11 @@ fn gouraud_run(
     y: usize,
     (gx0, gx1): (usize, usize),
     id: u32,
-    p: &ShadeParams,
+    p: &FrameContext,
+    chunks: &[SetupChunk],
     out: &mut impl Groups,
 ) {
-    let (t, pl) = triangle(p, id, plane_stride(Shading::Gouraud));
+    let (t, pl) = triangle(chunks, id, plane_stride(Shading::Gouraud));
     let fy = f32x8::splat(py - t.ry);
     let planes = [
         Plane::new(pl[0], fy),
@@ -526,7 +532,7 @@ fn gouraud_run(
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn phong_finish<const F: u32>(
-    p: &ShadeParams,
+    p: &FrameContext,
     n: V3,
     pos: V3,
     flip: Option<f32x8>,

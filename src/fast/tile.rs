@@ -2,7 +2,7 @@
 //! shade -> store, the stages of `super::raster`, `super::shade` and
 //! `super::framebuffer`), empty tiles filled with the background.
 //!
-//! Takes the frame's [`TileJob`] (the setup chunks with their bins, the shading inputs,
+//! Takes the frame's [`TileJob`] (the frame's context, the setup chunks with their bins,
 //! the region) and a row's slices of the target image and the coverage; gives the row's
 //! pixels. Compiled once per SIMD level, like the stages it drives.
 
@@ -261,22 +261,23 @@ fn raster(job: &TileJob, tile: &TileRect, ti: usize, triangles: usize, vis: &mut
     at_level(
         #[inline(always)]
         || {
-            vis.clear(job.samples);
+            let offsets = job.ctx.offsets.subpixel();
+            vis.clear(job.ctx.samples);
             vis.coarse = job.coarse;
             vis.raise_before = job.coarse_last.get(ti).copied().unwrap_or(0);
             let (occluder, occ_z) = occluder(job, tile, ti, triangles);
-            for (c, chunk) in job.shade.chunks.iter().enumerate() {
+            for (c, chunk) in job.chunks.iter().enumerate() {
                 for &i in &chunk.bins[ti] {
                     let id = encode(c, i);
                     let t = &chunk.tris[i as usize];
                     // Behind the occluder at every sample: never the nearest anywhere.
                     if occluder != NONE
                         && id != occluder
-                        && raster::depth_bounds(tile, t, job.offsets).1 < occ_z
+                        && raster::depth_bounds(tile, t, offsets).1 < occ_z
                     {
                         continue;
                     }
-                    raster::draw(tile, t, &chunk.big, id, job.offsets, vis);
+                    raster::draw(tile, t, &chunk.big, id, offsets, vis);
                 }
             }
         },
@@ -299,12 +300,13 @@ fn occluder(job: &TileJob, tile: &TileRect, ti: usize, triangles: usize) -> (u32
     if a == b || triangles < 2 {
         return best;
     }
+    let offsets = job.ctx.offsets.subpixel();
     for &id in &job.occ_list[a..b] {
         let (c, i) = decode(id);
-        let chunk = &job.shade.chunks[c];
+        let chunk = &job.chunks[c];
         let t = &chunk.tris[i];
-        if raster::covers_tile(tile, t, &chunk.big, job.offsets) {
-            let lo = raster::depth_bounds(tile, t, job.offsets).0;
+        if raster::covers_tile(tile, t, &chunk.big, offsets) {
+            let lo = raster::depth_bounds(tile, t, offsets).0;
             if lo > best.1 {
                 best = (id, lo);
             }
@@ -314,39 +316,40 @@ fn occluder(job: &TileJob, tile: &TileRect, ti: usize, triangles: usize) -> (u32
 }
 
 /// Rasterizes, shades and resolves the tiles of row `ty` that meet the region, into
-/// `out`, the row's slice of the region's image (and `cov`, of its coverage).
-#[allow(clippy::too_many_arguments)]
+/// `out`, the row's slice of the region's image of pixels encoded by `enc` (and `cov`, of
+/// its coverage).
 pub fn run<T: Pixel>(
     job: &TileJob,
     ty: usize,
     scratch: &mut TileScratch,
     out: &mut [T],
     mut cov: Option<&mut [u32]>,
-    background: T,
     enc: Encoding,
-    linear_background: [f32; 3],
 ) {
     at_level(
         #[inline(always)]
         || {
+            let ctx = job.ctx;
+            let background = T::from_linear(ctx.background, enc);
             let mut spent = Duration::ZERO;
             // Empty tiles side by side are filled as one rectangle.
             let mut pending: Option<BackgroundRun> = None;
-            let samples = job.samples;
+            let samples = ctx.samples;
+            let (width, height) = (ctx.width as usize, ctx.height as usize);
             let first_tx = job.region.x0 as usize / TILE;
-            let end_tx = (job.region.x1 as usize).div_ceil(TILE).min(job.tiles_x);
+            let end_tx = (job.region.x1 as usize).div_ceil(TILE).min(ctx.tiles_x);
             for tx in first_tx..end_tx {
                 let tile = TileRect {
                     x: (tx * TILE) as i32,
                     y: (ty * TILE) as i32,
-                    w: (job.width - tx * TILE).min(TILE) as i32,
-                    h: (job.height - ty * TILE).min(TILE) as i32,
+                    w: (width - tx * TILE).min(TILE) as i32,
+                    h: (height - ty * TILE).min(TILE) as i32,
                 };
                 let Some(clip) = Clip::new(&tile, job.region, job.px_stride) else {
                     continue;
                 };
-                let ti = ty * job.tiles_x + tx;
-                let triangles = job.shade.chunks.iter().map(|c| c.bins[ti].len()).sum();
+                let ti = ty * ctx.tiles_x + tx;
+                let triangles = job.chunks.iter().map(|c| c.bins[ti].len()).sum();
                 if triangles == 0 {
                     let run = BackgroundRun {
                         start: clip.px(clip.x0, clip.y0),
@@ -371,35 +374,9 @@ pub fn run<T: Pixel>(
                 }
                 raster(job, &tile, ti, triangles, &mut scratch.vis);
                 let mut store = GroupStore::new(&clip, &tile, &mut *out, background, enc);
-                let (vis, sp) = (&scratch.vis, job.shade);
-                if samples == 1 {
-                    match sp.interp {
-                        Shading::Flat => shade::shade_groups::<0, { Shading::Flat as u8 }>(
-                            &tile, vis, triangles, sp, &mut store,
-                        ),
-                        Shading::Gouraud => shade::shade_groups::<0, { Shading::Gouraud as u8 }>(
-                            &tile, vis, triangles, sp, &mut store,
-                        ),
-                        Shading::Phong => with_kernel!(job.features, F => {
-                            shade::shade_groups::<F, { Shading::Phong as u8 }>(&tile, vis, triangles, sp, &mut store)
-                        }),
-                    }
-                } else {
-                    let (n, bg) = (samples, linear_background);
-                    match sp.interp {
-                        Shading::Flat => shade::shade_samples::<0, { Shading::Flat as u8 }>(
-                            &tile, vis, triangles, n, bg, sp, &mut store,
-                        ),
-                        Shading::Gouraud => shade::shade_samples::<0, { Shading::Gouraud as u8 }>(
-                            &tile, vis, triangles, n, bg, sp, &mut store,
-                        ),
-                        Shading::Phong => with_kernel!(job.features, F => {
-                            shade::shade_samples::<F, { Shading::Phong as u8 }>(&tile, vis, triangles, n, bg, sp, &mut store)
-                        }),
-                    }
-                }
+                shade_tile(job, &tile, &scratch.vis, triangles, &mut store);
                 if let Some(cov) = cov.as_deref_mut() {
-                    write_coverage(&clip, scratch, samples, job.shade.chunks, cov);
+                    write_coverage(&clip, scratch, samples, job.chunks, cov);
                 }
             }
             if let Some(run) = pending {
@@ -409,6 +386,44 @@ pub fn run<T: Pixel>(
                 .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
         },
     )
+}
+
+/// Shades tile `tile`'s `triangles` binned triangles from its visibility buffer `vis`
+/// into `store`, with the frame's shading mode and kernel.
+#[inline(always)]
+fn shade_tile<T: Pixel>(
+    job: &TileJob,
+    tile: &TileRect,
+    vis: &Visibility,
+    triangles: usize,
+    store: &mut GroupStore<T>,
+) {
+    let (ctx, chunks) = (job.ctx, job.chunks);
+    if ctx.samples == 1 {
+        match ctx.shading {
+            Shading::Flat => shade::shade_groups::<0, { Shading::Flat as u8 }>(
+                tile, vis, triangles, ctx, chunks, store,
+            ),
+            Shading::Gouraud => shade::shade_groups::<0, { Shading::Gouraud as u8 }>(
+                tile, vis, triangles, ctx, chunks, store,
+            ),
+            Shading::Phong => with_kernel!(ctx.features, F => {
+                shade::shade_groups::<F, { Shading::Phong as u8 }>(tile, vis, triangles, ctx, chunks, store)
+            }),
+        }
+    } else {
+        match ctx.shading {
+            Shading::Flat => shade::shade_samples::<0, { Shading::Flat as u8 }>(
+                tile, vis, triangles, ctx, chunks, store,
+            ),
+            Shading::Gouraud => shade::shade_samples::<0, { Shading::Gouraud as u8 }>(
+                tile, vis, triangles, ctx, chunks, store,
+            ),
+            Shading::Phong => with_kernel!(ctx.features, F => {
+                shade::shade_samples::<F, { Shading::Phong as u8 }>(tile, vis, triangles, ctx, chunks, store)
+            }),
+        }
+    }
 }
 
 /// Writes the per-sample source triangle ids (pixel-major) of a tile's clip into its

@@ -12,10 +12,11 @@ use rayon::prelude::*;
 use super::data::{
     ChunkMask, Geometry, Needed, VERTEX_CHUNK, VertexBuffers, VertexOut, outcode, to_fixed,
 };
-use super::frame::VertexParams;
-use super::kernel::{LightKernel, with_kernel};
+use super::frame::FrameContext;
+use super::kernel::with_kernel;
 use super::light::MatX8;
 use super::simd::{V3, at_level, f32x8, f64x4};
+use crate::scene::Shading;
 
 /// Whether any of bits lo .. hi is set (hi - lo <= 8).
 #[inline]
@@ -25,13 +26,14 @@ fn any_bits(mask: &ChunkMask, lo: usize, hi: usize) -> bool {
 
 /// Runs the vertex stage over all vertices, or with `needed` only over those that
 /// visible clusters use (the others keep stale values that no visible triangle reads).
-pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &mut VertexBuffers) {
+pub fn run(geo: &Geometry, ctx: &FrameContext, needed: Option<Needed>, out: &mut VertexBuffers) {
     let n = geo.vertex_count;
     out.verts.resize(n, VertexOut::default());
-    let lit = params.light.is_some();
+    // Light per vertex: Gouraud.
+    let lit = ctx.shading == Shading::Gouraud;
     out.front.resize(if lit { n } else { 0 }, [0.0; 4]);
     out.back
-        .resize(if lit && params.two_sided { n } else { 0 }, [0.0; 4]);
+        .resize(if lit && ctx.two_sided { n } else { 0 }, [0.0; 4]);
     let (front, back) = (&mut out.front, &mut out.back);
     let job = |c: usize, v: &mut [VertexOut], f: &mut [[f32; 4]], b: &mut [[f32; 4]]| {
         at_level(
@@ -47,14 +49,14 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
                 };
                 let mask = mask.as_ref();
                 match mask {
-                    Some(m) => transform::<true>(geo, params, start, v, m),
-                    None => transform::<false>(geo, params, start, v, &[0; VERTEX_CHUNK / 64]),
+                    Some(m) => transform::<true>(geo, ctx, start, v, m),
+                    None => transform::<false>(geo, ctx, start, v, &[0; VERTEX_CHUNK / 64]),
                 }
-                if let Some(kernel) = params.light {
-                    with_kernel!(params.features, F => {
-                        light::<F>(geo, params, kernel, start, f, false, mask);
-                        if params.two_sided {
-                            light::<F>(geo, params, kernel, start, b, true, mask);
+                if lit {
+                    with_kernel!(ctx.features, F => {
+                        light::<F>(geo, ctx, start, f, false, mask);
+                        if ctx.two_sided {
+                            light::<F>(geo, ctx, start, b, true, mask);
                         }
                     })
                 }
@@ -62,7 +64,7 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
         )
     };
     // The colour buffers are empty when unlit: chunk them as the vertices, or not at all.
-    match (lit, params.two_sided) {
+    match (lit, ctx.two_sided) {
         (true, true) => out
             .verts
             .par_chunks_mut(VERTEX_CHUNK)
@@ -88,7 +90,7 @@ pub fn run(geo: &Geometry, params: &VertexParams, needed: Option<Needed>, out: &
 /// the groups of four that hold a vertex set in `mask`).
 fn transform<const MASKED: bool>(
     geo: &Geometry,
-    p: &VertexParams,
+    p: &FrameContext,
     start: usize,
     dst: &mut [VertexOut],
     mask: &ChunkMask,
@@ -161,8 +163,7 @@ fn transform<const MASKED: bool>(
 /// the same, so a lit vertex gets the same colour as without culling).
 fn light<const F: u32>(
     geo: &Geometry,
-    p: &VertexParams,
-    kernel: &LightKernel,
+    p: &FrameContext,
     start: usize,
     dst: &mut [[f32; 4]],
     back: bool,
@@ -206,7 +207,7 @@ fn light<const F: u32>(
                     }
                     let active = (1u32 << (stop - i).min(8)) - 1;
                     let mut c =
-                        super::light::shade::<F>(kernel, mat, pos, n, p.shadows, active, None);
+                        super::light::shade::<F>(p.kernel, mat, pos, n, p.shadows, active, None);
                     if p.clamp {
                         c = c.at_least(f32x8::ZERO).at_most(f32x8::ONE);
                     }

@@ -4,12 +4,12 @@
 //!
 //! `wide` picks its lanes when it is compiled, so a baseline build's `f32x8` is two SSE2
 //! halves, whatever the CPU. Here the same source files as the base level's stages that
-//! use lanes (simd, light, vertex, setup, binner, framebuffer, raster, shade, tile) are
+//! use lanes (simd, light, vertex, setup, chunk, framebuffer, raster, shade, tile) are
 //! compiled a second time over
 //! [`lanes`], machband's own 256-bit types with `wide`'s lanes and bits; the lane-free
-//! modules they import (data, frame, kernel, shadow) are the base level's, so the frame's data
-//! passes between levels as it is. [`vertex::run`], [`binner::run`] and [`tile::run`] are
-//! the level's entries: their bodies (per chunk, per row of tiles), and those of the
+//! modules they import (data, frame, kernel, shadow, and the binner) are the base level's,
+//! so the frame's data passes between levels as it is. [`vertex::run`], [`chunk::run`] and
+//! [`tile::run`] are the level's entries: their bodies (per chunk, per row of tiles), and those of the
 //! stage functions not inlined into them, run inside `lanes::at_level`, a
 //! `#[target_feature(enable = "avx2,fma")]` function into which the lane methods
 //! (`#[inline(always)]`) inline as single instructions.
@@ -22,7 +22,7 @@
 // time is the point (clippy's `duplicate_mod`).
 #![allow(dead_code, clippy::duplicate_mod)]
 
-use super::{data, frame, kernel, shadow};
+use super::{binner, data, frame, kernel, shadow};
 
 mod lanes;
 
@@ -41,8 +41,8 @@ pub mod vertex;
 #[path = "../setup.rs"]
 mod setup;
 
-#[path = "../binner.rs"]
-pub mod binner;
+#[path = "../chunk.rs"]
+pub mod chunk;
 
 #[path = "../raster.rs"]
 mod raster;
