@@ -42,19 +42,20 @@ pub fn bin(ctx: &FrameContext, chunk: &mut SetupChunk) {
             }
         }
         if uses_coarse(t.x1 - t.x0 + 1, t.y1 - t.y0 + 1) {
-            note_large(ctx, (coarse, large), i, t);
+            note_large(ctx, i, t, coarse, large);
         }
     }
 }
 
 /// A large box's tiles (setup `i`'s, `t`): into `coarse` those where the box's part uses
-/// the coarse depth test, into `large` those it holds whole.
+/// the coarse depth test, into `large` those it holds whole, each as (tile, `i`).
 #[inline(never)]
 fn note_large(
     ctx: &FrameContext,
-    (coarse, large): (&mut Vec<(u32, u32)>, &mut Vec<(u32, u32)>),
     i: usize,
     t: &TriSetup,
+    coarse: &mut Vec<(u32, u32)>,
+    large: &mut Vec<(u32, u32)>,
 ) {
     let shift = TILE_SHIFT;
     let tile = 1i32 << shift;
