@@ -2,12 +2,13 @@
 //! consecutive triangles (submission order is kept), each with world-space bounds; per
 //! frame a cluster wholly outside the view frustum, or (with `cull`) one whose every
 //! triangle faces the culled way, is dropped before any per-triangle work: its triangles
-//! are not binned and the vertices only it uses are neither transformed nor lit.
+//! are not set up and the vertices only it uses are neither transformed nor lit.
 //!
-//! Culling is exact: a cluster is dropped only where the binner would drop every one of its
-//! triangles anyway, so images and coverage are the same with culling off.
+//! Culling is exact: a cluster is dropped only where the chunk job would drop every one of
+//! its triangles anyway (by outcodes or in setup), so images and coverage are the same
+//! with culling off.
 //! - Frustum: the cluster's box is beyond one clip plane (x, y = +-w, near, far) by a
-//!   relative margin far above the rounding of the vertex stage, so the binner's own test
+//!   relative margin far above the rounding of the vertex stage, so the chunk job's own test
 //!   on each computed vertex says the same.
 //! - Facing: setup decides facing from the sign of the snapped screen-space area. A
 //!   cluster is dropped only where the exact area of every triangle has the culled sign
@@ -16,7 +17,7 @@
 //!   wholly inside near, far and the guard band qualify (their triangles are never
 //!   clipped).
 //!
-//! Why clusters and not a BVH (obvhs, as the shadows use): the binner walks triangles in
+//! Why clusters and not a BVH (obvhs, as the shadows use): the chunk job walks triangles in
 //! submission order (ties go to the first submitted), so what culling has to give it is a
 //! verdict per run of consecutive triangles. A flat array of clusters, tested in parallel
 //! in one linear pass, gives exactly that; at 128 triangles a cluster, the million-triangle
@@ -77,7 +78,7 @@ impl Clusters {
     /// cones (and keeps them narrow).
     pub fn new(geo: &Geometry, cull: Cull) -> Clusters {
         let cones = cull != Cull::None;
-        // Clusters never cross a binner chunk: build each chunk's in parallel.
+        // Clusters never cross a chunk of triangles: build each chunk's in parallel.
         let per_chunk: Vec<Vec<Cluster>> = (0..geo.triangles.len().div_ceil(CHUNK_TRIANGLES))
             .into_par_iter()
             .map(|c| {
@@ -162,7 +163,7 @@ impl Clusters {
     }
 }
 
-/// Splits triangles `start .. end` (of one mesh, within one binner chunk) into clusters.
+/// Splits triangles `start .. end` (of one mesh, within one chunk of triangles) into clusters.
 fn split(
     geo: &Geometry,
     start: usize,

@@ -99,7 +99,7 @@ impl Geometry {
 /// At most this many triangles per cluster.
 pub const CLUSTER_TRIANGLES: usize = 128;
 
-/// One run of consecutive triangles of one mesh, within one binner chunk.
+/// One run of consecutive triangles of one mesh, within one chunk of triangles.
 #[derive(Clone, Copy, Debug)]
 pub struct Cluster {
     pub first_triangle: u32,

@@ -102,7 +102,7 @@ fn plane4(
 
 /// Facing, pixel box and size class of a triangle from its snapped positions, or `None`
 /// when setup drops it: beyond +-2^52 units, zero area, culled, or no sample in the
-/// window. The binner asks this before it reads a triangle's attributes; [`setup`] asks
+/// window. The chunk job asks this before it reads a triangle's attributes; [`setup`] asks
 /// it for a clipped triangle's pieces.
 #[inline(always)]
 pub fn classify(p: &FrameContext, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
@@ -142,7 +142,7 @@ pub fn classify(p: &FrameContext, xs: [i64; 3], ys: [i64; 3]) -> Option<Class> {
     })
 }
 
-/// [`classify`] of four triangles at once, one per lane (the binner's first look at a
+/// [`classify`] of four triangles at once, one per lane (the chunk job's first look at a
 /// group of triangles that need no clipping).
 #[derive(Clone, Copy, Debug)]
 pub struct Class4 {
@@ -260,8 +260,8 @@ fn edge_wide(xa: i64, ya: i64, xb: i64, yb: i64) -> (i64, i64, i128) {
     (ga, gb, i128::from(!top_left) - e00)
 }
 
-/// [`setup`] of a triangle that [`classify`] kept, with what it returned (the binner
-/// classifies before it reads the attributes, and does not ask twice).
+/// [`setup`] of a triangle that [`classify`] kept, with what it returned (the chunk
+/// job classifies before it reads the attributes, and does not ask twice).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn setup_classified<A: Attributes>(
