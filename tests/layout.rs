@@ -3,8 +3,9 @@
 //! - each stage of the fast renderer refers only to the stages before it in frame order,
 //!   to the shared modules beside them (`lanes`, `simd`, `data`, `shadow`, `kernel`,
 //!   `light`, `frame`) and to the crate's shared modules, never to the driver
-//!   (`fast/mod.rs`, and `fast/avx2/mod.rs`, which compiles the tile stages again) or a
-//!   later stage;
+//!   ([`DRIVER`]: `fast/mod.rs`, the prepared scene, the renderer and the frame driver
+//!   beside it, and `fast/avx2/mod.rs`, which compiles the tile stages again) or a later
+//!   stage;
 //! - the library never refers to the command line (`src/cli/`), nor the fast and the
 //!   reference renderer to each other.
 //!
@@ -33,6 +34,17 @@ const FAST_ORDER: [&str; 17] = [
     "shade",
     "framebuffer",
     "tile",
+];
+
+/// The driver's modules: the fast renderer's root and the files that drive the stages (the
+/// prepared scene, the public renderer, the frame driver) or compile them again. No stage
+/// may refer to one of them.
+const DRIVER: [&str; 5] = [
+    "fast",
+    "fast::prepared",
+    "fast::renderer",
+    "fast::driver",
+    "fast::avx2",
 ];
 
 /// Module path (e.g. `fast::raster`, `crate` for lib.rs) -> its source, comments and
@@ -202,8 +214,8 @@ fn fast_stages_refer_only_to_earlier_stages() {
         let Some(r) = rank(m) else { continue };
         seen += 1;
         for d in refs {
-            if d == "fast" {
-                bad.push(format!("{m} refers to the driver fast/mod.rs"));
+            if DRIVER.contains(&d.as_str()) {
+                bad.push(format!("{m} refers to the driver {d}"));
             } else if rank(d).is_some_and(|rd| rd >= r) {
                 bad.push(format!("{m} refers to the later stage {d}"));
             }
@@ -213,6 +225,12 @@ fn fast_stages_refer_only_to_earlier_stages() {
         seen,
         FAST_ORDER.len(),
         "every stage of FAST_ORDER has its file: {g:?}"
+    );
+    let all = modules();
+    let missing: Vec<_> = DRIVER.iter().filter(|d| !all.contains_key(**d)).collect();
+    assert!(
+        missing.is_empty(),
+        "the driver's files are gone: {missing:?}"
     );
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
