@@ -20,8 +20,75 @@ use super::frame::{BinParams, SetupParams, ShadeParams, TileJob, VertexParams};
 use super::framebuffer::{Pixel, swap_red_blue};
 use super::kernel::LightKernel;
 use super::prepared::Prepared;
-use super::renderer::{ByteOrder, SimdLevel, StageTimes};
 use super::{avx2, binner, cull, tile, vertex};
+
+/// Wall time of each stage of the last frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimes {
+    /// Cluster culling and the vertex stage.
+    pub vertex: Duration,
+    /// Clipping, setup and binning.
+    pub setup_bin: Duration,
+    /// Rasterization, shading and the resolve into the image.
+    pub raster_shade: Duration,
+    /// Part of `raster_shade` spent filling empty tiles with the background (summed over
+    /// threads, divided by the thread count). A shaded group is resolved, encoded and
+    /// stored by the shading loop itself, which is not counted here.
+    pub resolve: Duration,
+}
+
+/// The SIMD code a [`Renderer`](crate::Renderer)'s tile stages (raster, shade and store: nearly all of a
+/// frame's time) run. Every level gives the same bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SimdLevel {
+    /// As the build's target features make it: two SSE2 halves per 8 lanes in a default
+    /// x86-64 build, AVX2 in one for `-C target-cpu=x86-64-v3` or above.
+    Build,
+    /// 256-bit AVX2 lanes with FMA, chosen at run time: in an x86-64 build without those
+    /// features, on a CPU that has them.
+    Avx2Fma,
+}
+
+impl SimdLevel {
+    /// The fastest level this build runs on this CPU (what a [`Renderer`](crate::Renderer) starts with).
+    pub fn best() -> SimdLevel {
+        if SimdLevel::Avx2Fma.available() {
+            SimdLevel::Avx2Fma
+        } else {
+            SimdLevel::Build
+        }
+    }
+
+    /// Whether this build can run the level on this CPU.
+    pub fn available(self) -> bool {
+        match self {
+            SimdLevel::Build => true,
+            SimdLevel::Avx2Fma => avx2::available(),
+        }
+    }
+
+    /// The level in words, for reports: its lanes and where they were chosen.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SimdLevel::Avx2Fma => "avx2+fma (chosen at run time)",
+            SimdLevel::Build if cfg!(all(target_feature = "avx2", target_feature = "fma")) => {
+                "avx2+fma (build)"
+            }
+            SimdLevel::Build if cfg!(target_arch = "x86_64") => "sse2 (build)",
+            SimdLevel::Build => "the build's (wide)",
+        }
+    }
+}
+
+/// The order of the four bytes of a caller's 8-bit pixel ([`Renderer::render_bytes`](crate::Renderer::render_bytes)).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ByteOrder {
+    /// Red, green, blue, alpha (PNG, most image libraries).
+    Rgba,
+    /// Blue, green, red, alpha (what `softbuffer`, `minifb` and most window surfaces take
+    /// as a little-endian `0xAARRGGBB` u32).
+    Bgra,
+}
 
 /// The per-frame buffers the stages fill, kept between frames: a repeated frame of a
 /// prepared scene allocates nothing.

@@ -51,10 +51,11 @@ mod renderer;
 
 pub use data::CullStats;
 pub use data::Target;
+pub use driver::{ByteOrder, SimdLevel, StageTimes};
 pub use framebuffer::Pixel;
 pub use plan::Culling;
 pub use prepared::Prepared;
-pub use renderer::{ByteOrder, PixelLayout, Renderer, SimdLevel, StageTimes};
+pub use renderer::{PixelLayout, Renderer};
 
 /// The door for the project's own tests and benches ([`crate::internals`]).
 pub mod internals {

@@ -2,7 +2,6 @@
 //! and the doors a caller renders through, onto the frame driver ([`super::driver`]).
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use crate::output::{Frame, Image, NO_TRIANGLE, Rgba8Image};
 use crate::progress::ProgressFn;
@@ -10,69 +9,12 @@ use crate::region::Region;
 use crate::scene::{Encoding, Scene};
 use crate::{Error, Result, memory};
 
-use super::avx2;
 use super::data::{CullStats, PLANE, SampleOffsets, TILE, Target, TileRect, encode};
-use super::driver::{Clocks, Dest, FrameBuffers, FrontBuffers, front};
+use super::driver::{
+    ByteOrder, Clocks, Dest, FrameBuffers, FrontBuffers, SimdLevel, StageTimes, front,
+};
 use super::prepared::Prepared;
 use super::raster;
-
-/// Wall time of each stage of the last frame.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct StageTimes {
-    /// Cluster culling and the vertex stage.
-    pub vertex: Duration,
-    /// Clipping, setup and binning.
-    pub setup_bin: Duration,
-    /// Rasterization, shading and the resolve into the image.
-    pub raster_shade: Duration,
-    /// Part of `raster_shade` spent filling empty tiles with the background (summed over
-    /// threads, divided by the thread count). A shaded group is resolved, encoded and
-    /// stored by the shading loop itself, which is not counted here.
-    pub resolve: Duration,
-}
-
-/// The SIMD code a [`Renderer`]'s tile stages (raster, shade and store: nearly all of a
-/// frame's time) run. Every level gives the same bytes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SimdLevel {
-    /// As the build's target features make it: two SSE2 halves per 8 lanes in a default
-    /// x86-64 build, AVX2 in one for `-C target-cpu=x86-64-v3` or above.
-    Build,
-    /// 256-bit AVX2 lanes with FMA, chosen at run time: in an x86-64 build without those
-    /// features, on a CPU that has them.
-    Avx2Fma,
-}
-
-impl SimdLevel {
-    /// The fastest level this build runs on this CPU (what a [`Renderer`] starts with).
-    pub fn best() -> SimdLevel {
-        if SimdLevel::Avx2Fma.available() {
-            SimdLevel::Avx2Fma
-        } else {
-            SimdLevel::Build
-        }
-    }
-
-    /// Whether this build can run the level on this CPU.
-    pub fn available(self) -> bool {
-        match self {
-            SimdLevel::Build => true,
-            SimdLevel::Avx2Fma => avx2::available(),
-        }
-    }
-
-    /// The level in words, for reports: its lanes and where they were chosen.
-    pub fn describe(self) -> &'static str {
-        match self {
-            SimdLevel::Avx2Fma => "avx2+fma (chosen at run time)",
-            SimdLevel::Build if cfg!(all(target_feature = "avx2", target_feature = "fma")) => {
-                "avx2+fma (build)"
-            }
-            SimdLevel::Build if cfg!(target_arch = "x86_64") => "sse2 (build)",
-            SimdLevel::Build => "the build's (wide)",
-        }
-    }
-}
 
 /// The fast renderer with its threads and reusable buffers.
 pub struct Renderer {
@@ -95,16 +37,6 @@ enum Pool {
     Pool(Arc<rayon::ThreadPool>),
     /// Whatever rayon pool the calling thread is in (rayon's global pool outside any).
     Current,
-}
-
-/// The order of the four bytes of a caller's 8-bit pixel ([`Renderer::render_bytes`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ByteOrder {
-    /// Red, green, blue, alpha (PNG, most image libraries).
-    Rgba,
-    /// Blue, green, red, alpha (what `softbuffer`, `minifb` and most window surfaces take
-    /// as a little-endian `0xAARRGGBB` u32).
-    Bgra,
 }
 
 /// The shape of a caller's pixel buffer: `height` rows of `width` pixels, each row
