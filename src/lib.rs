@@ -59,12 +59,13 @@
 
 #[cfg(feature = "capi")]
 pub mod capi;
-pub mod error;
 pub mod output;
-pub mod progress;
 pub mod reference;
-pub mod region;
 pub mod scene;
+
+mod error;
+mod progress;
+mod region;
 
 mod encoding;
 mod fast;
@@ -85,7 +86,7 @@ pub use fast::{
     Target,
 };
 pub use output::{Frame, Image, Rgba8Image};
-pub use progress::Progress;
+pub use progress::{Progress, ProgressFn};
 pub use region::Region;
 pub use scene::Scene;
 
@@ -102,5 +103,25 @@ pub mod internals {
     /// Frame-sized memory: fallible reservations checked against what is available.
     pub mod memory {
         pub use crate::memory::*;
+    }
+    /// The scene parser: TOML text to a scene description and a scene.
+    pub mod parse {
+        pub use crate::scene::parse::*;
+    }
+    /// Mesh descriptions and their building (procedural sources, files, normal rules).
+    pub mod mesh {
+        pub use crate::scene::mesh::*;
+    }
+    /// Newell's teapot: its Bezier patches and their tessellation.
+    pub mod teapot {
+        pub use crate::scene::teapot::*;
+    }
+    /// The animation tracks of an animated scene.
+    pub mod anim {
+        pub use crate::scene::anim::*;
+    }
+    /// The camera's window mapping: the depth-key plane.
+    pub mod camera {
+        pub use crate::scene::camera::*;
     }
 }

@@ -1,4 +1,4 @@
-//! Animation: the scene of each frame (`machband::scene::anim`) and frame ranges through
+//! Animation: the scene of each frame (`machband::internals::anim`) and frame ranges through
 //! the binary. A frame rendered alone is byte for byte the same frame rendered in a range
 //! (and as stitched tiles), and the same as the frame's scene prepared afresh through the
 //! library (the CLI prepares once per run and updates the prepared scene per frame); keys
@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use common::{bad_input, ok, scratch};
 
 use glam::DVec3;
+use machband::scene::Animated;
 use machband::scene::LightPosition;
-use machband::scene::anim::Animated;
 
 const TURNTABLE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

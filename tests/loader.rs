@@ -1,4 +1,4 @@
-//! Tests of the scene parser (`machband::scene::parse::parse_desc`): takes scene texts,
+//! Tests of the scene parser (`machband::internals::parse::parse_desc`): takes scene texts,
 //! good and bad, and checks that good ones give exactly the values the format says
 //! (defaults, every key, the benchmark scenes) and that each kind of bad one gives an
 //! `Error::Scene` naming the file, line, column and dotted key, with a message saying what
@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use machband::Error;
-use machband::scene::mesh::{MeshSource, NormalRule};
-use machband::scene::parse::{SceneDesc, parse_desc};
+use machband::internals::mesh::{MeshSource, NormalRule};
+use machband::internals::parse::{SceneDesc, parse_desc};
 use machband::scene::{
     Area, Cull, Encoding, LightPosition, Projection, Shading, SpecularModel, SpecularWeight,
 };

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DVec3};
 use machband::Error;
-use machband::scene::mesh::{self, Mesh, MeshDesc, MeshSource, NormalRule, build, face_normal};
-use machband::scene::teapot;
+use machband::internals::mesh::{self, Mesh, MeshDesc, MeshSource, NormalRule, build, face_normal};
+use machband::internals::teapot;
 
 /// Exact f64 equality is meant where the formula is the format's own; otherwise this.
 const TOL: f64 = 1e-12;

@@ -348,8 +348,8 @@ mesh = [{{ index = 0, rotate_deg = [0.0, 300.0, 0.0], scale = 0.5 }}]
 "
     );
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let anim = machband::scene::anim::Animated::from_str(&text, &dir.join("tt.toml"), dir)
-        .expect("animation");
+    let anim =
+        machband::scene::Animated::from_str(&text, &dir.join("tt.toml"), dir).expect("animation");
     let mut r = Renderer::new(2).expect("pool");
     for shadows in [false, true] {
         let mut a = anim.clone();

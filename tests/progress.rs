@@ -21,7 +21,7 @@ fn scene(samples: u32) -> Scene {
 /// Every report of one frame, in the order they arrived.
 type Log = Arc<Mutex<Vec<Progress>>>;
 
-fn logging(log: &Log, cancel_at: Option<usize>) -> Box<machband::progress::ProgressFn> {
+fn logging(log: &Log, cancel_at: Option<usize>) -> Box<machband::ProgressFn> {
     let log = Arc::clone(log);
     Box::new(move |p| {
         log.lock().expect("log").push(p);

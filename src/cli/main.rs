@@ -23,10 +23,10 @@ use std::time::{Duration, Instant};
 
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand, ValueEnum};
+use machband::ProgressFn;
 use machband::output::Rgba8Image;
-use machband::progress::ProgressFn;
+use machband::scene::Animated;
 use machband::scene::Shading;
-use machband::scene::anim::Animated;
 use machband::{Image, Prepared, Progress, Region, Scene};
 
 #[derive(Parser, Debug)]

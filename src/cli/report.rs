@@ -27,9 +27,9 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use machband::Renderer;
+use machband::internals::mesh::{self, MeshSource};
+use machband::internals::parse::parse_desc;
 use machband::output::{Image, write_atomically};
-use machband::scene::mesh::{self, MeshSource};
-use machband::scene::parse::parse_desc;
 use machband::scene::{Encoding, Scene, Shading};
 use machband::{Error, Result};
 

@@ -5,21 +5,21 @@
 //!
 //! 1. **Vertices**: each triangle (global id = meshes in order, triangles in order) goes from
 //!    world to clip space with `camera.view_projection(width, height)`.
-//! 2. **Clipping** ([`clip`]): a triangle entirely outside one plane of the view volume is
+//! 2. **Clipping** (`clip`): a triangle entirely outside one plane of the view volume is
 //!    dropped; otherwise it is clipped against near (z >= -w) and far (z <= w) only where a
 //!    vertex lies beyond them, then against the guard band (`GUARD_BAND` of
 //!    `scene/camera.rs`) only where a vertex lies beyond that. The polygon becomes a fan from its first vertex; every
 //!    piece keeps the triangle's id.
-//! 3. **Window and snap** ([`scanline`]): x = (x/w + 1)/2 * width, y = (1 - y/w)/2 * height,
+//! 3. **Window and snap** (`scanline`): x = (x/w + 1)/2 * width, y = (1 - y/w)/2 * height,
 //!    then round(256 c), ties to even, as i64.
 //! 4. **Facing** (per piece, from its snapped area, exact in i128): counter-clockwise on the
 //!    screen is front. Zero area is dropped; `cull` removes back or front pieces.
-//! 5. **Coverage** ([`scanline`]): samples at 256 x + 128 + 16 ox, 256 y + 128 + 16 oy for
+//! 5. **Coverage** (`scanline`): samples at 256 x + 128 + 16 ox, 256 y + 128 + 16 oy for
 //!    the standard offsets (ox, oy) ([`sample_offsets`]); spans from exact ceiling divisions,
 //!    left and top edges inclusive (the top-left rule, row 0 at the top).
 //! 6. **Depth**: nearness 1/w (perspective, larger is nearer) or -z_eye (orthographic,
 //!    smaller is nearer), linear in the window on the plane through the unsnapped vertex
-//!    positions ([`key_plane`]: coplanar triangles share it however they are cut),
+//!    positions (`scene::camera::key_plane`: coplanar triangles share it however they are cut),
 //!    evaluated in f64 at each sample, rounded to f32; a fragment wins only when strictly nearer, so among equal
 //!    values the first submitted stays.
 //! 7. **Shading**, once per pixel at its centre (extrapolated when the centre is outside the
@@ -28,7 +28,7 @@
 //!    interpolate in the incremental form: down the window a row at a time by dI/dy, along
 //!    the span a pixel at a time by dI/dx, from the snapped positions; with
 //!    `perspective_correct`, a/w and 1/w interpolate and divide. Two-sided: back faces are
-//!    lit with -N and the back material. Shadows ([`shadow`]): brute force over all
+//!    lit with -N and the back material. Shadows (`shadow`): brute force over all
 //!    triangles.
 //! 8. **Resolve**: each pixel is the mean of its samples in linear colour; alpha 1.
 //!
@@ -38,9 +38,9 @@
 //! 1/w <= 0 (no valid perspective divide), that pixel is shaded at its first covered sample
 //! instead.
 
-pub mod clip;
-pub mod scanline;
-pub mod shadow;
+mod clip;
+mod scanline;
+mod shadow;
 
 use std::ops::ControlFlow;
 use std::time::Instant;

@@ -1,34 +1,35 @@
 //! The scene model: what a scene file (`docs/scene-format.md`) says, resolved into world
 //! space and checked. Both renderers take a [`Scene`] and nothing else.
 //!
-//! - [`parse`] reads the TOML text into a [`Scene`] (every key, default and range of the
-//!   format, errors naming file, line and key);
-//! - [`mesh`] builds world-space triangle meshes from the procedural sources, OBJ files
-//!   (read by `obj`, its materials by `mtl`) and glTF files (read by `gltf`), each giving
-//!   the object-space geometry of `geometry`, with transforms, `array` copies and the
-//!   three normal rules;
-//! - [`teapot`] tessellates Newell's Bezier patches;
-//! - [`camera`] holds the view and projection (gluLookAt, gluPerspective, glOrtho);
-//! - `build` makes scenes in code ([`Scene::new`], [`Mesh::from_triangles`]);
-//! - `validate` holds the checks of ranges, indices and counts that the parser and
-//!   [`Scene::validate`] share;
-//! - [`anim`] gives the scene of each frame of an animated scene (`[animation]`);
-//! - `gltf_scene` reads a glTF file as a whole scene, with its camera and lights
-//!   ([`Scene::from_gltf`]).
+//! A scene comes from a file ([`Scene::load`]: the TOML format, or a glTF or OBJ file
+//! rendered directly), from [`Scene::default_scene`], or from code ([`Scene::new`],
+//! [`Light::point`], [`Material::new`], [`Mesh::from_triangles`]); [`Animated`] gives the
+//! scene of each frame of an animated scene file. [`Scene::validate`] checks one built or
+//! changed in code (every renderer calls it first).
+//!
+//! Inside (private): `parse` reads the TOML text (every key, default and range of the
+//! format, errors naming file, line and key); `mesh` builds world-space triangle meshes
+//! from the procedural sources, OBJ files (read by `obj`, its materials by `mtl`) and glTF
+//! files (read by `gltf`), each giving the object-space geometry of `geometry`, with
+//! transforms, `array` copies and the three normal rules; `teapot` tessellates Newell's
+//! Bezier patches; `camera` holds the view and projection (gluLookAt, gluPerspective,
+//! glOrtho); `build` makes scenes in code; `validate` holds the checks of ranges, indices
+//! and counts that the parser and [`Scene::validate`] share; `anim` the animation tracks;
+//! `gltf_scene` reads a glTF file as a whole scene, with its camera and lights.
 
-pub mod anim;
+pub(crate) mod anim;
 mod build;
-pub mod camera;
+pub(crate) mod camera;
 mod geometry;
 #[cfg(feature = "gltf")]
 mod gltf;
 #[cfg(feature = "gltf")]
 mod gltf_scene;
-pub mod mesh;
+pub(crate) mod mesh;
 mod mtl;
 mod obj;
-pub mod parse;
-pub mod teapot;
+pub(crate) mod parse;
+pub(crate) mod teapot;
 pub(crate) mod validate;
 pub use validate::MAX_MAGNITUDE;
 

@@ -9,7 +9,7 @@ use libfuzzer_sys::fuzz_target;
 fuzz_target!(|data: &[u8]| {
     if let Ok(text) = std::str::from_utf8(data) {
         // OBJ paths resolve into an empty folder: a missing file is an error, not a read.
-        let _ = machband::scene::parse::parse_scene(
+        let _ = machband::internals::parse::parse_scene(
             text,
             Path::new("fuzz.toml"),
             Path::new("/nonexistent-machband-fuzz"),
