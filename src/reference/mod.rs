@@ -28,8 +28,8 @@
 //!    interpolate in the incremental form: down the window a row at a time by dI/dy, along
 //!    the span a pixel at a time by dI/dx, from the snapped positions; with
 //!    `perspective_correct`, a/w and 1/w interpolate and divide. Two-sided: back faces are
-//!    lit with -N and the back material. Shadows (`shadow`): brute force over all
-//!    triangles.
+//!    lit with -N and the back material. Shadows (`shadow`): the hit test on every
+//!    triangle (bounding boxes skip only triangles a ray cannot meet).
 //! 8. **Resolve**: each pixel is the mean of its samples in linear colour; alpha 1.
 //!
 //! Two corner cases the format leaves open, decided here: a triangle with a non-finite clip
