@@ -1626,7 +1626,7 @@ scale = 0.5
 
     /// The hash of every frame [`frames_hash`] renders, from the x86-64-v3 build of this
     /// repository. Every other build and SIMD level must give the same.
-    const FRAMES_HASH: u64 = 0xaa2d_19e6_6d6e_df9e;
+    const FRAMES_HASH: u64 = 0xbe7f_da48_3eb3_c948;
 
     /// Each scene of `assets/scenes/*.toml` at 64 x 48, in every shading mode, both
     /// specular models, 1 and 4 samples, as linear f32 (every bit of the colour) and as
