@@ -10,9 +10,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use machband::Scene;
-use machband::Target;
 use machband::scene::Shading;
-use machband::{Culling, Prepared, Renderer};
+use machband::{Culling, Dest, Prepared, Renderer, Rgba8Image};
 
 const CASES: &[(&str, Shading)] = &[
     ("offscreen", Shading::Gouraud),
@@ -40,9 +39,8 @@ fn culling(c: &mut Criterion) {
             .join(format!("{name}.toml"));
         let mut scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
         scene.render.shading = mode;
-        let mut prepared = Prepared::new(&scene).expect("prepare");
-        let mut px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
-        let enc = scene.output.encoding;
+        let mut prepared = Prepared::new(scene.clone()).expect("prepare");
+        let mut image = Rgba8Image::default();
         for (label, setting) in [
             ("on", Culling::default()),
             (
@@ -57,7 +55,7 @@ fn culling(c: &mut Criterion) {
             g.bench_function(format!("{name}/{label}"), |b| {
                 b.iter(|| {
                     renderer
-                        .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                        .render(&prepared, Dest::image(&mut image))
                         .expect("frame")
                 })
             });

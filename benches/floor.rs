@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use machband::scene::Shading;
-use machband::{Prepared, Renderer, Scene, Target};
+use machband::{Dest, PixelLayout, Prepared, Renderer, Scene};
 
 fn threads() -> usize {
     std::env::var("MACHBAND_THREADS")
@@ -62,14 +62,17 @@ fn floor(c: &mut Criterion) {
         b.iter(|| stream_fill(&mut px, [13, 13, 20, 255]))
     });
     g.bench_function("fill", |b| b.iter(|| px.fill([13, 13, 20, 255])));
-    let prepared = Prepared::new(&scene).expect("prepare");
-    let enc = scene.output.encoding;
+    let (enc, layout) = (
+        scene.output.encoding,
+        PixelLayout::packed(scene.output.width, scene.output.height, 4),
+    );
+    let prepared = Prepared::new(scene).expect("prepare");
     for t in [1, threads()] {
         let mut renderer = Renderer::new(t).expect("thread pool");
         g.bench_function(format!("sphere-flat-{t}t"), |b| {
             b.iter(|| {
                 renderer
-                    .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                    .render(&prepared, Dest::rgba8(px.as_flattened_mut(), layout, enc))
                     .expect("frame")
             })
         });

@@ -23,13 +23,13 @@ use std::path::{Path, PathBuf};
 use criterion::{Criterion, criterion_group};
 use glam::DVec3;
 use machband::scene::Camera;
-use machband::{Prepared, Renderer, Scene, Target};
+use machband::{Dest, Prepared, Renderer, Rgba8Image, Scene};
 
-/// The scene, its prepared form's renderer and an RGBA8 frame buffer.
+/// The scene, its prepared form's renderer and an RGBA8 image (sized by the first frame).
 struct Setup {
     scene: Scene,
     renderer: Renderer,
-    px: Vec<[u8; 4]>,
+    image: Rgba8Image,
 }
 
 fn setup() -> Setup {
@@ -42,11 +42,10 @@ fn setup() -> Setup {
         PathBuf::from,
     );
     let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
     Setup {
         scene,
         renderer: Renderer::new(threads).expect("thread pool"),
-        px,
+        image: Rgba8Image::default(),
     }
 }
 
@@ -71,16 +70,14 @@ fn one_frame(s: &mut Setup, prepared: &mut Prepared, what: &str, k: u64) {
         "same" => prepared.set_camera(s.scene.camera).expect("camera"),
         other => panic!("MACHBAND_ORBIT_COUNT: {other:?} is not frame, orbit or same"),
     }
-    let enc = s.scene.output.encoding;
     s.renderer
-        .render_prepared(prepared, Target::Rgba8(&mut s.px, enc), None)
+        .render(prepared, Dest::image(&mut s.image))
         .expect("frame");
 }
 
 fn bench(c: &mut Criterion) {
     let mut s = setup();
-    let scene = s.scene.clone();
-    let mut prepared = Prepared::new(&scene).expect("prepare");
+    let mut prepared = Prepared::new(s.scene.clone()).expect("prepare");
     let mut g = c.benchmark_group("orbit");
     g.sample_size(20);
     for what in ["frame", "orbit"] {
@@ -104,8 +101,7 @@ fn main() {
             .and_then(|(w, n)| Some((w.to_string(), n.parse::<u64>().ok()?)))
             .expect("MACHBAND_ORBIT_COUNT=WHAT:N");
         let mut s = setup();
-        let scene = s.scene.clone();
-        let mut prepared = Prepared::new(&scene).expect("prepare");
+        let mut prepared = Prepared::new(s.scene.clone()).expect("prepare");
         for k in 0..=n {
             one_frame(&mut s, &mut prepared, &what, k);
         }

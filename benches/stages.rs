@@ -3,7 +3,7 @@
 //! (`assets/scenes/bench/`), in flat, Gouraud and Phong shading.
 //!
 //! Each stage is timed inside real frames: `iter_custom` renders frames with
-//! `Renderer::render_prepared` and adds up the renderer's own wall time for that stage
+//! `Renderer::render` and adds up the renderer's own wall time for that stage
 //! (`Renderer::times`), so what is measured is exactly what `machband bench` reports, with
 //! no copy of the pipeline here.
 //!
@@ -20,9 +20,8 @@ use criterion::{
     BenchmarkGroup, Criterion, criterion_group, criterion_main, measurement::WallTime,
 };
 use machband::Scene;
-use machband::Target;
 use machband::scene::Shading;
-use machband::{Prepared, Renderer, StageTimes};
+use machband::{Dest, Prepared, Renderer, Rgba8Image, StageTimes};
 
 const CASES: &[(&str, &[Shading])] = &[
     ("sphere", &[Shading::Flat, Shading::Gouraud, Shading::Phong]),
@@ -54,9 +53,8 @@ fn group(c: &mut Criterion, title: &str, pick: Option<fn(&StageTimes) -> Duratio
     for &(name, modes) in CASES {
         for &mode in modes {
             let scene = scene(name, mode);
-            let prepared = Prepared::new(&scene).expect("prepare");
-            let mut px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
-            let enc = scene.output.encoding;
+            let prepared = Prepared::new(scene.clone()).expect("prepare");
+            let mut image = Rgba8Image::default();
             if name == "stress" {
                 g.sample_size(10).measurement_time(Duration::from_secs(4));
             } else {
@@ -71,7 +69,7 @@ fn group(c: &mut Criterion, title: &str, pick: Option<fn(&StageTimes) -> Duratio
                     for _ in 0..iters {
                         let t = std::time::Instant::now();
                         renderer
-                            .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                            .render(&prepared, Dest::image(&mut image))
                             .expect("frame");
                         total += match pick {
                             Some(pick) => pick(&renderer.times),
@@ -101,10 +99,9 @@ fn ablation(c: &mut Criterion) {
     let mut g: BenchmarkGroup<WallTime> = c.benchmark_group("ablate");
     for name in ["directional-diffuse", "sphere", "bunny"] {
         let scene = scene(name, Shading::Phong);
-        let mut prepared = Prepared::new(&scene).expect("prepare");
+        let mut prepared = Prepared::new(scene.clone()).expect("prepare");
         let base = prepared.plan().clone();
-        let mut px = vec![[0u8; 4]; (scene.output.width * scene.output.height) as usize];
-        let enc = scene.output.encoding;
+        let mut image = Rgba8Image::default();
         g.sample_size(20)
             .measurement_time(Duration::from_millis(1500))
             .warm_up_time(Duration::from_millis(300));
@@ -114,7 +111,7 @@ fn ablation(c: &mut Criterion) {
             g.bench_function(format!("{name}/{}", v.name.replace(' ', "-")), |b| {
                 b.iter(|| {
                     renderer
-                        .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                        .render(&prepared, Dest::image(&mut image))
                         .expect("frame")
                 })
             });

@@ -1,13 +1,14 @@
 //! Rendering into a buffer the program owns: the default scene into BGRA8 rows with a
 //! padded stride (what a window surface or a video frame often is), then the same into
 //! linear f32. `cargo run --release --example caller_buffer`
-use machband::{ByteOrder, PixelLayout, Prepared, Renderer, Scene};
+use machband::{Dest, PixelLayout, Prepared, Renderer, Scene};
 
 fn main() -> machband::Result<()> {
     let mut scene = Scene::default_scene()?;
     scene.output.width = 320;
     scene.output.height = 180;
-    let prepared = Prepared::new(&scene)?;
+    let encoding = scene.output.encoding;
+    let prepared = Prepared::new(scene)?;
     let mut renderer = Renderer::new(0)?;
 
     // 8-bit BGRA, each row padded to a multiple of 256 bytes.
@@ -18,19 +19,14 @@ fn main() -> machband::Result<()> {
         stride,
     };
     let mut bytes = vec![0u8; stride * 180];
-    renderer.render_bytes(
-        &prepared,
-        &mut bytes,
-        layout,
-        ByteOrder::Bgra,
-        scene.output.encoding,
-    )?;
+    renderer.render(&prepared, Dest::bgra8(&mut bytes, layout, encoding))?;
     let centre = &bytes[90 * stride + 160 * 4..][..4];
     println!("BGRA8, stride {stride}: centre pixel {centre:?}");
 
     // Linear RGBA f32, packed.
     let mut floats = vec![0f32; 320 * 180 * 4];
-    renderer.render_floats(&prepared, &mut floats, PixelLayout::packed(320, 180, 16))?;
+    let layout = PixelLayout::packed(320, 180, 16);
+    renderer.render(&prepared, Dest::linear(&mut floats, layout))?;
     let centre = &floats[(90 * 320 + 160) * 4..][..4];
     println!("linear f32: centre pixel {centre:?}");
     Ok(())

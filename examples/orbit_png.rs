@@ -2,7 +2,7 @@
 //! moved around it before each frame. `cargo run --release --example orbit_png [DIR]`
 //! (default: `orbit-frames/`).
 use glam::DVec3;
-use machband::{Prepared, Renderer, Rgba8Image, Scene, Target};
+use machband::{Dest, Prepared, Renderer, Rgba8Image, Scene};
 
 fn main() -> machband::Result<()> {
     let dir = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or("orbit-frames".into()));
@@ -13,15 +13,11 @@ fn main() -> machband::Result<()> {
     let mut scene = Scene::default_scene()?;
     scene.output.width = 480;
     scene.output.height = 270;
-    let (w, h) = (scene.output.width, scene.output.height);
-    let mut prepared = Prepared::new(&scene)?;
-    let mut renderer = Renderer::new(0)?;
-    let mut image = Rgba8Image {
-        width: w,
-        height: h,
-        pixels: vec![[0; 4]; (w * h) as usize],
-    };
     let start = scene.camera;
+    let mut prepared = Prepared::new(scene)?;
+    let mut renderer = Renderer::new(0)?;
+    // Sized by the first frame, reused by the others.
+    let mut image = Rgba8Image::default();
     let d = start.eye - start.target;
     let radius = (d.x * d.x + d.z * d.z).sqrt();
     let frames = 24;
@@ -31,11 +27,7 @@ fn main() -> machband::Result<()> {
         camera.eye = start.target + DVec3::new(radius * angle.sin(), d.y, radius * angle.cos());
         prepared.set_camera(camera)?;
         let t = std::time::Instant::now();
-        renderer.render_prepared(
-            &prepared,
-            Target::Rgba8(&mut image.pixels, scene.output.encoding),
-            None,
-        )?;
+        renderer.render(&prepared, Dest::image(&mut image))?;
         let file = dir.join(format!("frame-{k:03}.png"));
         image.write_png(&file)?;
         println!(

@@ -51,7 +51,7 @@ fn main() -> machband::Result<()> {
     let fast = Renderer::new(0)?.render_rgba8(&scene)?;
     fast.write_png(std::path::Path::new(&out))?;
     let reference = machband::reference::render(&scene)?;
-    let fast_linear = Renderer::new(0)?.render_image(&scene)?;
+    let fast_linear = Renderer::new(0)?.render_frame(&scene)?.image;
     let worst = fast_linear
         .pixels
         .iter()

@@ -2,9 +2,9 @@
 //! in its corner: `cargo run --release --example viewer`. The scene is prepared once;
 //! each frame moves the camera (`Prepared::set_camera`) and renders on the renderer's own
 //! threads straight into the window's pixel buffer (softbuffer's `0RGB` u32s are BGRA
-//! bytes) through a row stride: the frame keeps its size, centred in a larger window
-//! (`Renderer::render_bytes`), or its middle part cut to a smaller one
-//! (`Renderer::render_bytes_region`). winit and softbuffer open X11 or Wayland at run
+//! bytes) through a row stride (`Renderer::render` into `Dest::bgra8`): the frame keeps
+//! its size, centred in a larger window, or its middle part (`Dest::region`) is cut to a
+//! smaller one. winit and softbuffer open X11 or Wayland at run
 //! time (dlopen): building needs no system libraries.
 use std::num::NonZeroU32;
 use std::rc::Rc;
@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use machband::scene::Camera;
-use machband::{ByteOrder, PixelLayout, Prepared, Region, Renderer, Scene};
+use machband::{Dest, PixelLayout, Prepared, Region, Renderer, Scene};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
 use winit::event::WindowEvent;
@@ -32,9 +32,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     scene.output.width = WIDTH;
     scene.output.height = HEIGHT;
     let mut app = Viewer {
-        prepared: Prepared::new(&scene)?,
-        renderer: Renderer::new(0)?,
         start_camera: scene.camera,
+        prepared: Prepared::new(scene)?,
+        renderer: Renderer::new(0)?,
         clock: Instant::now(),
         window: None,
         failure: None,
@@ -46,8 +46,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
 }
 
-struct Viewer<'s> {
-    prepared: Prepared<'s>,
+struct Viewer {
+    prepared: Prepared,
     renderer: Renderer,
     start_camera: Camera,
     clock: Instant,
@@ -57,7 +57,7 @@ struct Viewer<'s> {
     failure: Option<Box<dyn std::error::Error>>,
 }
 
-impl ApplicationHandler for Viewer<'_> {
+impl ApplicationHandler for Viewer {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.window.is_some() {
             return;
@@ -98,7 +98,7 @@ impl ApplicationHandler for Viewer<'_> {
     }
 }
 
-impl Viewer<'_> {
+impl Viewer {
     fn fail(&mut self, event_loop: &ActiveEventLoop, e: Box<dyn std::error::Error>) {
         self.failure = Some(e);
         event_loop.exit();
@@ -146,22 +146,11 @@ impl Viewer<'_> {
             height: fh,
             stride,
         };
-        let (order, encoding) = (ByteOrder::Bgra, self.prepared.scene().output.encoding);
+        let encoding = self.prepared.scene().output.encoding;
+        let region = Region::new(fx, fy, fx + fw, fy + fh, WIDTH, HEIGHT)?;
         let t = Instant::now();
-        if (fw, fh) == (WIDTH, HEIGHT) {
-            self.renderer
-                .render_bytes(&self.prepared, into, layout, order, encoding)?;
-        } else {
-            let region = Region::new(fx, fy, fx + fw, fy + fh, WIDTH, HEIGHT)?;
-            self.renderer.render_bytes_region(
-                &self.prepared,
-                region,
-                into,
-                layout,
-                order,
-                encoding,
-            )?;
-        }
+        let dest = Dest::bgra8(into, layout, encoding).region(region);
+        self.renderer.render(&self.prepared, dest)?;
         let ms = t.elapsed().as_secs_f64() * 1e3;
         // softbuffer wants the top byte of each pixel 0; the renderer wrote alpha 255.
         buffer.iter_mut().for_each(|p| *p &= 0x00ff_ffff);

@@ -86,8 +86,8 @@ void mb_renderer_free(mb_renderer *renderer);
  * `stride` bytes after the one before (at least width * 4, a multiple of 4), pixels in
  * `format` (MB_RGBA8 or MB_BGRA8). The buffer needs (height - 1) * stride + width * 4
  * bytes; bytes between rows are not written. MB_ERR_BUFFER (nothing written) when it
- * does not fit. The same bytes as the Rust API's Renderer::render_bytes, whatever the
- * thread count. */
+ * does not fit. The same bytes as the Rust API's Renderer::render (Dest::rgba8 or
+ * Dest::bgra8), whatever the thread count. */
 int32_t mb_render(mb_renderer *renderer, const mb_scene *scene, uint8_t *pixels, size_t len,
                   uint32_t width, uint32_t height, size_t stride, uint32_t format);
 

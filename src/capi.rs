@@ -15,13 +15,12 @@
 
 use std::cell::RefCell;
 use std::ffi::{CStr, CString, c_char};
-use std::mem::ManuallyDrop;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::ptr::NonNull;
 
 use crate::scene::Scene;
-use crate::{ByteOrder, Error, PixelLayout, Prepared, Renderer};
+use crate::{Dest, Error, PixelLayout, Prepared, Renderer};
 
 /// Success.
 pub const MB_OK: i32 = 0;
@@ -51,49 +50,22 @@ pub const MB_RGBA8: u32 = 0;
 /// Pixel format: bytes blue, green, red, alpha (a little-endian `0xAARRGGBB`).
 pub const MB_BGRA8: u32 = 1;
 
-/// A scene and its preparation for the fast renderer (`mb_scene` in C).
+/// A scene and its preparation for the fast renderer (`mb_scene` in C): the prepared
+/// scene owns the scene.
 pub struct MbScene {
-    /// Borrows `*scene`: dropped first (see `Drop`).
-    prepared: ManuallyDrop<Prepared<'static>>,
-    /// The scene, boxed and owned by this handle; never moved or changed while
-    /// `prepared` borrows it.
-    scene: NonNull<Scene>,
+    prepared: Prepared,
 }
 
 impl MbScene {
     fn new(scene: Scene) -> Result<MbScene, Error> {
-        let scene = NonNull::from(Box::leak(Box::new(scene)));
-        // SAFETY: `scene` came from a live Box just above; it is freed only in `Drop`,
-        // after the Prepared that borrows it.
-        let prepared = match Prepared::new(unsafe { scene.as_ref() }) {
-            Ok(p) => p,
-            Err(e) => {
-                // SAFETY: nothing borrows the scene (Prepared::new failed); freed once.
-                drop(unsafe { Box::from_raw(scene.as_ptr()) });
-                return Err(e);
-            }
-        };
         Ok(MbScene {
-            prepared: ManuallyDrop::new(prepared),
-            scene,
+            prepared: Prepared::new(scene)?,
         })
     }
 
     /// The scene the handle owns.
     fn scene(&self) -> &Scene {
-        // SAFETY: the box lives as long as the handle (freed in Drop).
-        unsafe { self.scene.as_ref() }
-    }
-}
-
-impl Drop for MbScene {
-    fn drop(&mut self) {
-        // SAFETY: the Prepared is dropped first and never used again; then the scene it
-        // borrowed, which came from Box::leak in `new`, is freed exactly once.
-        unsafe {
-            ManuallyDrop::drop(&mut self.prepared);
-            drop(Box::from_raw(self.scene.as_ptr()));
-        }
+        self.prepared.scene()
     }
 }
 
@@ -336,9 +308,9 @@ pub unsafe extern "C" fn mb_render(
         // SAFETY: as above.
         let s = unsafe { scene.as_ref() }.ok_or_else(|| argument("scene is null"))?;
         let pixels = NonNull::new(pixels).ok_or_else(|| argument("pixels is null"))?;
-        let order = match format {
-            MB_RGBA8 => ByteOrder::Rgba,
-            MB_BGRA8 => ByteOrder::Bgra,
+        let dest = match format {
+            MB_RGBA8 => Dest::rgba8,
+            MB_BGRA8 => Dest::bgra8,
             _ => {
                 return Err(argument(&format!(
                     "pixel format {format} is unknown; use MB_RGBA8 ({MB_RGBA8}) or \
@@ -355,7 +327,7 @@ pub unsafe extern "C" fn mb_render(
         };
         let encoding = s.scene().output.encoding;
         r.renderer
-            .render_bytes(&s.prepared, bytes, layout, order, encoding)?;
+            .render(&s.prepared, dest(bytes, layout, encoding))?;
         Ok(())
     })
 }

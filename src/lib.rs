@@ -3,7 +3,7 @@
 //! Load a scene (or build one in code), render it, save it:
 //!
 //! ```
-//! use machband::{Prepared, Renderer, Scene};
+//! use machband::{Dest, PixelLayout, Prepared, Renderer, Scene};
 //!
 //! # fn main() -> machband::Result<()> {
 //! let mut scene = Scene::default_scene()?; // or Scene::load(path)?
@@ -16,20 +16,27 @@
 //! image.write_png(&dir.join("default.png"))?;
 //!
 //! // Frames of a moving camera into your own buffer (here BGRA for a window surface),
-//! // without preparing the scene again or allocating per frame:
-//! let mut prepared = Prepared::new(&scene)?;
-//! let layout = machband::PixelLayout::packed(160, 90, 4);
+//! // the scene prepared once (it moves into the prepared scene), nothing allocated per
+//! // frame:
+//! let encoding = scene.output.encoding;
+//! let mut prepared = Prepared::new(scene)?;
+//! let layout = PixelLayout::packed(160, 90, 4);
 //! let mut pixels = vec![0u8; layout.stride * 90];
 //! for k in 0..3 {
 //!     let mut camera = *prepared.camera();
 //!     camera.eye.x += 0.5 * k as f64;
 //!     prepared.set_camera(camera)?;
-//!     renderer.render_bytes(&prepared, &mut pixels, layout, machband::ByteOrder::Bgra,
-//!                           scene.output.encoding)?;
+//!     renderer.render(&prepared, Dest::bgra8(&mut pixels, layout, encoding))?;
 //! }
 //! # Ok(())
 //! # }
 //! ```
+//!
+//! [`Renderer::render`] is the one render call: a prepared scene into a [`Dest`], which
+//! says the pixels (a caller's 8-bit RGBA or BGRA buffer with a stride and encoding, a
+//! linear f32 buffer, or an owned image), the region of the frame (whole by default) and
+//! optional per-sample coverage. [`Renderer::render_rgba8`] and [`Renderer::render_frame`]
+//! render a [`Scene`] in one call.
 //!
 //! Every entry point checks the scene first ([`Scene::validate`]) and returns an
 //! [`Error`] a caller can match (bad scene value with its key, size, memory, buffer, I/O
@@ -81,8 +88,7 @@ mod memory;
 
 pub use error::{Error, Result};
 pub use fast::{
-    ByteOrder, CullStats, Culling, Pixel, PixelLayout, Prepared, Renderer, SimdLevel, StageTimes,
-    Target,
+    CullStats, Culling, Dest, Pixel, PixelLayout, Prepared, Renderer, SimdLevel, StageTimes,
 };
 pub use output::{Frame, Image, Rgba8Image};
 pub use progress::Progress;

@@ -98,7 +98,7 @@ pub enum TilePixels {
 }
 
 /// A linear-light RGBA image, row 0 at the top, f32 per channel.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Image {
     /// Pixels per row.
     pub width: u32,
@@ -111,7 +111,7 @@ pub struct Image {
 /// An encoded RGBA8 image (the scene's encoding applied), row 0 at the top: what the fast
 /// renderer draws straight into for a PNG ([`crate::Renderer::render_rgba8`]), a
 /// quarter of the linear image's memory.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Rgba8Image {
     /// Pixels per row.
     pub width: u32,

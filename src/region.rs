@@ -4,7 +4,7 @@
 //!
 //! Takes a frame size and a rectangle or a tile index; gives a checked [`Region`], or an
 //! [`Error::Invalid`] naming the value that is wrong. A region's pixels are the same bytes
-//! as the same pixels of the whole frame (`Renderer::render_region`), so tiles rendered
+//! as the same pixels of the whole frame (`Dest::region`), so tiles rendered
 //! apart and put together give the whole frame's bytes.
 
 use crate::{Error, Result};

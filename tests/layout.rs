@@ -39,11 +39,12 @@ const FAST_ORDER: [&str; 17] = [
 /// The driver's modules: the fast renderer's root and the files that drive the stages (the
 /// prepared scene, the public renderer, the frame driver) or compile them again. No stage
 /// may refer to one of them.
-const DRIVER: [&str; 5] = [
+const DRIVER: [&str; 6] = [
     "fast",
     "fast::prepared",
     "fast::renderer",
     "fast::driver",
+    "fast::dest",
     "fast::avx2",
 ];
 

@@ -6,9 +6,8 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use machband::Result;
-use machband::Target;
 use machband::scene::{Scene, Shading};
-use machband::{Prepared, Renderer, StageTimes};
+use machband::{Dest, PixelLayout, Prepared, Renderer, Rgba8Image, StageTimes};
 
 /// One scene in one shading mode.
 #[derive(Clone, Debug)]
@@ -132,21 +131,15 @@ pub struct Timed {
 
 /// Renders `frames` (at least 1) RGBA8 frames of `scene` after a warm-up frame.
 pub fn time_frames(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Result<Timed> {
-    let prepared = Prepared::new(scene)?;
-    let n = scene.output.width as usize * scene.output.height as usize;
-    machband::internals::memory::check(
-        machband::internals::memory::bytes_of::<[u8; 4]>(n),
-        "the frame",
-    )?;
-    let mut pixels = machband::internals::memory::zeroed::<[u8; 4]>(n, "the frame")?;
-    let enc = scene.output.encoding;
-    renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+    let prepared = Prepared::new(scene.clone())?;
+    let mut image = Rgba8Image::default();
+    renderer.render(&prepared, Dest::image(&mut image))?;
     let frames = frames.max(1);
     let mut total_ms = Vec::with_capacity(frames);
     let mut stages_ms: [Vec<f64>; 4] = Default::default();
     for _ in 0..frames {
         let t = Instant::now();
-        renderer.render_prepared(&prepared, Target::Rgba8(&mut pixels, enc), None)?;
+        renderer.render(&prepared, Dest::image(&mut image))?;
         total_ms.push(ms(t.elapsed()));
         let StageTimes {
             vertex,
@@ -164,7 +157,7 @@ pub fn time_frames(renderer: &mut Renderer, scene: &Scene, frames: usize) -> Res
     Ok(Timed {
         total_ms,
         stages_ms,
-        pixels,
+        pixels: image.pixels,
     })
 }
 
@@ -272,10 +265,14 @@ pub fn ablate(
 ) -> Result<AblationRow> {
     let mut scene = scene.clone();
     scene.render.shading = mode;
-    let mut prepared = Prepared::new(&scene)?;
+    let (w, h, enc) = (
+        scene.output.width,
+        scene.output.height,
+        scene.output.encoding,
+    );
+    let mut prepared = Prepared::new(scene)?;
     let base = prepared.plan().clone();
-    let n = scene.output.width as usize * scene.output.height as usize;
-    let enc = scene.output.encoding;
+    let n = w as usize * h as usize;
     machband::internals::memory::check(
         machband::internals::memory::bytes_of::<[u8; 4]>(n) * variants.len() as u128,
         "the frames",
@@ -292,7 +289,11 @@ pub fn ablate(
             *prepared.plan_mut() = base.clone();
             (v.apply)(prepared.plan_mut());
             let t = Instant::now();
-            renderer.render_prepared(&prepared, Target::Rgba8(&mut images[k], enc), None)?;
+            let bytes = images[k].as_flattened_mut();
+            renderer.render(
+                &prepared,
+                Dest::rgba8(bytes, PixelLayout::packed(w, h, 4), enc),
+            )?;
             if round > 0 {
                 times[k].push(ms(t.elapsed()));
             }

@@ -19,6 +19,7 @@ use std::error::Error as StdError;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::error::ErrorKind;
@@ -27,7 +28,7 @@ use machband::output::Rgba8Image;
 use machband::progress::ProgressFn;
 use machband::scene::Shading;
 use machband::scene::anim::Animated;
-use machband::{Image, Prepared, Progress, Region, Scene};
+use machband::{Dest, Image, PixelLayout, Prepared, Progress, Region, Scene};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -214,28 +215,14 @@ impl Renderer {
         match (self, fast) {
             (Renderer::Fast, Some((r, p))) => {
                 r.set_progress(progress);
-                let (w, h) = (region.width(), region.height());
-                let n = region.pixels();
-                use machband::internals::memory;
                 if png {
-                    memory::check(memory::bytes_of::<[u8; 4]>(n), "the frame")?;
-                    let mut pixels = memory::zeroed::<[u8; 4]>(n, "the frame")?;
-                    let enc = scene.output.encoding;
-                    r.render_region(p, region, machband::Target::Rgba8(&mut pixels, enc), None)?;
-                    Ok(Rendered::Rgba8(Rgba8Image {
-                        width: w,
-                        height: h,
-                        pixels,
-                    }))
+                    let mut image = Rgba8Image::default();
+                    r.render(p, Dest::image(&mut image).region(region))?;
+                    Ok(Rendered::Rgba8(image))
                 } else {
-                    memory::check(memory::bytes_of::<[f32; 4]>(n), "the frame")?;
-                    let mut pixels = memory::zeroed::<[f32; 4]>(n, "the frame")?;
-                    r.render_region(p, region, machband::Target::Linear(&mut pixels), None)?;
-                    Ok(Rendered::Linear(Image {
-                        width: w,
-                        height: h,
-                        pixels,
-                    }))
+                    let mut image = Image::default();
+                    r.render(p, Dest::linear_image(&mut image).region(region))?;
+                    Ok(Rendered::Linear(image))
                 }
             }
             _ => {
@@ -461,7 +448,7 @@ fn bench(args: &BenchArgs) -> Result<(), Failure> {
             if args.explain {
                 let mut s = scene.clone();
                 s.render.shading = mode;
-                let p = machband::Prepared::new(&s)
+                let p = machband::Prepared::new(s)
                     .map_err(|e| Failure::of(&format!("{name}: cannot prepare"), &e))?;
                 let _ = write!(out, "plan for {name} ({}):\n{}", mode.name(), p.explain());
             }
@@ -543,6 +530,7 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
     // takes each frame's changes (camera, lights, materials, moved meshes) in place.
     let mut base = animated.scene.clone();
     apply_overrides(args, &mut base);
+    let base = Arc::new(base);
     let mut prepared: Option<Prepared> = None;
     let tty = std::io::stderr().is_terminal();
     let run_progress = progress::RunProgress::new(tty, args.progress == ProgressArg::Always);
@@ -664,15 +652,16 @@ fn band_rows(args: &RenderArgs, output: &Path, region: Region) -> Result<Option<
 /// The scene prepared for the fast renderer and updated to the frame `scene`: `base` (the
 /// file's scene with the command line's overrides) prepared on the first call, then kept
 /// in `prepared` and updated in place ([`Prepared::update`]).
-fn prepare<'p, 'a>(
-    prepared: &'p mut Option<Prepared<'a>>,
-    base: &'a Scene,
+fn prepare<'p>(
+    prepared: &'p mut Option<Prepared>,
+    base: &Arc<Scene>,
     scene: &Scene,
-) -> Result<&'p Prepared<'a>, Failure> {
+) -> Result<&'p Prepared, Failure> {
     let p = match prepared {
         Some(p) => p,
-        None => prepared
-            .insert(Prepared::new(base).map_err(|e| Failure::of("cannot prepare scene", &e))?),
+        None => prepared.insert(
+            Prepared::new(Arc::clone(base)).map_err(|e| Failure::of("cannot prepare scene", &e))?,
+        ),
     };
     p.update(scene)
         .map_err(|e| Failure::of("cannot make the frame", &e))?;
@@ -715,7 +704,8 @@ fn write_in_bands(
                 y0: region.y0 + band.y0,
                 y1: region.y0 + band.y1,
             };
-            r.render_region(p, band, machband::Target::Linear(px), None)
+            let layout = PixelLayout::packed(band.width(), band.height(), 16);
+            r.render(p, Dest::linear(px.as_flattened_mut(), layout).region(band))
         },
     )
     .map_err(|e| Failure::of("cannot render and write image", &e))
@@ -739,7 +729,8 @@ fn apply_overrides(args: &RenderArgs, scene: &mut Scene) {
 
 /// `--explain`: the fast renderer's plan for the scene.
 fn explain(args: &RenderArgs, scene: &Scene) -> Result<(), Failure> {
-    let p = machband::Prepared::new(scene).map_err(|e| Failure::of("cannot prepare scene", &e))?;
+    let p = machband::Prepared::new(scene.clone())
+        .map_err(|e| Failure::of("cannot prepare scene", &e))?;
     let _ = write!(
         std::io::stdout(),
         "plan ({} renderer{}):\n{}",

@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use crate::scene::{Encoding, Mesh, Scene, Shading};
+use crate::scene::{Mesh, Scene, Shading};
 
 // ---- Scene geometry and its clusters (built once per scene) --------------------
 
@@ -515,16 +515,10 @@ impl SampleOffsets {
     }
 }
 
-/// Where a frame's pixels go.
-pub enum Target<'a> {
-    /// Linear RGBA f32, alpha 1 (EXR, tests).
-    Linear(&'a mut [[f32; 4]]),
-    /// RGBA8 with the scene's encoding (PNG, benchmarks).
-    Rgba8(&'a mut [[u8; 4]], Encoding),
-}
-
 /// One tile row's scratch, reused across frames.
 #[derive(Clone, Debug, Default)]
 pub struct TileScratch {
     pub vis: Visibility,
+    /// The debug coverage counts of a tile (as `Visibility`'s planes), when counting.
+    pub counts: Vec<u32>,
 }

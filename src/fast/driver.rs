@@ -1,10 +1,13 @@
 //! The frame driver: every per-frame buffer ([`FrameBuffers`], reused), and the run of the
-//! stages for a region of a frame of a prepared scene into a destination: cull and vertex,
-//! clip, setup and bin ([`front`]), then one job per row of tiles (raster, shade, store).
+//! stages for a region of a frame of a prepared scene into a checked destination
+//! ([`Target`]): cull and vertex, clip, setup and bin ([`front`]), then one job per row of
+//! tiles (raster, shade, store), written once for every pixel kind ([`RowJobs::run`]);
+//! the debug coverage counts take the same walk, rasterized into counts, not shaded.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use rayon::iter::Either;
 use rayon::prelude::*;
 
 use crate::progress::{Progress, ProgressFn};
@@ -13,9 +16,10 @@ use crate::scene::{Cull, Encoding, Shading};
 use crate::{Error, Result};
 
 use super::data::{
-    CullStats, Needed, SampleOffsets, SetupChunk, TILE, TILE_SHIFT, Target, TileScratch,
-    VertexBuffers, encode,
+    CullStats, Needed, SampleOffsets, SetupChunk, TILE, TILE_SHIFT, TileScratch, VertexBuffers,
+    encode,
 };
+use super::dest::{ByteOrder, Pixels, Target};
 use super::frame::{BinParams, SetupParams, ShadeParams, TileJob, VertexParams};
 use super::framebuffer::{Pixel, swap_red_blue};
 use super::kernel::LightKernel;
@@ -80,16 +84,6 @@ impl SimdLevel {
     }
 }
 
-/// The order of the four bytes of a caller's 8-bit pixel ([`Renderer::render_bytes`](crate::Renderer::render_bytes)).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ByteOrder {
-    /// Red, green, blue, alpha (PNG, most image libraries).
-    Rgba,
-    /// Blue, green, red, alpha (what `softbuffer`, `minifb` and most window surfaces take
-    /// as a little-endian `0xAARRGGBB` u32).
-    Bgra,
-}
-
 /// The per-frame buffers the stages fill, kept between frames: a repeated frame of a
 /// prepared scene allocates nothing.
 #[derive(Default)]
@@ -108,13 +102,6 @@ pub(super) struct FrameBuffers {
     pub(super) coarse_last: Vec<u32>,
 }
 
-/// Where a frame's pixels go: image rows `stride` pixels apart.
-pub(super) struct Dest<'a> {
-    pub(super) target: Target<'a>,
-    pub(super) stride: usize,
-    pub(super) order: ByteOrder,
-}
-
 /// What a frame reports besides its pixels.
 pub(super) struct Clocks<'a> {
     pub(super) times: &'a mut StageTimes,
@@ -123,35 +110,22 @@ pub(super) struct Clocks<'a> {
     pub(super) threads: usize,
 }
 
-/// Runs a row of tiles' job ([`tile::run`]'s arguments) at SIMD level `$simd`.
-macro_rules! run_row {
-    ($simd:expr, $($arg:expr),* $(,)?) => {
-        if $simd == SimdLevel::Avx2Fma {
-            avx2::tile::run($($arg),*)
-        } else {
-            tile::run($($arg),*)
-        }
-    };
-}
-
 impl FrameBuffers {
-    /// `region` of one frame of `p` into `dest` and `coverage`, on the current rayon pool,
-    /// the tile stages at SIMD level `simd`.
-    #[allow(clippy::too_many_arguments)]
+    /// One frame of `p` into `target` (its region of the frame, pixels and coverage), on
+    /// the current rayon pool, the tile stages at SIMD level `simd`.
     pub(super) fn frame(
         &mut self,
         p: &Prepared,
-        region: Region,
-        dest: Dest,
-        coverage: Option<&mut [u32]>,
+        target: Target,
         clocks: Clocks,
         progress: Option<&ProgressFn>,
         simd: SimdLevel,
     ) -> Result<()> {
         let frame_start = Instant::now();
-        let scene = p.scene;
+        let scene = p.scene();
         let (w, h) = (scene.output.width, scene.output.height);
         let samples = scene.output.samples as usize;
+        let (region, stride) = (target.region, target.stride);
         // The rows of tiles that meet the region.
         let first_row = region.y0 as usize / TILE;
         let region_rows = (region.y1 as usize - 1) / TILE + 1 - first_row;
@@ -173,11 +147,6 @@ impl FrameBuffers {
             threads,
         } = clocks;
         let kernel = &*kernel;
-        let Dest {
-            mut target,
-            stride,
-            order,
-        } = dest;
         {
             let (tiles_x, tiles_y) = front(
                 kernel,
@@ -192,8 +161,8 @@ impl FrameBuffers {
                 interp,
                 simd,
             );
-            let report = |done: usize| report_rows(progress, done, region_rows, frame_start);
-            report(0)?;
+            let rows_progress = RowProgress::new(progress, region_rows, frame_start);
+            rows_progress.report(0)?;
             let t2 = Instant::now();
             if p.plan.culling.coarse_depth {
                 coarse_candidates(chunks, tiles_x * tiles_y, occ_first, occ_list, coarse_last);
@@ -232,102 +201,131 @@ impl FrameBuffers {
                 occ_first,
                 occ_list,
                 coarse_last,
+                counts: matches!(target.pixels, Pixels::Counts),
             };
-            // With a progress callback: rows after a cancel are skipped, and each finished
-            // row reports (without one, a load of a flag per row).
-            let (cancelled, rows_done) = (AtomicBool::new(false), AtomicUsize::new(0));
-            let go_on = || !cancelled.load(Ordering::Relaxed);
-            let row_done = || {
-                if progress.is_some() {
-                    let d = rows_done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if report(d).is_err() {
-                        cancelled.store(true, Ordering::Relaxed);
-                    }
-                }
-            };
-            // The region's extent in the target: up to its last pixel.
-            let extent = (region.height() as usize - 1) * stride + region.width() as usize;
-            match &mut target {
-                Target::Linear(px) => {
-                    let bg = <[f32; 4]>::from_linear(background, Encoding::Direct);
-                    let px = &mut px[..extent];
-                    rows_parallel(
-                        px,
-                        rows,
-                        coverage,
-                        region,
-                        stride,
-                        samples,
-                        |ty, s, out, cov| {
-                            if go_on() {
-                                run_row!(
-                                    simd,
-                                    &ctx,
-                                    ty,
-                                    s,
-                                    out,
-                                    cov,
-                                    bg,
-                                    Encoding::Direct,
-                                    background
-                                );
-                                row_done();
-                            }
-                        },
-                    )
-                }
-                Target::Rgba8(px, enc) => {
-                    let enc = *enc;
-                    let bg = <[u8; 4]>::from_linear(background, enc);
-                    let px = &mut px[..extent];
-                    rows_parallel(
-                        px,
-                        rows,
-                        coverage,
-                        region,
-                        stride,
-                        samples,
-                        |ty, s, out, cov| {
-                            if go_on() {
-                                run_row!(simd, &ctx, ty, s, out, cov, bg, enc, background);
-                                if order == ByteOrder::Bgra {
-                                    let top = (ty * TILE).max(region.y0 as usize);
-                                    let end = ((ty + 1) * TILE).min(region.y1 as usize);
-                                    let rw = region.width() as usize;
-                                    swap_red_blue(out, end - top, rw, stride);
-                                }
-                                row_done();
-                            }
-                        },
-                    )
-                }
-            }
+            RowJobs::new(&ctx, simd, &rows_progress, background).run_all(
+                rows,
+                target.pixels,
+                target.coverage,
+            );
             times.raster_shade = t2.elapsed();
             times.resolve = Duration::from_nanos(resolve_ns.into_inner() / threads as u64);
-            if cancelled.into_inner() {
-                return Err(Error::Cancelled {
-                    done: rows_done.into_inner(),
-                    total: region_rows,
-                    unit: "tile rows",
-                });
-            }
-            Ok(())
+            rows_progress.finish()
         }
     }
 }
 
+/// Runs a row of tiles' job ([`tile::run`]'s arguments) at SIMD level `$simd`.
+macro_rules! run_row {
+    ($simd:expr, $($arg:expr),* $(,)?) => {
+        if $simd == SimdLevel::Avx2Fma {
+            avx2::tile::run($($arg),*)
+        } else {
+            tile::run($($arg),*)
+        }
+    };
+}
+
+/// The rows of tiles of a frame's region, to run: their shared job, the SIMD level, the
+/// progress and the background colour (linear).
+struct RowJobs<'a> {
+    job: &'a TileJob<'a>,
+    simd: SimdLevel,
+    progress: &'a RowProgress<'a>,
+    background: [f32; 3],
+}
+
+impl<'a> RowJobs<'a> {
+    fn new(
+        job: &'a TileJob<'a>,
+        simd: SimdLevel,
+        progress: &'a RowProgress<'a>,
+        background: [f32; 3],
+    ) -> Self {
+        RowJobs {
+            job,
+            simd,
+            progress,
+            background,
+        }
+    }
+
+    /// Every row of tiles into `pixels` (their kind picks the instance of [`Self::run`])
+    /// and `coverage`, one `scratch` each.
+    fn run_all(&self, scratch: &mut [TileScratch], pixels: Pixels, coverage: Option<&mut [u32]>) {
+        let job = self.job;
+        let (region, stride) = (job.region, job.px_stride);
+        // The region's extent in the pixels: up to its last pixel.
+        let extent = (region.height() as usize - 1) * stride + region.width() as usize;
+        let keep = |_: usize, _: &mut [[u8; 4]]| {};
+        match pixels {
+            Pixels::Linear(px) => self.run(
+                scratch,
+                Some(&mut px[..extent]),
+                coverage,
+                Encoding::Direct,
+                |_, _| {},
+            ),
+            Pixels::Rgba8(px, enc, ByteOrder::Rgba) => {
+                self.run(scratch, Some(&mut px[..extent]), coverage, enc, keep)
+            }
+            Pixels::Rgba8(px, enc, ByteOrder::Bgra) => {
+                let swap = |ty: usize, out: &mut [[u8; 4]]| {
+                    let top = (ty * TILE).max(region.y0 as usize);
+                    let end = ((ty + 1) * TILE).min(region.y1 as usize);
+                    swap_red_blue(out, end - top, region.width() as usize, stride);
+                };
+                self.run(scratch, Some(&mut px[..extent]), coverage, enc, swap)
+            }
+            // Counts write the coverage rows only (the pixel kind is any).
+            Pixels::Counts => self.run(scratch, None, coverage, Encoding::Direct, keep),
+        }
+    }
+
+    /// Every row of tiles, in parallel, into `px` (pixels of kind `T` in encoding `enc`;
+    /// none for the coverage counts) and `coverage`; `after(tile_row, its_pixels)` runs
+    /// on each row's pixels once they are stored. Rows after a cancel are skipped.
+    fn run<T: Pixel>(
+        &self,
+        scratch: &mut [TileScratch],
+        px: Option<&mut [T]>,
+        coverage: Option<&mut [u32]>,
+        enc: Encoding,
+        after: impl Fn(usize, &mut [T]) + Sync,
+    ) {
+        let (job, simd, background) = (self.job, self.simd, self.background);
+        let bg = T::from_linear(background, enc);
+        let (region, stride, samples) = (job.region, job.px_stride, job.samples);
+        rows_parallel(
+            px,
+            scratch,
+            coverage,
+            region,
+            stride,
+            samples,
+            |ty, s, out, cov| {
+                if self.progress.go_on() {
+                    run_row!(simd, job, ty, s, out, cov, bg, enc, background);
+                    after(ty, out);
+                    self.progress.row_done();
+                }
+            },
+        )
+    }
+}
+
 /// The renderer's buffers that [`front`] fills.
-pub(super) struct FrontBuffers<'a> {
-    pub(super) vb: &'a mut VertexBuffers,
-    pub(super) chunks: &'a mut Vec<SetupChunk>,
-    pub(super) visible: &'a mut Vec<u8>,
-    pub(super) times: &'a mut StageTimes,
-    pub(super) stats: &'a mut CullStats,
+struct FrontBuffers<'a> {
+    vb: &'a mut VertexBuffers,
+    chunks: &'a mut Vec<SetupChunk>,
+    visible: &'a mut Vec<u8>,
+    times: &'a mut StageTimes,
+    stats: &'a mut CullStats,
 }
 
 /// The stages before the tiles (cluster culling, vertex, then clip, setup and binning), on
 /// the calling pool thread; returns the tile grid. The culling time counts as vertex time.
-pub(super) fn front(
+fn front(
     kernel: &LightKernel,
     b: FrontBuffers,
     p: &Prepared,
@@ -341,7 +339,7 @@ pub(super) fn front(
         times,
         stats,
     } = b;
-    let scene = p.scene;
+    let scene = p.scene();
     let (w, h) = (scene.output.width, scene.output.height);
     let samples = scene.output.samples as usize;
     let cam = &p.camera;
@@ -419,10 +417,10 @@ pub(super) fn front(
 /// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles
 /// that meets `region` in parallel, each on its own disjoint slices of the region's image
 /// (no locks, no unsafe): the first row's slice holds the region's rows down to the next
-/// tile row, each later one `TILE` rows (the last fewer).
-#[allow(clippy::too_many_arguments)]
+/// tile row, each later one `TILE` rows (the last fewer). Without pixels (`px` `None`)
+/// each row's pixel slice is empty; without coverage its coverage is `None`.
 fn rows_parallel<T: Send>(
-    px: &mut [T],
+    px: Option<&mut [T]>,
     scratch: &mut [TileScratch],
     coverage: Option<&mut [u32]>,
     region: Region,
@@ -433,54 +431,101 @@ fn rows_parallel<T: Send>(
     let (rw, y0) = (region.width() as usize, region.y0 as usize);
     let first_row = y0 / TILE;
     let first_rows = (TILE - y0 % TILE).min(region.height() as usize);
-    let split = (first_rows * px_stride).min(px.len());
-    let (head, tail) = px.split_at_mut(split);
-    let rows = rayon::iter::once(head).chain(tail.par_chunks_mut(TILE * px_stride));
-    match coverage {
-        Some(cov) => {
-            let (chead, ctail) = cov.split_at_mut(first_rows * rw * samples);
-            let cov_rows =
-                rayon::iter::once(chead).chain(ctail.par_chunks_mut(TILE * rw * samples));
-            rows.zip(scratch.par_iter_mut())
-                .zip(cov_rows)
-                .enumerate()
-                .for_each(|(k, ((p, s), c))| f(first_row + k, s, p, Some(c)))
+    let n = scratch.len();
+    let px_rows = tile_rows(px, first_rows * px_stride, TILE * px_stride, n);
+    let cov_rows = tile_rows(coverage, first_rows * rw * samples, TILE * rw * samples, n);
+    px_rows
+        .zip(scratch.par_iter_mut())
+        .zip(cov_rows)
+        .enumerate()
+        .for_each(|(k, ((p, s), c))| f(first_row + k, s, p.unwrap_or_default(), c));
+}
+
+/// A buffer's slices by row of tiles: its first `first` items, then `step` items each
+/// (the last fewer); without a buffer, `n` times `None`.
+fn tile_rows<T: Send>(
+    buf: Option<&mut [T]>,
+    first: usize,
+    step: usize,
+    n: usize,
+) -> impl IndexedParallelIterator<Item = Option<&mut [T]>> {
+    match buf {
+        Some(b) => {
+            let (head, tail) = b.split_at_mut(first.min(b.len()));
+            let rows = rayon::iter::once(head).chain(tail.par_chunks_mut(step));
+            Either::Left(rows.map(Some))
         }
-        None => rows
-            .zip(scratch.par_iter_mut())
-            .enumerate()
-            .for_each(|(k, (p, s))| f(first_row + k, s, p, None)),
+        None => Either::Right((0..n).into_par_iter().map(|_| None)),
     }
 }
 
-/// The part of a tile inside the region being drawn (in the tile's pixel coordinates,
-/// half-open) and where those pixels lie in the tile row's slice of the region's image.
-/// Reports `done` of `total` rows of tiles to the progress callback, if any; its `Break`
-/// becomes [`Error::Cancelled`].
-fn report_rows(
-    progress: Option<&ProgressFn>,
-    done: usize,
+/// A frame's progress by rows of tiles: reported to the callback, if any, whose `Break`
+/// cancels the frame; once cancelled, rows not yet begun are skipped. Without a
+/// callback, a load of a flag per row.
+struct RowProgress<'a> {
+    progress: Option<&'a ProgressFn>,
     total: usize,
     start: Instant,
-) -> Result<()> {
-    let cancelled = Error::Cancelled {
-        done,
-        total,
-        unit: "tile rows",
-    };
-    match progress.map(|f| {
-        f(Progress {
-            done,
-            total,
-            unit: "tile rows",
-            elapsed: start.elapsed(),
-        })
-    }) {
-        Some(std::ops::ControlFlow::Break(())) => Err(cancelled),
-        _ => Ok(()),
-    }
+    cancelled: AtomicBool,
+    done: AtomicUsize,
 }
 
+impl<'a> RowProgress<'a> {
+    fn new(progress: Option<&'a ProgressFn>, total: usize, start: Instant) -> Self {
+        RowProgress {
+            progress,
+            total,
+            start,
+            cancelled: AtomicBool::new(false),
+            done: AtomicUsize::new(0),
+        }
+    }
+
+    /// Reports `done` of the rows to the callback, if any; its `Break` becomes
+    /// [`Error::Cancelled`].
+    fn report(&self, done: usize) -> Result<()> {
+        let (total, unit) = (self.total, "tile rows");
+        let elapsed = self.start.elapsed();
+        match self.progress.map(|f| {
+            f(Progress {
+                done,
+                total,
+                unit,
+                elapsed,
+            })
+        }) {
+            Some(std::ops::ControlFlow::Break(())) => Err(Error::Cancelled { done, total, unit }),
+            _ => Ok(()),
+        }
+    }
+
+    /// Whether to run the next row (not after a cancel).
+    fn go_on(&self) -> bool {
+        !self.cancelled.load(Ordering::Relaxed)
+    }
+
+    /// A row finished: reported, and a `Break` cancels the rows after it.
+    fn row_done(&self) {
+        if self.progress.is_some() {
+            let d = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+            if self.report(d).is_err() {
+                self.cancelled.store(true, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// The frame's end: [`Error::Cancelled`] with the rows done if it was cancelled.
+    fn finish(self) -> Result<()> {
+        if self.cancelled.into_inner() {
+            return Err(Error::Cancelled {
+                done: self.done.into_inner(),
+                total: self.total,
+                unit: "tile rows",
+            });
+        }
+        Ok(())
+    }
+}
 /// The coarse depth test's per-tile inputs: the occluder candidates by tile (into
 /// `first`, `list`) and each tile's last triangle that uses the coarse test.
 fn coarse_candidates(

@@ -48,6 +48,9 @@ pub struct TileJob<'a> {
     pub occ_first: &'a [u32],
     pub occ_list: &'a [u32],
     pub coarse_last: &'a [u32],
+    /// Debug coverage counts in place of pixels: every tile's binned triangles are
+    /// counted per sample into the coverage rows (no depth test), nothing is shaded.
+    pub counts: bool,
 }
 
 /// What the vertex stage needs to know about the frame.

@@ -43,19 +43,20 @@ mod avx2 {
     }
 }
 
-// The public face and the driver: the prepared scene, the renderer, and the frame's run
-// of the stages.
+// The public face and the driver: the prepared scene, the destination of a frame, the
+// renderer, and the frame's run of the stages.
+mod dest;
 mod driver;
 mod prepared;
 mod renderer;
 
 pub use data::CullStats;
-pub use data::Target;
-pub use driver::{ByteOrder, SimdLevel, StageTimes};
+pub use dest::{Dest, PixelLayout};
+pub use driver::{SimdLevel, StageTimes};
 pub use framebuffer::Pixel;
 pub use plan::Culling;
 pub use prepared::Prepared;
-pub use renderer::{PixelLayout, Renderer};
+pub use renderer::Renderer;
 
 /// The door for the project's own tests and benches ([`crate::internals`]).
 pub mod internals {
@@ -66,7 +67,7 @@ pub mod internals {
 #[cfg(test)]
 mod tests {
     use super::data::CullStats;
-    use super::{ByteOrder, PixelLayout, Prepared, Renderer, SimdLevel, Target, cull};
+    use super::{Dest, PixelLayout, Prepared, Renderer, SimdLevel, cull};
     use crate::scene::{Cull, Encoding, Scene, Shading};
     use glam::DVec3;
 
@@ -74,11 +75,10 @@ mod tests {
     /// setup at all), checked on the real pipeline with culling off; returns the culling
     /// counts.
     fn culled_are_dropped(r: &mut Renderer, scene: &Scene) -> CullStats {
-        let mut p = Prepared::new(scene).expect("prepare");
+        let mut p = Prepared::new(scene.clone()).expect("prepare");
         p.plan.culling.clusters = false;
-        let mut px = vec![[0u8; 4]; scene.output.width as usize * scene.output.height as usize];
-        r.render_prepared(&p, Target::Rgba8(&mut px, Encoding::Direct), None)
-            .expect("frame");
+        let mut image = crate::Rgba8Image::default();
+        r.render(&p, Dest::image(&mut image)).expect("frame");
         let mut kept = vec![false; scene.triangle_count()];
         for chunk in &r.buffers.chunks {
             for t in &chunk.tris {
@@ -239,9 +239,10 @@ scale = 0.5
                             }
                         };
                     }
-                    let p = Prepared::new(&s).expect("prepare");
+                    let p = Prepared::new(s).expect("prepare");
                     let mut floats = vec![0f32; 64 * 48 * 4];
-                    r.render_floats(&p, &mut floats, PixelLayout::packed(64, 48, 16))
+                    let layout = PixelLayout::packed(64, 48, 16);
+                    r.render(&p, Dest::linear(&mut floats, layout))
                         .expect("floats");
                     for f in &floats {
                         fnv1a(&mut hash, &f.to_bits().to_le_bytes());
@@ -249,7 +250,7 @@ scale = 0.5
                     for enc in [Encoding::Direct, Encoding::Srgb] {
                         let mut bytes = vec![0u8; 64 * 48 * 4];
                         let layout = PixelLayout::packed(64, 48, 4);
-                        r.render_bytes(&p, &mut bytes, layout, ByteOrder::Rgba, enc)
+                        r.render(&p, Dest::rgba8(&mut bytes, layout, enc))
                             .expect("bytes");
                         fnv1a(&mut hash, &bytes);
                     }

@@ -1,6 +1,8 @@
 //! The prepared scene: a scene in the fast path's layout, built once, whose camera, lights,
 //! materials and mesh positions may change between frames.
 
+use std::sync::Arc;
+
 use crate::lighting::Lighting;
 use crate::scene::{Camera, Light, Material, Mesh, Scene, validate};
 use crate::{Error, Result};
@@ -29,9 +31,9 @@ use super::shadow::Shadows;
 /// What stays the scene's: the output (size, samples, encoding, background), the
 /// `[render]` switches, the projection kind, and each mesh's vertex count, triangles and
 /// materials.
-pub struct Prepared<'a> {
+pub struct Prepared {
     /// The scene this was prepared from: its output, switches and mesh topology hold.
-    pub(crate) scene: &'a Scene,
+    scene: Arc<Scene>,
     /// The camera the frames use: the scene's, or the last [`Prepared::set_camera`].
     pub(crate) camera: Camera,
     /// The lights the frames use, as given (the scene's, or the last change).
@@ -59,11 +61,11 @@ fn keeps(key: impl Into<String>, what: &str) -> Error {
     }
 }
 
-impl<'a> Prepared<'a> {
+impl Prepared {
     /// The scene this was prepared from, as it was (the frames use [`Prepared::camera`],
     /// [`Prepared::lights`], [`Prepared::materials`] and the meshes as last set).
-    pub fn scene(&self) -> &'a Scene {
-        self.scene
+    pub fn scene(&self) -> &Scene {
+        &self.scene
     }
 
     /// The camera the next frame uses.
@@ -257,7 +259,7 @@ impl<'a> Prepared<'a> {
             *f = MaterialF32::new(m, ambient);
         }
         self.plan
-            .relight(self.scene, &self.lights, &self.lighting, &self.materials);
+            .relight(&self.scene, &self.lights, &self.lighting, &self.materials);
         let wants = self.scene.render.shadows && !self.lights.is_empty();
         if wants != self.shadows.is_some() {
             self.shadows = wants.then(|| Shadows::new(&self.geometry));
@@ -276,7 +278,7 @@ impl<'a> Prepared<'a> {
     /// over the scene's meshes (checks and comparison) besides what changed.
     pub fn update(&mut self, scene: &Scene) -> Result<()> {
         scene.validate()?;
-        let base = self.scene;
+        let base = &*self.scene;
         if scene.output != base.output {
             return Err(keeps(
                 "output",
@@ -351,10 +353,13 @@ impl<'a> Prepared<'a> {
         &mut self.plan
     }
 
-    /// Prepares `scene` for the fast renderer: checks it ([`Scene::validate`] and the
-    /// renderer's triangle limit), then builds its geometry, clusters, lighting, plan and
-    /// shadow BVH.
-    pub fn new(scene: &'a Scene) -> Result<Prepared<'a>> {
+    /// Prepares `scene` (a [`Scene`], moved in, or an [`Arc`] of one, shared) for the fast
+    /// renderer: checks it ([`Scene::validate`] and the renderer's triangle limit), then
+    /// builds its geometry, clusters, lighting, plan and shadow BVH. The prepared scene
+    /// keeps the scene ([`Prepared::scene`]): it borrows nothing, so it may live in a
+    /// handle, a viewer's state or another thread.
+    pub fn new(scene: impl Into<Arc<Scene>>) -> Result<Prepared> {
+        let scene: Arc<Scene> = scene.into();
         scene.validate()?;
         let tris = scene.triangle_count();
         if tris.div_ceil(CHUNK_TRIANGLES) >= 0xffff {
@@ -366,16 +371,16 @@ impl<'a> Prepared<'a> {
                 ),
             });
         }
-        let lighting = Lighting::new(scene);
+        let lighting = Lighting::new(&scene);
         let ambient = scene.ambient + kernel::folded_ambient(&lighting);
         let materials: Vec<MaterialF32> = scene
             .materials
             .iter()
             .map(|m| MaterialF32::new(m, ambient))
             .collect();
-        let geometry = Geometry::new(scene);
+        let geometry = Geometry::new(&scene);
         let clusters = Clusters::new(&geometry, scene.render.cull);
-        let mut plan = Plan::new(scene, &lighting, &materials);
+        let mut plan = Plan::new(&scene, &lighting, &materials);
         plan.describe_culling(
             clusters.list.len(),
             scene.triangle_count(),
@@ -384,10 +389,10 @@ impl<'a> Prepared<'a> {
         let shadows =
             (scene.render.shadows && !scene.lights.is_empty()).then(|| Shadows::new(&geometry));
         Ok(Prepared {
-            scene,
             camera: scene.camera,
             lights: scene.lights.clone(),
             coefficients: scene.materials.clone(),
+            scene,
             clusters,
             plan,
             geometry,

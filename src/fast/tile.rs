@@ -4,7 +4,8 @@
 //!
 //! Takes the frame's [`TileJob`] (the setup chunks with their bins, the shading inputs,
 //! the region) and a row's slices of the target image and the coverage; gives the row's
-//! pixels. Compiled once per SIMD level, like the stages it drives.
+//! pixels (or, for debugging, the coverage counts of its samples in place of pixels).
+//! Compiled once per SIMD level, like the stages it drives.
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -346,6 +347,10 @@ pub fn run<T: Pixel>(
                     continue;
                 };
                 let ti = ty * job.tiles_x + tx;
+                if job.counts {
+                    count(job, &tile, ti, &clip, scratch, cov.as_deref_mut());
+                    continue;
+                }
                 let triangles = job.shade.chunks.iter().map(|c| c.bins[ti].len()).sum();
                 if triangles == 0 {
                     let run = BackgroundRun {
@@ -407,6 +412,46 @@ pub fn run<T: Pixel>(
             }
             job.resolve_ns
                 .fetch_add(spent.as_nanos() as u64, Ordering::Relaxed);
+        },
+    )
+}
+
+/// The debug coverage counts of a tile's clip into its coverage rows (pixel-major): how
+/// many of its binned triangles cover each sample, every one rasterized into the
+/// counting sink (no depth test, no occluder), nothing shaded, in the row's reused plane
+/// buffer (`scratch.counts`); without coverage rows there is nothing to count into.
+fn count(
+    job: &TileJob,
+    tile: &TileRect,
+    ti: usize,
+    clip: &Clip,
+    scratch: &mut TileScratch,
+    cov: Option<&mut [u32]>,
+) {
+    let Some(cov) = cov else { return };
+    at_level(
+        #[inline(always)]
+        || {
+            let samples = job.samples;
+            let mut sink = raster::CoverageCount {
+                counts: std::mem::take(&mut scratch.counts),
+            };
+            sink.counts.clear();
+            sink.counts.resize(PLANE * samples, 0);
+            for (c, chunk) in job.shade.chunks.iter().enumerate() {
+                for &i in &chunk.bins[ti] {
+                    let t = &chunk.tris[i as usize];
+                    raster::draw(tile, t, &chunk.big, encode(c, i), job.offsets, &mut sink);
+                }
+            }
+            for y in clip.y0..clip.y1 {
+                for x in clip.x0..clip.x1 {
+                    for s in 0..samples {
+                        cov[clip.at(x, y) * samples + s] = sink.counts[s * PLANE + y * TILE + x];
+                    }
+                }
+            }
+            scratch.counts = sink.counts;
         },
     )
 }
