@@ -25,7 +25,7 @@ pub struct Renderer {
     pub times: StageTimes,
     /// What cluster culling dropped in the last frame (zero with it off).
     pub cull_stats: CullStats,
-    /// Called as rows of tiles finish ([`crate::progress`]); `None`: no reports.
+    /// Called as rows of tiles finish ([`crate::ProgressFn`]); `None`: no reports.
     progress: Option<Box<ProgressFn>>,
 }
 
@@ -88,7 +88,7 @@ impl Renderer {
 
     /// Reports the progress of every later frame to `f` (once the geometry is binned, then
     /// per finished row of tiles, from the workers), which may cancel the frame; `None`
-    /// stops the reports. See [`crate::progress`].
+    /// stops the reports. See [`Progress`](crate::Progress) and [`crate::ProgressFn`].
     pub fn set_progress(&mut self, f: Option<Box<ProgressFn>>) {
         self.progress = f;
     }
