@@ -1,8 +1,9 @@
 //! Rendering the same scene again allocates nothing: a counting global allocator watches
 //! 20 frames after warm-up frames, at 1 and 2 threads, in every shading mode and with
-//! multisampling, with a progress callback set, into a caller's strided BGRA8 and f32
-//! buffers (whole frames and regions), on a rayon pool the caller owns, and with the
-//! camera, lights and a material changed on the prepared scene before every frame.
+//! multisampling, with a progress callback set, into an owned image, a caller's strided
+//! BGRA8 and f32 buffers (whole frames and regions, with coverage), on a rayon pool the
+//! caller owns, and with the camera, lights and a material changed on the prepared scene
+//! before every frame.
 //!
 //! The allocations that are not ours: rayon's queues. A frame hands one job to its pool;
 //! the global injector allocates a new block (about 1.5 KiB) every 63 jobs, and a
@@ -16,24 +17,24 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
 use machband::Scene;
-use machband::Target;
 use machband::scene::Shading;
-use machband::{ByteOrder, PixelLayout, Prepared, Region, Renderer};
+use machband::{Dest, PixelLayout, Prepared, Region, Renderer, Rgba8Image};
 
 /// Where the frames of [`frames_allocate`] go.
 #[derive(Clone, Copy, Debug)]
-enum Dest {
-    /// `render_prepared` into an RGBA8 target, on the renderer's own threads.
-    Rgba8,
-    /// `render_bytes`, BGRA with 16 bytes of padding per row.
+enum Where {
+    /// `Dest::image`, an owned RGBA8 image (sized by the first frame), on the renderer's
+    /// own threads.
+    Image,
+    /// `Dest::bgra8`, 16 bytes of padding per row.
     StridedBgra,
-    /// `render_floats`, packed.
+    /// `Dest::linear`, packed.
     Floats,
-    /// `render_prepared` on a pool the test owns.
+    /// `Dest::rgba8`, packed, on a pool the test owns.
     CallersPool,
-    /// `render_region` of this region, on the renderer's own threads.
+    /// `Dest::rgba8` of this region with its coverage, on the renderer's own threads.
     Region(Region),
-    /// `render_bytes_region` of this region, BGRA with 16 bytes of padding per row.
+    /// `Dest::bgra8` of this region, 16 bytes of padding per row.
     BytesRegion(Region),
 }
 
@@ -83,10 +84,10 @@ static ROWS_REPORTED: AtomicUsize = AtomicUsize::new(0);
 
 /// (allocations, largest allocation in bytes) over 20 frames after 3 warm-up frames; with
 /// `progress`, a progress callback (that allocates nothing itself) is set.
-fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) -> (usize, usize) {
-    let prepared = Prepared::new(scene).expect("prepare");
+fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Where) -> (usize, usize) {
+    let prepared = Prepared::new(scene.clone()).expect("prepare");
     let mut renderer = match into {
-        Dest::CallersPool => Renderer::on_pool(std::sync::Arc::new(
+        Where::CallersPool => Renderer::on_pool(std::sync::Arc::new(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
@@ -103,12 +104,16 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
     let (w, h) = (scene.output.width, scene.output.height);
     let n = (w * h) as usize;
     let mut px = vec![[0u8; 4]; n];
-    let mut region_px = match into {
-        Dest::Region(region) => vec![[0u8; 4]; region.pixels()],
-        _ => Vec::new(),
+    let mut image = Rgba8Image::default();
+    let (mut region_px, mut region_ids) = match into {
+        Where::Region(region) => (
+            vec![[0u8; 4]; region.pixels()],
+            vec![0u32; region.pixels() * scene.output.samples as usize],
+        ),
+        _ => (Vec::new(), Vec::new()),
     };
     let region_layout = match into {
-        Dest::BytesRegion(region) => PixelLayout {
+        Where::BytesRegion(region) => PixelLayout {
             width: region.width(),
             height: region.height(),
             stride: region.width() as usize * 4 + 16,
@@ -121,29 +126,32 @@ fn frames_allocate(scene: &Scene, threads: usize, progress: bool, into: Dest) ->
     let mut floats = vec![0f32; n * 4];
     let enc = scene.output.encoding;
     let mut frame = |r: &mut Renderer| match into {
-        Dest::Rgba8 | Dest::CallersPool => {
-            r.render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+        Where::Image => r.render(&prepared, Dest::image(&mut image)),
+        Where::CallersPool => {
+            let layout = PixelLayout::packed(w, h, 4);
+            r.render(&prepared, Dest::rgba8(px.as_flattened_mut(), layout, enc))
         }
-        Dest::StridedBgra => {
+        Where::StridedBgra => {
             let layout = PixelLayout {
                 width: w,
                 height: h,
                 stride,
             };
-            r.render_bytes(&prepared, &mut bytes, layout, ByteOrder::Bgra, enc)
+            r.render(&prepared, Dest::bgra8(&mut bytes, layout, enc))
         }
-        Dest::Floats => r.render_floats(&prepared, &mut floats, PixelLayout::packed(w, h, 16)),
-        Dest::Region(region) => {
-            r.render_region(&prepared, region, Target::Rgba8(&mut region_px, enc), None)
+        Where::Floats => {
+            let layout = PixelLayout::packed(w, h, 16);
+            r.render(&prepared, Dest::linear(&mut floats, layout))
         }
-        Dest::BytesRegion(region) => r.render_bytes_region(
-            &prepared,
-            region,
-            &mut region_bytes,
-            region_layout,
-            ByteOrder::Bgra,
-            enc,
-        ),
+        Where::Region(region) => {
+            let layout = PixelLayout::packed(region.width(), region.height(), 4);
+            let dest = Dest::rgba8(region_px.as_flattened_mut(), layout, enc);
+            r.render(&prepared, dest.region(region).coverage(&mut region_ids))
+        }
+        Where::BytesRegion(region) => {
+            let dest = Dest::bgra8(&mut region_bytes, region_layout, enc);
+            r.render(&prepared, dest.region(region))
+        }
     };
     for _ in 0..3 {
         frame(&mut renderer).expect("warm-up");
@@ -170,12 +178,12 @@ fn frames_after_warm_up_allocate_nothing() {
     for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
         for samples in [1, 4] {
             for (threads, progress, into) in [
-                (1, false, Dest::Rgba8),
-                (2, false, Dest::Rgba8),
-                (2, true, Dest::Rgba8),
-                (2, false, Dest::StridedBgra),
-                (2, false, Dest::Floats),
-                (2, false, Dest::CallersPool),
+                (1, false, Where::Image),
+                (2, false, Where::Image),
+                (2, true, Where::Image),
+                (2, false, Where::StridedBgra),
+                (2, false, Where::Floats),
+                (2, false, Where::CallersPool),
             ] {
                 let mut s = base.clone();
                 s.render.shading = shading;
@@ -197,7 +205,7 @@ fn frames_after_warm_up_allocate_nothing() {
     (soft.output.width, soft.output.height) = (128, 128);
     for samples in [1, 4] {
         soft.output.samples = samples;
-        let (n, largest) = frames_allocate(&soft, 2, false, Dest::Rgba8);
+        let (n, largest) = frames_allocate(&soft, 2, false, Where::Image);
         if n > 4 || largest > 4096 {
             failures.push(format!(
                 "soft-shadows (jitter), {samples} samples: {n} allocations in 20 frames, largest {largest} bytes"
@@ -223,7 +231,7 @@ fn region_frames_after_warm_up_allocate_nothing() {
     let (w, h) = (base.output.width, base.output.height);
     let region = Region::new(w / 5, h / 3, w - 7, h - 1, w, h).expect("region");
     for samples in [1, 4] {
-        for into in [Dest::Region(region), Dest::BytesRegion(region)] {
+        for into in [Where::Region(region), Where::BytesRegion(region)] {
             let mut s = base.clone();
             s.output.samples = samples;
             let (n, largest) = frames_allocate(&s, 2, false, into);
@@ -256,11 +264,9 @@ fn changing_camera_lights_and_materials_between_frames_allocates_nothing() {
             s.render.shading = shading;
             s
         });
-        let mut prepared = Prepared::new(&scenes[0]).expect("prepare");
+        let mut prepared = Prepared::new(scenes[0].clone()).expect("prepare");
         let mut renderer = Renderer::new(2).expect("pool");
-        let (w, h) = (scenes[0].output.width, scenes[0].output.height);
-        let mut px = vec![[0u8; 4]; (w * h) as usize];
-        let enc = scenes[0].output.encoding;
+        let mut image = Rgba8Image::default();
         // The materials the setter takes, made before counting (a material owns its name):
         // one per frame, popped from the end, so frame k takes scene k % 2's.
         let mut materials: Vec<_> = (0..19)
@@ -278,7 +284,7 @@ fn changing_camera_lights_and_materials_between_frames_allocates_nothing() {
                 prepared.set_material(1, m).expect("material");
             }
             renderer
-                .render_prepared(&prepared, Target::Rgba8(&mut px, enc), None)
+                .render(&prepared, Dest::image(&mut image))
                 .expect("frame");
         };
         for by_update in [false, true] {

@@ -187,16 +187,13 @@ fn a_range_is_the_frames_prepared_afresh() {
     let mut renderer = machband::Renderer::new(2).expect("pool");
     for f in frames {
         let fresh = a.frame(f).expect("frame");
-        let prepared = machband::Prepared::new(&fresh).expect("prepare");
         let (w, h) = (fresh.output.width, fresh.output.height);
-        let mut want = vec![[0u8; 4]; (w * h) as usize];
+        let prepared = machband::Prepared::new(fresh).expect("prepare");
+        let mut want = machband::Rgba8Image::default();
         renderer
-            .render_prepared(
-                &prepared,
-                machband::Target::Rgba8(&mut want, fresh.output.encoding),
-                None,
-            )
+            .render(&prepared, machband::Dest::image(&mut want))
             .expect("render");
+        let want = want.pixels;
         let (got, gw, gh) =
             common::read_png_rgba8(&dir.join(format!("m_{f:02}.png"))).expect("frame file");
         assert_eq!((gw, gh), (w, h));

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use machband::scene::Encoding;
-use machband::{ByteOrder, Error, PixelLayout, Prepared, Renderer, Scene};
+use machband::{Dest, Error, Image, PixelLayout, Prepared, Region, Renderer, Rgba8Image, Scene};
 
 fn scene() -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/msaa4.toml");
@@ -32,9 +32,9 @@ fn strided_rgba_and_bgra_bytes_are_the_rgba8_image() {
     let mut r = Renderer::new(2).expect("pool");
     let expected = r.render_rgba8(&s).expect("rgba8");
     let expected: Vec<u8> = expected.pixels.as_flattened().to_vec();
-    let p = Prepared::new(&s).expect("prepare");
+    let p = Prepared::new(s.clone()).expect("prepare");
     let stride = w * 4 + 12;
-    for order in [ByteOrder::Rgba, ByteOrder::Bgra] {
+    for bgra in [false, true] {
         // Exactly as long as needed: no padding after the last row.
         let mut buf = vec![0xa5u8; (h - 1) * stride + w * 4];
         let layout = PixelLayout {
@@ -42,8 +42,13 @@ fn strided_rgba_and_bgra_bytes_are_the_rgba8_image() {
             height: h as u32,
             stride,
         };
-        r.render_bytes(&p, &mut buf, layout, order, s.output.encoding)
-            .expect("render");
+        let enc = s.output.encoding;
+        let dest = if bgra {
+            Dest::bgra8(&mut buf, layout, enc)
+        } else {
+            Dest::rgba8(&mut buf, layout, enc)
+        };
+        r.render(&p, dest).expect("render");
         for y in 0..h - 1 {
             let pad = &buf[y * stride + w * 4..(y + 1) * stride];
             assert!(
@@ -52,13 +57,13 @@ fn strided_rgba_and_bgra_bytes_are_the_rgba8_image() {
             );
         }
         let mut got = unpad(&buf, w, h, stride);
-        if order == ByteOrder::Bgra {
+        if bgra {
             got.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
         }
         let differing = got.iter().zip(&expected).filter(|(a, b)| a != b).count();
         assert_eq!(
             differing, 0,
-            "{order:?}: {differing} bytes differ from render_rgba8"
+            "BGRA {bgra}: {differing} bytes differ from render_rgba8"
         );
     }
 }
@@ -68,8 +73,8 @@ fn strided_floats_are_the_linear_image() {
     let s = scene();
     let (w, h) = (s.output.width as usize, s.output.height as usize);
     let mut r = Renderer::new(2).expect("pool");
-    let expected = r.render_image(&s).expect("image");
-    let p = Prepared::new(&s).expect("prepare");
+    let expected = r.render_frame(&s).expect("image").image;
+    let p = Prepared::new(s.clone()).expect("prepare");
     let stride_floats = w * 4 + 8;
     let mut buf = vec![-7.0f32; (h - 1) * stride_floats + w * 4];
     let layout = PixelLayout {
@@ -77,7 +82,8 @@ fn strided_floats_are_the_linear_image() {
         height: h as u32,
         stride: stride_floats * 4,
     };
-    r.render_floats(&p, &mut buf, layout).expect("render");
+    r.render(&p, Dest::linear(&mut buf, layout))
+        .expect("render");
     let mut differing = 0;
     for y in 0..h {
         let row = &buf[y * stride_floats..][..w * 4];
@@ -95,14 +101,17 @@ fn strided_floats_are_the_linear_image() {
             );
         }
     }
-    assert_eq!(differing, 0, "{differing} floats differ from render_image");
+    assert_eq!(
+        differing, 0,
+        "{differing} floats differ from render_frame's image"
+    );
 }
 
 #[test]
 fn buffers_that_do_not_fit_are_errors() {
     let s = scene();
     let (w, h) = (s.output.width, s.output.height);
-    let p = Prepared::new(&s).expect("prepare");
+    let p = Prepared::new(s.clone()).expect("prepare");
     let mut r = Renderer::new(1).expect("pool");
     let row = w as usize * 4;
     let cases = [
@@ -137,7 +146,7 @@ fn buffers_that_do_not_fit_are_errors() {
     ];
     for (layout, len, needle) in cases {
         let mut buf = vec![0u8; len];
-        match r.render_bytes(&p, &mut buf, layout, ByteOrder::Bgra, Encoding::Direct) {
+        match r.render(&p, Dest::bgra8(&mut buf, layout, Encoding::Direct)) {
             Err(Error::Buffer(m)) => assert!(m.contains(needle), "{layout:?}, {len} bytes: {m}"),
             other => panic!("{layout:?}, {len} bytes: expected Error::Buffer, got {other:?}"),
         }
@@ -153,9 +162,65 @@ fn buffers_that_do_not_fit_are_errors() {
         stride: row * 4 + 4,
     };
     assert!(matches!(
-        r.render_floats(&p, &mut floats, bad),
+        r.render(&p, Dest::linear(&mut floats, bad)),
         Err(Error::Buffer(_))
     ));
+    // Coverage of another length than the region's samples, and coverage ids asked of
+    // the coverage counts, are refused too, and nothing is written.
+    let n = w as usize * h as usize * s.output.samples as usize;
+    let mut image = Rgba8Image::default();
+    let mut ids = vec![7u32; n - 1];
+    match r.render(&p, Dest::image(&mut image).coverage(&mut ids)) {
+        Err(Error::Buffer(m)) => assert!(m.contains("needs exactly"), "{m}"),
+        other => panic!("short coverage: expected Error::Buffer, got {other:?}"),
+    }
+    assert!(ids.iter().all(|&i| i == 7) && image.pixels.is_empty());
+    let (mut counts, mut ids) = (vec![7u32; n], vec![7u32; n]);
+    match r.render(&p, Dest::coverage_counts(&mut counts).coverage(&mut ids)) {
+        Err(Error::Buffer(m)) => assert!(m.contains("coverage counts"), "{m}"),
+        other => panic!("counts with ids: expected Error::Buffer, got {other:?}"),
+    }
+    assert!(counts.iter().chain(&ids).all(|&i| i == 7));
+}
+
+/// An owned image is sized to the region it is rendered with: allocated at the first
+/// frame and when the size changes, kept (the same allocation) while it does not, its
+/// pixels those of the caller's-buffer render.
+#[test]
+fn owned_images_take_the_regions_size_and_keep_their_pixels() {
+    let s = scene();
+    let (w, h) = (s.output.width, s.output.height);
+    let p = Prepared::new(s.clone()).expect("prepare");
+    let mut r = Renderer::new(2).expect("pool");
+    let mut image = Rgba8Image::default();
+    r.render(&p, Dest::image(&mut image)).expect("frame");
+    assert_eq!((image.width, image.height), (w, h));
+    assert_eq!(image, r.render_rgba8(&s).expect("rgba8"));
+    let at = image.pixels.as_ptr();
+    r.render(&p, Dest::image(&mut image)).expect("again");
+    assert_eq!(
+        image.pixels.as_ptr(),
+        at,
+        "a frame of the same size reallocated"
+    );
+    let region = Region::new(3, 5, 100, 41, w, h).expect("region");
+    r.render(&p, Dest::image(&mut image).region(region))
+        .expect("region");
+    assert_eq!((image.width, image.height), (97, 36));
+    let whole = r.render_rgba8(&s).expect("rgba8");
+    for y in 0..36 {
+        let want = &whole.pixels[(5 + y) * w as usize + 3..][..97];
+        assert_eq!(&image.pixels[y * 97..][..97], want, "row {y}");
+    }
+    let mut linear = Image::default();
+    r.render(&p, Dest::linear_image(&mut linear).region(region))
+        .expect("linear");
+    let frame = r.render_frame(&s).expect("frame");
+    assert_eq!((linear.width, linear.height), (97, 36));
+    for y in 0..36 {
+        let want = &frame.image.pixels[(5 + y) * w as usize + 3..][..97];
+        assert_eq!(&linear.pixels[y * 97..][..97], want, "linear row {y}");
+    }
 }
 
 #[test]

@@ -12,10 +12,9 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use machband::CullStats;
 use machband::Scene;
-use machband::Target;
 use machband::output::NO_TRIANGLE;
 use machband::scene::{Cull, Projection, Shading};
-use machband::{Culling, Prepared, Renderer};
+use machband::{Culling, Dest, Image, Prepared, Renderer};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -31,17 +30,19 @@ fn frame(
     scene: &Scene,
     culling: Culling,
 ) -> (Vec<[u32; 4]>, Vec<u32>, Vec<u32>, CullStats) {
-    let mut p = Prepared::new(scene).expect("prepare");
+    let mut p = Prepared::new(scene.clone()).expect("prepare");
     p.set_culling(culling);
     let n = scene.output.width as usize * scene.output.height as usize;
-    let mut px = vec![[0f32; 4]; n];
+    let mut image = Image::default();
     let mut cov = vec![NO_TRIANGLE; n * scene.output.samples as usize];
-    r.render_prepared(&p, Target::Linear(&mut px), Some(&mut cov))
+    r.render(&p, Dest::linear_image(&mut image).coverage(&mut cov))
         .expect("frame");
     let stats = r.cull_stats;
-    let counts = r.coverage_counts_prepared(&p).expect("counts");
+    let mut counts = vec![0; cov.len()];
+    r.render(&p, Dest::coverage_counts(&mut counts))
+        .expect("counts");
     (
-        px.iter().map(|c| c.map(f32::to_bits)).collect(),
+        image.pixels.iter().map(|c| c.map(f32::to_bits)).collect(),
         cov,
         counts,
         stats,

@@ -59,7 +59,7 @@ fn check(name: &str, path: &Path, shading: Option<Shading>, size: Option<(u32, u
     for threads in [1, 2, 7] {
         let mut r = Renderer::new(threads).expect("thread pool");
         fast.push(
-            r.render(&scene)
+            r.render_frame(&scene)
                 .unwrap_or_else(|e| panic!("{name}: fast ({threads} threads): {e}")),
         );
     }
@@ -165,20 +165,23 @@ cases! {
     directional_diffuse: "assets/scenes/bench/directional-diffuse.toml", Some(Phong), Some((320, 180));
 }
 
-/// `render_image` (no coverage, what the CLI uses) gives the same pixels as `render`.
+/// A linear image without coverage (`Dest::linear_image`, what the CLI renders for an
+/// EXR) has the same pixels as `render_frame`'s, which comes with the coverage.
 #[test]
-fn render_image_equals_the_frame_image() {
+fn linear_image_equals_the_frame_image() {
     let scene = Scene::load(&root().join("tests/scenes/msaa4.toml")).expect("scene");
     let frame = Renderer::new(2)
         .expect("pool")
-        .render(&scene)
+        .render_frame(&scene)
         .expect("frame");
-    let image = Renderer::new(2)
+    let prepared = machband::Prepared::new(scene).expect("prepare");
+    let mut image = machband::Image::default();
+    Renderer::new(2)
         .expect("pool")
-        .render_image(&scene)
+        .render(&prepared, machband::Dest::linear_image(&mut image))
         .expect("image");
     assert!(
         image == frame.image,
-        "render_image differs from render().image"
+        "the linear image differs from render_frame's"
     );
 }

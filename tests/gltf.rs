@@ -199,8 +199,9 @@ fn render(name: &str) -> (Vec<u8>, u32, u32) {
     let s = Scene::load(&data().join(name)).expect(name);
     let image = machband::Renderer::new(2)
         .expect("pool")
-        .render_image(&s)
-        .expect("render");
+        .render_frame(&s)
+        .expect("render")
+        .image;
     (
         image.to_rgba8(s.output.encoding),
         s.output.width,

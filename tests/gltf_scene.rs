@@ -25,8 +25,9 @@ fn render_small(mut scene: Scene) -> (Vec<u8>, u32, u32) {
     scene.output.height /= 10;
     let image = machband::Renderer::new(2)
         .expect("pool")
-        .render_image(&scene)
-        .expect("render");
+        .render_frame(&scene)
+        .expect("render")
+        .image;
     let (w, h) = (scene.output.width, scene.output.height);
     (image.to_rgba8(scene.output.encoding), w, h)
 }

@@ -38,11 +38,9 @@ fn errors_of(scene: &Scene) -> Vec<(&'static str, Error)> {
     let mut r = Renderer::new(1).expect("pool");
     let mut out = Vec::new();
     let mut push = |name, e: Option<Error>| out.push((name, e.expect("an error")));
-    push("Prepared::new", Prepared::new(scene).err());
-    push("Renderer::render", r.render(scene).err());
-    push("Renderer::render_image", r.render_image(scene).err());
+    push("Prepared::new", Prepared::new(scene.clone()).err());
+    push("Renderer::render_frame", r.render_frame(scene).err());
     push("Renderer::render_rgba8", r.render_rgba8(scene).err());
-    push("Renderer::coverage_counts", r.coverage_counts(scene).err());
     push("reference::render", reference::render(scene).err());
     out
 }
@@ -66,8 +64,9 @@ fn the_scene_built_in_code_renders_in_both_renderers() {
     s.validate().expect("valid");
     let img = Renderer::new(2)
         .expect("pool")
-        .render_image(&s)
-        .expect("fast");
+        .render_frame(&s)
+        .expect("fast")
+        .image;
     let reference = reference::render(&s).expect("reference");
     let lit = img.pixels.iter().filter(|p| p[0] > 0.0).count();
     assert!(
@@ -325,7 +324,7 @@ proptest! {
     fn random_scenes_are_an_error_or_an_image_without_nan(s in scene()) {
         let valid = s.validate();
         let mut r = Renderer::new(1).expect("pool");
-        let fast = r.render(&s);
+        let fast = r.render_frame(&s);
         let slow = reference::render(&s);
         prop_assert_eq!(fast.is_ok(), valid.is_ok(), "fast: {:?}, validate: {:?}", fast.as_ref().err(), valid);
         prop_assert_eq!(slow.is_ok(), valid.is_ok(), "reference: {:?}", slow.as_ref().err());

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use glam::{DMat3, DVec3};
 use machband::scene::{LightPosition, Mesh, Projection, Shading};
-use machband::{Error, Prepared, Renderer, Scene, Target};
+use machband::{Dest, Error, Prepared, Renderer, Rgba8Image, Scene};
 
 fn orbit_camera(base: &Scene, k: usize) -> machband::scene::Camera {
     let mut c = base.camera;
@@ -31,14 +31,13 @@ fn an_orbit_on_a_prepared_scene_is_the_freshly_prepared_frames() {
     let mut r = Renderer::new(2).expect("pool");
     for shading in Shading::ALL {
         base.render.shading = shading;
-        let mut p = Prepared::new(&base).expect("prepare");
-        let n = (base.output.width * base.output.height) as usize;
-        let mut px = vec![[0u8; 4]; n];
+        let mut p = Prepared::new(base.clone()).expect("prepare");
+        let mut image = Rgba8Image::default();
         for k in 1..6 {
             let cam = orbit_camera(&base, k);
             p.set_camera(cam).expect("camera");
-            r.render_prepared(&p, Target::Rgba8(&mut px, base.output.encoding), None)
-                .expect("frame");
+            r.render(&p, Dest::image(&mut image)).expect("frame");
+            let px = &image.pixels;
             let mut fresh = base.clone();
             fresh.camera = cam;
             let want = r.render_rgba8(&fresh).expect("fresh");
@@ -55,7 +54,7 @@ fn an_orbit_on_a_prepared_scene_is_the_freshly_prepared_frames() {
 fn a_bad_camera_is_refused_and_the_old_one_kept() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/phong-local.toml");
     let base = Scene::load(&path).expect("scene");
-    let mut p = Prepared::new(&base).expect("prepare");
+    let mut p = Prepared::new(base.clone()).expect("prepare");
     let mut bad = base.camera;
     bad.up = bad.target - bad.eye;
     match p.set_camera(bad) {
@@ -202,11 +201,9 @@ fn apply(p: &mut Prepared, from: &Scene, to: &Scene) {
 }
 
 fn frame(r: &mut Renderer, p: &Prepared) -> Vec<[u8; 4]> {
-    let o = &p.scene().output;
-    let mut px = vec![[0u8; 4]; (o.width * o.height) as usize];
-    r.render_prepared(p, Target::Rgba8(&mut px, o.encoding), None)
-        .expect("frame");
-    px
+    let mut image = Rgba8Image::default();
+    r.render(p, Dest::image(&mut image)).expect("frame");
+    image.pixels
 }
 
 #[test]
@@ -221,13 +218,13 @@ fn changes_in_place_give_the_freshly_prepared_frames() {
             base.render.shadows = shadows;
             base.output.samples = samples;
             // One prepared scene changed through the setters, one through update.
-            let mut by_setters = Prepared::new(&base).expect("prepare");
-            let mut by_update = Prepared::new(&base).expect("prepare");
+            let mut by_setters = Prepared::new(base.clone()).expect("prepare");
+            let mut by_update = Prepared::new(base.clone()).expect("prepare");
             for step in 1..=7 {
                 let (before, after) = (changed(&base, step - 1), changed(&base, step));
                 apply(&mut by_setters, &before, &after);
                 by_update.update(&after).expect("update");
-                let fresh = Prepared::new(&after).expect("fresh");
+                let fresh = Prepared::new(after.clone()).expect("fresh");
                 let want = frame(&mut r, &fresh);
                 let case =
                     format!("{shading:?}, shadows {shadows}, {samples} samples, step {step}");
@@ -258,7 +255,7 @@ fn changes_in_place_give_the_freshly_prepared_frames() {
 fn a_bad_change_is_refused_and_nothing_changes() {
     let base = changing_scene();
     let mut r = Renderer::new(2).expect("pool");
-    let mut p = Prepared::new(&base).expect("prepare");
+    let mut p = Prepared::new(base.clone()).expect("prepare");
     let before = frame(&mut r, &p);
     let key_of = |e: Error| match e {
         Error::InvalidScene { key, .. } => key,
@@ -354,7 +351,7 @@ mesh = [{{ index = 0, rotate_deg = [0.0, 300.0, 0.0], scale = 0.5 }}]
     for shadows in [false, true] {
         let mut a = anim.clone();
         a.scene.render.shadows = shadows;
-        let mut p = Prepared::new(&a.scene).expect("prepare");
+        let mut p = Prepared::new(a.scene.clone()).expect("prepare");
         let mut previous: Option<Vec<[u8; 4]>> = None;
         for f in 1..=6 {
             let scene = a.frame(f).expect("frame");
@@ -363,7 +360,7 @@ mesh = [{{ index = 0, rotate_deg = [0.0, 300.0, 0.0], scale = 0.5 }}]
             }
             p.set_mesh(0, &scene.meshes[0]).expect("mesh");
             let got = frame(&mut r, &p);
-            let want = frame(&mut r, &Prepared::new(&scene).expect("fresh"));
+            let want = frame(&mut r, &Prepared::new(scene.clone()).expect("fresh"));
             let differing = got.iter().zip(&want).filter(|(a, b)| a != b).count();
             assert_eq!(
                 differing, 0,

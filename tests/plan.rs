@@ -6,25 +6,20 @@ mod common;
 
 use std::path::Path;
 
-use machband::Target;
 use machband::internals::features;
 use machband::scene::{Scene, Shading};
-use machband::{Prepared, Renderer};
+use machband::{Dest, Image, Prepared, Renderer};
 
 /// Renders `scene` with its plan and with the general kernel; the linear pixels of both.
 fn plan_and_general(r: &mut Renderer, scene: &Scene) -> (u32, Vec<[f32; 4]>, Vec<[f32; 4]>) {
-    let mut p = Prepared::new(scene).expect("prepares");
-    let n = (scene.output.width * scene.output.height) as usize;
-    let mut a = vec![[0f32; 4]; n];
-    let mut b = vec![[0f32; 4]; n];
+    let mut p = Prepared::new(scene.clone()).expect("prepares");
+    let (mut a, mut b) = (Image::default(), Image::default());
     let features = p.plan().features;
-    r.render_prepared(&p, Target::Linear(&mut a), None)
-        .expect("renders");
+    r.render(&p, Dest::linear_image(&mut a)).expect("renders");
     let general = p.plan().general_features;
     p.plan_mut().features = general;
-    r.render_prepared(&p, Target::Linear(&mut b), None)
-        .expect("renders");
-    (features, a, b)
+    r.render(&p, Dest::linear_image(&mut b)).expect("renders");
+    (features, a.pixels, b.pixels)
 }
 
 #[test]
@@ -112,7 +107,10 @@ fn plan_of(subst: &[(&str, &str)], lights: &str) -> machband::internals::Plan {
     }
     text += lights;
     let scene = Scene::from_str(&text, Path::new("plan.toml"), Path::new(".")).expect("parses");
-    Prepared::new(&scene).expect("prepares").plan().clone()
+    Prepared::new(scene.clone())
+        .expect("prepares")
+        .plan()
+        .clone()
 }
 
 const DIRECTIONAL: &str =

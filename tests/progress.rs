@@ -37,12 +37,15 @@ fn logging(log: &Log, cancel_at: Option<usize>) -> Box<machband::ProgressFn> {
 fn fast_renderer_reports_each_row_of_tiles_once_and_the_image_is_unchanged() {
     for samples in [1, 4] {
         let s = scene(samples);
-        let plain = Renderer::new(2).expect("pool").render(&s).expect("render");
+        let plain = Renderer::new(2)
+            .expect("pool")
+            .render_frame(&s)
+            .expect("render");
         for threads in [1, 3] {
             let log = Log::default();
             let mut r = Renderer::new(threads).expect("pool");
             r.set_progress(Some(logging(&log, None)));
-            let frame = r.render(&s).expect("render with progress");
+            let frame = r.render_frame(&s).expect("render with progress");
             let reports = log.lock().expect("log").clone();
             let done: Vec<usize> = reports.iter().map(|p| p.done).collect();
             let mut sorted = done.clone();
@@ -79,12 +82,15 @@ fn fast_renderer_reports_each_row_of_tiles_once_and_the_image_is_unchanged() {
 #[test]
 fn cancelling_stops_the_frame_and_the_renderer_renders_the_next_one_whole() {
     let s = scene(1);
-    let plain = Renderer::new(2).expect("pool").render(&s).expect("render");
+    let plain = Renderer::new(2)
+        .expect("pool")
+        .render_frame(&s)
+        .expect("render");
     for (cancel_at, threads) in [(0, 1), (0, 2), (2, 1)] {
         let log = Log::default();
         let mut r = Renderer::new(threads).expect("pool");
         r.set_progress(Some(logging(&log, Some(cancel_at))));
-        match r.render(&s) {
+        match r.render_frame(&s) {
             Err(Error::Cancelled { done, total, unit }) => {
                 assert_eq!((total, unit), (5, "tile rows"));
                 // One thread finishes no row after the one that cancelled; with more,
@@ -110,7 +116,7 @@ fn cancelling_stops_the_frame_and_the_renderer_renders_the_next_one_whole() {
             assert_eq!(reports, cancel_at + 1, "reports after the cancel");
         }
         r.set_progress(None);
-        let again = r.render(&s).expect("render after a cancel");
+        let again = r.render_frame(&s).expect("render after a cancel");
         assert!(
             again.image.pixels == plain.image.pixels && again.coverage == plain.coverage,
             "the frame after a cancel differs from a fresh renderer's"

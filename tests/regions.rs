@@ -1,6 +1,5 @@
-//! Regions and tiles of a frame (`Renderer::render_region`, `Renderer::render_bytes_region`):
-//! every region's pixels, and their coverage, are byte for byte those pixels of the
-//! whole-frame render, for every scene of the project (shadows, multisampling, each
+//! Regions and tiles of a frame (`Dest::region`): every region's pixels, their coverage
+//! and their coverage counts are byte for byte those pixels of the whole-frame render, for every scene of the project (shadows, multisampling, each
 //! shading mode) and regions whose edges fall anywhere (on tile edges, inside tiles, one
 //! pixel wide), in both targets and in a caller's strided BGRA8 buffer (its padding left
 //! alone); the tiles of `Region::tile` put together are the frame.
@@ -8,7 +7,7 @@
 mod common;
 
 use machband::scene::{Encoding, Scene, Shading};
-use machband::{ByteOrder, PixelLayout, Prepared, Region, Renderer, Target};
+use machband::{Dest, Image, PixelLayout, Prepared, Region, Renderer};
 
 /// The scene's frame, small enough for many regions (at most about 200 pixels wide).
 fn small(path: &std::path::Path, shading: Shading, samples: u32) -> Scene {
@@ -73,11 +72,41 @@ fn differences<T: PartialEq + Copy + std::fmt::Debug>(want: &[T], got: &[T]) -> 
     }
 }
 
+/// What [`render`] gives of a region.
+struct Rendered {
+    linear: Vec<[f32; 4]>,
+    coverage: Vec<u32>,
+    bytes: Vec<[u8; 4]>,
+    counts: Vec<u32>,
+}
+
+/// `region` of `p`'s frame: linear pixels with their coverage, 8-bit pixels in `enc`,
+/// and the coverage counts.
+fn render(r: &mut Renderer, p: &Prepared, region: Region, enc: Encoding) -> Rendered {
+    let ids = region.pixels() * p.scene().output.samples as usize;
+    let (mut linear, mut coverage) = (Image::default(), vec![0u32; ids]);
+    let dest = Dest::linear_image(&mut linear).region(region);
+    r.render(p, dest.coverage(&mut coverage)).expect("renders");
+    let mut bytes = vec![[0u8; 4]; region.pixels()];
+    let layout = PixelLayout::packed(region.width(), region.height(), 4);
+    let dest = Dest::rgba8(bytes.as_flattened_mut(), layout, enc).region(region);
+    r.render(p, dest).expect("renders");
+    let mut counts = vec![0u32; ids];
+    r.render(p, Dest::coverage_counts(&mut counts).region(region))
+        .expect("counts");
+    Rendered {
+        linear: linear.pixels,
+        coverage,
+        bytes,
+        counts,
+    }
+}
+
 /// Padding bytes after each row of [`strided_bgra`]'s buffer, and their value.
 const PAD: usize = 12;
 const PAD_BYTE: u8 = 0xa5;
 
-/// `region` through `render_bytes_region` as BGRA8 in sRGB, rows `PAD` bytes longer
+/// `region` through `Dest::bgra8` as BGRA8 in sRGB, rows `PAD` bytes longer
 /// than the pixels, turned back into RGBA pixels (the padding checked untouched).
 fn strided_bgra(r: &mut Renderer, p: &Prepared, region: Region) -> Vec<[u8; 4]> {
     let (rw, rh) = (region.width() as usize, region.height() as usize);
@@ -88,8 +117,8 @@ fn strided_bgra(r: &mut Renderer, p: &Prepared, region: Region) -> Vec<[u8; 4]> 
         height: rh as u32,
         stride,
     };
-    r.render_bytes_region(p, region, &mut buf, layout, ByteOrder::Bgra, Encoding::Srgb)
-        .expect("region renders into bytes");
+    let dest = Dest::bgra8(&mut buf, layout, Encoding::Srgb).region(region);
+    r.render(p, dest).expect("region renders into bytes");
     let mut out = Vec::with_capacity(rw * rh);
     for row in buf.chunks_exact(stride) {
         let (px, pad) = row.split_at(rw * 4);
@@ -116,39 +145,27 @@ fn every_region_is_the_same_bytes_as_the_whole_frame() {
             let scene = small(&path, shading, samples);
             let (w, h) = (scene.output.width, scene.output.height);
             let s = samples as usize;
-            let p = Prepared::new(&scene).expect("prepares");
-            let n = (w * h) as usize;
-            let mut linear = vec![[0f32; 4]; n];
-            let mut coverage = vec![0u32; n * s];
-            r.render_prepared(&p, Target::Linear(&mut linear), Some(&mut coverage))
-                .expect("renders");
-            let mut bytes = vec![[0u8; 4]; n];
-            r.render_prepared(&p, Target::Rgba8(&mut bytes, Encoding::Srgb), None)
-                .expect("renders");
+            let p = Prepared::new(scene.clone()).expect("prepares");
+            let whole = render(&mut r, &p, Region::full(w, h), Encoding::Srgb);
             for region in regions(w, h) {
-                let m = region.pixels();
-                let mut rl = vec![[0f32; 4]; m];
-                let mut rc = vec![0u32; m * s];
-                r.render_region(&p, region, Target::Linear(&mut rl), Some(&mut rc))
-                    .expect("region renders");
-                let mut rb = vec![[0u8; 4]; m];
-                r.render_region(&p, region, Target::Rgba8(&mut rb, Encoding::Srgb), None)
-                    .expect("region renders");
+                let got = render(&mut r, &p, region, Encoding::Srgb);
                 let bits =
                     |v: &[[f32; 4]]| v.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
                 let what = format!(
                     "{} {shading:?} {samples} spp {w}x{h} region {region}",
                     path.display()
                 );
-                let d = differences(&bits(&cut(&linear, w, 1, region)), &bits(&rl));
+                let d = differences(&bits(&cut(&whole.linear, w, 1, region)), &bits(&got.linear));
                 assert!(d.is_empty(), "{what}: linear pixels: {d}");
-                let d = differences(&cut(&coverage, w, s, region), &rc);
+                let d = differences(&cut(&whole.coverage, w, s, region), &got.coverage);
                 assert!(d.is_empty(), "{what}: coverage: {d}");
-                let d = differences(&cut(&bytes, w, 1, region), &rb);
+                let d = differences(&cut(&whole.bytes, w, 1, region), &got.bytes);
                 assert!(d.is_empty(), "{what}: RGBA8 pixels: {d}");
+                let d = differences(&cut(&whole.counts, w, s, region), &got.counts);
+                assert!(d.is_empty(), "{what}: coverage counts: {d}");
                 let bgra = strided_bgra(&mut r, &p, region);
-                let d = differences(&cut(&bytes, w, 1, region), &bgra);
-                assert!(d.is_empty(), "{what}: render_bytes_region (BGRA8): {d}");
+                let d = differences(&cut(&whole.bytes, w, 1, region), &bgra);
+                assert!(d.is_empty(), "{what}: strided BGRA8: {d}");
                 compared += 1;
             }
         }
@@ -167,13 +184,11 @@ fn regions_are_the_same_bytes_at_1_2_and_7_threads() {
         let scene = small(&path, Shading::Phong, 4);
         let (w, h) = (scene.output.width, scene.output.height);
         let region = Region::new(w / 5, h / 4, w - 3, h - 2, w, h).expect("region");
-        let p = Prepared::new(&scene).expect("prepares");
+        let p = Prepared::new(scene.clone()).expect("prepares");
         let mut first: Option<Vec<[u8; 4]>> = None;
         for threads in [1, 2, 7] {
             let mut r = Renderer::new(threads).expect("pool");
-            let mut px = vec![[0u8; 4]; region.pixels()];
-            r.render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
-                .expect("renders");
+            let px = render(&mut r, &p, region, Encoding::Direct).bytes;
             match &first {
                 None => first = Some(px),
                 Some(f) => assert!(
@@ -190,7 +205,7 @@ fn regions_are_the_same_bytes_at_1_2_and_7_threads() {
 fn a_bad_region_or_target_is_an_error_not_a_panic() {
     let scene = small(&common::scene_files()[0], Shading::Phong, 1);
     let (w, h) = (scene.output.width, scene.output.height);
-    let p = Prepared::new(&scene).expect("prepares");
+    let p = Prepared::new(scene.clone()).expect("prepares");
     let mut r = Renderer::new(1).expect("pool");
     let outside = Region {
         x0: 0,
@@ -205,34 +220,46 @@ fn a_bad_region_or_target_is_an_error_not_a_panic() {
         y1: 9,
     };
     for (region, want) in [(outside, "outside"), (empty, "empty")] {
-        let mut px = vec![[0u8; 4]; 64];
+        let mut image = Image::default();
         let e = r
-            .render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
+            .render(&p, Dest::linear_image(&mut image).region(region))
+            .expect_err("bad region");
+        assert!(e.to_string().contains(want), "{e}");
+        let mut counts = vec![0u32; 64];
+        let e = r
+            .render(&p, Dest::coverage_counts(&mut counts).region(region))
             .expect_err("bad region");
         assert!(e.to_string().contains(want), "{e}");
     }
     let region = Region::new(0, 0, 10, 10, w, h).expect("region");
-    let mut px = vec![[0u8; 4]; 99];
+    let mut image = Image::default();
+    let mut ids = vec![0u32; 99];
+    let dest = Dest::linear_image(&mut image).region(region);
     let e = r
-        .render_region(&p, region, Target::Rgba8(&mut px, Encoding::Direct), None)
-        .expect_err("wrong target size");
-    assert!(e.to_string().contains("target"), "{e}");
+        .render(&p, dest.coverage(&mut ids))
+        .expect_err("wrong coverage size");
+    assert!(e.to_string().contains("needs exactly 100"), "{e}");
+    let mut counts = vec![0u32; 101];
+    let e = r
+        .render(&p, Dest::coverage_counts(&mut counts).region(region))
+        .expect_err("wrong counts size");
+    assert!(e.to_string().contains("needs exactly 100"), "{e}");
     // The caller's-buffer form: a bad region, a layout of the frame's size instead of the
     // region's, a buffer one byte short.
     let mut bytes = vec![0u8; 4 * (w * h) as usize];
-    let order = ByteOrder::Bgra;
+    let enc = Encoding::Direct;
     let frame = PixelLayout::packed(w, h, 4);
     let e = r
-        .render_bytes_region(&p, outside, &mut bytes, frame, order, Encoding::Direct)
+        .render(&p, Dest::bgra8(&mut bytes, frame, enc).region(outside))
         .expect_err("bad region");
     assert!(e.to_string().contains("outside"), "{e}");
     let e = r
-        .render_bytes_region(&p, region, &mut bytes, frame, order, Encoding::Direct)
+        .render(&p, Dest::bgra8(&mut bytes, frame, enc).region(region))
         .expect_err("the frame's layout for a region");
     assert!(e.to_string().contains("the region is 10x10"), "{e}");
     let ten = PixelLayout::packed(10, 10, 4);
     let e = r
-        .render_bytes_region(&p, region, &mut bytes[..399], ten, order, Encoding::Direct)
+        .render(&p, Dest::bgra8(&mut bytes[..399], ten, enc).region(region))
         .expect_err("short buffer");
     assert!(e.to_string().contains("at least 400 bytes"), "{e}");
     assert!(

@@ -11,7 +11,7 @@ fn send<T: Send>() {}
 #[test]
 fn scenes_and_prepared_scenes_are_send_and_sync() {
     send_sync::<Scene>();
-    send_sync::<Prepared<'static>>();
+    send_sync::<Prepared>();
     send_sync::<Image>();
     send_sync::<Rgba8Image>();
     send_sync::<Frame>();
@@ -24,20 +24,16 @@ fn renderers_on_two_threads_draw_one_prepared_scene() {
     let mut scene = Scene::default_scene().expect("scene");
     scene.output.width = 64;
     scene.output.height = 48;
-    let prepared = Prepared::new(&scene).expect("prepare");
+    let prepared = Prepared::new(scene.clone()).expect("prepare");
     let frames: Vec<Vec<[u8; 4]>> = std::thread::scope(|s| {
         let jobs: Vec<_> = (0..2)
             .map(|_| {
                 s.spawn(|| {
                     let mut r = Renderer::new(1).expect("pool");
-                    let mut px = vec![[0u8; 4]; 64 * 48];
-                    r.render_prepared(
-                        &prepared,
-                        machband::Target::Rgba8(&mut px, scene.output.encoding),
-                        None,
-                    )
-                    .expect("frame");
-                    px
+                    let mut image = machband::Rgba8Image::default();
+                    r.render(&prepared, machband::Dest::image(&mut image))
+                        .expect("frame");
+                    image.pixels
                 })
             })
             .collect();

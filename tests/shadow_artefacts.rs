@@ -118,7 +118,7 @@ fn default_scene(width: u32, height: u32) -> Scene {
 
 fn fast(scene: &Scene) -> Frame {
     Renderer::new(0)
-        .and_then(|mut r| r.render(scene))
+        .and_then(|mut r| r.render_frame(scene))
         .expect("fast render")
 }
 

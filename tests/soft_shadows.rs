@@ -27,7 +27,7 @@ mod common;
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use machband::{Prepared, Region, Renderer, Scene, Target};
+use machband::{Dest, Image, Prepared, Region, Renderer, Scene};
 
 const SCENE: &str = r#"
 format = 1
@@ -118,7 +118,7 @@ fn a_jittered_light_draws_a_smooth_penumbra_where_the_grid_draws_steps() {
     for jitter in [false, true] {
         let [shadowed, lit] = [true, false].map(|shadows| {
             let s = scene(jitter, shadows);
-            let fast = r.render(&s).expect("fast renders").image.pixels;
+            let fast = r.render_frame(&s).expect("fast renders").image.pixels;
             let reference = machband::reference::render(&s)
                 .expect("reference renders")
                 .image
@@ -153,28 +153,30 @@ fn the_jittered_penumbra_is_the_same_bytes_at_any_thread_count_and_split() {
     let mut s = scene(true, true);
     s.output.samples = 4;
     let (w, h) = (s.output.width, s.output.height);
-    let p = Prepared::new(&s).expect("prepares");
+    let p = Prepared::new(s.clone()).expect("prepares");
     let bits = |v: &[[f32; 4]]| v.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
-    let mut whole = vec![[0f32; 4]; (w * h) as usize];
+    let mut whole = Image::default();
     Renderer::new(1)
         .expect("pool")
-        .render_prepared(&p, Target::Linear(&mut whole), None)
+        .render(&p, Dest::linear_image(&mut whole))
         .expect("renders");
+    let whole = whole.pixels;
     let mut splits = vec![Region::new(37, 11, 203, 250, w, h).expect("region")];
     splits.extend((0..3).map(|i| Region::tile(i, 3, w, h).expect("tile")));
     for threads in [1, 2, 7] {
         let mut r = Renderer::new(threads).expect("pool");
-        let mut frame = vec![[0f32; 4]; (w * h) as usize];
-        r.render_prepared(&p, Target::Linear(&mut frame), None)
+        let mut frame = Image::default();
+        r.render(&p, Dest::linear_image(&mut frame))
             .expect("renders");
         assert!(
-            bits(&frame) == bits(&whole),
+            bits(&frame.pixels) == bits(&whole),
             "{threads} threads: the frame is not 1 thread's"
         );
         for &region in &splits {
-            let mut got = vec![[0f32; 4]; region.pixels()];
-            r.render_region(&p, region, Target::Linear(&mut got), None)
+            let mut got = Image::default();
+            r.render(&p, Dest::linear_image(&mut got).region(region))
                 .expect("region renders");
+            let got = got.pixels;
             let mut want = Vec::with_capacity(region.pixels());
             for y in region.y0..region.y1 {
                 let row = (y * w) as usize;
@@ -196,7 +198,7 @@ fn fast_and_reference_agree_on_the_jittered_penumbra() {
         s.output.samples = samples;
         let (w, h) = (s.output.width, s.output.height);
         let enc = s.output.encoding;
-        let fast = r.render(&s).expect("fast renders").image;
+        let fast = r.render_frame(&s).expect("fast renders").image;
         let reference = machband::reference::render(&s)
             .expect("reference renders")
             .image;

@@ -6,9 +6,8 @@
 
 mod common;
 
-use machband::Target;
 use machband::scene::{Encoding, Scene, Shading};
-use machband::{Prepared, Renderer};
+use machband::{Dest, Image, PixelLayout, Prepared, Renderer};
 
 #[test]
 fn rgba8_target_is_the_linear_image_encoded_by_the_rule() {
@@ -26,21 +25,16 @@ fn rgba8_target_is_the_linear_image_encoded_by_the_rule() {
                     let k = (scene.output.width / 240).max(1);
                     scene.output.width = (scene.output.width / k).max(1);
                     scene.output.height = (scene.output.height / k).max(1);
-                    let p = Prepared::new(&scene).expect("prepares");
-                    let n = (scene.output.width * scene.output.height) as usize;
-                    let mut linear = vec![[0f32; 4]; n];
-                    r.render_prepared(&p, Target::Linear(&mut linear), None)
+                    let p = Prepared::new(scene.clone()).expect("prepares");
+                    let (w, h) = (scene.output.width, scene.output.height);
+                    let mut image = Image::default();
+                    r.render(&p, Dest::linear_image(&mut image))
                         .expect("renders");
-                    let mut bytes = vec![[0u8; 4]; n];
-                    r.render_prepared(&p, Target::Rgba8(&mut bytes, encoding), None)
+                    let mut got = vec![0u8; (w * h) as usize * 4];
+                    let layout = PixelLayout::packed(w, h, 4);
+                    r.render(&p, Dest::rgba8(&mut got, layout, encoding))
                         .expect("renders");
-                    let image = machband::Image {
-                        width: scene.output.width,
-                        height: scene.output.height,
-                        pixels: linear,
-                    };
                     let want = common::encode_rgba8(&image, encoding);
-                    let got: Vec<u8> = bytes.iter().flatten().copied().collect();
                     let diff =
                         common::compare_rgba8(&want, &got, scene.output.width, scene.output.height);
                     assert_eq!(

@@ -152,6 +152,11 @@ impl<'a> Dest<'a> {
         let region = self.region.unwrap_or(Region::full(o.width, o.height));
         region.check(o.width, o.height)?;
         let rw = region.width() as usize;
+        // The coverage first: an owned image is sized only for a destination that fits.
+        let coverage = match self.coverage {
+            Some(ids) => Some(check_coverage(ids, region, o.samples, "coverage")?),
+            None => None,
+        };
         let (pixels, stride) = match self.kind {
             Kind::Bytes {
                 bytes,
@@ -185,7 +190,7 @@ impl<'a> Dest<'a> {
                 (Pixels::Linear(px), rw)
             }
             Kind::Counts(counts) => {
-                if self.coverage.is_some() {
+                if coverage.is_some() {
                     return Err(Error::Buffer(String::from(
                         "coverage counts write no pixels and take no coverage ids; render \
                          the ids with the pixels in a separate call",
@@ -199,10 +204,6 @@ impl<'a> Dest<'a> {
                     coverage: Some(ids),
                 });
             }
-        };
-        let coverage = match self.coverage {
-            Some(ids) => Some(check_coverage(ids, region, o.samples, "coverage")?),
-            None => None,
         };
         Ok(Target {
             pixels,

@@ -248,7 +248,7 @@ pub fn decode(data: &[u8]) -> Scene {
 pub fn render_and_check(renderer: &mut Renderer, data: &[u8]) -> Result<(), String> {
     let scene = decode(data);
     let valid = scene.validate();
-    let fast = renderer.render(&scene);
+    let fast = renderer.render_frame(&scene);
     let slow = reference::render(&scene);
     for (name, r) in [("fast", &fast), ("reference", &slow)] {
         if r.is_ok() != valid.is_ok() {

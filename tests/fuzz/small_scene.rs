@@ -101,7 +101,7 @@ pub fn render_and_check(renderer: &mut Renderer, data: &[u8], dir: &Path) -> Res
         return Ok(());
     };
     let frame = renderer
-        .render(&scene)
+        .render_frame(&scene)
         .map_err(|e| format!("a parsed small scene did not render ({e}):\n{text}"))?;
     for px in &frame.image.pixels {
         for &c in px {
