@@ -6,7 +6,7 @@
 //! `--skip-existing` leaves existing frames; a bad frame spec or animation key is a
 //! one-line error naming it, with exit code 2 and no file written.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -10,7 +10,7 @@
 //! On failure it prints the figures and writes expected | difference | actual under
 //! `target/test-diffs/`.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

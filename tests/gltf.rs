@@ -3,7 +3,7 @@
 //! (TRS, matrix, a mirroring scale), normals from the file or by the rule, the material
 //! mapping, one warning per kind of thing skipped.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

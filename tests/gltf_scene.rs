@@ -7,7 +7,7 @@
 //! on a `.glb` with its options; bad camera and light values as errors naming the file
 //! and the JSON path.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -10,7 +10,7 @@
 //! `MACHBAND_BLESS=1 cargo test --release --test golden` (re)writes the golden files from
 //! the current reference renderer instead of comparing; a missing golden file is a failure.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,7 @@
 //! RGBA8 encoding rules, the triptych file and the panic message of
 //! [`common::assert_images_close`].
 
-mod common;
+use crate::common;
 
 use machband::output::Image;
 use machband::scene::Encoding;

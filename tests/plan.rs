@@ -2,7 +2,7 @@
 //! specialised kernel gives the general kernel's image bit for bit (linear f32 output,
 //! so that no rounding to 8 bits hides a difference).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1606,7 +1606,7 @@ fn renders_20k_triangles_at_256x256_quickly() {
 }
 
 #[test]
-#[ignore = "timing report: cargo test --release --test reference -- --ignored --nocapture"]
+#[ignore = "timing report: cargo test --release --test main -- reference:: --ignored --nocapture"]
 fn timing_1920x1080_20k_triangles() {
     // The sphere close enough to fill most of the frame's height, in front of a backdrop.
     for (shading, samples, shadows) in [

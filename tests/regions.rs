@@ -5,7 +5,7 @@
 //! pixel wide), in both targets and in a caller's strided BGRA8 buffer (its padding left
 //! alone); the tiles of `Region::tile` put together are the frame.
 
-mod common;
+use crate::common;
 
 use machband::scene::{Encoding, Scene, Shading};
 use machband::{ByteOrder, PixelLayout, Prepared, Region, Renderer, Target};

@@ -3,7 +3,7 @@
 //! scenes: the CSV parses with the expected rows, the images decode, the ground truth is
 //! cached, and a missing scene is a one-line error.
 
-mod common;
+use crate::common;
 
 use common::{machband, scratch};
 

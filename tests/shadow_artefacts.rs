@@ -146,7 +146,7 @@ fn fast_default_scene_with_shadows_has_no_dotted_edges() {
 }
 
 /// The resolution; slow in a debug build, so run on request:
-/// `cargo test --release --test shadow_artefacts -- --ignored`.
+/// `cargo test --release --test main -- shadow_artefacts:: --ignored`.
 #[test]
 #[ignore]
 fn fast_default_scene_with_shadows_has_no_dotted_edges_at_2560x1440() {

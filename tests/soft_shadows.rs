@@ -22,7 +22,7 @@
 //! points are hashed from the frame's pixel, not a tile's), and fast against reference
 //! at the tolerances of `tests/fast_vs_reference.rs`.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeSet;
 use std::path::Path;

@@ -4,7 +4,7 @@
 //! shading mode, at 1 and 4 samples, in both encodings. This is what lets a PNG be
 //! rendered straight into bytes (`Renderer::render_rgba8`) with the same result.
 
-mod common;
+use crate::common;
 
 use machband::Target;
 use machband::scene::{Encoding, Scene, Shading};

@@ -5,7 +5,7 @@
 //! frame size or come from another render) fail with exit code 2, one error line, and
 //! write nothing.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

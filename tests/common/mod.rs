@@ -1,5 +1,6 @@
-//! The shared kit of the image tests (`mod common;` in a test crate): takes RGBA8 buffers
-//! (4 bytes a pixel, row-major, row 0 at the top) or a linear [`Image`], and gives
+//! The shared kit of the image tests (`crate::common` in the modules of `tests/main.rs`):
+//! takes RGBA8 buffers (4 bytes a pixel, row-major, row 0 at the top) or a linear
+//! [`Image`], and gives
 //! - [`encode_rgba8`]: an [`Image`] as RGBA8 by the format's rule (direct or sRGB);
 //! - [`compare_rgba8`]: the [`Diff`] of two buffers in 8-bit units;
 //! - [`write_triptych`]: one PNG, expected | difference x16 | actual, to look at;
@@ -10,7 +11,7 @@
 //! It encodes PNGs itself (not through `machband::output`), so that the tests of the
 //! output module and this kit do not share their mistakes.
 
-// Each test crate uses a different part of the kit.
+// Each test file uses a different part of the kit.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -217,9 +218,16 @@ pub fn assert_images_close(
     );
 }
 
-/// A fresh, empty temp folder for one test (named after the test crate and `test`).
+/// A fresh, empty temp folder for one test (named after the calling test file and `test`).
+#[track_caller]
 pub fn scratch(test: &str) -> PathBuf {
-    let krate = module_path!().split("::").next().unwrap_or("test");
+    // The caller's file, not this module's path: every test file is a module of one
+    // binary (tests/main.rs), so the crate name would be the same for all of them.
+    let caller = Path::new(std::panic::Location::caller().file());
+    let krate = caller
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("test");
     let dir = std::env::temp_dir().join(format!("machband-{krate}-{}-{test}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("create the test's temp folder");
