@@ -1,5 +1,5 @@
 //! A window showing the default scene turning, with the last frame's render time drawn
-//! in its corner: `cargo run --release --example viewer`. The scene is prepared once;
+//! in its corner: `cargo run --release -p viewer`. The scene is prepared once;
 //! each frame moves the camera (`Prepared::set_camera`) and renders on the renderer's own
 //! threads straight into the window's pixel buffer (softbuffer's `0RGB` u32s are BGRA
 //! bytes) through a row stride: the frame keeps its size, centred in a larger window
