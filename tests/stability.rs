@@ -316,7 +316,7 @@ fn non_finite(f: &machband::Frame) -> usize {
 fn both(name: &str, scene: &Scene) -> Cmp {
     let fast = Renderer::new(2)
         .expect("pool")
-        .render(scene)
+        .render_frame(scene)
         .unwrap_or_else(|e| panic!("{name}: fast: {e}"));
     let reference =
         machband::reference::render(scene).unwrap_or_else(|e| panic!("{name}: reference: {e}"));

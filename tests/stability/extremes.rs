@@ -476,7 +476,7 @@ fn values_beyond_1e30_lit_nan_in_f32() {
         (lit(-0.5, 0.3, 1e100), "output.background"),
     ];
     for (scene, key) in &cases {
-        let fast = Renderer::new(1).expect("pool").render(scene);
+        let fast = Renderer::new(1).expect("pool").render_frame(scene);
         let reference = machband::reference::render(scene);
         for (who, r) in [("fast", fast), ("reference", reference)] {
             match r {

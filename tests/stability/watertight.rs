@@ -209,7 +209,7 @@ fn grid_case(
     let mesh = window_mesh(w, h, &pts, tris);
     let scene = ortho_scene(w, h, samples, vec![mesh]);
     let outline = snap_outline(&scene, &scene.meshes[0], &ring);
-    let counts = coverage_counts(&mut r, &scene).expect("coverage counts");
+    let counts = coverage_counts(r, &scene).expect("coverage counts");
     check_tight(
         &format!("grid {nx}x{ny} angle {angle:.4} centre {centre:?} size {size:?}"),
         &counts,
