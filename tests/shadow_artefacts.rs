@@ -118,7 +118,7 @@ fn default_scene(width: u32, height: u32) -> Scene {
 
 fn fast(scene: &Scene) -> Frame {
     Renderer::new(0)
-        .and_then(|mut r| r.render(scene))
+        .and_then(|mut r| r.render_frame(scene))
         .expect("fast render")
 }
 
@@ -146,7 +146,7 @@ fn fast_default_scene_with_shadows_has_no_dotted_edges() {
 }
 
 /// The resolution; slow in a debug build, so run on request:
-/// `cargo test --release --test shadow_artefacts -- --ignored`.
+/// `cargo test --release --test main -- shadow_artefacts:: --ignored`.
 #[test]
 #[ignore]
 fn fast_default_scene_with_shadows_has_no_dotted_edges_at_2560x1440() {

@@ -123,4 +123,7 @@ pub struct TileJob<'a> {
     pub coarse_last: &'a [u32],
     /// The time spent filling empty tiles, summed over the row jobs.
     pub resolve_ns: &'a AtomicU64,
+    /// Debug coverage counts in place of pixels: every tile's binned triangles are
+    /// counted per sample into the coverage rows (no depth test), nothing is shaded.
+    pub counts: bool,
 }

@@ -4,7 +4,8 @@
 //!
 //! Takes the frame's [`TileJob`] (the frame's context, the setup chunks with their bins,
 //! the region) and a row's slices of the target image and the coverage; gives the row's
-//! pixels. Compiled once per SIMD level, like the stages it drives.
+//! pixels (or, for debugging, the coverage counts of its samples in place of pixels).
+//! Compiled once per SIMD level, like the stages it drives.
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -349,6 +350,10 @@ pub fn run<T: Pixel>(
                     continue;
                 };
                 let ti = ty * ctx.tiles_x + tx;
+                if job.counts {
+                    count(job, &tile, ti, &clip, scratch, cov.as_deref_mut());
+                    continue;
+                }
                 let triangles = job.chunks.iter().map(|c| c.bins[ti].len()).sum();
                 if triangles == 0 {
                     let run = BackgroundRun {
@@ -424,6 +429,47 @@ fn shade_tile<T: Pixel>(
             }),
         }
     }
+}
+
+/// The debug coverage counts of a tile's clip into its coverage rows (pixel-major): how
+/// many of its binned triangles cover each sample, every one rasterized into the
+/// counting sink (no depth test, no occluder), nothing shaded, in the row's reused plane
+/// buffer (`scratch.counts`); without coverage rows there is nothing to count into.
+fn count(
+    job: &TileJob,
+    tile: &TileRect,
+    ti: usize,
+    clip: &Clip,
+    scratch: &mut TileScratch,
+    cov: Option<&mut [u32]>,
+) {
+    let Some(cov) = cov else { return };
+    at_level(
+        #[inline(always)]
+        || {
+            let samples = job.ctx.samples;
+            let offsets = job.ctx.offsets.subpixel();
+            let mut sink = raster::CoverageCount {
+                counts: std::mem::take(&mut scratch.counts),
+            };
+            sink.counts.clear();
+            sink.counts.resize(PLANE * samples, 0);
+            for (c, chunk) in job.chunks.iter().enumerate() {
+                for &i in &chunk.bins[ti] {
+                    let t = &chunk.tris[i as usize];
+                    raster::draw(tile, t, &chunk.big, encode(c, i), offsets, &mut sink);
+                }
+            }
+            for y in clip.y0..clip.y1 {
+                for x in clip.x0..clip.x1 {
+                    for s in 0..samples {
+                        cov[clip.at(x, y) * samples + s] = sink.counts[s * PLANE + y * TILE + x];
+                    }
+                }
+            }
+            scratch.counts = sink.counts;
+        },
+    )
 }
 
 /// Writes the per-sample source triangle ids (pixel-major) of a tile's clip into its
