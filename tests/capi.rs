@@ -6,11 +6,13 @@
 //! bad scene, bad buffers, null pointers) came back as the right status with a message.
 //! The program of `docs/c-api.md` is compiled and run too.
 //!
-//! The archive is built by a nested `cargo rustc` into its own target folder under
-//! `CARGO_TARGET_TMPDIR` (the test's own is locked by the `cargo test` that runs it), in
-//! the `capi-test` profile (opt-level 1: a quicker build; the bytes are the same, which
-//! this test checks) and without the default features (no CLI crates to compile). A
-//! fresh build compiles the library's dependencies once more; later runs reuse it.
+//! The archive is the `machband_capi` example, which the `cargo test` that runs this test
+//! builds beside it from the same compiled crates. Where it is missing or older than the
+//! sources (a run of some test targets only), a nested `cargo rustc` builds the library as
+//! a static archive into its own target folder under `CARGO_TARGET_TMPDIR` (the test's own
+//! is locked by the `cargo test` that runs it), in the `capi-test` profile (opt-level 1: a
+//! quicker build; the bytes are the same, which this test checks) and without the default
+//! features; that build compiles the library's dependencies once more.
 //!
 //! The header is written by hand: a second test reads it and `src/capi.rs` as text and
 //! checks that they declare the same functions with the same parameter and return types,
@@ -39,8 +41,21 @@ fn run(cmd: &mut Command, what: &str) -> String {
     stdout
 }
 
-/// Builds `libmachband.a` with the `capi` feature; returns its path.
+/// The static library with the C API: the `machband_capi` example (a staticlib of
+/// `machband::capi`), which this `cargo test` built beside this test binary with the same
+/// profile and dependencies; where it is missing or older than a file of `src/` (a run
+/// that built only some targets, `--test main`), a nested build of the library as a
+/// static archive into `target_dir`, in the quicker `capi-test` profile.
 fn static_library(target_dir: &Path) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test binary's path");
+    // <target>/<profile>/deps/main-<hash> -> <target>/<profile>/examples/
+    let built = exe
+        .parent()
+        .and_then(Path::parent)
+        .map(|profile| profile.join("examples/libmachband_capi.a"));
+    if let Some(lib) = built.filter(|lib| fresh(lib)) {
+        return lib;
+    }
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     run(
         Command::new(cargo).args([
@@ -62,6 +77,25 @@ fn static_library(target_dir: &Path) -> PathBuf {
         "building the static library",
     );
     target_dir.join("capi-test/libmachband.a")
+}
+
+/// Whether `lib` exists and is newer than every file of `src/`.
+fn fresh(lib: &Path) -> bool {
+    let Ok(built) = std::fs::metadata(lib).and_then(|m| m.modified()) else {
+        return false;
+    };
+    let mut stack = vec![Path::new(ROOT).join("src")];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("read src/").flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if entry.metadata().and_then(|m| m.modified()).is_ok_and(|t| t > built) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// Compiles the C file `source` against the header and `lib` into `exe`.

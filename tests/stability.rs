@@ -16,13 +16,13 @@
 use std::path::Path;
 
 use glam::{DVec3, DVec4};
-use machband::output::Image;
-use machband::{Dest, Prepared, Renderer};
 use machband::Scene;
+use machband::output::Image;
 use machband::scene::{
     Camera, Cull, Encoding, Material, Mesh, Output, Projection, RenderOptions, Shading,
     SpecularModel,
 };
+use machband::{Dest, Prepared, Renderer};
 use proptest::prelude::Rng;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRng, TestRunner};

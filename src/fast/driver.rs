@@ -178,11 +178,7 @@ impl FrameBuffers {
                 resolve_ns: &resolve_ns,
                 counts: matches!(target.pixels, Pixels::Counts),
             };
-            RowJobs::new(&job, simd, &rows_progress).run_all(
-                rows,
-                target.pixels,
-                target.coverage,
-            );
+            RowJobs::new(&job, simd, &rows_progress).run_all(rows, target.pixels, target.coverage);
             times.raster_shade = t2.elapsed();
             times.resolve = Duration::from_nanos(resolve_ns.into_inner() / threads as u64);
             rows_progress.finish()

@@ -69,7 +69,10 @@ fn coplanar_case(scene: &Scene, quad: &Mesh, grid: &Mesh, first_quad: bool) -> C
         vec![grid.clone(), quad.clone()]
     };
     let first_count = s.meshes[0].triangles.len() as u32;
-    let fast = Renderer::new(2).expect("pool").render_frame(&s).expect("fast");
+    let fast = Renderer::new(2)
+        .expect("pool")
+        .render_frame(&s)
+        .expect("fast");
     let reference = machband::reference::render(&s).expect("reference");
     let mut c = Coplanar::default();
     for i in 0..cq.len() {
