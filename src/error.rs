@@ -106,7 +106,7 @@ pub enum Error {
     /// option combination), with what to change.
     #[error("{0}")]
     Invalid(String),
-    /// The progress callback asked to stop ([`crate::progress`]); the target is partly drawn.
+    /// The progress callback asked to stop ([`crate::ProgressFn`]); the target is partly drawn.
     #[error("cancelled after {done} of {total} {unit}")]
     Cancelled {
         /// Units finished before the stop.

@@ -90,7 +90,11 @@ fn fresh(lib: &Path) -> bool {
             let path = entry.path();
             if path.is_dir() {
                 stack.push(path);
-            } else if entry.metadata().and_then(|m| m.modified()).is_ok_and(|t| t > built) {
+            } else if entry
+                .metadata()
+                .and_then(|m| m.modified())
+                .is_ok_and(|t| t > built)
+            {
                 return false;
             }
         }

@@ -80,7 +80,7 @@ pub fn render(scene: &Scene) -> Result<Frame> {
 }
 
 /// [`render`], reporting the triangles drawn to `progress` (every 256th and the last; see
-/// [`crate::progress`]), which may cancel the render.
+/// [`crate::Progress`]), which may cancel the render.
 pub fn render_with_progress(scene: &Scene, progress: &ProgressFn) -> Result<Frame> {
     let start = Instant::now();
     validate(scene)?;

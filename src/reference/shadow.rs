@@ -22,6 +22,8 @@
 //! degenerate triangle never blocks, nor does a ray within `PARALLEL` of the triangle's
 //! plane (a grazing ray whose hit test is rounding noise).
 
+use std::cmp::Ordering;
+
 use glam::DVec3;
 
 use crate::lighting::{LightSample, SampleKind};
@@ -59,7 +61,9 @@ impl Occluder {
         let pvec = d.cross(self.e2);
         let det = self.e1.dot(pvec);
         let scale = d.length() * self.e1.length() * self.e2.length();
-        if !(det.abs() > PARALLEL * scale) || !det.is_finite() {
+        // Not strictly beyond the bound (a NaN compares as neither) or not finite: no hit.
+        let beyond = det.abs().partial_cmp(&(PARALLEL * scale)) == Some(Ordering::Greater);
+        if !beyond || !det.is_finite() {
             return false;
         }
         let inv = 1.0 / det;

@@ -164,7 +164,7 @@ impl Mesh {
 ///
 /// Steps, as `docs/scene-format.md` (Geometry, Normals) has them:
 /// 1. the object-space source: the procedural layouts of the format exactly, the teapot as
-///    [`super::teapot`] documents it, or the OBJ file (see below);
+///    the teapot module (`src/scene/teapot.rs`) documents it, or the OBJ file (see below);
 /// 2. vertex normals by the rule: "auto" keeps the source's normals (analytic; an OBJ's
 ///    when every face corner has one, with vertices split by (v, vn) pair in order of first
 ///    use), else averages; "average" as [`average_normals`], in object space;
