@@ -376,10 +376,6 @@ pub fn draw(
         );
         return;
     }
-    // Groups of 8 pixels aligned to 8 within the tile row (tile rows are TILE wide in
-    // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
-    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
-    let gx0 = lx0 & !7;
     let hiz = vis.coarse() && uses_coarse(rx1 - rx0 + 1, ry1 - ry0 + 1);
     // Raise floors only for a later triangle of the tile that tests them.
     let raise = id < vis.raise_before();
@@ -396,19 +392,107 @@ pub fn draw(
     if done {
         return;
     }
-    let iota = i32x8::from_array(IOTA);
     let idv = i32x8::splat(id as i32);
-    for (s, &(ox, oy)) in offsets.iter().enumerate() {
-        // Edge values at (group start, ry0) per lane; trivially-inside edges become the
-        // constant 0 (always inside).
-        let mut ev = [i32x8::ZERO; 3];
-        let mut step_x = [0i32; 3];
-        let mut step_y = [0i32; 3];
-        // Crossing edges: (value at (rx0, ry0), a, b), for the coarse test's block cover.
-        let mut crossing = [(0i64, 0i64, 0i64); 3];
-        let mut ncross = 0;
-        let mut skip = false;
-        let x_start = tile.x + gx0;
+    for (s, &o) in offsets.iter().enumerate() {
+        draw_plane(tile, t, s, o, r, (hiz, raise), idv, vis);
+    }
+}
+
+/// The per-plane path of [`draw`]: small triangle `t`'s box `r` in sample plane `s`
+/// (sample offset `(ox, oy)`), its groups' ids `idv`; with `hiz` the coarse test first
+/// (raising floors with `raise`), and the groups of the blocks it finds hidden skipped.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn draw_plane(
+    tile: &TileRect,
+    t: &TriSetup,
+    s: usize,
+    (ox, oy): (i32, i32),
+    r: (i32, i32, i32, i32),
+    (hiz, raise): (bool, bool),
+    idv: i32x8,
+    vis: &mut impl Fragments,
+) {
+    let (rx0, rx1, ry0, ry1) = r;
+    // Groups of 8 pixels aligned to 8 within the tile row (tile rows are TILE wide in
+    // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
+    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+    let gx0 = lx0 & !7;
+    let x_start = tile.x + gx0;
+    let mut edges = PlaneEdges::INSIDE;
+    if !edges.classify(t, (ox, oy), r, x_start, hiz) {
+        return;
+    }
+    let zev = DepthEval::new(t, x_start, ry0, ox, oy);
+    let rows = Rows {
+        plane: s * PLANE,
+        tile_y: tile.y,
+        ry0,
+        gx0,
+        lx1,
+        lo: i32x8::splat(lx0 - 1),
+        hi: i32x8::splat(lx1 + 1),
+        sx: edges.step_x.map(i32x8::splat),
+        sy: edges.step_y.map(i32x8::splat),
+        idv,
+        zev: &zev,
+    };
+    let mut row = edges.ev;
+    let hidden = if hiz && (raise || vis.floored(s) != 0) {
+        let crossing = &edges.crossing[..edges.ncross];
+        coarse_test(vis, s, &zev, crossing, tile, r, raise)
+    } else {
+        [0; BLOCKS]
+    };
+    if hidden == [0; BLOCKS] {
+        rows.draw::<false>(vis, &mut row, ry0, ry1, 0);
+    } else {
+        rows.draw_bands(vis, &mut row, &hidden, ry1);
+    }
+}
+
+/// A small triangle's edges in one sample plane, over its box in a tile, as the per-plane
+/// path steps them.
+struct PlaneEdges {
+    /// Per edge, its values at the first group of the box's first row, per lane; the
+    /// constant 0 (always inside) for an edge with every sample of the box inside.
+    ev: [i32x8; 3],
+    /// Per edge, its step from a group to the next one right (8 a) and from a row to the
+    /// next one down (b); 0 for an edge that is always inside.
+    step_x: [i32; 3],
+    step_y: [i32; 3],
+    /// The first `ncross` crossing edges, (value at (rx0, ry0), a, b), for the coarse
+    /// test's block cover (listed only with `hiz`).
+    crossing: [(i64, i64, i64); 3],
+    ncross: usize,
+}
+
+impl PlaneEdges {
+    /// Every edge the constant "inside" edge, no crossing edge listed.
+    const INSIDE: PlaneEdges = PlaneEdges {
+        ev: [i32x8::ZERO; 3],
+        step_x: [0; 3],
+        step_y: [0; 3],
+        crossing: [(0, 0, 0); 3],
+        ncross: 0,
+    };
+
+    /// Sets the crossing edges of triangle `t` for sample offset `(ox, oy)` over the box
+    /// `r` whose first group starts at pixel column `x_start` (the others stay "inside");
+    /// false where an edge excludes the whole box (the plane has nothing to draw).
+    ///
+    /// (Filled in place: built and returned by value, the edges were copied once more per
+    /// triangle and tile, 60 instructions each; callgrind, stress.)
+    #[inline(always)]
+    fn classify(
+        &mut self,
+        t: &TriSetup,
+        (ox, oy): (i32, i32),
+        (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+        x_start: i32,
+        hiz: bool,
+    ) -> bool {
+        let iota = i32x8::from_array(IOTA);
         for k in 0..3 {
             // As edge_range, written out: the hot path of every triangle.
             let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
@@ -417,75 +501,21 @@ pub fn draw(
             let dx = i64::from(rx1 - rx0) * a;
             let dy = i64::from(ry1 - ry0) * b;
             if e + dx.max(0) + dy.max(0) < 0 {
-                skip = true;
-                break;
+                return false;
             }
             if e + dx.min(0) + dy.min(0) < 0 {
                 // Crossing: every value within the tile fits i32 (see the module doc).
                 let e_start = e - i64::from(rx0 - x_start) * a;
-                ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
-                step_x[k] = 8 * t.ga[k];
-                step_y[k] = t.gb[k];
+                self.ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
+                self.step_x[k] = 8 * t.ga[k];
+                self.step_y[k] = t.gb[k];
                 if hiz {
-                    crossing[ncross] = (e, a, b);
-                    ncross += 1;
+                    self.crossing[self.ncross] = (e, a, b);
+                    self.ncross += 1;
                 }
             }
         }
-        if skip {
-            continue;
-        }
-        let plane = s * PLANE;
-        let zev = DepthEval::new(t, x_start, ry0, ox, oy);
-        let lo = i32x8::splat(lx0 - 1);
-        let hi = i32x8::splat(lx1 + 1);
-        let sx = [
-            i32x8::splat(step_x[0]),
-            i32x8::splat(step_x[1]),
-            i32x8::splat(step_x[2]),
-        ];
-        let sy = [
-            i32x8::splat(step_y[0]),
-            i32x8::splat(step_y[1]),
-            i32x8::splat(step_y[2]),
-        ];
-        let rows = Rows {
-            plane,
-            tile_y: tile.y,
-            ry0,
-            gx0,
-            lx1,
-            lo,
-            hi,
-            sx,
-            sy,
-            idv,
-            zev: &zev,
-        };
-        let mut row = ev;
-        let hidden = if hiz && (raise || vis.floored(s) != 0) {
-            coarse_test(vis, s, &zev, &crossing[..ncross], tile, r, raise)
-        } else {
-            [0; BLOCKS]
-        };
-        if hidden == [0; BLOCKS] {
-            rows.draw::<false>(vis, &mut row, ry0, ry1, 0);
-            continue;
-        }
-        let all = (((2u32 << (lx1 >> 3)) - 1) & !((1u32 << (gx0 >> 3)) - 1)) as u8;
-        let mut y = ry0;
-        while y <= ry1 {
-            // A band: the rows of one row of blocks.
-            let band_end = (((y - tile.y) | 7) + tile.y).min(ry1);
-            let h = hidden[((y - tile.y) >> 3) as usize];
-            if h == all {
-                let n = i32x8::splat(band_end - y + 1);
-                row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
-            } else {
-                rows.draw::<true>(vis, &mut row, y, band_end, u32::from(h));
-            }
-            y = band_end + 1;
-        }
+        true
     }
 }
 
@@ -652,7 +682,7 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     true
 }
 
-/// One triangle's rows in one sample plane of a tile, as `draw` sets them up.
+/// One triangle's rows in one sample plane of a tile, as [`draw_plane`] sets them up.
 #[derive(Clone, Copy)]
 struct Rows<'a> {
     plane: usize,
@@ -723,6 +753,39 @@ impl Rows<'_> {
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
             }
             *row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
+        }
+    }
+
+    /// Rasterizes rows ry0..=ry1 band by band (a band: the rows of one row of 8x8 blocks),
+    /// without the groups of the block columns a band's entry of `hidden` sets (a band
+    /// hidden in every column of the box is only stepped over); `row` as in [`Rows::draw`].
+    #[inline(always)]
+    fn draw_bands(
+        &self,
+        vis: &mut impl Fragments,
+        row: &mut [i32x8; 3],
+        hidden: &[u8; BLOCKS],
+        ry1: i32,
+    ) {
+        let Rows {
+            tile_y,
+            gx0,
+            lx1,
+            sy,
+            ..
+        } = *self;
+        let all = (((2u32 << (lx1 >> 3)) - 1) & !((1u32 << (gx0 >> 3)) - 1)) as u8;
+        let mut y = self.ry0;
+        while y <= ry1 {
+            let band_end = (((y - tile_y) | 7) + tile_y).min(ry1);
+            let h = hidden[((y - tile_y) >> 3) as usize];
+            if h == all {
+                let n = i32x8::splat(band_end - y + 1);
+                *row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
+            } else {
+                self.draw::<true>(vis, row, y, band_end, u32::from(h));
+            }
+            y = band_end + 1;
         }
     }
 }
