@@ -549,87 +549,30 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     let Ok(offsets) = <&[(i32, i32); N]>::try_from(offsets) else {
         return false;
     };
-    // Per edge and sample, the value at (x_start, ry0); whether some sample's edge
-    // crosses the box; whether some sample has every edge reaching into it.
-    let mut start = [[0i64; N]; 3];
-    let mut range = [(0i64, 0i64); 3];
-    // Per edge, the value at (rx0, ry0) and the box's least value, each less the value at
-    // (x_start, ry0) of the sample.
-    let mut shift = [0i64; 3];
-    let mut least = [0i64; 3];
-    let mut crossing = [false; 3];
-    let mut live = [true; N];
-    for k in 0..3 {
-        let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-        // As edge_range per sample, from the value at (x_start, ry0): the box's least and
-        // greatest values are that plus `least`, `most`.
-        let at_start = i64::from(x_start) * a + i64::from(ry0) * b;
-        shift[k] = i64::from(rx0 - x_start) * a;
-        let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
-        let most = shift[k] + dx.max(0) + dy.max(0);
-        least[k] = shift[k] + dx.min(0) + dy.min(0);
-        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
-        for (s, &(ox, oy)) in offsets.iter().enumerate() {
-            let v = at_start - ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
-            live[s] &= v + most >= 0;
-            (lo, hi) = (lo.min(v), hi.max(v));
-            start[k][s] = v;
-        }
-        crossing[k] = lo + least[k] < 0;
-        // Every value the rows below take in the tile (72 pixels right of x_start at
-        // most, 64 rows down) stays within i32.
-        if lo.abs().max(hi.abs()) + 72 * (a.abs() + b.abs()) > i64::from(i32::MAX) {
-            return false;
-        }
-        range[k] = (lo, hi);
+    let mut edges = SampleEdges::<N>::NONE;
+    if !edges.classify(t, offsets, r, x_start) {
+        return false;
     }
-    if !live.contains(&true) {
+    if !edges.live.contains(&true) {
         return true;
     }
     // Per plane, the blocks (bit by * 8 + column) whose groups it skips.
-    let mut hidden = [0u64; N];
-    if HIZ {
-        for (s, &(ox, oy)) in offsets.iter().enumerate() {
-            if !live[s] || !(raise || vis.floored(s) != 0) {
-                continue;
-            }
-            // This plane's crossing edges as the per-plane loop lists them.
-            let mut cross = [(0i64, 0i64, 0i64); 3];
-            let mut n = 0;
-            for (k, st) in start.iter().enumerate() {
-                if st[s] + least[k] < 0 {
-                    let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-                    cross[n] = (st[s] + shift[k], a, b);
-                    n += 1;
-                }
-            }
-            let zev = DepthEval::new(t, x_start, ry0, ox, oy);
-            let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
-            hidden[s] = u64::from_le_bytes(h);
-        }
-    }
+    let hidden = if HIZ {
+        edges.hidden_blocks(t, offsets, tile, r, x_start, raise, vis)
+    } else {
+        [0u64; N]
+    };
     let iota = i32x8::from_array(IOTA);
-    // Sample 0's values per lane, and each sample's constant from them (0 for an edge
-    // with every sample inside the box: the constant "inside" edge).
-    let mut ev = [i32x8::ZERO; 3];
-    let mut sx = [i32x8::ZERO; 3];
-    let mut sy = [i32x8::ZERO; 3];
-    let mut d = [[i32x8::ZERO; 3]; N];
-    let (mut dmin, mut dmax) = ([i32x8::ZERO; 3], [i32x8::ZERO; 3]);
-    for k in 0..3 {
-        if !crossing[k] {
-            continue;
-        }
-        let s0 = start[k][0];
-        ev[k] = i32x8::splat(s0 as i32) + iota * i32x8::splat(t.ga[k]);
-        sx[k] = i32x8::splat(8 * t.ga[k]);
-        sy[k] = i32x8::splat(t.gb[k]);
-        for (ds, st) in d.iter_mut().zip(start[k]) {
-            ds[k] = i32x8::splat((st - s0) as i32);
-        }
-        dmin[k] = i32x8::splat((range[k].0 - s0) as i32);
-        dmax[k] = i32x8::splat((range[k].1 - s0) as i32);
-    }
+    let mut steps = SampleLanes::<N>::INSIDE;
+    steps.set(&edges, t);
+    let SampleLanes {
+        ev,
+        sx,
+        sy,
+        d,
+        dmin,
+        dmax,
+    } = steps;
     let ev0 = DepthEval::new(t, x_start, ry0, 0, 0);
     let zs = offsets.map(|(ox, oy)| DepthEval::start(t, x_start, ry0, ox, oy));
     let lo = i32x8::splat(lx0 - 1);
@@ -680,6 +623,163 @@ fn draw_samples<const N: usize, const HIZ: bool>(
         row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
     }
     true
+}
+
+/// A small triangle's edges over its box in a tile, in each of `N` sample planes, as
+/// [`draw_samples`] classifies them: from each sample's value at the box's first group
+/// (column `x_start`, row ry0).
+struct SampleEdges<const N: usize> {
+    /// Per edge and sample, the value at (x_start, ry0).
+    start: [[i64; N]; 3],
+    /// Per edge, the least and greatest of those values over the samples.
+    range: [(i64, i64); 3],
+    /// Per edge, the value at (rx0, ry0) and the box's least value, each less the value at
+    /// (x_start, ry0) of the sample.
+    shift: [i64; 3],
+    least: [i64; 3],
+    /// Per edge, whether some sample's edge crosses the box.
+    crossing: [bool; 3],
+    /// Per sample, whether it has every edge reaching into the box.
+    live: [bool; N],
+}
+
+impl<const N: usize> SampleEdges<N> {
+    /// Nothing classified yet: every sample live, no edge crossing.
+    const NONE: SampleEdges<N> = SampleEdges {
+        start: [[0; N]; 3],
+        range: [(0, 0); 3],
+        shift: [0; 3],
+        least: [0; 3],
+        crossing: [false; 3],
+        live: [true; N],
+    };
+
+    /// Classifies triangle `t`'s edges at sample offsets `offsets` over the box `r`, whose
+    /// first group starts at pixel column `x_start`; false where an edge value in the tile
+    /// could leave i32 (the planes are then drawn one by one).
+    ///
+    /// (Filled in place, as [`PlaneEdges::classify`].)
+    #[inline(always)]
+    fn classify(
+        &mut self,
+        t: &TriSetup,
+        offsets: &[(i32, i32); N],
+        (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+        x_start: i32,
+    ) -> bool {
+        for k in 0..3 {
+            let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+            // As edge_range per sample, from the value at (x_start, ry0): the box's least
+            // and greatest values are that plus `least`, `most`.
+            let at_start = i64::from(x_start) * a + i64::from(ry0) * b;
+            self.shift[k] = i64::from(rx0 - x_start) * a;
+            let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
+            let most = self.shift[k] + dx.max(0) + dy.max(0);
+            self.least[k] = self.shift[k] + dx.min(0) + dy.min(0);
+            let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+            for (s, &(ox, oy)) in offsets.iter().enumerate() {
+                let v = at_start - ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
+                self.live[s] &= v + most >= 0;
+                (lo, hi) = (lo.min(v), hi.max(v));
+                self.start[k][s] = v;
+            }
+            self.crossing[k] = lo + self.least[k] < 0;
+            // Every value the rows below take in the tile (72 pixels right of x_start at
+            // most, 64 rows down) stays within i32.
+            if lo.abs().max(hi.abs()) + 72 * (a.abs() + b.abs()) > i64::from(i32::MAX) {
+                return false;
+            }
+            self.range[k] = (lo, hi);
+        }
+        true
+    }
+
+    /// Per plane, the blocks (bit by * 8 + column) whose groups it skips: for each live
+    /// plane with floors (or raising them, `raise`), its coarse test as the per-plane path
+    /// makes it, on the crossing edges that path lists.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn hidden_blocks(
+        &self,
+        t: &TriSetup,
+        offsets: &[(i32, i32); N],
+        tile: &TileRect,
+        r: (i32, i32, i32, i32),
+        x_start: i32,
+        raise: bool,
+        vis: &mut impl Fragments,
+    ) -> [u64; N] {
+        let mut hidden = [0u64; N];
+        for (s, &(ox, oy)) in offsets.iter().enumerate() {
+            if !self.live[s] || !(raise || vis.floored(s) != 0) {
+                continue;
+            }
+            let mut cross = [(0i64, 0i64, 0i64); 3];
+            let mut n = 0;
+            for (k, st) in self.start.iter().enumerate() {
+                if st[s] + self.least[k] < 0 {
+                    let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+                    cross[n] = (st[s] + self.shift[k], a, b);
+                    n += 1;
+                }
+            }
+            let zev = DepthEval::new(t, x_start, r.2, ox, oy);
+            let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
+            hidden[s] = u64::from_le_bytes(h);
+        }
+        hidden
+    }
+}
+
+/// [`SampleEdges`] as the lanes of the rows of [`draw_samples`] step them: sample 0's
+/// values per lane and each sample's constant from them.
+struct SampleLanes<const N: usize> {
+    /// Per edge, sample 0's values at the box's first group, per lane; the constant 0
+    /// (always inside) for an edge with every sample inside the box.
+    ev: [i32x8; 3],
+    /// Per edge, its step from a group to the next one right and from a row to the next
+    /// one down (0 for an edge that is always inside).
+    sx: [i32x8; 3],
+    sy: [i32x8; 3],
+    /// Per sample and edge, its constant: its values less sample 0's.
+    d: [[i32x8; 3]; N],
+    /// Per edge, the least and greatest of those constants.
+    dmin: [i32x8; 3],
+    dmax: [i32x8; 3],
+}
+
+impl<const N: usize> SampleLanes<N> {
+    /// Every edge the constant "inside" edge.
+    const INSIDE: SampleLanes<N> = SampleLanes {
+        ev: [i32x8::ZERO; 3],
+        sx: [i32x8::ZERO; 3],
+        sy: [i32x8::ZERO; 3],
+        d: [[i32x8::ZERO; 3]; N],
+        dmin: [i32x8::ZERO; 3],
+        dmax: [i32x8::ZERO; 3],
+    };
+
+    /// Sets the lanes of `edges`' crossing edges of triangle `t` (the others stay
+    /// "inside"). (Filled in place, as [`PlaneEdges::classify`].)
+    #[inline(always)]
+    fn set(&mut self, edges: &SampleEdges<N>, t: &TriSetup) {
+        let iota = i32x8::from_array(IOTA);
+        for k in 0..3 {
+            if !edges.crossing[k] {
+                continue;
+            }
+            let s0 = edges.start[k][0];
+            self.ev[k] = i32x8::splat(s0 as i32) + iota * i32x8::splat(t.ga[k]);
+            self.sx[k] = i32x8::splat(8 * t.ga[k]);
+            self.sy[k] = i32x8::splat(t.gb[k]);
+            for (ds, st) in self.d.iter_mut().zip(edges.start[k]) {
+                ds[k] = i32x8::splat((st - s0) as i32);
+            }
+            let (lo, hi) = edges.range[k];
+            self.dmin[k] = i32x8::splat((lo - s0) as i32);
+            self.dmax[k] = i32x8::splat((hi - s0) as i32);
+        }
+    }
 }
 
 /// One triangle's rows in one sample plane of a tile, as [`draw_plane`] sets them up.
