@@ -313,16 +313,7 @@ fn shade_lanes<const F: u32, const I: u8>(
     let mut remaining = covered.to_bitmask();
     // Merged per-lane attributes.
     let mut a = [zero; 7];
-    // Each lane's material, where the group has more than one.
-    let mut mats = i32x8::ZERO;
-    let mut flip = zero;
-    let mut face = V3 {
-        x: zero,
-        y: zero,
-        z: zero,
-    };
-    let mut uniform_material = true;
-    let mut first_material = None;
+    let mut phong = PhongLanes::NONE;
     while remaining != 0 {
         let lane = remaining.trailing_zeros() as usize;
         let id = idv[lane];
@@ -370,15 +361,7 @@ fn shade_lanes<const F: u32, const I: u8>(
                         a[ch + 3] = m.select(ev(ch + 4) * inv_q, a[ch + 3]);
                     }
                 }
-                face = V3::select(m, V3::splat(pl[7]), face);
-                if t.flip {
-                    flip = m.select(f32x8::splat(f32::from_bits(u32::MAX)), flip);
-                }
-                match first_material {
-                    None => first_material = Some(t.material),
-                    Some(fm) => uniform_material &= fm == t.material,
-                }
-                mats = cast::<f32x8, i32x8>(m).select(i32x8::splat(t.material as i32), mats);
+                phong.add(m, t, pl[7]);
             }
         }
     }
@@ -394,6 +377,66 @@ fn shade_lanes<const F: u32, const I: u8>(
             c
         }
     } else {
+        phong.finish::<F>(&a, covered, p, one, [x0 as u32, row])
+    };
+    (covered_f, colour)
+}
+
+/// The Phong state of a group beside its merged normals and positions, merged lane by
+/// lane over its triangles by [`shade_lanes`].
+struct PhongLanes {
+    /// Each lane's material, where the group has more than one.
+    mats: i32x8,
+    /// The lanes of back faces (all bits set).
+    flip: f32x8,
+    /// Each lane's face normal (flipped on back faces).
+    face: V3,
+    /// The first triangle's material, and whether every triangle has it.
+    first_material: Option<u32>,
+    uniform_material: bool,
+}
+
+impl PhongLanes {
+    /// No triangle merged yet.
+    const NONE: PhongLanes = PhongLanes {
+        mats: i32x8::ZERO,
+        flip: f32x8::ZERO,
+        face: V3 {
+            x: f32x8::ZERO,
+            y: f32x8::ZERO,
+            z: f32x8::ZERO,
+        },
+        first_material: None,
+        uniform_material: true,
+    };
+
+    /// Merges triangle `t` (face normal `face`) on the lanes of `m`.
+    #[inline(always)]
+    fn add(&mut self, m: f32x8, t: &TriSetup, face: [f32; 3]) {
+        self.face = V3::select(m, V3::splat(face), self.face);
+        if t.flip {
+            self.flip = m.select(f32x8::splat(f32::from_bits(u32::MAX)), self.flip);
+        }
+        match self.first_material {
+            None => self.first_material = Some(t.material),
+            Some(fm) => self.uniform_material &= fm == t.material,
+        }
+        let mat = i32x8::splat(t.material as i32);
+        self.mats = cast::<f32x8, i32x8>(m).select(mat, self.mats);
+    }
+
+    /// The `covered` lanes lit from their merged normals `a[0..3]` and positions `a[3..6]`
+    /// (frame pixels from `pixels`), with the tile's last uniform material `one` where the
+    /// group has one material.
+    #[inline(always)]
+    fn finish<const F: u32>(
+        &self,
+        a: &[f32x8; 7],
+        covered: i32x8,
+        p: &ShadeParams,
+        one: &mut OneMaterial,
+        pixels: [u32; 2],
+    ) -> V3 {
         let n = V3 {
             x: a[0],
             y: a[1],
@@ -405,21 +448,20 @@ fn shade_lanes<const F: u32, const I: u8>(
             z: a[5],
         };
         // Background lanes get a harmless normal (unit, not flipped).
-        let n = V3::select(covered_f, n, V3::splat([0.0, 0.0, 1.0]));
-        let flip = (flip.to_bitmask() != 0).then_some(flip);
-        let fm = first_material.unwrap_or(0);
+        let n = V3::select(cast(covered), n, V3::splat([0.0, 0.0, 1.0]));
+        let flip = (self.flip.to_bitmask() != 0).then_some(self.flip);
+        let fm = self.first_material.unwrap_or(0);
         let gathered;
-        let mat = if uniform_material {
+        let mat = if self.uniform_material {
             one.lanes(p.materials, fm)
         } else {
-            let mats = covered.select(mats, i32x8::splat(fm as i32));
+            let mats = covered.select(self.mats, i32x8::splat(fm as i32));
             gathered = MatX8::gather(p.materials, &cast(mats));
             &gathered
         };
-        let pixels = [x0 as u32, row];
-        phong_finish::<F>(p, n, pos, flip, face, mat, covered.to_bitmask(), pixels)
-    };
-    (covered_f, colour)
+        let mask = covered.to_bitmask();
+        phong_finish::<F>(p, n, pos, flip, self.face, mat, mask, pixels)
+    }
 }
 
 /// An attribute plane on a row of pixels: `c + a fx + b fy` at offsets (fx, fy) from the
