@@ -298,29 +298,8 @@ fn point_term<const F: u32, P: Place>(
     let spec = F & SPECULAR != 0;
     let general = F & GENERAL != 0;
     let zero = f32x8::ZERO;
-    let one = f32x8::ONE;
-    // For the spot cone test: the unnormalised P -> light vector and its squared
-    // length (point lights that are not far).
-    let (mut to_light, mut d2) = (V3::splat([0.0; 3]), zero);
-    let (ldir, dist) = if l.exact {
-        scaled(at.v3().sub(p), n)
-    } else {
-        let to = at.v3().sub(p);
-        (to_light, d2) = (to, to.dot(to));
-        // A point at the light (d = 0: L = N, the distance 0) or within 1e-19 of it
-        // (a subnormal square, which the reciprocal square root estimate takes as 0)
-        // would meet 0 * infinity = NaN here (the distance d2 / sqrt(d2), the
-        // direction): such batches, and squares that overflow, go through the
-        // scaled vector.
-        let normal = d2.is_finite() & d2.simd_ge(f32x8::splat(f32::MIN_POSITIVE));
-        if normal.to_bitmask() == 0xff {
-            // Every square here is normal (not 0): the point is away from the light.
-            let r = rsqrt(d2);
-            (to.scale(r), d2 * r)
-        } else {
-            scaled(to, n)
-        }
-    };
+    let to = at.v3().sub(p);
+    let (ldir, dist, d2) = towards(l.exact, to, n);
     let ndotl = n.dot(ldir);
     let lit = ndotl.simd_gt(zero);
     let mut direct = m
@@ -353,49 +332,93 @@ fn point_term<const F: u32, P: Place>(
         None if general => Some(([0.0, 0.0, -1.0], 0.0, f32::NEG_INFINITY)),
         None => None,
     };
-    if let Some((dir, exp, cos_cutoff)) = spot {
-        let cos = -ldir.dot(V3::splat(dir));
-        let c = f32x8::splat(cos_cutoff);
-        let inside = if l.spot.is_some() && !l.exact {
-            // -L.D >= cos(cutoff) without the rounding of normalising L (cutoff 0
-            // must light the point exactly on the axis): (-to.D)^2 >= c^2 |to|^2.
-            let t = -to_light.dot(V3::splat(dir));
-            let exact = t.simd_ge(zero) & (t * t).simd_ge(c * c * d2);
-            d2.simd_gt(zero).select(exact, cos.simd_ge(c))
-        } else {
-            cos.simd_ge(c)
-        };
-        let f = inside.select(pow(cos.at_least(zero), f32x8::splat(exp)), zero);
-        term = term.scale(f);
+    if let Some(cone) = spot {
+        term = term.scale(spot_factor(l, cone, ldir, to, d2));
     }
     let att = match l.att {
         Some(k) => Some(k),
         None if general => Some([1.0, 0.0, 0.0]),
         None => None,
     };
-    if let Some(k) = att {
-        let den = f32x8::splat(k[0]) + dist * (f32x8::splat(k[1]) + dist * f32x8::splat(k[2]));
-        let att = one / den;
-        if k[0] > 0.0 {
-            // The denominator is at least kc: never 0.
-            term = term.scale(att);
-        } else {
-            // The format: +infinity where the bracket is positive, 0 where it is 0.
-            let inf = den.simd_le(zero);
-            let fix = |t: f32x8| {
-                inf.select(
-                    t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
-                    t * att,
-                )
-            };
-            term = V3 {
-                x: fix(term.x),
-                y: fix(term.y),
-                z: fix(term.z),
-            };
-        }
+    match att {
+        Some(k) => attenuated(term, k, dist),
+        None => term,
     }
-    term
+}
+
+/// The unit vector along `to` (points -> light), the distance and, where the light is not
+/// `exact`, the squared distance (0 where it is); `n` where `to` is zero.
+#[inline(always)]
+fn towards(exact: bool, to: V3, n: V3) -> (V3, f32x8, f32x8) {
+    if exact {
+        let (ldir, dist) = scaled(to, n);
+        return (ldir, dist, f32x8::ZERO);
+    }
+    let d2 = to.dot(to);
+    // A point at the light (d = 0: L = N, the distance 0) or within 1e-19 of it (a
+    // subnormal square, which the reciprocal square root estimate takes as 0) would meet
+    // 0 * infinity = NaN here (the distance d2 / sqrt(d2), the direction): such batches,
+    // and squares that overflow, go through the scaled vector.
+    let normal = d2.is_finite() & d2.simd_ge(f32x8::splat(f32::MIN_POSITIVE));
+    let (ldir, dist) = if normal.to_bitmask() == 0xff {
+        // Every square here is normal (not 0): the point is away from the light.
+        let r = rsqrt(d2);
+        (to.scale(r), d2 * r)
+    } else {
+        scaled(to, n)
+    };
+    (ldir, dist, d2)
+}
+
+/// The spot factor of light `l` with cone `(dir, exp, cos_cutoff)` at points whose unit
+/// vector to the light is `ldir` (`to` unnormalised, of squared length `d2`, where `l` is
+/// not exact): the cosine to the axis raised to `exp` inside the cone, 0 outside.
+#[inline(always)]
+fn spot_factor(
+    l: &PointF32,
+    (dir, exp, cos_cutoff): ([f32; 3], f32, f32),
+    ldir: V3,
+    to: V3,
+    d2: f32x8,
+) -> f32x8 {
+    let zero = f32x8::ZERO;
+    let cos = -ldir.dot(V3::splat(dir));
+    let c = f32x8::splat(cos_cutoff);
+    let inside = if l.spot.is_some() && !l.exact {
+        // -L.D >= cos(cutoff) without the rounding of normalising L (cutoff 0 must light
+        // the point exactly on the axis): (-to.D)^2 >= c^2 |to|^2.
+        let t = -to.dot(V3::splat(dir));
+        let exact = t.simd_ge(zero) & (t * t).simd_ge(c * c * d2);
+        d2.simd_gt(zero).select(exact, cos.simd_ge(c))
+    } else {
+        cos.simd_ge(c)
+    };
+    inside.select(pow(cos.at_least(zero), f32x8::splat(exp)), zero)
+}
+
+/// `term` attenuated by 1 / (k0 + k1 d + k2 d^2) at distances `dist`.
+#[inline(always)]
+fn attenuated(term: V3, k: [f32; 3], dist: f32x8) -> V3 {
+    let zero = f32x8::ZERO;
+    let den = f32x8::splat(k[0]) + dist * (f32x8::splat(k[1]) + dist * f32x8::splat(k[2]));
+    let att = f32x8::ONE / den;
+    if k[0] > 0.0 {
+        // The denominator is at least kc: never 0.
+        return term.scale(att);
+    }
+    // The format: +infinity where the bracket is positive, 0 where it is 0.
+    let inf = den.simd_le(zero);
+    let fix = |t: f32x8| {
+        inf.select(
+            t.simd_gt(zero).select(f32x8::splat(f32::INFINITY), zero),
+            t * att,
+        )
+    };
+    V3 {
+        x: fix(term.x),
+        y: fix(term.y),
+        z: fix(term.z),
+    }
 }
 
 /// P -> light (`to`) normalised through a vector scaled by its largest component, and
