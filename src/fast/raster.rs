@@ -376,10 +376,6 @@ pub fn draw(
         );
         return;
     }
-    // Groups of 8 pixels aligned to 8 within the tile row (tile rows are TILE wide in
-    // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
-    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
-    let gx0 = lx0 & !7;
     let hiz = vis.coarse() && uses_coarse(rx1 - rx0 + 1, ry1 - ry0 + 1);
     // Raise floors only for a later triangle of the tile that tests them.
     let raise = id < vis.raise_before();
@@ -396,19 +392,107 @@ pub fn draw(
     if done {
         return;
     }
-    let iota = i32x8::from_array(IOTA);
     let idv = i32x8::splat(id as i32);
-    for (s, &(ox, oy)) in offsets.iter().enumerate() {
-        // Edge values at (group start, ry0) per lane; trivially-inside edges become the
-        // constant 0 (always inside).
-        let mut ev = [i32x8::ZERO; 3];
-        let mut step_x = [0i32; 3];
-        let mut step_y = [0i32; 3];
-        // Crossing edges: (value at (rx0, ry0), a, b), for the coarse test's block cover.
-        let mut crossing = [(0i64, 0i64, 0i64); 3];
-        let mut ncross = 0;
-        let mut skip = false;
-        let x_start = tile.x + gx0;
+    for (s, &o) in offsets.iter().enumerate() {
+        draw_plane(tile, t, s, o, r, (hiz, raise), idv, vis);
+    }
+}
+
+/// The per-plane path of [`draw`]: small triangle `t`'s box `r` in sample plane `s`
+/// (sample offset `(ox, oy)`), its groups' ids `idv`; with `hiz` the coarse test first
+/// (raising floors with `raise`), and the groups of the blocks it finds hidden skipped.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn draw_plane(
+    tile: &TileRect,
+    t: &TriSetup,
+    s: usize,
+    (ox, oy): (i32, i32),
+    r: (i32, i32, i32, i32),
+    (hiz, raise): (bool, bool),
+    idv: i32x8,
+    vis: &mut impl Fragments,
+) {
+    let (rx0, rx1, ry0, ry1) = r;
+    // Groups of 8 pixels aligned to 8 within the tile row (tile rows are TILE wide in
+    // memory, so a group never straddles a row); lanes outside [rx0, rx1] are masked.
+    let (lx0, lx1) = (rx0 - tile.x, rx1 - tile.x);
+    let gx0 = lx0 & !7;
+    let x_start = tile.x + gx0;
+    let mut edges = PlaneEdges::INSIDE;
+    if !edges.classify(t, (ox, oy), r, x_start, hiz) {
+        return;
+    }
+    let zev = DepthEval::new(t, x_start, ry0, ox, oy);
+    let rows = Rows {
+        plane: s * PLANE,
+        tile_y: tile.y,
+        ry0,
+        gx0,
+        lx1,
+        lo: i32x8::splat(lx0 - 1),
+        hi: i32x8::splat(lx1 + 1),
+        sx: edges.step_x.map(i32x8::splat),
+        sy: edges.step_y.map(i32x8::splat),
+        idv,
+        zev: &zev,
+    };
+    let mut row = edges.ev;
+    let hidden = if hiz && (raise || vis.floored(s) != 0) {
+        let crossing = &edges.crossing[..edges.ncross];
+        coarse_test(vis, s, &zev, crossing, tile, r, raise)
+    } else {
+        [0; BLOCKS]
+    };
+    if hidden == [0; BLOCKS] {
+        rows.draw::<false>(vis, &mut row, ry0, ry1, 0);
+    } else {
+        rows.draw_bands(vis, &mut row, &hidden, ry1);
+    }
+}
+
+/// A small triangle's edges in one sample plane, over its box in a tile, as the per-plane
+/// path steps them.
+struct PlaneEdges {
+    /// Per edge, its values at the first group of the box's first row, per lane; the
+    /// constant 0 (always inside) for an edge with every sample of the box inside.
+    ev: [i32x8; 3],
+    /// Per edge, its step from a group to the next one right (8 a) and from a row to the
+    /// next one down (b); 0 for an edge that is always inside.
+    step_x: [i32; 3],
+    step_y: [i32; 3],
+    /// The first `ncross` crossing edges, (value at (rx0, ry0), a, b), for the coarse
+    /// test's block cover (listed only with `hiz`).
+    crossing: [(i64, i64, i64); 3],
+    ncross: usize,
+}
+
+impl PlaneEdges {
+    /// Every edge the constant "inside" edge, no crossing edge listed.
+    const INSIDE: PlaneEdges = PlaneEdges {
+        ev: [i32x8::ZERO; 3],
+        step_x: [0; 3],
+        step_y: [0; 3],
+        crossing: [(0, 0, 0); 3],
+        ncross: 0,
+    };
+
+    /// Sets the crossing edges of triangle `t` for sample offset `(ox, oy)` over the box
+    /// `r` whose first group starts at pixel column `x_start` (the others stay "inside");
+    /// false where an edge excludes the whole box (the plane has nothing to draw).
+    ///
+    /// (Filled in place: built and returned by value, the edges were copied once more per
+    /// triangle and tile, 60 instructions each; callgrind, stress.)
+    #[inline(always)]
+    fn classify(
+        &mut self,
+        t: &TriSetup,
+        (ox, oy): (i32, i32),
+        (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+        x_start: i32,
+        hiz: bool,
+    ) -> bool {
+        let iota = i32x8::from_array(IOTA);
         for k in 0..3 {
             // As edge_range, written out: the hot path of every triangle.
             let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
@@ -417,75 +501,21 @@ pub fn draw(
             let dx = i64::from(rx1 - rx0) * a;
             let dy = i64::from(ry1 - ry0) * b;
             if e + dx.max(0) + dy.max(0) < 0 {
-                skip = true;
-                break;
+                return false;
             }
             if e + dx.min(0) + dy.min(0) < 0 {
                 // Crossing: every value within the tile fits i32 (see the module doc).
                 let e_start = e - i64::from(rx0 - x_start) * a;
-                ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
-                step_x[k] = 8 * t.ga[k];
-                step_y[k] = t.gb[k];
+                self.ev[k] = i32x8::splat(e_start as i32) + iota * i32x8::splat(t.ga[k]);
+                self.step_x[k] = 8 * t.ga[k];
+                self.step_y[k] = t.gb[k];
                 if hiz {
-                    crossing[ncross] = (e, a, b);
-                    ncross += 1;
+                    self.crossing[self.ncross] = (e, a, b);
+                    self.ncross += 1;
                 }
             }
         }
-        if skip {
-            continue;
-        }
-        let plane = s * PLANE;
-        let zev = DepthEval::new(t, x_start, ry0, ox, oy);
-        let lo = i32x8::splat(lx0 - 1);
-        let hi = i32x8::splat(lx1 + 1);
-        let sx = [
-            i32x8::splat(step_x[0]),
-            i32x8::splat(step_x[1]),
-            i32x8::splat(step_x[2]),
-        ];
-        let sy = [
-            i32x8::splat(step_y[0]),
-            i32x8::splat(step_y[1]),
-            i32x8::splat(step_y[2]),
-        ];
-        let rows = Rows {
-            plane,
-            tile_y: tile.y,
-            ry0,
-            gx0,
-            lx1,
-            lo,
-            hi,
-            sx,
-            sy,
-            idv,
-            zev: &zev,
-        };
-        let mut row = ev;
-        let hidden = if hiz && (raise || vis.floored(s) != 0) {
-            coarse_test(vis, s, &zev, &crossing[..ncross], tile, r, raise)
-        } else {
-            [0; BLOCKS]
-        };
-        if hidden == [0; BLOCKS] {
-            rows.draw::<false>(vis, &mut row, ry0, ry1, 0);
-            continue;
-        }
-        let all = (((2u32 << (lx1 >> 3)) - 1) & !((1u32 << (gx0 >> 3)) - 1)) as u8;
-        let mut y = ry0;
-        while y <= ry1 {
-            // A band: the rows of one row of blocks.
-            let band_end = (((y - tile.y) | 7) + tile.y).min(ry1);
-            let h = hidden[((y - tile.y) >> 3) as usize];
-            if h == all {
-                let n = i32x8::splat(band_end - y + 1);
-                row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
-            } else {
-                rows.draw::<true>(vis, &mut row, y, band_end, u32::from(h));
-            }
-            y = band_end + 1;
-        }
+        true
     }
 }
 
@@ -519,87 +549,30 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     let Ok(offsets) = <&[(i32, i32); N]>::try_from(offsets) else {
         return false;
     };
-    // Per edge and sample, the value at (x_start, ry0); whether some sample's edge
-    // crosses the box; whether some sample has every edge reaching into it.
-    let mut start = [[0i64; N]; 3];
-    let mut range = [(0i64, 0i64); 3];
-    // Per edge, the value at (rx0, ry0) and the box's least value, each less the value at
-    // (x_start, ry0) of the sample.
-    let mut shift = [0i64; 3];
-    let mut least = [0i64; 3];
-    let mut crossing = [false; 3];
-    let mut live = [true; N];
-    for k in 0..3 {
-        let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-        // As edge_range per sample, from the value at (x_start, ry0): the box's least and
-        // greatest values are that plus `least`, `most`.
-        let at_start = i64::from(x_start) * a + i64::from(ry0) * b;
-        shift[k] = i64::from(rx0 - x_start) * a;
-        let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
-        let most = shift[k] + dx.max(0) + dy.max(0);
-        least[k] = shift[k] + dx.min(0) + dy.min(0);
-        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
-        for (s, &(ox, oy)) in offsets.iter().enumerate() {
-            let v = at_start - ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
-            live[s] &= v + most >= 0;
-            (lo, hi) = (lo.min(v), hi.max(v));
-            start[k][s] = v;
-        }
-        crossing[k] = lo + least[k] < 0;
-        // Every value the rows below take in the tile (72 pixels right of x_start at
-        // most, 64 rows down) stays within i32.
-        if lo.abs().max(hi.abs()) + 72 * (a.abs() + b.abs()) > i64::from(i32::MAX) {
-            return false;
-        }
-        range[k] = (lo, hi);
+    let mut edges = SampleEdges::<N>::NONE;
+    if !edges.classify(t, offsets, r, x_start) {
+        return false;
     }
-    if !live.contains(&true) {
+    if !edges.live.contains(&true) {
         return true;
     }
     // Per plane, the blocks (bit by * 8 + column) whose groups it skips.
-    let mut hidden = [0u64; N];
-    if HIZ {
-        for (s, &(ox, oy)) in offsets.iter().enumerate() {
-            if !live[s] || !(raise || vis.floored(s) != 0) {
-                continue;
-            }
-            // This plane's crossing edges as the per-plane loop lists them.
-            let mut cross = [(0i64, 0i64, 0i64); 3];
-            let mut n = 0;
-            for (k, st) in start.iter().enumerate() {
-                if st[s] + least[k] < 0 {
-                    let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
-                    cross[n] = (st[s] + shift[k], a, b);
-                    n += 1;
-                }
-            }
-            let zev = DepthEval::new(t, x_start, ry0, ox, oy);
-            let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
-            hidden[s] = u64::from_le_bytes(h);
-        }
-    }
+    let hidden = if HIZ {
+        edges.hidden_blocks(t, offsets, tile, r, x_start, raise, vis)
+    } else {
+        [0u64; N]
+    };
     let iota = i32x8::from_array(IOTA);
-    // Sample 0's values per lane, and each sample's constant from them (0 for an edge
-    // with every sample inside the box: the constant "inside" edge).
-    let mut ev = [i32x8::ZERO; 3];
-    let mut sx = [i32x8::ZERO; 3];
-    let mut sy = [i32x8::ZERO; 3];
-    let mut d = [[i32x8::ZERO; 3]; N];
-    let (mut dmin, mut dmax) = ([i32x8::ZERO; 3], [i32x8::ZERO; 3]);
-    for k in 0..3 {
-        if !crossing[k] {
-            continue;
-        }
-        let s0 = start[k][0];
-        ev[k] = i32x8::splat(s0 as i32) + iota * i32x8::splat(t.ga[k]);
-        sx[k] = i32x8::splat(8 * t.ga[k]);
-        sy[k] = i32x8::splat(t.gb[k]);
-        for (ds, st) in d.iter_mut().zip(start[k]) {
-            ds[k] = i32x8::splat((st - s0) as i32);
-        }
-        dmin[k] = i32x8::splat((range[k].0 - s0) as i32);
-        dmax[k] = i32x8::splat((range[k].1 - s0) as i32);
-    }
+    let mut steps = SampleLanes::<N>::INSIDE;
+    steps.set(&edges, t);
+    let SampleLanes {
+        ev,
+        sx,
+        sy,
+        d,
+        dmin,
+        dmax,
+    } = steps;
     let ev0 = DepthEval::new(t, x_start, ry0, 0, 0);
     let zs = offsets.map(|(ox, oy)| DepthEval::start(t, x_start, ry0, ox, oy));
     let lo = i32x8::splat(lx0 - 1);
@@ -652,7 +625,164 @@ fn draw_samples<const N: usize, const HIZ: bool>(
     true
 }
 
-/// One triangle's rows in one sample plane of a tile, as `draw` sets them up.
+/// A small triangle's edges over its box in a tile, in each of `N` sample planes, as
+/// [`draw_samples`] classifies them: from each sample's value at the box's first group
+/// (column `x_start`, row ry0).
+struct SampleEdges<const N: usize> {
+    /// Per edge and sample, the value at (x_start, ry0).
+    start: [[i64; N]; 3],
+    /// Per edge, the least and greatest of those values over the samples.
+    range: [(i64, i64); 3],
+    /// Per edge, the value at (rx0, ry0) and the box's least value, each less the value at
+    /// (x_start, ry0) of the sample.
+    shift: [i64; 3],
+    least: [i64; 3],
+    /// Per edge, whether some sample's edge crosses the box.
+    crossing: [bool; 3],
+    /// Per sample, whether it has every edge reaching into the box.
+    live: [bool; N],
+}
+
+impl<const N: usize> SampleEdges<N> {
+    /// Nothing classified yet: every sample live, no edge crossing.
+    const NONE: SampleEdges<N> = SampleEdges {
+        start: [[0; N]; 3],
+        range: [(0, 0); 3],
+        shift: [0; 3],
+        least: [0; 3],
+        crossing: [false; 3],
+        live: [true; N],
+    };
+
+    /// Classifies triangle `t`'s edges at sample offsets `offsets` over the box `r`, whose
+    /// first group starts at pixel column `x_start`; false where an edge value in the tile
+    /// could leave i32 (the planes are then drawn one by one).
+    ///
+    /// (Filled in place, as [`PlaneEdges::classify`].)
+    #[inline(always)]
+    fn classify(
+        &mut self,
+        t: &TriSetup,
+        offsets: &[(i32, i32); N],
+        (rx0, rx1, ry0, ry1): (i32, i32, i32, i32),
+        x_start: i32,
+    ) -> bool {
+        for k in 0..3 {
+            let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+            // As edge_range per sample, from the value at (x_start, ry0): the box's least
+            // and greatest values are that plus `least`, `most`.
+            let at_start = i64::from(x_start) * a + i64::from(ry0) * b;
+            self.shift[k] = i64::from(rx0 - x_start) * a;
+            let (dx, dy) = (i64::from(rx1 - rx0) * a, i64::from(ry1 - ry0) * b);
+            let most = self.shift[k] + dx.max(0) + dy.max(0);
+            self.least[k] = self.shift[k] + dx.min(0) + dy.min(0);
+            let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+            for (s, &(ox, oy)) in offsets.iter().enumerate() {
+                let v = at_start - ceil_div_256(t.base[k] - i64::from(ox) * a - i64::from(oy) * b);
+                self.live[s] &= v + most >= 0;
+                (lo, hi) = (lo.min(v), hi.max(v));
+                self.start[k][s] = v;
+            }
+            self.crossing[k] = lo + self.least[k] < 0;
+            // Every value the rows below take in the tile (72 pixels right of x_start at
+            // most, 64 rows down) stays within i32.
+            if lo.abs().max(hi.abs()) + 72 * (a.abs() + b.abs()) > i64::from(i32::MAX) {
+                return false;
+            }
+            self.range[k] = (lo, hi);
+        }
+        true
+    }
+
+    /// Per plane, the blocks (bit by * 8 + column) whose groups it skips: for each live
+    /// plane with floors (or raising them, `raise`), its coarse test as the per-plane path
+    /// makes it, on the crossing edges that path lists.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn hidden_blocks(
+        &self,
+        t: &TriSetup,
+        offsets: &[(i32, i32); N],
+        tile: &TileRect,
+        r: (i32, i32, i32, i32),
+        x_start: i32,
+        raise: bool,
+        vis: &mut impl Fragments,
+    ) -> [u64; N] {
+        let mut hidden = [0u64; N];
+        for (s, &(ox, oy)) in offsets.iter().enumerate() {
+            if !self.live[s] || !(raise || vis.floored(s) != 0) {
+                continue;
+            }
+            let mut cross = [(0i64, 0i64, 0i64); 3];
+            let mut n = 0;
+            for (k, st) in self.start.iter().enumerate() {
+                if st[s] + self.least[k] < 0 {
+                    let (a, b) = (i64::from(t.ga[k]), i64::from(t.gb[k]));
+                    cross[n] = (st[s] + self.shift[k], a, b);
+                    n += 1;
+                }
+            }
+            let zev = DepthEval::new(t, x_start, r.2, ox, oy);
+            let h = coarse_test(vis, s, &zev, &cross[..n], tile, r, raise);
+            hidden[s] = u64::from_le_bytes(h);
+        }
+        hidden
+    }
+}
+
+/// [`SampleEdges`] as the lanes of the rows of [`draw_samples`] step them: sample 0's
+/// values per lane and each sample's constant from them.
+struct SampleLanes<const N: usize> {
+    /// Per edge, sample 0's values at the box's first group, per lane; the constant 0
+    /// (always inside) for an edge with every sample inside the box.
+    ev: [i32x8; 3],
+    /// Per edge, its step from a group to the next one right and from a row to the next
+    /// one down (0 for an edge that is always inside).
+    sx: [i32x8; 3],
+    sy: [i32x8; 3],
+    /// Per sample and edge, its constant: its values less sample 0's.
+    d: [[i32x8; 3]; N],
+    /// Per edge, the least and greatest of those constants.
+    dmin: [i32x8; 3],
+    dmax: [i32x8; 3],
+}
+
+impl<const N: usize> SampleLanes<N> {
+    /// Every edge the constant "inside" edge.
+    const INSIDE: SampleLanes<N> = SampleLanes {
+        ev: [i32x8::ZERO; 3],
+        sx: [i32x8::ZERO; 3],
+        sy: [i32x8::ZERO; 3],
+        d: [[i32x8::ZERO; 3]; N],
+        dmin: [i32x8::ZERO; 3],
+        dmax: [i32x8::ZERO; 3],
+    };
+
+    /// Sets the lanes of `edges`' crossing edges of triangle `t` (the others stay
+    /// "inside"). (Filled in place, as [`PlaneEdges::classify`].)
+    #[inline(always)]
+    fn set(&mut self, edges: &SampleEdges<N>, t: &TriSetup) {
+        let iota = i32x8::from_array(IOTA);
+        for k in 0..3 {
+            if !edges.crossing[k] {
+                continue;
+            }
+            let s0 = edges.start[k][0];
+            self.ev[k] = i32x8::splat(s0 as i32) + iota * i32x8::splat(t.ga[k]);
+            self.sx[k] = i32x8::splat(8 * t.ga[k]);
+            self.sy[k] = i32x8::splat(t.gb[k]);
+            for (ds, st) in self.d.iter_mut().zip(edges.start[k]) {
+                ds[k] = i32x8::splat((st - s0) as i32);
+            }
+            let (lo, hi) = edges.range[k];
+            self.dmin[k] = i32x8::splat((lo - s0) as i32);
+            self.dmax[k] = i32x8::splat((hi - s0) as i32);
+        }
+    }
+}
+
+/// One triangle's rows in one sample plane of a tile, as [`draw_plane`] sets them up.
 #[derive(Clone, Copy)]
 struct Rows<'a> {
     plane: usize,
@@ -723,6 +853,39 @@ impl Rows<'_> {
                 e = [e[0] + sx[0], e[1] + sx[1], e[2] + sx[2]];
             }
             *row = [row[0] + sy[0], row[1] + sy[1], row[2] + sy[2]];
+        }
+    }
+
+    /// Rasterizes rows ry0..=ry1 band by band (a band: the rows of one row of 8x8 blocks),
+    /// without the groups of the block columns a band's entry of `hidden` sets (a band
+    /// hidden in every column of the box is only stepped over); `row` as in [`Rows::draw`].
+    #[inline(always)]
+    fn draw_bands(
+        &self,
+        vis: &mut impl Fragments,
+        row: &mut [i32x8; 3],
+        hidden: &[u8; BLOCKS],
+        ry1: i32,
+    ) {
+        let Rows {
+            tile_y,
+            gx0,
+            lx1,
+            sy,
+            ..
+        } = *self;
+        let all = (((2u32 << (lx1 >> 3)) - 1) & !((1u32 << (gx0 >> 3)) - 1)) as u8;
+        let mut y = self.ry0;
+        while y <= ry1 {
+            let band_end = (((y - tile_y) | 7) + tile_y).min(ry1);
+            let h = hidden[((y - tile_y) >> 3) as usize];
+            if h == all {
+                let n = i32x8::splat(band_end - y + 1);
+                *row = [row[0] + sy[0] * n, row[1] + sy[1] * n, row[2] + sy[2] * n];
+            } else {
+                self.draw::<true>(vis, row, y, band_end, u32::from(h));
+            }
+            y = band_end + 1;
         }
     }
 }
