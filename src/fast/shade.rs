@@ -437,7 +437,7 @@ impl PhongLanes {
         &self,
         a: &[f32x8; 7],
         covered: i32x8,
-        p: &ShadeParams,
+        p: &FrameContext,
         one: &mut OneMaterial,
         pixels: [u32; 2],
     ) -> V3 {
