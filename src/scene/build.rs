@@ -1,14 +1,45 @@
 //! Scenes built in code: the format's defaults as values ([`Scene::new`], [`Light::point`],
-//! [`Light::directional`], [`Material::new`]) and meshes from plain data
-//! ([`Mesh::from_triangles`]: positions, triangles and a normal rule). What they make is
+//! [`Light::directional`], [`Material::new`]), meshes from plain data
+//! ([`Mesh::from_triangles`]: positions, triangles and a normal rule), and the camera and
+//! lights of a mesh file rendered directly ([`Camera::framing`], [`Light::rig`]). What they make is
 //! checked by [`Scene::validate`], with the keys and messages of the scene file's checks;
 //! every renderer validates again before it draws.
 
 use glam::DVec3;
 
 use super::validate::{robust_normalize, validate_mesh};
-use super::{Light, LightPosition, Material, Mesh, Scene};
+use super::{Camera, Light, LightPosition, Material, Mesh, Projection, Scene};
 use crate::Result;
+
+/// The framing camera's vertical field of view (the format's default).
+const FRAMING_FOVY_DEG: f64 = 45.0;
+
+/// The framing camera's direction from the bounds' centre (front, right, above: glTF's
+/// front faces +z, its up is +y).
+const FRAMING_VIEW: DVec3 = DVec3::new(1.0, 1.0, 2.0);
+
+/// A rig light: where it shines from in the camera's axes (right, up, backward), its
+/// diffuse and its specular intensity.
+struct RigLight {
+    from: DVec3,
+    diffuse: f64,
+    specular: f64,
+}
+
+/// The default rig: a key light above right of the camera, a weaker fill from its left
+/// without a highlight.
+const RIG: [RigLight; 2] = [
+    RigLight {
+        from: DVec3::new(1.0, 1.5, 1.0),
+        diffuse: 0.8,
+        specular: 0.8,
+    },
+    RigLight {
+        from: DVec3::new(-1.5, 0.25, 1.0),
+        diffuse: 0.3,
+        specular: 0.0,
+    },
+];
 
 /// Where a mesh built in code gets its vertex normals.
 #[derive(Clone, Debug, PartialEq)]
@@ -83,6 +114,47 @@ impl Light {
             position: LightPosition::Directional(d),
             ..Light::point(DVec3::ZERO)
         }
+    }
+}
+
+impl Camera {
+    /// The camera a mesh file rendered directly gets where it has none (a glTF file
+    /// without a camera, [`Scene::from_gltf`]): a 45-degree perspective view from the
+    /// front, right and above (+z, +x, +y; up +y) whose vertical field of view holds the
+    /// sphere of `radius` around `centre` (radius 1 where it is not positive), near and
+    /// far planes around it. `(centre, radius)` is typically [`Scene::centre_and_radius`].
+    pub fn framing((centre, radius): (DVec3, f64)) -> Camera {
+        let r = if radius > 0.0 { radius } else { 1.0 };
+        let d = r / (FRAMING_FOVY_DEG * 0.5).to_radians().sin();
+        Camera {
+            eye: centre + robust_normalize(FRAMING_VIEW) * d,
+            target: centre,
+            up: DVec3::Y,
+            projection: Projection::Perspective {
+                fovy_deg: FRAMING_FOVY_DEG,
+            },
+            near: (d - r) * 0.5,
+            far: (d + r) * 2.0,
+        }
+    }
+}
+
+impl Light {
+    /// The lights a mesh file rendered directly gets where it places none (as
+    /// [`Camera::framing`]): two directional lights in `camera`'s axes, a key light above
+    /// right of the camera (diffuse and specular 0.8) and a weaker fill from its left
+    /// without a highlight (diffuse 0.3).
+    pub fn rig(camera: &Camera) -> Vec<Light> {
+        let back = robust_normalize(camera.eye - camera.target);
+        let right = robust_normalize(camera.up.cross(back));
+        let up = back.cross(right);
+        RIG.iter()
+            .map(|l| Light {
+                diffuse: DVec3::splat(l.diffuse),
+                specular: DVec3::splat(l.specular),
+                ..Light::directional(right * l.from.x + up * l.from.y + back * l.from.z)
+            })
+            .collect()
     }
 }
 

@@ -23,13 +23,6 @@ use super::validate::{SPOT_EXPONENT, check_camera, robust_normalize};
 use super::{Camera, Encoding, Light, MAX_SIDE, Projection, Scene, Shading};
 use crate::Result;
 
-/// The framing camera's vertical field of view (the format's default).
-const FRAMING_FOVY_DEG: f64 = 45.0;
-
-/// The framing camera's direction from the bounds' centre (front, right, above: glTF's
-/// front faces +z, its up is +y).
-const FRAMING_VIEW: DVec3 = DVec3::new(1.0, 1.0, 2.0);
-
 /// A light's `range` r as the linear attenuation factor `RANGE_LINEAR * r` beside glTF's
 /// inverse square (`attenuation = [0, RANGE_LINEAR * r, 1]`): the factor whose falloff
 /// 1 / (d^2 + k d) stays nearest, as a ratio, to glTF's recommended windowed falloff
@@ -40,29 +33,6 @@ const RANGE_LINEAR: f64 = 0.15;
 
 /// The format's largest spot exponent: a spot whose cones are too narrow for one.
 const MAX_SPOT_EXPONENT: f64 = 10000.0;
-
-/// A rig light: where it shines from in the camera's axes (right, up, backward), its
-/// diffuse and its specular intensity.
-struct RigLight {
-    from: DVec3,
-    diffuse: f64,
-    specular: f64,
-}
-
-/// The default rig: a key light above right of the camera, a weaker fill from its left
-/// without a highlight.
-const RIG: [RigLight; 2] = [
-    RigLight {
-        from: DVec3::new(1.0, 1.5, 1.0),
-        diffuse: 0.8,
-        specular: 0.8,
-    },
-    RigLight {
-        from: DVec3::new(-1.5, 0.25, 1.0),
-        diffuse: 0.3,
-        specular: 0.0,
-    },
-];
 
 /// The cameras and lights the scene's nodes place, in node order, with their world
 /// transforms and nodes.
@@ -101,7 +71,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
             scene.camera = camera;
         }
         None => {
-            scene.camera = framing_camera(bounds);
+            scene.camera = Camera::framing(bounds);
             check_camera(&scene.camera, scene.output.width, scene.output.height).map_err(|p| {
                 src.err(
                     "(bounds)",
@@ -135,7 +105,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
         ));
     }
     if placed.lights.is_empty() {
-        scene.lights = rig(&scene.camera);
+        scene.lights = Light::rig(&scene.camera);
     }
     Ok(scene)
 }
@@ -285,37 +255,6 @@ fn file_camera(
         }
         (Checked::Invalid, _, _) => Err(src.err(&format!("{key}.type"), "unknown camera type")),
     }
-}
-
-/// A camera whose view holds the sphere around the meshes' bounds (radius 1 where they
-/// have none) in its vertical field of view, from [`FRAMING_VIEW`].
-fn framing_camera((centre, radius): (DVec3, f64)) -> Camera {
-    let r = if radius > 0.0 { radius } else { 1.0 };
-    let d = r / (FRAMING_FOVY_DEG * 0.5).to_radians().sin();
-    Camera {
-        eye: centre + robust_normalize(FRAMING_VIEW) * d,
-        target: centre,
-        up: DVec3::Y,
-        projection: Projection::Perspective {
-            fovy_deg: FRAMING_FOVY_DEG,
-        },
-        near: (d - r) * 0.5,
-        far: (d + r) * 2.0,
-    }
-}
-
-/// [`RIG`] in the axes of `camera` (right, up, backward).
-fn rig(camera: &Camera) -> Vec<Light> {
-    let back = robust_normalize(camera.eye - camera.target);
-    let right = robust_normalize(camera.up.cross(back));
-    let up = back.cross(right);
-    RIG.iter()
-        .map(|l| Light {
-            diffuse: DVec3::splat(l.diffuse),
-            specular: DVec3::splat(l.specular),
-            ..Light::directional(right * l.from.x + up * l.from.y + back * l.from.z)
-        })
-        .collect()
 }
 
 /// Light `index` placed by `world` (node `node`): colour times intensity over pi as the
