@@ -1,6 +1,7 @@
 """Seconds per view of a prepared scene rendered from Python: VIEWS views of a scene on
 a circle around its camera's target, each a set_camera and a render into a new uint8
-array (and again into one `out` array), against the library's own frame time of the
+array (and again into one `out` array; then the scene's own view VIEWS times, what
+`machband bench` renders), against the library's own frame time of the
 same scene file at the same size (`machband bench --json`, run here on a copy of the
 file with the width and height replaced and its OBJ paths made absolute). Usage:
 
@@ -32,12 +33,14 @@ def orbit(camera, k, views):
     return (tx + dx * math.cos(a) - dz * math.sin(a), ey, tz + dx * math.sin(a) + dz * math.cos(a))
 
 
-def timed(renderer, prepared, views, out=None):
+def timed(renderer, prepared, views, out=None, move=True):
+    """Seconds of each of `views` views: set_camera (where `move`) and render."""
     camera = prepared.camera
     times = []
     for k in range(views):
         start = time.perf_counter()
-        prepared.set_camera(eye=orbit(camera, k, views))
+        if move:
+            prepared.set_camera(eye=orbit(camera, k, views))
         renderer.render(prepared, out=out)
         times.append(time.perf_counter() - start)
     prepared.set_camera(eye=camera["eye"])
@@ -81,10 +84,12 @@ def main():
     print(f"{args.scene} at {args.width}x{args.height}, {args.shading}, {scene.triangles} "
           f"triangles, {renderer.threads} threads, {args.views} views")
     medians = {}
-    for name, o in (("new array", None), ("out=", out)):
-        t = timed(renderer, prepared, args.views, o)
+    runs = (("orbit, new array", None, True), ("orbit, out=", out, True),
+            ("one view, out=", out, False))
+    for name, o, move in runs:
+        t = timed(renderer, prepared, args.views, o, move)
         medians[name] = 1e3 * statistics.median(t)
-        print(f"python, {name:9}: {sum(t):.3f} s, mean {1e3 * statistics.mean(t):.3f} ms, "
+        print(f"python, {name:16}: {sum(t):.3f} s, mean {1e3 * statistics.mean(t):.3f} ms, "
               f"median {medians[name]:.3f} ms per view")
     bench = [args.cli, "bench", "--json", "--shading", args.shading, "--threads",
              str(args.threads), "--frames", str(args.views), str(path)]
@@ -92,7 +97,7 @@ def main():
     lib = json.loads(line.strip().splitlines()[-1])["median_ms"]
     print(f"library (machband bench --json, {args.views} frames of one view): median {lib:.3f} ms")
     for name, m in medians.items():
-        print(f"python overhead, {name:9}: {m - lib:+.3f} ms per view ({m / lib:.2f}x)")
+        print(f"python overhead, {name:16}: {m - lib:+.3f} ms per view ({m / lib:.2f}x)")
 
 
 if __name__ == "__main__":
