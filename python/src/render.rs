@@ -43,12 +43,21 @@ pub struct PyPrepared {
     prepared: RwLock<Prepared>,
 }
 
-/// A RuntimeError for a lock another thread holds.
-fn busy(what: &str) -> PyErr {
-    PyRuntimeError::new_err(format!(
-        "this {what} is in use by another thread (a render in progress); a Renderer \
-         renders one frame at a time: use one Renderer per thread"
-    ))
+/// The RuntimeError of a renderer that another thread is rendering with.
+fn renderer_busy() -> PyErr {
+    PyRuntimeError::new_err(
+        "this Renderer is rendering on another thread; a Renderer renders one frame at a \
+         time: use one Renderer per thread",
+    )
+}
+
+/// The RuntimeError of a prepared scene that another thread is rendering (for a change)
+/// or changing (for a render).
+fn prepared_busy() -> PyErr {
+    PyRuntimeError::new_err(
+        "this Prepared is being rendered or changed on another thread; change its camera \
+         between renders, or prepare a scene per thread",
+    )
 }
 
 impl PyRenderer {
@@ -59,7 +68,7 @@ impl PyRenderer {
         match self.renderer.try_lock() {
             Ok(guard) => Ok(guard),
             Err(TryLockError::Poisoned(poisoned)) => Ok(poisoned.into_inner()),
-            Err(TryLockError::WouldBlock) => Err(busy("Renderer")),
+            Err(TryLockError::WouldBlock) => Err(renderer_busy()),
         }
     }
 }
@@ -122,10 +131,11 @@ impl PyRenderer {
             Ok(out)
         } else if let Ok(scene) = scene.cast::<PyScene>() {
             let scene = scene.borrow().scene.clone();
-            let out = output(py, frame_size(&scene), linear, out)?;
+            // Prepared first: a scene it refuses is a SceneError before `out` is looked at.
             let prepared = py
                 .detach(|| Prepared::new(scene))
                 .map_err(|e| to_py(py, e))?;
+            let out = output(py, frame_size(prepared.scene()), linear, out)?;
             self.render_into(py, &prepared, linear, &out)?;
             Ok(out)
         } else {
@@ -249,7 +259,7 @@ impl PyPrepared {
         match self.prepared.try_write() {
             Ok(guard) => Ok(guard),
             Err(TryLockError::Poisoned(poisoned)) => Ok(poisoned.into_inner()),
-            Err(TryLockError::WouldBlock) => Err(busy("Prepared")),
+            Err(TryLockError::WouldBlock) => Err(prepared_busy()),
         }
     }
 
@@ -259,7 +269,7 @@ impl PyPrepared {
         match self.prepared.try_read() {
             Ok(guard) => Ok(guard),
             Err(TryLockError::Poisoned(poisoned)) => Ok(poisoned.into_inner()),
-            Err(TryLockError::WouldBlock) => Err(busy("Prepared")),
+            Err(TryLockError::WouldBlock) => Err(prepared_busy()),
         }
     }
 }

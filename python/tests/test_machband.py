@@ -61,6 +61,15 @@ def test_loaded_scene_is_the_cli_png(renderer, cli_render):
     assert np.array_equal(renderer.render(scene), expected)
 
 
+@pytest.mark.parametrize("name", ["camera_lights.glb", "cube_trs.glb"])
+def test_gltf_rendered_directly_is_the_cli_png(renderer, cli_render, name):
+    path = machband_repo() / "tests" / "data" / "gltf" / name
+    expected = cli_render(path, "--width", 80, "--height", 60)
+    scene = machband.Scene.load(path)
+    scene.width, scene.height = 80, 60
+    assert np.array_equal(renderer.render(scene), expected)
+
+
 def machband_repo():
     from conftest import REPO
 
@@ -243,6 +252,16 @@ def test_scene_errors_carry_the_library_message(renderer, tmp_path):
         renderer.render(np.zeros(3))
 
 
+def test_the_readme_example_runs():
+    readme = (machband_repo() / "README.md").read_text()
+    section = readme[readme.index("## From Python") :]
+    code = section[section.index("```python\n") + 10 : section.index("```\n", 10)]
+    names = {}
+    exec(compile(code, "README.md (From Python)", "exec"), names)
+    image = names["image"]
+    assert image.shape == (480, 640, 4) and image[..., :3].any()
+
+
 def test_everything_has_a_docstring():
     for cls in (machband.Scene, machband.Renderer, machband.Prepared, machband.SceneError):
         assert cls.__doc__, cls
@@ -280,6 +299,45 @@ def test_a_renderer_shared_by_threads_refuses_or_serialises():
     assert len(results) == 12
     assert all(r is True or r == "busy" for r in results), results
     assert results.count(True) >= 6, "each render that ran gives the same bytes"
+
+
+def test_a_camera_change_during_a_render_is_refused_or_done():
+    """set_camera from one thread while another renders the same Prepared: each change
+    either happens (between renders) or raises RuntimeError; every render is one of the
+    two views' bytes."""
+    renderer = machband.Renderer(threads=2)
+    scene = small_default(320, 180)
+    scene.samples = 16
+    prepared = renderer.prepare(scene)
+    eye = prepared.camera["eye"]
+    other = (eye[0] + 1.0, eye[1], eye[2])
+    views = [renderer.render(prepared)]
+    prepared.set_camera(eye=other)
+    views.append(renderer.render(prepared))
+    prepared.set_camera(eye=eye)
+    done, renders = threading.Event(), []
+
+    def render():
+        while not done.is_set():
+            image = renderer.render(prepared)
+            renders.append(any(np.array_equal(image, v) for v in views))
+
+    worker = threading.Thread(target=render)
+    worker.start()
+    outcomes = []
+    try:
+        for k in range(200):
+            try:
+                prepared.set_camera(eye=other if k % 2 else eye)
+                outcomes.append("set")
+            except RuntimeError as e:
+                assert "Prepared" in str(e)
+                outcomes.append("busy")
+    finally:
+        done.set()
+        worker.join()
+    assert renders and all(renders)
+    assert len(outcomes) == 200
 
 
 def test_the_gil_is_released_while_rendering():
