@@ -249,7 +249,9 @@ impl<'a> RowJobs<'a> {
     /// Every row of tiles, in parallel, into `px` (pixels of kind `T` in encoding `enc`;
     /// none for the coverage counts) and `coverage`; `after(tile_row, its_pixels)` runs
     /// on each row's pixels once they are stored. Rows after a cancel are skipped.
-    fn run<T: Pixel>(
+    /// (`T` is a pixel of both levels' tile stages: one trait where the build has AVX2,
+    /// the AVX2 level's own copy besides where it is compiled a second time.)
+    fn run<T: Pixel + avx2::Pixel>(
         &self,
         scratch: &mut [TileScratch],
         px: Option<&mut [T]>,

@@ -38,6 +38,7 @@ mod avx2;
     not(all(target_feature = "avx2", target_feature = "fma"))
 )))]
 mod avx2 {
+    pub(super) use super::framebuffer::Pixel;
     pub(super) use super::{chunk, tile, vertex};
     pub fn available() -> bool {
         false

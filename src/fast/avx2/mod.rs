@@ -34,6 +34,10 @@ mod light;
 
 #[path = "../framebuffer.rs"]
 mod framebuffer;
+/// This level's pixel trait (its own copy of the base level's, implemented for the same
+/// pixel kinds): what the driver's generic row job needs of a pixel to run this level's
+/// tile stage on it.
+pub(super) use framebuffer::Pixel;
 
 #[path = "../vertex.rs"]
 pub mod vertex;
