@@ -385,6 +385,22 @@ fn point_light_at_1e20_overflowed_in_f32() {
     }
 }
 
+/// The fast and the reference image of `scene`, after asserting that neither holds a NaN
+/// value (`what` names the case).
+fn frames_without_nan(scene: &Scene, what: &str) -> [machband::Image; 2] {
+    let fast = Renderer::new(1)
+        .expect("pool")
+        .render_frame(scene)
+        .expect("fast")
+        .image;
+    let reference = machband::reference::render(scene).expect("reference").image;
+    for (who, image) in [("fast", &fast), ("reference", &reference)] {
+        let nan = image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
+        assert_eq!(nan, 0, "{what}: {who} has {nan} NaN values");
+    }
+    [fast, reference]
+}
+
 /// Regression (found by the `render_small` fuzz target, fixed in src/fast/setup.rs and
 /// src/fast/clip.rs): with attenuation [0, 0, 0] every lit colour is +infinity, and with
 /// `clamp = false` the Gouraud colour planes through infinite vertex colours were
@@ -402,21 +418,11 @@ fn infinite_gouraud_colours_interpolated_to_nan() {
                  [[mesh]]\nplane = {{ size = [6.0, 6.0], subdivisions = [3, 3] }}\n"
             );
             let scene = parse(&text).unwrap_or_else(|e| panic!("{e}"));
-            let fast = Renderer::new(1)
-                .expect("pool")
-                .render_frame(&scene)
-                .expect("fast");
-            let reference = machband::reference::render(&scene).expect("reference");
-            for (who, image) in [("fast", &fast.image), ("reference", &reference.image)] {
-                let nan = image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
-                assert_eq!(
-                    nan, 0,
-                    "{shading}, {samples} samples: {who} has {nan} NaN values"
-                );
-            }
+            let [fast, reference] =
+                frames_without_nan(&scene, &format!("{shading}, {samples} samples"));
             // The pixel at the centre sees the lit plane: +infinity in red, both renderers.
             let centre = ((12 * 32) + 16) as usize;
-            for (who, image) in [("fast", &fast.image), ("reference", &reference.image)] {
+            for (who, image) in [("fast", &fast), ("reference", &reference)] {
                 let c = image.pixels[centre][0];
                 assert!(
                     c == f32::INFINITY,
@@ -547,18 +553,7 @@ fn far_shading_point_overflowed_the_light_distance() {
                  [[mesh]]\nobj = \"far-point.obj\"\nmaterial = \"m\"\n"
             );
             let scene = parse(&text).unwrap_or_else(|e| panic!("{e}"));
-            let fast = Renderer::new(1)
-                .expect("pool")
-                .render_frame(&scene)
-                .expect("fast");
-            let reference = machband::reference::render(&scene).expect("reference");
-            for (who, image) in [("fast", &fast.image), ("reference", &reference.image)] {
-                let nan = image.pixels.iter().flatten().filter(|c| c.is_nan()).count();
-                assert_eq!(
-                    nan, 0,
-                    "{shading}, {samples} samples: {who} has {nan} NaN values"
-                );
-            }
+            frames_without_nan(&scene, &format!("{shading}, {samples} samples"));
         }
     }
 }
