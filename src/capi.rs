@@ -88,7 +88,10 @@ struct Failure {
 impl From<Error> for Failure {
     fn from(e: Error) -> Failure {
         let code = match &e {
-            Error::Scene { .. } | Error::InvalidScene { .. } | Error::Mesh { .. } => MB_ERR_SCENE,
+            Error::Scene { .. }
+            | Error::InvalidScene { .. }
+            | Error::Mesh { .. }
+            | Error::Strict { .. } => MB_ERR_SCENE,
             Error::Io { .. } => MB_ERR_IO,
             Error::Size { .. } => MB_ERR_SIZE,
             Error::OutOfMemory { .. } => MB_ERR_MEMORY,

@@ -106,6 +106,14 @@ pub enum Error {
     /// option combination), with what to change.
     #[error("{0}")]
     Invalid(String),
+    /// A scene that loaded with warnings, refused because the caller asked for none
+    /// ([`crate::Scene::deny_warnings`], the command line's `--strict`): each warning as
+    /// it was reported (naming the file and line).
+    #[error("{} warning(s) refused as errors (strict): {}", warnings.len(), warnings.join("; "))]
+    Strict {
+        /// The scene's warnings, in the order they were reported.
+        warnings: Vec<String>,
+    },
     /// The progress callback asked to stop ([`crate::ProgressFn`]); the target is partly drawn.
     #[error("cancelled after {done} of {total} {unit}")]
     Cancelled {

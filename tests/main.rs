@@ -14,6 +14,7 @@ mod buffers;
 mod capi;
 mod cli;
 mod culling;
+mod defects;
 mod fast_vs_reference;
 mod fuzz_regressions;
 mod gltf;

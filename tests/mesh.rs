@@ -980,14 +980,15 @@ f 2//3 3//3 4//3
     let m = ok(&d);
     assert_eq!(m.positions.len(), 4);
     assert_eq!(m.triangles, vec![[0, 2, 1], [0, 1, 3], [1, 2, 3]]);
-    // A zero-length normal that "auto" would use is an error naming the vn line.
-    let e = obj(
+    // A zero-length normal that "auto" would use gets the averaged normal of the faces
+    // using its vertex (here the one face's normal); tests/defects.rs checks its warning.
+    let m = obj(
         &dir,
         "zero.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 0\nf 1//1 2//2 3//1\n",
     )
-    .expect_err("zero normal");
-    assert_mesh_error(e, "zero.obj", 5, "zero length");
+    .expect("a zero normal is repaired");
+    assert_eq!(m.normals, vec![DVec3::Z; 3]);
     // ... but not under "average", nor when some corner lacks a normal.
     let mut d = desc(MeshSource::Obj(dir.join("zero.obj")));
     d.normals = NormalRule::Average;

@@ -96,21 +96,6 @@ fn bad_materials_name_file_and_line() {
     let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\n";
     // (MTL text or None, OBJ text, file named, line, message part)
     let cases: &[(Option<&str>, &str, &str, usize, &str)] = &[
-        (
-            None,
-            "mtllib none.mtl\nusemtl a\nf 1 2 3\n",
-            "m.obj",
-            1,
-            "cannot read",
-        ),
-        (
-            Some("newmtl a\n"),
-            "mtllib x.mtl\nusemtl b\nf 1 2 3\n",
-            "m.obj",
-            2,
-            "no material named \"b\"",
-        ),
-        (None, "usemtl a\nf 1 2 3\n", "m.obj", 1, "no mtllib"),
         (None, "mtllib\n", "m.obj", 1, "expected a file name"),
         (
             Some("Kd 1 1 1\n"),

@@ -173,6 +173,11 @@ struct RenderArgs {
     /// linear frame does not fit in the memory available.
     #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(1..=32768))]
     band_rows: Option<u32>,
+    /// Refuse a scene that loads with warnings (a real file's small defects that are
+    /// otherwise repaired: a zero-length normal, an undefined material, a skipped glTF
+    /// feature), naming each, and write nothing.
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -286,6 +291,7 @@ impl Failure {
             | E::InvalidScene { .. }
             | E::Size { .. }
             | E::Mesh { .. }
+            | E::Strict { .. }
             | E::Buffer(_)
             | E::Invalid(_) => Failure::input(message),
             // I/O, memory, threads, a cancelled render, and kinds added later: a retry
@@ -491,6 +497,9 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         None => Animated::default_scene(),
     };
     let animated = loaded.map_err(|e| Failure::of("cannot load scene", &e))?;
+    if args.strict {
+        (animated.scene.deny_warnings()).map_err(|e| Failure::of("cannot load scene", &e))?;
+    }
     for warning in &animated.scene.warnings {
         eprintln!("warning: {warning}");
     }

@@ -195,7 +195,8 @@ impl Mesh {
                 mesh.normals = vec![DVec3::Z; mesh.positions.len()];
                 check(&mesh)?;
                 if normals == Normals::Average {
-                    mesh.normals = super::mesh::average_normals(&mesh.positions, &mesh.triangles);
+                    mesh.normals =
+                        super::geometry::average_normals(&mesh.positions, &mesh.triangles);
                 } else {
                     mesh = faceted(&mesh)?;
                 }

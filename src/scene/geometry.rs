@@ -53,3 +53,42 @@ pub(crate) fn unit(v: DVec3) -> Option<DVec3> {
     let w = v / m;
     Some(w / w.length())
 }
+
+/// The unit face normal, or `None` for a degenerate triangle (the same test as
+/// [`super::mesh::face_normal`]).
+fn try_face_normal(p0: DVec3, p1: DVec3, p2: DVec3) -> Option<DVec3> {
+    let c = (p1 - p0).cross(p2 - p0);
+    let len = c.length();
+    (len > 0.0 && len.is_finite()).then(|| c / len)
+}
+
+/// The "average" rule, per vertex index: the normalised sum of the unit normals of the
+/// non-degenerate triangles using the vertex; where that sum is zero (shorter than 1e-12
+/// per contributing triangle, i.e. zero up to rounding), the first such triangle's normal;
+/// a vertex of no such triangle gets (0, 0, 1).
+pub(crate) fn average_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut sum = vec![DVec3::ZERO; positions.len()];
+    let mut first: Vec<Option<DVec3>> = vec![None; positions.len()];
+    let mut count = vec![0u32; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let Some(n) = try_face_normal(positions[a], positions[b], positions[c]) else {
+            continue;
+        };
+        // A non-degenerate triangle has three distinct indices.
+        for i in [a, b, c] {
+            sum[i] += n;
+            count[i] += 1;
+            first[i].get_or_insert(n);
+        }
+    }
+    sum.iter()
+        .zip(&first)
+        .zip(&count)
+        .map(|((&s, &f), &k)| match f {
+            None => DVec3::Z,
+            Some(f) if s.length() <= 1e-12 * k as f64 => f,
+            Some(f) => unit(s).unwrap_or(f),
+        })
+        .collect()
+}

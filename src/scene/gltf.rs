@@ -14,7 +14,8 @@
 //! malformed JSON or GLB (a `NaN` or `Infinity` by its JSON path), a glTF that fails validation (the crate's JSON paths), a
 //! buffer that is missing, short or a data URI, an accessor whose bytes lie outside its
 //! buffer or of the wrong type, a sparse accessor, an index past the primitive's
-//! vertices, a non-finite value, a zero normal that "auto" would use, a node cycle.
+//! vertices, a non-finite value, a node cycle. A zero normal that "auto" would use is
+//! one warning line with a count: its vertices get the averaged normal of their faces.
 
 use std::path::Path;
 
@@ -22,7 +23,7 @@ use glam::{DMat3, DMat4, DVec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
-use super::geometry::{Geometry, NO_MATERIAL, check_counts, unit};
+use super::geometry::{Geometry, NO_MATERIAL, average_normals, check_counts, unit};
 use super::{Material, SpecularWeight};
 use crate::{Error, Result};
 
@@ -51,6 +52,9 @@ struct Walk<'a> {
     normals: Vec<DVec3>,
     /// Primitives drawn without a `NORMAL`.
     without_normals: usize,
+    /// Vertices whose `NORMAL` is a zero vector, and the first one's accessor and element.
+    zero_normals: Vec<u32>,
+    first_zero_normal: Option<(String, usize)>,
     primitives: usize,
     skipped_modes: Vec<&'static str>,
     morph_targets: usize,
@@ -77,6 +81,8 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
         geometry: Geometry::default(),
         normals: Vec::new(),
         without_normals: 0,
+        zero_normals: Vec::new(),
+        first_zero_normal: None,
         primitives: 0,
         skipped_modes: Vec::new(),
         morph_targets: 0,
@@ -456,9 +462,12 @@ impl Walk<'_> {
         match normals {
             Some((v, k)) => {
                 for (i, &q) in v.iter().enumerate() {
-                    let u = unit(normal_matrix * q)
-                        .ok_or_else(|| self.src.err(&k, format!("element {i} is a zero vector")))?;
-                    self.normals.push(u);
+                    let u = unit(normal_matrix * q);
+                    if u.is_none() {
+                        self.zero_normals.push((base + i as u64) as u32);
+                        self.first_zero_normal.get_or_insert_with(|| (k.clone(), i));
+                    }
+                    self.normals.push(u.unwrap_or(DVec3::ZERO));
                 }
             }
             None => {
@@ -580,6 +589,21 @@ impl Walk<'_> {
         Ok(out)
     }
 
+    /// Gives the vertices whose `NORMAL` is a zero vector the "average" rule's normal over
+    /// the triangles that use them, and says so in one line.
+    fn repair_zero_normals(&mut self, g: &Geometry) -> Option<String> {
+        let (key, element) = self.first_zero_normal.as_ref()?;
+        let averaged = average_normals(&g.positions, &g.triangles);
+        for &v in &self.zero_normals {
+            self.normals[v as usize] = averaged[v as usize];
+        }
+        Some(format!(
+            "{key}: {} zero-length normal(s) (the first: element {element}); their vertices \
+             get the averaged normal of their faces",
+            self.zero_normals.len()
+        ))
+    }
+
     /// The geometry with its normals (all the file's, or none), its materials, and the
     /// warnings.
     fn finish(mut self, doc: &gltf::Document, with_materials: bool) -> Result<Geometry> {
@@ -588,6 +612,9 @@ impl Walk<'_> {
             g.warnings.push(format!("{}: {m}", self.src.path.display()))
         };
         if self.without_normals == 0 && self.corner_normals && self.primitives > 0 {
+            if let Some(warning) = self.repair_zero_normals(&g) {
+                warn(&mut g, warning);
+            }
             g.normals = Some(std::mem::take(&mut self.normals));
         } else if self.corner_normals && self.without_normals < self.primitives {
             warn(

@@ -14,7 +14,7 @@ pub use super::geometry::MAX_ELEMENTS;
 use std::collections::HashMap;
 
 use super::Material;
-use super::geometry::{Geometry, NO_MATERIAL, check_counts, unit};
+use super::geometry::{Geometry, NO_MATERIAL, average_normals, check_counts, unit};
 use super::obj::load_obj;
 use super::validate::{MAX_MAGNITUDE, within_magnitude};
 use crate::{Error, Result};
@@ -167,7 +167,7 @@ impl Mesh {
 ///    the teapot module (`src/scene/teapot.rs`) documents it, or the OBJ file (see below);
 /// 2. vertex normals by the rule: "auto" keeps the source's normals (analytic; an OBJ's
 ///    when every face corner has one, with vertices split by (v, vn) pair in order of first
-///    use), else averages; "average" as [`average_normals`], in object space;
+///    use), else averages; "average" as [`average_normals`](super::geometry::average_normals), in object space;
 /// 3. `p' = T * Rz * Ry * Rx * S * p`, `n' = normalize(M^-T n)`, each triangle reversed
 ///    where det(S) < 0;
 /// 4. "face": each triangle gets three vertices of its own carrying its world-space face
@@ -569,45 +569,6 @@ fn procedural_counts(source: &MeshSource) -> Option<(u128, u128)> {
 fn reserve<T>(v: &mut Vec<T>, n: usize, what: &str) -> Result<()> {
     v.try_reserve_exact(n)
         .map_err(|e| Error::Invalid(format!("mesh: cannot allocate {n} {what}: {e}")))
-}
-
-/// The unit face normal, or `None` for a degenerate triangle (the same test as
-/// [`face_normal`]).
-fn try_face_normal(p0: DVec3, p1: DVec3, p2: DVec3) -> Option<DVec3> {
-    let c = (p1 - p0).cross(p2 - p0);
-    let len = c.length();
-    (len > 0.0 && len.is_finite()).then(|| c / len)
-}
-
-/// The "average" rule, per vertex index: the normalised sum of the unit normals of the
-/// non-degenerate triangles using the vertex; where that sum is zero (shorter than 1e-12
-/// per contributing triangle, i.e. zero up to rounding), the first such triangle's normal;
-/// a vertex of no such triangle gets (0, 0, 1).
-pub fn average_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
-    let mut sum = vec![DVec3::ZERO; positions.len()];
-    let mut first: Vec<Option<DVec3>> = vec![None; positions.len()];
-    let mut count = vec![0u32; positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| i as usize);
-        let Some(n) = try_face_normal(positions[a], positions[b], positions[c]) else {
-            continue;
-        };
-        // A non-degenerate triangle has three distinct indices.
-        for i in [a, b, c] {
-            sum[i] += n;
-            count[i] += 1;
-            first[i].get_or_insert(n);
-        }
-    }
-    sum.iter()
-        .zip(&first)
-        .zip(&count)
-        .map(|((&s, &f), &k)| match f {
-            None => DVec3::Z,
-            Some(f) if s.length() <= 1e-12 * k as f64 => f,
-            Some(f) => unit(s).unwrap_or(f),
-        })
-        .collect()
 }
 
 /// Empty vectors with room for `v` vertices (positions and normals) and `t` triangles;

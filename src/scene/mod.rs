@@ -330,6 +330,18 @@ impl Scene {
             .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
     }
 
+    /// An error listing [`Scene::warnings`] where there are any ([`crate::Error::Strict`]):
+    /// for a pipeline that wants a real file's small defects (a zero-length normal, an
+    /// undefined `usemtl`, a skipped glTF feature) refused rather than repaired.
+    pub fn deny_warnings(&self) -> Result<()> {
+        if self.warnings.is_empty() {
+            return Ok(());
+        }
+        Err(crate::Error::Strict {
+            warnings: self.warnings.clone(),
+        })
+    }
+
     /// The built-in default scene (its teapot and meshes need no files).
     pub fn default_scene() -> Result<Scene> {
         parse::parse_scene(

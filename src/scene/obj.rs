@@ -8,12 +8,16 @@
 //! anything after `#` is ignored. Vertices are the file's `v` entries in file order (all
 //! of them, used or not). Materials: `mtllib` names MTL files (paths relative to the
 //! OBJ's folder, read by [`super::mtl`]) and `usemtl name` gives the faces after it that
-//! material of those files (faces before the first `usemtl` get none: the mesh's own). A file without faces gives an empty mesh. Errors name the file
-//! and line: bad or non-finite numbers, index 0 or out of range, faces of fewer than 3
-//! corners, a zero-length normal that "auto" would use, a `usemtl` name that no
-//! `mtllib` file defines or a `usemtl` without any `mtllib`, an MTL file that cannot be
-//! read; an unreadable OBJ file is [`Error::Io`]; errors in an MTL file name that file
-//! and its line.
+//! material of those files (faces before the first `usemtl` get none: the mesh's own). A
+//! file without faces gives an empty mesh. Errors name the file and line: bad or
+//! non-finite numbers, index 0 or out of range, faces of fewer than 3 corners, an error
+//! inside an MTL file (naming that file and its line); an unreadable OBJ file is
+//! [`Error::Io`]. Small defects of real files, where the picture stays well defined, are
+//! one warning line each (with a count) in [`Geometry::warnings`]: a zero-length normal
+//! that "auto" would use (its vertices get the averaged normal of their faces), a
+//! `usemtl` name that no `mtllib` file defines or a `usemtl` without any `mtllib` (its
+//! faces get the mesh's material), an MTL file that cannot be read (its materials are
+//! missing). [`crate::Scene::deny_warnings`] turns them back into errors.
 //!
 //! The reader is our own rather than `tobj`, which reads f32, renumbers vertices per
 //! `g`/`o`/`usemtl` group (so "average" could not see across groups), turns `l` lines
@@ -27,7 +31,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::Material;
-use super::geometry::{Geometry, MAX_ELEMENTS, NO_MATERIAL, check_counts, unit};
+use super::geometry::{Geometry, MAX_ELEMENTS, NO_MATERIAL, average_normals, check_counts, unit};
 use super::mtl::load_mtl;
 use crate::{Error, Result};
 
@@ -85,11 +89,11 @@ pub(crate) fn load_obj(path: &Path, corner_normals: bool, materials: bool) -> Re
         source,
     })?;
     let src = Source { path };
-    let obj = read_statements(&src, &bytes)?;
-    let materials = if materials {
-        obj.materials(&src)?
+    let mut obj = read_statements(&src, &bytes)?;
+    let (materials, mut warnings) = if materials {
+        obj.resolve_materials(&src)?
     } else {
-        Vec::new()
+        (Vec::new(), Vec::new())
     };
     obj.check_ranges(&src)?;
     check_counts(
@@ -107,6 +111,8 @@ pub(crate) fn load_obj(path: &Path, corner_normals: bool, materials: bool) -> Re
         g.triangle_materials.clear();
     }
     g.materials = materials;
+    warnings.append(&mut g.warnings);
+    g.warnings = warnings;
     Ok(g)
 }
 
@@ -227,48 +233,81 @@ impl Statements {
     }
 
     /// The materials that `usemtl` names, in order of first use, from the `mtllib` files
-    /// (the first file that defines a name wins); none without `usemtl`.
-    fn materials(&self, src: &Source) -> Result<Vec<Material>> {
+    /// (the first file that defines a name wins); none without `usemtl`. A file that cannot
+    /// be read, and a name that no file defines, is a warning: its faces are remapped to
+    /// the mesh's own material ([`NO_MATERIAL`]), the others to their index in the list.
+    fn resolve_materials(&mut self, src: &Source) -> Result<(Vec<Material>, Vec<String>)> {
+        let mut warnings = Vec::new();
         if self.material_names.is_empty() {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), warnings));
         }
+        let library = self.library(src, &mut warnings)?;
+        let mut materials = Vec::new();
+        let mut undefined = Vec::new();
+        let index: Vec<u32> = (self.material_names.iter())
+            .map(
+                |(name, line)| match library.iter().find(|m| &m.name == name) {
+                    Some(m) => {
+                        materials.push(m.clone());
+                        materials.len() as u32 - 1
+                    }
+                    None => {
+                        undefined.push(format!("{name:?} (line {line})"));
+                        NO_MATERIAL
+                    }
+                },
+            )
+            .collect();
+        for m in &mut self.face_materials {
+            if *m != NO_MATERIAL {
+                *m = index[*m as usize];
+            }
+        }
+        if !undefined.is_empty() {
+            let faces = self.face_materials.iter().filter(|&&m| m == NO_MATERIAL);
+            warnings.push(format!(
+                "{}: usemtl: {} material name(s) that no mtllib file defines: {}; {}; their \
+                 {} face(s) get the mesh's material",
+                src.path.display(),
+                undefined.len(),
+                undefined.join(", "),
+                self.known_materials(&library),
+                faces.count(),
+            ));
+        }
+        Ok((materials, warnings))
+    }
+
+    /// Every material of the `mtllib` files, in file order; a file that cannot be read is
+    /// a warning (its materials are missing), an error inside one is an error.
+    fn library(&self, src: &Source, warnings: &mut Vec<String>) -> Result<Vec<Material>> {
         let dir = src.path.parent().unwrap_or(Path::new("."));
-        let mut library: Vec<Material> = Vec::new();
+        let mut library = Vec::new();
         for (name, line) in &self.libraries {
             let file = dir.join(name);
             match load_mtl(&file) {
                 Ok(ms) => library.extend(ms),
-                Err(Error::Io { source, .. }) => {
-                    return Err(src.err(
-                        *line,
-                        format!("mtllib: cannot read {}: {source}", file.display()),
-                    ));
-                }
+                Err(Error::Io { source, .. }) => warnings.push(format!(
+                    "{}:{line}: mtllib: cannot read {}: {source}; its materials are missing",
+                    src.path.display(),
+                    file.display()
+                )),
                 Err(e) => return Err(e),
             }
         }
-        self.material_names
-            .iter()
-            .map(|(name, line)| {
-                library
-                    .iter()
-                    .find(|m| &m.name == name)
-                    .cloned()
-                    .ok_or_else(|| {
-                        let known = if self.libraries.is_empty() {
-                            "the file has no mtllib".to_string()
-                        } else {
-                            let names: Vec<&str> =
-                                library.iter().map(|m| m.name.as_str()).collect();
-                            format!("the mtllib files define: {}", names.join(", "))
-                        };
-                        src.err(
-                            *line,
-                            format!("usemtl: no material named {name:?}; {known}"),
-                        )
-                    })
-            })
-            .collect()
+        Ok(library)
+    }
+
+    /// What the `mtllib` files define, for the warning about an undefined name.
+    fn known_materials(&self, library: &[Material]) -> String {
+        if self.libraries.is_empty() {
+            "the file has no mtllib".to_string()
+        } else if library.is_empty() {
+            "the mtllib files define none".to_string()
+        } else {
+            let names: Vec<&str> = library.iter().map(|m| m.name.as_str()).collect();
+            format!("the mtllib files define: {}", names.join(", "))
+        }
     }
 
     /// Per triangle (in fan order), its face's material.
@@ -343,6 +382,7 @@ impl Statements {
         let mut ids: HashMap<(u64, u64), u32> = HashMap::new();
         let mut vertex_normals = Vec::new();
         let mut corner_ids = Vec::with_capacity(self.corners.len());
+        let mut zero = ZeroNormals::default();
         for (range, line) in self.face_ranges() {
             for c in &self.corners[range] {
                 let vn = c.vn.unwrap_or(0);
@@ -352,28 +392,72 @@ impl Statements {
                 let next = ids.len() as u32;
                 let id = *ids.entry((c.v, vn)).or_insert(next);
                 if id == next {
-                    let n = unit(self.normals[vn as usize]).ok_or_else(|| {
-                        src.err(
-                            self.normal_lines[vn as usize],
-                            format!(
-                                "vn: normal {} has zero length (used by the face on line \
-                                 {line}); \"auto\" uses the file's normals",
-                                vn + 1
-                            ),
-                        )
-                    })?;
                     g.positions.push(self.positions[c.v as usize]);
-                    vertex_normals.push(n);
+                    let n = unit(self.normals[vn as usize]);
+                    if n.is_none() {
+                        zero.note(id, vn as usize, line);
+                    }
+                    vertex_normals.push(n.unwrap_or(DVec3::ZERO));
                 }
                 corner_ids.push(id);
             }
         }
-        g.normals = Some(vertex_normals);
         for (range, _) in self.face_ranges() {
             fan(&corner_ids[range], &mut g.triangles);
         }
+        if let Some(warning) = zero.replace(&g, &mut vertex_normals, self, src) {
+            g.warnings.push(warning);
+        }
+        g.normals = Some(vertex_normals);
         g.triangle_materials = self.triangle_materials();
         Ok(g)
+    }
+}
+
+/// The vertices whose `vn` has zero length: they get the "average" rule's normal over
+/// the faces that use them (one face: its face normal), with one warning line.
+#[derive(Default)]
+struct ZeroNormals {
+    vertices: Vec<u32>,
+    /// The distinct `vn` entries, and the first one's face line.
+    normals: std::collections::BTreeSet<usize>,
+    first_face_line: usize,
+}
+
+impl ZeroNormals {
+    /// Vertex `id` uses zero-length normal `vn`, first on the face on `line`.
+    fn note(&mut self, id: u32, vn: usize, line: usize) {
+        if self.vertices.is_empty() {
+            self.first_face_line = line;
+        }
+        self.vertices.push(id);
+        self.normals.insert(vn);
+    }
+
+    /// Replaces the noted vertices' normals in `normals` (of `g`'s vertices) and says so.
+    fn replace(
+        &self,
+        g: &Geometry,
+        normals: &mut [DVec3],
+        obj: &Statements,
+        src: &Source,
+    ) -> Option<String> {
+        let first = *self.normals.first()?;
+        let averaged = average_normals(&g.positions, &g.triangles);
+        for &v in &self.vertices {
+            normals[v as usize] = averaged[v as usize];
+        }
+        Some(format!(
+            "{}:{}: vn: {} zero-length normal(s) used by faces (the first here, normal {}, \
+             used by the face on line {}); their {} vertices get the averaged normal of \
+             their faces",
+            src.path.display(),
+            obj.normal_lines[first],
+            self.normals.len(),
+            first + 1,
+            self.first_face_line,
+            self.vertices.len(),
+        ))
     }
 }
 
