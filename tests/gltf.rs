@@ -232,3 +232,30 @@ fn third_party_files_render_as_their_toml_scenes() {
         );
     }
 }
+
+#[test]
+fn an_embedded_data_uri_buffer_reads_as_its_bin_file() {
+    // Khronos' Box sample, its buffer as a base64 data: URI and as a .bin beside it.
+    let embedded = Scene::from_gltf(&data().join("khronos/Box-embedded.gltf")).expect("embedded");
+    let separate = Scene::from_gltf(&data().join("khronos/Box.gltf")).expect("separate");
+    assert!(embedded.warnings.is_empty(), "{:?}", embedded.warnings);
+    assert_eq!(embedded.triangle_count(), 12);
+    assert_eq!(embedded.meshes.len(), separate.meshes.len());
+    for (a, b) in embedded.meshes.iter().zip(&separate.meshes) {
+        assert_eq!((&a.positions, &a.normals), (&b.positions, &b.normals));
+        assert_eq!(a.triangles, b.triangles);
+    }
+    let mut r = machband::Renderer::new(1).expect("renderer");
+    let (mut e, mut s) = (embedded, separate);
+    (
+        e.output.width,
+        e.output.height,
+        s.output.width,
+        s.output.height,
+    ) = (32, 24, 32, 24);
+    let (a, b) = (
+        r.render_rgba8(&e).expect("render"),
+        r.render_rgba8(&s).expect("render"),
+    );
+    assert!(a.pixels == b.pixels, "the two Boxes render differently");
+}

@@ -194,12 +194,19 @@ fn a_missing_or_short_buffer_file() {
         &dir.join("t.gltf"),
         &["buffers[0].byteLength", "42 bytes"],
     );
-    let r = load(
-        &dir,
-        &json(NODES, 3, "data:application/octet-stream;base64,AAAA", 3),
-        &[],
-    );
-    assert_error(r, &dir.join("t.gltf"), &["buffers[0]", "data: URIs"]);
+    // Malformed data: URIs (base64 ones are read: tests/gltf.rs).
+    for (uri, part) in [
+        ("data:application/octet-stream,AAAA", "not base64"),
+        ("data:application/octet-stream;base64", "without a ','"),
+        (
+            "data:application/octet-stream;base64,AA*A",
+            "byte 2 of its base64 data is '*'",
+        ),
+        ("data:application/octet-stream;base64,AAAAA", "cut short"),
+    ] {
+        let r = load(&dir, &json(NODES, 3, uri, 3), &[]);
+        assert_error(r, &dir.join("t.gltf"), &["buffers[0].uri", part]);
+    }
 }
 
 #[test]

@@ -12,7 +12,7 @@
 //! (drawn in the bind pose), textures, required extensions other than
 //! `KHR_lights_punctual`. Errors name the file and the JSON path or index:
 //! malformed JSON or GLB (a `NaN` or `Infinity` by its JSON path), a glTF that fails validation (the crate's JSON paths), a
-//! buffer that is missing, short or a data URI, an accessor whose bytes lie outside its
+//! buffer that is missing, short or a malformed `data:` URI (base64 ones are read), an accessor whose bytes lie outside its
 //! buffer or of the wrong type, a sparse accessor, an index past the primitive's
 //! vertices, a non-finite value, a node cycle. A zero normal that "auto" would use is
 //! one warning line with a count: its vertices get the averaged normal of their faces.
@@ -286,10 +286,7 @@ fn read_buffers(src: &Source, file: &gltf::Gltf) -> Result<Vec<Vec<u8>>> {
                 .clone()
                 .ok_or_else(|| src.err(&key, "refers to the GLB's BIN chunk, which is absent"))?,
             gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
-                return Err(src.err(
-                    &key,
-                    "data: URIs are not supported; write the buffer as a .bin file or a .glb",
-                ));
+                data_uri(uri).map_err(|m| src.err(&format!("{key}.uri"), m))?
             }
             gltf::buffer::Source::Uri(uri) => {
                 let name = percent_decode(uri);
@@ -310,6 +307,46 @@ fn read_buffers(src: &Source, file: &gltf::Gltf) -> Result<Vec<Vec<u8>>> {
             ));
         }
         out.push(data);
+    }
+    Ok(out)
+}
+
+/// The bytes of a `data:` URI (RFC 2397) in base64 (RFC 4648, the standard alphabet,
+/// padding optional), as three.js and Blender write a `.gltf`'s embedded buffers.
+fn data_uri(uri: &str) -> std::result::Result<Vec<u8>, String> {
+    let (header, payload) = uri
+        .split_once(',')
+        .ok_or("is a data: URI without a ',' before its data")?;
+    if !header.ends_with(";base64") {
+        return Err("is a data: URI that is not base64 (expected data:...;base64,...)".into());
+    }
+    let sextet = |c: u8| match c {
+        b'A'..=b'Z' => Some(c - b'A'),
+        b'a'..=b'z' => Some(c - b'a' + 26),
+        b'0'..=b'9' => Some(c - b'0' + 52),
+        b'+' => Some(62),
+        b'/' => Some(63),
+        _ => None,
+    };
+    let digits = payload.trim_end_matches('=').as_bytes();
+    let mut out = Vec::with_capacity(digits.len() / 4 * 3 + 2);
+    let (mut acc, mut bits) = (0u32, 0);
+    for (i, &c) in digits.iter().enumerate() {
+        let v = sextet(c).ok_or_else(|| {
+            format!(
+                "data: URI: byte {} of its base64 data is {:?}, not a base64 digit",
+                i, c as char
+            )
+        })?;
+        acc = (acc << 6) | u32::from(v);
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+        }
+    }
+    if digits.len() % 4 == 1 {
+        return Err("data: URI: its base64 data is cut short (a lone last digit)".into());
     }
     Ok(out)
 }
