@@ -259,3 +259,46 @@ fn an_embedded_data_uri_buffer_reads_as_its_bin_file() {
     );
     assert!(a.pixels == b.pixels, "the two Boxes render differently");
 }
+
+#[test]
+fn khr_materials_emissive_strength_scales_the_emission() {
+    let dir = std::env::temp_dir().join(format!("machband-gltf-{}-emissive", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let boxed = std::fs::read_to_string(data().join("khronos/Box-embedded.gltf")).expect("Box");
+    let with = |material: &str| {
+        let text = boxed.replace(
+            r#""pbrMetallicRoughness""#,
+            &format!(r#"{material}, "pbrMetallicRoughness""#),
+        );
+        let text = text.replacen(
+            r#""asset""#,
+            r#""extensionsUsed": ["KHR_materials_emissive_strength"], "extensionsRequired": ["KHR_materials_emissive_strength"], "asset""#,
+            1,
+        );
+        let path = dir.join("e.gltf");
+        std::fs::write(&path, text).expect("write");
+        Scene::from_gltf(&path)
+    };
+    let factor = r#""emissiveFactor": [0.5, 0.25, 0.0]"#;
+    let strength = |s: &str| {
+        format!(
+            r#"{factor}, "extensions": {{"KHR_materials_emissive_strength": {{"emissiveStrength": {s}}}}}"#
+        )
+    };
+    let plain = with(factor).expect("plain");
+    let strong = with(&strength("4.0")).expect("strong");
+    assert!(
+        strong.warnings.is_empty(),
+        "a required, supported extension: {:?}",
+        strong.warnings
+    );
+    let emission = |s: &Scene| s.materials[s.meshes[0].material as usize].emission;
+    assert_eq!(emission(&plain), DVec3::new(0.5, 0.25, 0.0));
+    assert_eq!(emission(&strong), DVec3::new(2.0, 1.0, 0.0));
+    let e = with(&strength("-1.0")).expect_err("a negative strength");
+    let line = e.to_string();
+    assert!(
+        line.contains("materials[0].extensions.KHR_materials_emissive_strength"),
+        "{line}"
+    );
+}

@@ -10,7 +10,7 @@
 //! triangles, strip and fan, indexed or not, `POSITION` and `NORMAL` (float vec3), and
 //! the material factors. Skipped with a warning: points and lines, morph targets, skins
 //! (drawn in the bind pose), textures, required extensions other than
-//! `KHR_lights_punctual`. Errors name the file and the JSON path or index:
+//! `KHR_lights_punctual` and `KHR_materials_emissive_strength`. Errors name the file and the JSON path or index:
 //! malformed JSON or GLB (a `NaN` or `Infinity` by its JSON path), a glTF that fails validation (the crate's JSON paths), a
 //! buffer that is missing, short or a malformed `data:` URI (base64 ones are read), an accessor whose bytes lie outside its
 //! buffer or of the wrong type, a sparse accessor, an index past the primitive's
@@ -42,6 +42,9 @@ impl Source<'_> {
         }
     }
 }
+
+/// The extensions read; another in `extensionsRequired` is a warning (drawn without it).
+const SUPPORTED_EXTENSIONS: [&str; 2] = ["KHR_lights_punctual", "KHR_materials_emissive_strength"];
 
 /// What is gathered while walking the nodes.
 struct Walk<'a> {
@@ -688,7 +691,7 @@ impl Walk<'_> {
             );
         }
         for name in doc.extensions_required() {
-            if name != "KHR_lights_punctual" {
+            if !SUPPORTED_EXTENSIONS.contains(&name) {
                 warn(
                     &mut g,
                     format!("required extension {name} not supported (drawn without it)"),
@@ -765,7 +768,15 @@ fn material(m: &gltf::Material, src: &Source) -> Result<Material> {
     } else {
         MAX_SHININESS
     };
-    let emission = DVec3::from_array(m.emissive_factor().map(f64::from));
+    // KHR_materials_emissive_strength scales the factor (glTF's factor stops at 1).
+    let strength = m.emissive_strength().unwrap_or(1.0);
+    if !(strength.is_finite() && strength >= 0.0) {
+        return Err(src.err(
+            &format!("{key}.extensions.KHR_materials_emissive_strength.emissiveStrength"),
+            format!("must be finite and >= 0, got {strength}"),
+        ));
+    }
+    let emission = DVec3::from_array(m.emissive_factor().map(f64::from)) * f64::from(strength);
     Ok(Material {
         name: m.name().map_or(key, String::from),
         ambient: base,
