@@ -302,3 +302,129 @@ fn khr_materials_emissive_strength_scales_the_emission() {
         "{line}"
     );
 }
+
+/// Writes `json` as q.gltf and `bin` as q.bin in a fresh temp folder named `test`, and
+/// loads it as a whole scene.
+fn load_json(test: &str, json: &str, bin: &[u8]) -> machband::Result<Scene> {
+    let dir = std::env::temp_dir().join(format!("machband-gltf-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    std::fs::write(dir.join("q.gltf"), json).expect("write gltf");
+    std::fs::write(dir.join("q.bin"), bin).expect("write bin");
+    Scene::from_gltf(&dir.join("q.gltf"))
+}
+
+/// One triangle: `attributes`, `accessors` and `views` spliced in, buffer q.bin of `len`.
+fn triangle_json(attributes: &str, accessors: &str, views: &str, len: usize) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_mesh_quantization"],
+"extensionsRequired":["KHR_mesh_quantization"],"scene":0,"scenes":[{{"nodes":[0]}}],
+"nodes":[{{"mesh":0,"scale":[2,2,2]}}],"meshes":[{{"primitives":[{{"attributes":{{{attributes}}}}}]}}],
+"buffers":[{{"uri":"q.bin","byteLength":{len}}}],"bufferViews":[{views}],"accessors":[{accessors}]}}"#
+    )
+}
+
+#[test]
+fn khr_mesh_quantization_normalized_shorts_and_bytes() {
+    // POSITION: normalized i16 VEC3 at stride 8; NORMAL: normalized i8 VEC3 at stride 4.
+    let q = [(0i16, 0i16, 0i16), (32767, 0, 0), (0, 16384, -32768)];
+    let mut bin = Vec::new();
+    for (x, y, z) in q {
+        for c in [x, y, z, 0] {
+            bin.extend(c.to_le_bytes());
+        }
+    }
+    for _ in 0..3 {
+        bin.extend([0u8, 0, 127, 0]);
+    }
+    let json = triangle_json(
+        r#""POSITION":0,"NORMAL":1"#,
+        r#"{"bufferView":0,"componentType":5122,"normalized":true,"count":3,"type":"VEC3","min":[0,0,-1],"max":[1,1,0]},
+{"bufferView":1,"componentType":5120,"normalized":true,"count":3,"type":"VEC3"}"#,
+        r#"{"buffer":0,"byteOffset":0,"byteLength":24,"byteStride":8},{"buffer":0,"byteOffset":24,"byteLength":12,"byteStride":4}"#,
+        36,
+    );
+    let s = load_json("quantized", &json, &bin).expect("a quantized file loads");
+    let unquantized = |c: i16| (f64::from(c) / 32767.0).max(-1.0) * 2.0;
+    let expected: Vec<DVec3> = q
+        .iter()
+        .map(|&(x, y, z)| DVec3::new(unquantized(x), unquantized(y), unquantized(z)))
+        .collect();
+    assert_eq!(s.meshes[0].positions, expected);
+    assert_eq!(s.meshes[0].positions[2].z, -2.0, "-32768 normalizes to -1");
+    assert_eq!(s.meshes[0].normals, vec![DVec3::Z; 3]);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+}
+
+#[test]
+fn sparse_accessors_substitute_over_their_base_or_zeros() {
+    // Base: three float positions, of which the sparse part replaces element 2.
+    let base = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 9.0, 9.0, 9.0];
+    let mut bin: Vec<u8> = base.iter().flat_map(|f| f.to_le_bytes()).collect();
+    bin.extend(2u16.to_le_bytes());
+    bin.extend([0u8; 2]);
+    bin.extend([0.0f32, 1.0, 0.0].iter().flat_map(|f| f.to_le_bytes()));
+    let views = r#"{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":2},
+{"buffer":0,"byteOffset":40,"byteLength":12}"#;
+    let sparse = r#""sparse":{"count":1,"indices":{"bufferView":1,"componentType":5123},"values":{"bufferView":2}}"#;
+    let over_base = format!(
+        r#"{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0],{sparse}}}"#
+    );
+    let s = load_json(
+        "sparse",
+        &triangle_json(r#""POSITION":0"#, &over_base, views, 52),
+        &bin,
+    )
+    .expect("a sparse accessor loads");
+    let expected = [
+        DVec3::ZERO,
+        DVec3::new(2.0, 0.0, 0.0),
+        DVec3::new(0.0, 2.0, 0.0),
+    ];
+    assert_eq!(s.meshes[0].positions, expected);
+    // Without a bufferView the base is zeros: element 1 stays at the origin.
+    let over_zeros = format!(
+        r#"{{"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,1,0],{sparse}}}"#
+    );
+    let s = load_json(
+        "sparse-zeros",
+        &triangle_json(r#""POSITION":0"#, &over_zeros, views, 52),
+        &bin,
+    )
+    .expect("a sparse accessor without a bufferView loads");
+    assert_eq!(
+        s.meshes[0].positions,
+        [DVec3::ZERO, DVec3::ZERO, DVec3::new(0.0, 2.0, 0.0)]
+    );
+    // A sparse index past the elements is an error naming the accessor.
+    let mut bad = bin.clone();
+    bad[36..38].copy_from_slice(&7u16.to_le_bytes());
+    let e = load_json(
+        "sparse-bad",
+        &triangle_json(r#""POSITION":0"#, &over_base, views, 52),
+        &bad,
+    )
+    .expect_err("an index past the elements");
+    let line = e.to_string();
+    assert!(
+        line.contains("accessors[0]") && line.contains("sparse.indices: element 0 is 7"),
+        "{line}"
+    );
+}
+
+#[test]
+fn compressed_geometry_is_an_error_naming_the_extension() {
+    let dir = std::env::temp_dir().join(format!("machband-gltf-{}-draco", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let boxed = std::fs::read_to_string(data().join("khronos/Box-embedded.gltf")).expect("Box");
+    for name in ["KHR_draco_mesh_compression", "EXT_meshopt_compression"] {
+        let required =
+            format!(r#""extensionsUsed": ["{name}"], "extensionsRequired": ["{name}"], "asset""#);
+        let path = dir.join("c.gltf");
+        std::fs::write(&path, boxed.replacen(r#""asset""#, &required, 1)).expect("write");
+        let line = Scene::from_gltf(&path).expect_err("compressed").to_string();
+        assert!(
+            line.contains("c.gltf") && line.contains("extensionsRequired") && line.contains(name),
+            "{line}"
+        );
+    }
+}

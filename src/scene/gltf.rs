@@ -7,15 +7,18 @@
 //! Read: the default scene (else the first, else every root node), each node's matrix or
 //! TRS composed from the root down (a node whose transform mirrors reverses its
 //! triangles' order so faces stay counter-clockwise from the front), primitives of mode
-//! triangles, strip and fan, indexed or not, `POSITION` and `NORMAL` (float vec3), and
-//! the material factors. Skipped with a warning: points and lines, morph targets, skins
-//! (drawn in the bind pose), textures, required extensions other than
-//! `KHR_lights_punctual` and `KHR_materials_emissive_strength`. Errors name the file and the JSON path or index:
-//! malformed JSON or GLB (a `NaN` or `Infinity` by its JSON path), a glTF that fails validation (the crate's JSON paths), a
-//! buffer that is missing, short or a malformed `data:` URI (base64 ones are read), an accessor whose bytes lie outside its
-//! buffer or of the wrong type, a sparse accessor, an index past the primitive's
-//! vertices, a non-finite value, a node cycle. A zero normal that "auto" would use is
-//! one warning line with a count: its vertices get the averaged normal of their faces.
+//! triangles, strip and fan, indexed or not, `POSITION` and `NORMAL` (VEC3 of floats, or
+//! of `KHR_mesh_quantization`'s bytes and shorts; sparse accessors too: decoded by
+//! [`super::gltf_accessor`]), buffers in files, the GLB chunk or base64 `data:` URIs, and
+//! the material factors (`KHR_materials_emissive_strength` included). Skipped with a
+//! warning: points and lines, morph targets, skins (drawn in the bind pose), textures,
+//! required extensions other than [`SUPPORTED_EXTENSIONS`]. Errors name the file and the
+//! JSON path or index: malformed JSON or GLB (a `NaN` or `Infinity` by its JSON path), a
+//! glTF that fails validation (the crate's JSON paths), a buffer that is missing, short
+//! or a malformed `data:` URI, an accessor whose bytes lie outside its buffer or of the
+//! wrong type, an index past the primitive's vertices, a non-finite value, a node cycle.
+//! A zero normal that "auto" would use is one warning line with a count: its vertices get
+//! the averaged normal of their faces.
 
 use std::path::Path;
 
@@ -24,6 +27,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
 use super::geometry::{Geometry, NO_MATERIAL, average_normals, check_counts, unit};
+use super::gltf_accessor;
 use super::{Material, SpecularWeight};
 use crate::{Error, Result};
 
@@ -44,7 +48,36 @@ impl Source<'_> {
 }
 
 /// The extensions read; another in `extensionsRequired` is a warning (drawn without it).
-const SUPPORTED_EXTENSIONS: [&str; 2] = ["KHR_lights_punctual", "KHR_materials_emissive_strength"];
+const SUPPORTED_EXTENSIONS: [&str; 3] = [
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_mesh_quantization",
+];
+
+/// Required extensions that compress the geometry: no maintained decoder crate serves
+/// (the data lies in the extension's own buffer views), so a file that needs one is an
+/// error naming it rather than a mesh drawn from missing data.
+const COMPRESSION_EXTENSIONS: [&str; 3] = [
+    "KHR_draco_mesh_compression",
+    "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
+];
+
+fn refuse_compression(src: &Source, doc: &gltf::Document) -> Result<()> {
+    match doc
+        .extensions_required()
+        .find(|e| COMPRESSION_EXTENSIONS.contains(e))
+    {
+        Some(name) => Err(src.err(
+            "extensionsRequired",
+            format!(
+                "{name}: compressed geometry is not supported; write the file uncompressed \
+                 (e.g. `gltf-transform copy`, or gltfpack without -c)"
+            ),
+        )),
+        None => Ok(()),
+    }
+}
 
 /// What is gathered while walking the nodes.
 struct Walk<'a> {
@@ -77,6 +110,7 @@ pub(crate) fn load_gltf(path: &Path, corner_normals: bool, materials: bool) -> R
     let file = parse(&src, &bytes)?;
     let buffers = read_buffers(&src, &file)?;
     let doc = &file.document;
+    refuse_compression(&src, doc)?;
     let mut walk = Walk {
         src: &src,
         buffers,
@@ -530,67 +564,12 @@ impl Walk<'_> {
         check_counts(0, self.geometry.triangles.len() as u128)
     }
 
-    /// An accessor's float vec3 elements, checked finite.
+    /// An accessor's VEC3 elements (float, or quantized: [`gltf_accessor::floats`]).
     fn vec3s(&self, acc: &gltf::Accessor, key: &str) -> Result<Vec<DVec3>> {
         let key = format!("{key} (accessors[{}])", acc.index());
-        if acc.data_type() != DataType::F32 || acc.dimensions() != Dimensions::Vec3 {
-            return Err(self.src.err(&key, "expected float VEC3 elements"));
-        }
-        let bytes = self.accessor_bytes(acc, &key)?;
-        let stride = acc.view().and_then(|v| v.stride()).unwrap_or(12);
-        let mut out = Vec::with_capacity(acc.count());
-        for i in 0..acc.count() {
-            let e = &bytes[i * stride..i * stride + 12];
-            let f = |k: usize| f32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
-            let v = DVec3::new(f(0).into(), f(4).into(), f(8).into());
-            if !v.is_finite() {
-                return Err(self
-                    .src
-                    .err(&key, format!("element {i} is not finite: {v}")));
-            }
-            out.push(v);
-        }
-        Ok(out)
-    }
-
-    /// The bytes from an accessor's first element to the end of its last, checked to lie
-    /// in its buffer (strided elements each of `acc.size()` bytes).
-    fn accessor_bytes(&self, acc: &gltf::Accessor, key: &str) -> Result<&[u8]> {
-        if acc.sparse().is_some() {
-            return Err(self.src.err(key, "sparse accessors are not supported"));
-        }
-        let view = acc.view().ok_or_else(|| {
-            self.src
-                .err(key, "has no bufferView (all zeros is not supported)")
-        })?;
-        let size = acc.size();
-        let stride = view.stride().unwrap_or(size);
-        if stride < size {
-            return Err(self
-                .src
-                .err(key, format!("byteStride {stride} < element size {size}")));
-        }
-        let span = match acc.count() {
-            0 => 0,
-            c => (c - 1) as u128 * stride as u128 + size as u128,
-        };
-        let start = view.offset() as u128 + acc.offset() as u128;
-        let in_view = acc.offset() as u128 + span <= view.length() as u128;
-        let buffer = &self.buffers[view.buffer().index()];
-        let end = start + span;
-        if !in_view || end > buffer.len() as u128 {
-            return Err(self.src.err(
-                key,
-                format!(
-                    "its {} elements (bytes {start}..{end}) lie outside bufferViews[{}] or its \
-                     buffer of {} bytes",
-                    acc.count(),
-                    view.index(),
-                    buffer.len()
-                ),
-            ));
-        }
-        Ok(&buffer[start as usize..end as usize])
+        let elements = gltf_accessor::floats::<3>(&self.buffers, acc);
+        let elements = elements.map_err(|m| self.src.err(&key, m))?;
+        Ok(elements.into_iter().map(DVec3::from_array).collect())
     }
 
     /// The primitive's vertex order: its indices (each checked < `n`), or 0..n.
@@ -610,14 +589,11 @@ impl Walk<'_> {
                 .src
                 .err(&key, "expected unsigned integer SCALAR elements"));
         }
-        let bytes = self.accessor_bytes(&acc, &key)?;
-        let stride = acc.view().and_then(|v| v.stride()).unwrap_or(width);
+        let (bytes, stride) =
+            gltf_accessor::dense_bytes(&self.buffers, &acc).map_err(|m| self.src.err(&key, m))?;
         let mut out = Vec::with_capacity(acc.count());
         for i in 0..acc.count() {
-            let e = &bytes[i * stride..i * stride + width];
-            let mut b = [0u8; 4];
-            b[..width].copy_from_slice(e);
-            let v = u32::from_le_bytes(b);
+            let v = gltf_accessor::unsigned(&bytes[i * stride..], width);
             if v as usize >= n {
                 return Err(self.src.err(
                     &key,

@@ -24,6 +24,8 @@ mod geometry;
 #[cfg(feature = "gltf")]
 mod gltf;
 #[cfg(feature = "gltf")]
+mod gltf_accessor;
+#[cfg(feature = "gltf")]
 mod gltf_scene;
 pub(crate) mod mesh;
 mod mtl;
