@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The Python package's check: a fresh virtual environment, `pip install ./python` (maturin
-# builds the extension module; numpy and pytest come from PyPI), then its pytest suite,
+# builds the extension module; numpy, pytest and trimesh come from PyPI), then its pytest suite,
 # which compares its images with the command line's (target/release/machband).
 # Usage: python/run-tests.sh [pytest arguments]
 set -euo pipefail
@@ -21,7 +21,8 @@ venv="${MACHBAND_VENV:-target/python-venv}"
 rm -rf "$venv"
 python3 -m venv "$venv"
 # pip builds in this tree: cargo's target/ (the workspace's) is reused between runs.
-"$venv/bin/python" -m pip install --quiet ./python pytest numpy
+# trimesh: Scene.from_trimesh's tests (an optional import of the package, not a dependency).
+"$venv/bin/python" -m pip install --quiet ./python pytest numpy trimesh
 
 # The oracle: the command line of this tree (a no-op where `cargo test --release` built it).
 cargo build --release --locked --bin machband

@@ -3,7 +3,10 @@
 //! Takes Python objects (paths, numpy arrays, keyword arguments); gives the library's
 //! types behind three classes and its renders as numpy arrays:
 //! - `scene.rs`: `Scene` (a `machband::Scene`: loaded, the default one, or made of numpy
-//!   vertices and faces, with a framing camera and the default lights);
+//!   vertices and faces or of trimesh meshes, with a framing camera and the default
+//!   lights), its camera, lights and materials as dicts;
+//! - `keys.rs`: dicts of the scene format's keys to the library's camera, lights and
+//!   materials through the library's own parser, and back;
 //! - `render.rs`: `Renderer` (a `machband::Renderer` behind a try-lock, so a renderer
 //!   used from two threads at once is a `RuntimeError`, never a wait or a crash) and
 //!   `Prepared` (a `machband::Prepared` whose camera changes between views), the render
@@ -11,6 +14,7 @@
 //! - here: the module, and the library's errors as Python exceptions (`SceneError`, a
 //!   `ValueError`, for a scene or an argument the library refuses).
 
+mod keys;
 mod render;
 mod scene;
 

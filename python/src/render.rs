@@ -4,40 +4,142 @@
 //! (H, W, 4) array, uint8 in the scene's encoding or linear float32, rendered with the
 //! GIL released. A renderer sits behind a try-lock: a second thread that calls it while
 //! it renders gets a `RuntimeError` at once. A prepared scene sits behind a read-write
-//! lock: renders read it (several renderers may share it), `set_camera` writes it.
+//! lock: renders read it (several renderers may share it), its setters write it.
+//!
+//! Ctrl-C and progress: a render runs as a job in the renderer's own thread pool while
+//! the calling thread waits for it with the GIL released, waking every
+//! `SIGNAL_INTERVAL` to run Python's signal handlers (only the main thread can: a
+//! worker's `check_signals` does nothing); an exception from a handler
+//! (KeyboardInterrupt) stops the render at its next row of tiles and is raised. The
+//! library's progress hook, called by the workers per row, takes the GIL to call the
+//! caller's `progress` callable, whose exception stops the render the same way.
 
-use std::sync::{Mutex, MutexGuard, RwLock, TryLockError};
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, RwLock, TryLockError};
+use std::time::Duration;
 
-use glam::DVec3;
-use machband::scene::{Camera, Projection};
-use machband::{Dest, PixelLayout, Prepared, Renderer, Scene};
+use machband::{Dest, Error, PixelLayout, Prepared, Progress, Renderer, Scene};
 use numpy::{
     Element, PyArray3, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
     dtype,
 };
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
 use crate::scene::PyScene;
-use crate::to_py;
+use crate::{keys, to_py};
+
+/// How often a waiting render runs Python's signal handlers (Ctrl-C's latency).
+const SIGNAL_INTERVAL: Duration = Duration::from_millis(20);
 
 /// The fast renderer: its own worker threads (threads=0: one per core) and the buffers
 /// its frames reuse. `render` draws a Scene or a Prepared scene into an (H, W, 4) numpy
 /// array; `prepare` makes a Prepared scene for many views. The GIL is released while it
 /// renders, so other Python threads run meanwhile; one renderer renders one frame at a
 /// time: a call from another thread while it renders raises RuntimeError (use one
-/// renderer per thread).
+/// renderer per thread). Ctrl-C stops a render (KeyboardInterrupt) within a row of
+/// tiles.
 #[pyclass(name = "Renderer", module = "machband", frozen)]
 pub struct PyRenderer {
     renderer: Mutex<Renderer>,
+    /// The renderer's threads (it runs on this pool): a render is a job in it.
+    pool: Arc<rayon::ThreadPool>,
+    /// What the renderer's progress hook reports to and stops at.
+    watch: Arc<Watch>,
     threads: usize,
 }
 
+/// Between a render's progress hook (on the workers) and the call waiting for it: the
+/// caller's progress callable, and the exception that stops the render.
+#[derive(Default)]
+struct Watch {
+    /// Set once the render is to stop: the hook answers Break from then on.
+    stop: AtomicBool,
+    /// The first exception (the callable's, or a signal handler's), raised at the end.
+    error: Mutex<Option<PyErr>>,
+    /// The caller's callable and the last fraction it was given: locked (before the
+    /// GIL is taken, never after) while it is called, so calls come one at a time with
+    /// rising fractions.
+    callback: Mutex<Option<(Py<PyAny>, f64)>>,
+    /// Whether there is a callable (read without the lock).
+    has_callback: AtomicBool,
+}
+
+impl Watch {
+    /// Ready for a render reporting to `callback`.
+    fn start(&self, callback: Option<Py<PyAny>>) {
+        self.stop.store(false, Ordering::SeqCst);
+        *lock(&self.error) = None;
+        self.has_callback
+            .store(callback.is_some(), Ordering::SeqCst);
+        *lock(&self.callback) = callback.map(|c| (c, -1.0));
+    }
+
+    /// After the render: the exception that stopped it, and the callable dropped.
+    fn finish(&self) -> Option<PyErr> {
+        self.has_callback.store(false, Ordering::SeqCst);
+        *lock(&self.callback) = None;
+        lock(&self.error).take()
+    }
+
+    /// Stops the render with `error` (the first one is kept).
+    fn fail(&self, error: PyErr) {
+        lock(&self.error).get_or_insert(error);
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    /// The library's progress hook: Break once stopped; else the callable (if any) gets
+    /// the fraction done where it is more than the last it got. A report that finds the
+    /// callable busy on another worker is skipped, unless it is the last (done = total),
+    /// so the callable ends at 1.0 and never holds up more than one worker.
+    fn report(&self, p: Progress) -> ControlFlow<()> {
+        if self.stop.load(Ordering::Relaxed) {
+            return ControlFlow::Break(());
+        }
+        if !self.has_callback.load(Ordering::Relaxed) {
+            return ControlFlow::Continue(());
+        }
+        let mut slot = if p.done >= p.total {
+            lock(&self.callback)
+        } else {
+            match self.callback.try_lock() {
+                Ok(guard) => guard,
+                Err(TryLockError::Poisoned(poisoned)) => poisoned.into_inner(),
+                Err(TryLockError::WouldBlock) => return ControlFlow::Continue(()),
+            }
+        };
+        let Some((callback, last)) = slot.as_mut() else {
+            return ControlFlow::Continue(());
+        };
+        let fraction = p.fraction();
+        if fraction <= *last || self.stop.load(Ordering::Relaxed) {
+            return ControlFlow::Continue(());
+        }
+        *last = fraction;
+        let called = Python::attach(|py| callback.call1(py, (fraction,)).map(drop));
+        drop(slot);
+        match called {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.fail(e);
+                ControlFlow::Break(())
+            }
+        }
+    }
+}
+
+/// A mutex's contents, poisoned or not (nothing here is left half-done by a panic).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// A scene prepared for many views (Renderer.prepare): built once into the fast
-/// renderer's layout; `set_camera` moves the camera between renders, recomputing only
-/// what depends on it. Each render is the same bytes as a render of the scene with that
-/// camera prepared afresh. Its output size and samples are the scene's when prepared.
+/// renderer's layout; `set_camera`, `set_lights` and `set_material` change it between
+/// renders, recomputing only what depends on the change. Each render is the same bytes
+/// as a render of the scene so changed, prepared afresh. Its output size, samples,
+/// switches, meshes and number of materials are the scene's when prepared.
 #[pyclass(name = "Prepared", module = "machband", frozen)]
 pub struct PyPrepared {
     prepared: RwLock<Prepared>,
@@ -79,12 +181,18 @@ impl PyRenderer {
     #[new]
     #[pyo3(signature = (threads = 0))]
     fn new(py: Python<'_>, threads: usize) -> PyResult<PyRenderer> {
-        let renderer = py
-            .detach(|| Renderer::new(threads))
+        let pool = py
+            .detach(|| start_pool(threads))
             .map_err(|e| to_py(py, e))?;
+        let mut renderer = Renderer::on_pool(Arc::clone(&pool));
+        let watch = Arc::new(Watch::default());
+        let hook = Arc::clone(&watch);
+        renderer.set_progress(Some(Box::new(move |p| hook.report(p))));
         Ok(PyRenderer {
             threads: renderer.threads(),
             renderer: Mutex::new(renderer),
+            pool,
+            watch,
         })
     }
 
@@ -115,19 +223,36 @@ impl PyRenderer {
     /// dtype (else ValueError naming what does not fit). Raises SceneError for a scene
     /// the renderer refuses, RuntimeError if another thread is rendering with this
     /// renderer.
-    #[pyo3(signature = (scene, linear = false, out = None))]
+    ///
+    /// progress: None, or a callable that gets the fraction of the frame done (a float
+    /// from 0.0, once the geometry is done, rising to 1.0 at the end), called from the
+    /// render's worker threads with the GIL held, one call at a time, per row of 64-pixel
+    /// tiles or less often. If it raises, the render stops within a row and its exception
+    /// is raised here (`out` then holds a partly drawn frame). Ctrl-C (SIGINT) stops a
+    /// render the same way, with or without a callable: KeyboardInterrupt (or what the
+    /// SIGINT handler raises) within about 20 ms. The renderer renders as before after
+    /// either.
+    #[pyo3(signature = (scene, linear = false, out = None, *, progress = None))]
     fn render<'py>(
         &self,
         py: Python<'py>,
         scene: &Bound<'py, PyAny>,
         linear: bool,
         out: Option<Bound<'py, PyAny>>,
+        progress: Option<Py<PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(p) = &progress
+            && !p.bind(py).is_callable()
+        {
+            return Err(PyTypeError::new_err(
+                "progress: expected a callable taking the fraction done (or None)",
+            ));
+        }
         if let Ok(prepared) = scene.cast::<PyPrepared>() {
             let prepared = prepared.get().read()?;
             let size = frame_size(prepared.scene());
             let out = output(py, size, linear, out)?;
-            self.render_into(py, &prepared, linear, &out)?;
+            self.render_into(py, &prepared, linear, &out, progress)?;
             Ok(out)
         } else if let Ok(scene) = scene.cast::<PyScene>() {
             let scene = scene.borrow().scene.clone();
@@ -136,7 +261,7 @@ impl PyRenderer {
                 .detach(|| Prepared::new(scene))
                 .map_err(|e| to_py(py, e))?;
             let out = output(py, frame_size(prepared.scene()), linear, out)?;
-            self.render_into(py, &prepared, linear, &out)?;
+            self.render_into(py, &prepared, linear, &out, progress)?;
             Ok(out)
         } else {
             Err(PyTypeError::new_err(format!(
@@ -156,33 +281,91 @@ impl PyRenderer {
 
 impl PyRenderer {
     /// Renders `prepared` into `out` (an array `output` checked or made: uint8, or
-    /// float32 where `linear`), the GIL released.
+    /// float32 where `linear`), the GIL released, reporting to `progress`.
     fn render_into(
         &self,
         py: Python<'_>,
         prepared: &Prepared,
         linear: bool,
         out: &Bound<'_, PyAny>,
+        progress: Option<Py<PyAny>>,
     ) -> PyResult<()> {
         let mut renderer = self.lock()?;
         let renderer = &mut *renderer;
         let (width, height) = frame_size(prepared.scene());
+        self.watch.start(progress);
         let result = if linear {
             let array = out.cast::<PyArray3<f32>>()?;
             let mut pixels = array.try_readwrite().map_err(borrowed)?;
             let floats = pixels.as_slice_mut().map_err(not_contiguous)?;
             let layout = PixelLayout::packed(width, height, 16);
-            py.detach(|| renderer.render(prepared, Dest::linear(floats, layout)))
+            self.watched(py, renderer, prepared, Dest::linear(floats, layout))
         } else {
             let array = out.cast::<PyArray3<u8>>()?;
             let mut pixels = array.try_readwrite().map_err(borrowed)?;
             let bytes = pixels.as_slice_mut().map_err(not_contiguous)?;
             let layout = PixelLayout::packed(width, height, 4);
             let encoding = prepared.scene().output.encoding;
-            py.detach(|| renderer.render(prepared, Dest::rgba8(bytes, layout, encoding)))
+            let dest = Dest::rgba8(bytes, layout, encoding);
+            self.watched(py, renderer, prepared, dest)
         };
-        result.map_err(|e| to_py(py, e))
+        // The exception that stopped it comes first (the render's result is then
+        // Cancelled, or Ok where it stopped after the last row).
+        match (self.watch.finish(), result) {
+            (Some(e), _) => Err(e),
+            (None, result) => result.map_err(|e| to_py(py, e)),
+        }
     }
+
+    /// Renders `prepared` into `dest` as a job in the pool, the GIL released, while this
+    /// thread runs Python's signal handlers every SIGNAL_INTERVAL until it is done (an
+    /// exception from one stops the render: `Watch::fail`).
+    fn watched(
+        &self,
+        py: Python<'_>,
+        renderer: &mut Renderer,
+        prepared: &Prepared,
+        dest: Dest<'_>,
+    ) -> machband::Result<()> {
+        let watch = &*self.watch;
+        py.detach(|| {
+            let done = AtomicBool::new(false);
+            let waiting = std::thread::current();
+            let mut result = None;
+            self.pool.in_place_scope(|s| {
+                s.spawn(|_| {
+                    result = Some(renderer.render(prepared, dest));
+                    done.store(true, Ordering::Release);
+                    waiting.unpark();
+                });
+                while !done.load(Ordering::Acquire) {
+                    std::thread::park_timeout(SIGNAL_INTERVAL);
+                    if !done.load(Ordering::Acquire)
+                        && let Err(e) = Python::attach(|py| py.check_signals())
+                    {
+                        watch.fail(e);
+                    }
+                }
+            });
+            // The scope waited for the job, which set it.
+            result.unwrap_or_else(|| Err(Error::Invalid("the render job did not run".into())))
+        })
+    }
+}
+
+/// A pool of `threads` workers (0: one per core), each started now (threads start
+/// lazily), as `Renderer::new` makes its own.
+fn start_pool(threads: usize) -> machband::Result<Arc<rayon::ThreadPool>> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("machband-{i}"))
+        .build()
+        .map_err(|e| Error::Threads {
+            threads,
+            message: e.to_string(),
+        })?;
+    pool.broadcast(|_| ());
+    Ok(Arc::new(pool))
 }
 
 /// The frame's width and height.
@@ -278,10 +461,14 @@ impl PyPrepared {
 impl PyPrepared {
     /// Moves the camera for the next renders: `eye` (where it is), `target` (the point
     /// it looks at), `up` (the up direction, not along the view) as 3 numbers each,
-    /// `fov` the vertical field of view in degrees (0 < fov < 180, a perspective
-    /// camera). Each left out keeps its value. Raises SceneError for a camera the
-    /// renderer refuses (the message names the key), and nothing changes then.
-    #[pyo3(signature = (*, eye = None, target = None, up = None, fov = None))]
+    /// `fov` the vertical field of view in degrees (0 < fov < 180) of a perspective
+    /// camera or `ortho_height` the view's height of an orthographic one (a prepared
+    /// scene keeps its projection kind), `near` and `far` the clip planes. Each left out
+    /// keeps its value. Raises SceneError for a camera the renderer refuses (the message
+    /// names the key), and nothing changes then.
+    #[pyo3(signature = (*, eye = None, target = None, up = None, fov = None,
+                        ortho_height = None, near = None, far = None))]
+    #[allow(clippy::too_many_arguments)]
     fn set_camera(
         &self,
         py: Python<'_>,
@@ -289,21 +476,21 @@ impl PyPrepared {
         target: Option<[f64; 3]>,
         up: Option<[f64; 3]>,
         fov: Option<f64>,
+        ortho_height: Option<f64>,
+        near: Option<f64>,
+        far: Option<f64>,
     ) -> PyResult<()> {
+        let given = PyDict::new(py);
+        given.set_item("eye", eye)?;
+        given.set_item("target", target)?;
+        given.set_item("up", up)?;
+        given.set_item("fov", fov)?;
+        given.set_item("ortho_height", ortho_height)?;
+        given.set_item("near", near)?;
+        given.set_item("far", far)?;
         let mut prepared = self.write()?;
-        let mut camera: Camera = *prepared.camera();
-        if let Some(eye) = eye {
-            camera.eye = DVec3::from_array(eye);
-        }
-        if let Some(target) = target {
-            camera.target = DVec3::from_array(target);
-        }
-        if let Some(up) = up {
-            camera.up = DVec3::from_array(up);
-        }
-        if let Some(fovy_deg) = fov {
-            camera.projection = Projection::Perspective { fovy_deg };
-        }
+        let output = &prepared.scene().output;
+        let camera = keys::camera(py, given.as_any(), prepared.camera(), output)?;
         prepared.set_camera(camera).map_err(|e| to_py(py, e))
     }
 
@@ -313,19 +500,57 @@ impl PyPrepared {
     #[getter]
     fn camera<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let camera = *self.read()?.camera();
-        let d = PyDict::new(py);
-        d.set_item("eye", camera.eye.to_array())?;
-        d.set_item("target", camera.target.to_array())?;
-        d.set_item("up", camera.up.to_array())?;
-        let (fov, ortho_height) = match camera.projection {
-            Projection::Perspective { fovy_deg } => (Some(fovy_deg), None),
-            Projection::Orthographic { height } => (None, Some(height)),
-        };
-        d.set_item("fov", fov)?;
-        d.set_item("ortho_height", ortho_height)?;
-        d.set_item("near", camera.near)?;
-        d.set_item("far", camera.far)?;
-        Ok(d)
+        keys::camera_dict(py, &camera)
+    }
+
+    /// Takes `lights` for the next renders, in place of the scene's: a list of dicts
+    /// with the `[[light]]` keys (see Scene.lights; each key left out takes the format's
+    /// default), as many as wanted. The render after it is the same bytes as the scene
+    /// with these lights prepared afresh. Raises SceneError naming the key
+    /// (`light[1].attenuation`) for a light the renderer refuses, and nothing changes.
+    fn set_lights(&self, py: Python<'_>, lights: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut prepared = self.write()?;
+        let lights = keys::lights(py, lights, &prepared.scene().output)?;
+        prepared.set_lights(&lights).map_err(|e| to_py(py, e))
+    }
+
+    /// Takes `material` (a dict with the `[[material]]` keys, see Scene.materials; each
+    /// key left out takes the format's default, a name left out keeps the material's)
+    /// for material `index` (as the meshes use them, 0 the default material; a prepared
+    /// scene keeps its number of materials) for the next renders: the same bytes as the
+    /// scene with that material prepared afresh. Raises SceneError naming the key
+    /// (`material[1].shininess`) for a material the renderer refuses, or an index past
+    /// the materials, and nothing changes.
+    fn set_material(
+        &self,
+        py: Python<'_>,
+        index: usize,
+        material: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let mut prepared = self.write()?;
+        let name = prepared
+            .materials()
+            .get(index)
+            .map_or_else(|| format!("material{index}"), |m| m.name.clone());
+        let output = &prepared.scene().output;
+        let material = keys::material(py, material, index, &name, output)?;
+        prepared
+            .set_material(index, material)
+            .map_err(|e| to_py(py, e))
+    }
+
+    /// The lights the next render uses, as a list of `[[light]]` dicts (see
+    /// Scene.lights).
+    #[getter]
+    fn lights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        keys::dict_list(py, self.read()?.lights(), keys::light_dict)
+    }
+
+    /// The materials the next render uses, as a list of `[[material]]` dicts (see
+    /// Scene.materials).
+    #[getter]
+    fn materials<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        keys::dict_list(py, self.read()?.materials(), keys::material_dict)
     }
 
     /// Image width in pixels (the scene's when prepared).
