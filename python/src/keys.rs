@@ -172,20 +172,15 @@ fn dict<'a, 'py>(obj: &'a Bound<'py, PyAny>, what: &str) -> PyResult<&'a Bound<'
     })
 }
 
-/// A list (any sequence) of dicts as tables (`what[i]` in messages).
-pub(crate) fn tables(list: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Table>> {
+/// The items of a list (any sequence but a dict or a string; `name` in messages).
+fn items<'py>(list: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<Bound<'py, PyAny>>> {
     if list.is_instance_of::<PyDict>() || list.is_instance_of::<PyString>() {
         return Err(PyTypeError::new_err(format!(
-            "{what}: expected a list of dicts, got a {}",
+            "{name}: expected a list of dicts, got a {}",
             type_name(list)
         )));
     }
-    let mut out = Vec::new();
-    for (i, item) in list.try_iter()?.enumerate() {
-        let key = format!("{what}[{i}]");
-        out.push(table(dict(&item?, &key)?, &key)?);
-    }
-    Ok(out)
+    list.try_iter()?.collect()
 }
 
 /// The lights of a list of `[[light]]` dicts, checked by the parser.
@@ -194,8 +189,13 @@ pub(crate) fn lights(
     list: &Bound<'_, PyAny>,
     output: &Output,
 ) -> PyResult<Vec<Light>> {
+    let mut lights = Vec::new();
+    for (i, item) in items(list, "lights")?.iter().enumerate() {
+        let key = format!("light[{i}]");
+        lights.push(table(dict(item, &key)?, &key)?);
+    }
     let tables = Tables {
-        lights: Some(tables(list, "light")?),
+        lights: Some(lights),
         ..Tables::default()
     };
     Ok(tables.parse(py, output)?.lights)
@@ -219,18 +219,12 @@ pub(crate) fn materials(
     current: &[Material],
     output: &Output,
 ) -> PyResult<Vec<Material>> {
-    if list.is_instance_of::<PyDict>() || list.is_instance_of::<PyString>() {
-        return Err(PyTypeError::new_err(format!(
-            "materials: expected a list of dicts, got a {}",
-            type_name(list)
-        )));
-    }
     let mut out = Vec::new();
-    for (i, item) in list.try_iter()?.enumerate() {
+    for (i, item) in items(list, "materials")?.iter().enumerate() {
         let name = current
             .get(i)
             .map_or_else(|| format!("material{i}"), |m| m.name.clone());
-        out.push(material_table(&item?, &format!("material[{i}]"), &name)?);
+        out.push(material_table(item, &format!("material[{i}]"), &name)?);
     }
     let tables = Tables {
         materials: Some(out),
@@ -359,7 +353,7 @@ pub(crate) fn light_dict<'py>(py: Python<'py>, light: &Light) -> PyResult<Bound<
         LightPosition::Point(p) => (p, 1.0),
         LightPosition::Directional(v) => (v, 0.0),
     };
-    d.set_item("position", (xyz.x, xyz.y, xyz.z, w))?;
+    d.set_item("position", [xyz.x, xyz.y, xyz.z, w])?;
     d.set_item("ambient", light.ambient.to_array())?;
     d.set_item("diffuse", light.diffuse.to_array())?;
     d.set_item("specular", light.specular.to_array())?;

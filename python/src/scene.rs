@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::DVec3;
+use glam::{DMat3, DMat4, DVec3};
 use machband::Scene;
 use machband::scene::{Camera, Encoding, Light, Material, Mesh, Normals, Shading};
 use numpy::{PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
@@ -112,8 +112,9 @@ impl PyScene {
         mesh_scene(py, vec![(mesh, None)], &options)
     }
 
-    /// A trimesh.Trimesh, or every mesh of a trimesh.Scene (its graph's transforms
-    /// applied, as `Scene.dump()` gives them), as one mesh each, set up as `from_mesh`
+    /// A trimesh.Trimesh, or every mesh that a trimesh.Scene's graph places (each with
+    /// its world transform applied, as `Scene.dump()` does; a mirroring one reverses the
+    /// winding), as one mesh each, set up as `from_mesh`
     /// sets one up (the same keywords; `material` is the default material, index 0).
     ///
     /// Carried over: the vertices and faces; the vertex normals trimesh holds already
@@ -428,11 +429,46 @@ fn numpy_mesh(
     faces: &Bound<'_, PyAny>,
     normals: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Mesh> {
-    let positions = points(vertices, "vertices", None)?;
-    let triangles = triangles(faces, positions.len())?;
+    placed_mesh(py, vertices, faces, normals, DMat4::IDENTITY)
+}
+
+/// One mesh from numpy arrays, placed by `transform` (positions `transform * p`,
+/// normals by its inverse transpose; a mirroring transform reverses the winding, so
+/// that front faces stay front faces, as a `[[mesh]]`'s transform does).
+fn placed_mesh(
+    py: Python<'_>,
+    vertices: &Bound<'_, PyAny>,
+    faces: &Bound<'_, PyAny>,
+    normals: Option<&Bound<'_, PyAny>>,
+    transform: DMat4,
+) -> PyResult<Mesh> {
+    let mut positions = points(vertices, "vertices", None)?;
+    let mut triangles = triangles(faces, positions.len())?;
     let normals = match normals {
         None => Normals::Average,
         Some(n) => Normals::Given(unit_normals(n, positions.len())?),
+    };
+    if transform == DMat4::IDENTITY {
+        return Mesh::from_triangles(positions, triangles, normals).map_err(|e| to_py(py, e));
+    }
+    for p in &mut positions {
+        *p = transform.transform_point3(*p);
+    }
+    let linear = DMat3::from_mat4(transform);
+    if linear.determinant() < 0.0 {
+        for t in &mut triangles {
+            t.swap(1, 2);
+        }
+    }
+    let normals = match normals {
+        Normals::Given(mut n) => {
+            let to_world = linear.inverse().transpose();
+            for v in &mut n {
+                *v = (to_world * *v).normalize_or_zero();
+            }
+            Normals::Given(n)
+        }
+        other => other,
     };
     Mesh::from_triangles(positions, triangles, normals).map_err(|e| to_py(py, e))
 }
@@ -449,14 +485,24 @@ fn trimesh_meshes(
         ))
     })?;
     let class = trimesh.getattr("Trimesh")?;
-    let parts: Vec<Bound<'_, PyAny>> = if obj.is_instance(&class)? {
-        vec![obj.clone()]
+    let np = py.import("numpy")?;
+    let parts: Vec<(Bound<'_, PyAny>, DMat4)> = if obj.is_instance(&class)? {
+        vec![(obj.clone(), DMat4::IDENTITY)]
     } else if obj.is_instance(&trimesh.getattr("Scene")?)? {
+        // The graph's geometry nodes, each a geometry and its world transform (what
+        // `Scene.dump()` applies to copies; read in place here, without the copies).
+        let graph = obj.getattr("graph")?;
+        let geometry = obj.getattr("geometry")?;
         let mut parts = Vec::new();
-        for geometry in obj.call_method0("dump")?.try_iter()? {
-            let geometry = geometry?;
-            if geometry.is_instance(&class)? {
-                parts.push(geometry);
+        for node in graph.getattr("nodes_geometry")?.try_iter()? {
+            let placed = graph.get_item(node?)?;
+            let mesh = geometry.get_item(placed.get_item(1)?)?;
+            if mesh.is_instance(&class)? {
+                let rows: [[f64; 4]; 4] = np
+                    .call_method1("asarray", (placed.get_item(0)?, "float64"))?
+                    .call_method0("tolist")?
+                    .extract()?;
+                parts.push((mesh, DMat4::from_cols_array_2d(&rows).transpose()));
             }
         }
         parts
@@ -466,22 +512,21 @@ fn trimesh_meshes(
             keys::type_name(obj)
         )));
     };
-    let np = py.import("numpy")?;
     parts
         .iter()
         .enumerate()
-        .map(|(i, m)| {
+        .map(|(i, (m, transform))| {
             let vertices = np.call_method1("asarray", (m.getattr("vertices")?,))?;
             let faces = np.call_method1("asarray", (m.getattr("faces")?,))?;
-            let normals = m
-                .getattr("_cache")?
-                .call_method1("get", ("vertex_normals",))?;
-            let normals = if normals.is_none() {
-                None
+            // Normals trimesh holds already (its cache, where a file's or an earlier
+            // computation put them); asking for `vertex_normals` would compute its own.
+            let held = m.getattr("_cache")?.contains("vertex_normals")?;
+            let normals = if held {
+                Some(np.call_method1("asarray", (m.getattr("vertex_normals")?,))?)
             } else {
-                Some(np.call_method1("asarray", (normals,))?)
+                None
             };
-            let mesh = numpy_mesh(py, &vertices, &faces, normals.as_ref())?;
+            let mesh = placed_mesh(py, &vertices, &faces, normals.as_ref(), *transform)?;
             let material = trimesh_colour(&np, m)?.map(|c| Material {
                 ambient: c,
                 diffuse: c,
