@@ -19,6 +19,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, RwLock, TryLockError};
 use std::time::Duration;
 
+use glam::DVec3;
+use machband::scene::{Camera, Projection};
 use machband::{Dest, Error, PixelLayout, Prepared, Progress, Renderer, Scene};
 use numpy::{
     Element, PyArray3, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
@@ -202,6 +204,24 @@ impl PyRenderer {
         self.threads
     }
 
+    /// The library's wall time of the last frame's stages, in seconds, as a dict:
+    /// vertex (culling and the vertex stage), setup_bin (clipping, setup and binning),
+    /// raster_shade (rasterization, shading and the store into the array) and frame
+    /// (their sum: the frame without the call's own work, such as making the array or
+    /// preparing a Scene). Zeros before the first frame. RuntimeError while another
+    /// thread renders with this renderer.
+    #[getter]
+    fn stage_times<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t = self.lock()?.times;
+        let d = PyDict::new(py);
+        d.set_item("vertex", t.vertex.as_secs_f64())?;
+        d.set_item("setup_bin", t.setup_bin.as_secs_f64())?;
+        d.set_item("raster_shade", t.raster_shade.as_secs_f64())?;
+        let frame = t.vertex + t.setup_bin + t.raster_shade;
+        d.set_item("frame", frame.as_secs_f64())?;
+        Ok(d)
+    }
+
     /// The scene prepared for many views (see Prepared); the scene is copied, so later
     /// changes to it do not reach the Prepared. Raises SceneError for a scene the
     /// renderer refuses.
@@ -317,9 +337,11 @@ impl PyRenderer {
         }
     }
 
-    /// Renders `prepared` into `dest` as a job in the pool, the GIL released, while this
-    /// thread runs Python's signal handlers every SIGNAL_INTERVAL until it is done (an
-    /// exception from one stops the render: `Watch::fail`).
+    /// Renders `prepared` into `dest`, the GIL released. On Python's main thread, as a
+    /// job in the pool while this thread runs Python's signal handlers every
+    /// SIGNAL_INTERVAL until it is done (an exception from one stops the render:
+    /// `Watch::fail`); the job and the wake-ups cost about 17 us a call on the 2-core
+    /// machine. On another thread (where handlers never run) straight into the pool.
     fn watched(
         &self,
         py: Python<'_>,
@@ -328,6 +350,9 @@ impl PyRenderer {
         dest: Dest<'_>,
     ) -> machband::Result<()> {
         let watch = &*self.watch;
+        if !on_main_thread(py) {
+            return py.detach(|| renderer.render(prepared, dest));
+        }
         py.detach(|| {
             let done = AtomicBool::new(false);
             let waiting = std::thread::current();
@@ -351,6 +376,21 @@ impl PyRenderer {
             result.unwrap_or_else(|| Err(Error::Invalid("the render job did not run".into())))
         })
     }
+}
+
+/// Whether this is Python's main thread, the one that runs signal handlers (false where
+/// that cannot be told: no watching then).
+fn on_main_thread(py: Python<'_>) -> bool {
+    let ident = |module: &str, f: &str| -> PyResult<u64> {
+        let m = py.import(module)?;
+        match f {
+            "main" => m.call_method0("main_thread")?.getattr("ident")?.extract(),
+            _ => m.call_method0(f)?.extract(),
+        }
+    };
+    static MAIN: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    let main = *MAIN.get_or_init(|| ident("threading", "main").ok());
+    main.is_some() && main == ident("_thread", "get_ident").ok()
 }
 
 /// A pool of `threads` workers (0: one per core), each started now (threads start
@@ -480,17 +520,39 @@ impl PyPrepared {
         near: Option<f64>,
         far: Option<f64>,
     ) -> PyResult<()> {
-        let given = PyDict::new(py);
-        given.set_item("eye", eye)?;
-        given.set_item("target", target)?;
-        given.set_item("up", up)?;
-        given.set_item("fov", fov)?;
-        given.set_item("ortho_height", ortho_height)?;
-        given.set_item("near", near)?;
-        given.set_item("far", far)?;
+        // Typed here, checked by the library (Prepared::set_camera: the rule of a
+        // scene's camera); no dict and parse, a view's set-up stays a microsecond.
         let mut prepared = self.write()?;
-        let output = &prepared.scene().output;
-        let camera = keys::camera(py, given.as_any(), prepared.camera(), output)?;
+        let mut camera: Camera = *prepared.camera();
+        if let Some(eye) = eye {
+            camera.eye = DVec3::from_array(eye);
+        }
+        if let Some(target) = target {
+            camera.target = DVec3::from_array(target);
+        }
+        if let Some(up) = up {
+            camera.up = DVec3::from_array(up);
+        }
+        camera.projection = match (fov, ortho_height) {
+            (Some(_), Some(_)) => {
+                let e = Error::InvalidScene {
+                    key: "camera.ortho_height".into(),
+                    message: "fov and ortho_height are both given; a camera is perspective \
+                              (fov) or orthographic (ortho_height), not both"
+                        .into(),
+                };
+                return Err(to_py(py, e));
+            }
+            (Some(fovy_deg), None) => Projection::Perspective { fovy_deg },
+            (None, Some(height)) => Projection::Orthographic { height },
+            (None, None) => camera.projection,
+        };
+        if let Some(near) = near {
+            camera.near = near;
+        }
+        if let Some(far) = far {
+            camera.far = far;
+        }
         prepared.set_camera(camera).map_err(|e| to_py(py, e))
     }
 
