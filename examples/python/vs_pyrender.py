@@ -161,6 +161,15 @@ def main():
         if k == keep:
             kept = (colour[..., :3].copy(), p_colour.copy())
     offscreen.delete()
+    # machband again alone, the same views: what the interleaving with pyrender (its
+    # llvmpipe threads on the same cores, the caches) costs it.
+    alone = alone_frame = 0.0
+    for eye in eyes:
+        t0 = time.perf_counter()
+        prepared.set_camera(eye=eye, target=centre)
+        colour = renderer.render(prepared)
+        alone += time.perf_counter() - t0
+        alone_frame += renderer.stage_times["frame"]
 
     n = args.views
     mb, pr, lib = mb_wall / n, pr_wall / n, mb_frame / n
@@ -170,9 +179,14 @@ def main():
           f"{mb * 1e3:8.3f} ms per view")
     print(f"pyrender (colour and depth):               {pr * 1e3:8.3f} ms per view")
     print(f"ratio pyrender / machband: {pr / mb:.2f}")
-    print(f"machband's library frame time {lib * 1e3:.3f} ms per view; Python overhead "
-          f"(set_camera, the call, the new array) {(mb - lib) * 1e3:.3f} ms "
+    print(f"machband's library frame time (Renderer.stage_times) {lib * 1e3:.3f} ms per view; "
+          f"outside it (Python: set_camera, the call, the new array; the frame's own "
+          f"set-up outside the stage timers) {(mb - lib) * 1e3:.3f} ms "
           f"({(mb - lib) / mb * 100:.1f} % of the view)")
+    alone, alone_frame = alone / n, alone_frame / n
+    print(f"machband alone (the same views, no pyrender between): {alone * 1e3:.3f} ms per "
+          f"view, library frame time {alone_frame * 1e3:.3f} ms, outside it "
+          f"{(alone - alone_frame) * 1e3:.3f} ms")
     m, p = kept
     diff = np.abs(m.astype(np.int16) - p.astype(np.int16))
     print(f"view {keep}: mean absolute difference {diff.mean():.2f} of 255 per channel "

@@ -340,7 +340,7 @@ impl PyRenderer {
     /// Renders `prepared` into `dest`, the GIL released. On Python's main thread, as a
     /// job in the pool while this thread runs Python's signal handlers every
     /// SIGNAL_INTERVAL until it is done (an exception from one stops the render:
-    /// `Watch::fail`); the job and the wake-ups cost about 17 us a call on the 2-core
+    /// `Watch::fail`); the job and the wake-ups cost about 11 us a call on the 2-core
     /// machine. On another thread (where handlers never run) straight into the pool.
     fn watched(
         &self,
