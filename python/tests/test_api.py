@@ -278,6 +278,21 @@ def test_a_trimesh_scene_is_its_meshes_transformed(renderer):
     assert np.array_equal(renderer.render(scene), expected)
 
 
+def test_a_mirroring_transform_keeps_front_faces_front(renderer):
+    """A trimesh.Scene node scaled by -1 in x: the mesh mirrored with its winding
+    reversed (front faces stay front faces, as a [[mesh]]'s mirroring scale gives)."""
+    box = trimesh.creation.box(extents=(1, 2, 3))
+    tscene = trimesh.Scene()
+    tscene.add_geometry(box, transform=np.diag([-1.0, 1.0, 1.0, 1.0]))
+    mirrored = renderer.render(machband.Scene.from_trimesh(tscene, width=W, height=H))
+    v = box.vertices * [-1.0, 1.0, 1.0]
+    expected = renderer.render(machband.Scene.from_mesh(v, box.faces[:, [0, 2, 1]],
+                                                        width=W, height=H))
+    assert np.array_equal(mirrored, expected)
+    inside_out = renderer.render(machband.Scene.from_mesh(v, box.faces, width=W, height=H))
+    assert not np.array_equal(mirrored, inside_out)
+
+
 def test_trimesh_simple_colours_become_materials():
     box = trimesh.creation.box()
     box.visual.face_colors = [255, 0, 51, 255]
