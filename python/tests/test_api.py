@@ -377,9 +377,9 @@ def test_an_obj_that_cannot_be_read(tmp_path):
 
 
 def big_scene():
-    """A frame of a second or so on two threads: 1920 x 1080, 16 samples."""
+    """A frame of about a second on two threads: the default scene, 16 samples."""
     scene = machband.Scene.default()
-    scene.width, scene.height, scene.samples = 1920, 1080, 16
+    scene.samples = 16
     return scene
 
 
