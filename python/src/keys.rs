@@ -115,6 +115,9 @@ pub(crate) fn value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<Option<Value>
         Value::String(obj.extract()?)
     } else if let Ok(dict) = obj.cast::<PyDict>() {
         Value::Table(table(dict, key)?)
+    } else if obj.hasattr("ndim")? && obj.getattr("ndim")?.extract::<usize>().ok() == Some(0) {
+        // A numpy scalar or 0-d array: its Python number.
+        return value(&obj.call_method0("item")?, key);
     } else if obj.hasattr("__len__")? && obj.hasattr("__iter__")? {
         let mut items = Vec::new();
         for (i, item) in obj.try_iter()?.enumerate() {

@@ -55,6 +55,11 @@ def test_from_mesh_keywords_are_the_attributes_set_after(renderer):
     image = renderer.render(a)
     assert np.array_equal(image, renderer.render(b))
     assert a.camera["fov"] == 30 and a.camera["eye"] == [0.5, 2.0, 4.0]
+    # numpy scalars and 0-d arrays are their numbers, numpy arrays lists.
+    b.camera = {"fov": np.float32(30.0), "eye": np.array([0.5, 2.0, 4.0])}
+    b.lights = [{**lights[0], "diffuse": [np.float64(1), np.float32(0.5), np.array(0.2)]},
+                {**lights[1], "spot_cutoff_deg": np.int64(40)}]
+    assert a.camera == b.camera and a.lights == b.lights
     assert a.materials[0]["name"] == "default" and a.materials[0]["shininess"] == 30
 
 
