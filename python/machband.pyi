@@ -112,11 +112,19 @@ class Scene:
     @property
     def triangles(self) -> int:
         """The number of triangles over all meshes."""
+    @property
+    def warnings(self) -> list[str]:
+        """What loading repaired or skipped, one line per kind (naming the file and
+        line)."""
     @staticmethod
-    def load(path: Union[str, os.PathLike[str]]) -> Scene:
+    def load(path: Union[str, os.PathLike[str]], *, strict: bool = False) -> Scene:
         """Loads a TOML scene file, a glTF 2.0 file (.gltf, .glb) rendered directly, or
         a Wavefront OBJ file (.obj, with the materials of its MTL files; no textures)
         rendered directly as from_mesh sets a mesh up.
+
+        A real file's small defects (a zero-length normal, a ``usemtl`` naming no
+        defined material, a glTF feature skipped) are repaired, each kind one line in
+        ``warnings``; with strict=True they raise SceneError instead, naming each.
 
         Raises SceneError naming the file, line and key that is wrong, OSError for a
         file that cannot be read."""

@@ -37,21 +37,35 @@ impl PyScene {
     /// not textures) under from_mesh's set-up (framing camera, the default lights,
     /// Phong, sRGB, 1920 x 1080). Raises SceneError naming the file, line and key that
     /// is wrong, OSError for a file that cannot be read.
+    ///
+    /// A real file's small defects (a zero-length normal, a `usemtl` naming no defined
+    /// material, a glTF feature skipped) are repaired, each kind one line in `warnings`;
+    /// with strict=True they raise SceneError instead, naming each.
     #[staticmethod]
-    fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyScene> {
-        if is_obj_path(&path) {
-            return obj_scene(py, &path);
+    #[pyo3(signature = (path, *, strict = false))]
+    fn load(py: Python<'_>, path: PathBuf, strict: bool) -> PyResult<PyScene> {
+        let scene = if is_obj_path(&path) {
+            obj_scene(py, &path)?.scene
+        } else {
+            let loaded = py.detach(|| {
+                if Scene::is_gltf_path(&path) {
+                    Scene::from_gltf(&path)
+                } else {
+                    Scene::load(&path)
+                }
+            });
+            loaded.map_err(|e| to_py(py, e))?
+        };
+        if strict {
+            scene.deny_warnings().map_err(|e| to_py(py, e))?;
         }
-        let loaded = py.detach(|| {
-            if Scene::is_gltf_path(&path) {
-                Scene::from_gltf(&path)
-            } else {
-                Scene::load(&path)
-            }
-        });
-        Ok(PyScene {
-            scene: loaded.map_err(|e| to_py(py, e))?,
-        })
+        Ok(PyScene { scene })
+    }
+
+    /// What loading repaired or skipped, one line per kind (naming the file and line).
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.scene.warnings.clone()
     }
 
     /// The built-in default scene: a teapot and five spheres on a ground plane under

@@ -370,6 +370,21 @@ def test_an_obj_with_its_mtl(renderer, tmp_path):
     assert left[0] > 200 and left[1] == 0 and right[1] > 200 and right[0] == 0
 
 
+def test_a_small_defect_is_a_warning_and_strict_refuses_it(renderer, tmp_path):
+    quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+    (tmp_path / "bad.obj").write_text(quad + "usemtl nowhere\nf 1 2 3\nf 1 3 4\n")
+    (tmp_path / "good.obj").write_text(quad + "f 1 2 3\nf 1 3 4\n")
+    scene = machband.Scene.load(tmp_path / "bad.obj")
+    assert len(scene.warnings) == 1 and '"nowhere" (line 5)' in scene.warnings[0]
+    good = machband.Scene.load(tmp_path / "good.obj", strict=True)
+    assert good.warnings == []
+    for s in (scene, good):
+        s.width, s.height = W, H
+    assert np.array_equal(renderer.render(scene), renderer.render(good))
+    with pytest.raises(machband.SceneError, match="strict.*nowhere"):
+        machband.Scene.load(tmp_path / "bad.obj", strict=True)
+
+
 def test_an_obj_that_cannot_be_read(tmp_path):
     with pytest.raises(OSError, match="missing.obj"):
         machband.Scene.load(tmp_path / "missing.obj")

@@ -293,7 +293,9 @@ fn bad_input_is_a_clear_error() {
         let file = format!("bad{k}.obj");
         write_obj(&file, obj);
         let text = format!("format = 1\n[[mesh]]\nobj = \"{file}\"\n");
-        match parse(&text) {
+        // Strict loading: the zero normal (the last case) is otherwise repaired with a
+        // warning naming the same place (tests/defects.rs).
+        match parse(&text).and_then(|s| s.deny_warnings().map(|()| s)) {
             Ok(_) => panic!("{file}: accepted:\n{obj}"),
             Err(e) => {
                 let msg = e.to_string();
