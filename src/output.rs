@@ -199,6 +199,26 @@ pub struct Frame {
 /// Coverage value of a sample that no triangle covers.
 pub const NO_TRIANGLE: u32 = u32::MAX;
 
+/// A frame's AOVs (arbitrary output values) beside its colour, per pixel, row-major
+/// (`y * width + x`), by the rule of [`crate::Dest::depth`]: what the reference renderer
+/// gives ([`crate::reference::render_with_aovs`]) and an EXR's layers hold
+/// ([`write_exr_with_aovs`], [`read_exr_aovs`]). An empty vector is an AOV not present.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Aovs {
+    /// The image's width in pixels.
+    pub width: u32,
+    /// The image's height in pixels.
+    pub height: u32,
+    /// Eye-space depth along the view axis, `f32::INFINITY` for the background.
+    pub depth: Vec<f32>,
+    /// World-space unit shading normal, three values a pixel; 0, 0, 0 for the background.
+    pub normals: Vec<f32>,
+    /// The mesh's index in `scene.meshes`, [`NO_TRIANGLE`] (`u32::MAX`) for the background.
+    pub mesh_ids: Vec<u32>,
+    /// The triangle's index within its mesh, [`NO_TRIANGLE`] for the background.
+    pub triangle_ids: Vec<u32>,
+}
+
 impl Frame {
     /// The owner of sample `s` of pixel (x, y) (row 0 at the top), or [`NO_TRIANGLE`].
     pub fn coverage_at(&self, x: u32, y: u32, s: u32) -> u32 {

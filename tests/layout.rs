@@ -16,7 +16,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 /// The fast renderer's stages in frame order (shared modules first, then the stages).
-const FAST_ORDER: [&str; 18] = [
+const FAST_ORDER: [&str; 19] = [
     "lanes",
     "simd",
     "data",
@@ -34,6 +34,7 @@ const FAST_ORDER: [&str; 18] = [
     "raster",
     "shade",
     "framebuffer",
+    "aov",
     "tile",
 ];
 

@@ -10,6 +10,7 @@
 mod common;
 
 mod animation;
+mod aov;
 mod buffers;
 mod capi;
 mod cli;

@@ -522,3 +522,30 @@ pub struct TileScratch {
     /// The debug coverage counts of a tile (as `Visibility`'s planes), when counting.
     pub counts: Vec<u32>,
 }
+
+// ---- AOVs: per pixel beside the colour ---------------------------------------------
+
+/// The AOV buffers of a frame's region, or of one row of tiles' slice of it: per pixel,
+/// row-major over the region's width, each only where the caller asked for it
+/// ([`crate::Dest::depth`] and the rest).
+#[derive(Default)]
+pub struct AovRows<'a> {
+    /// Eye-space depth, one value a pixel.
+    pub depth: Option<&'a mut [f32]>,
+    /// World-space unit shading normal, three values a pixel.
+    pub normals: Option<&'a mut [f32]>,
+    /// The mesh's index in the scene, one a pixel.
+    pub mesh_ids: Option<&'a mut [u32]>,
+    /// The triangle's index in its mesh, one a pixel.
+    pub triangle_ids: Option<&'a mut [u32]>,
+}
+
+impl AovRows<'_> {
+    /// Whether any AOV is asked for.
+    pub fn any(&self) -> bool {
+        self.depth.is_some()
+            || self.normals.is_some()
+            || self.mesh_ids.is_some()
+            || self.triangle_ids.is_some()
+    }
+}

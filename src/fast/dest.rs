@@ -6,6 +6,7 @@
 //! kind, encoding, byte order and stride), the region and the coverage rows, or an
 //! [`Error::Buffer`] naming what does not fit.
 
+use super::data::AovRows;
 use crate::memory::{self, Zeroable};
 use crate::output::{Image, Rgba8Image};
 use crate::region::Region;
@@ -42,6 +43,7 @@ pub struct Dest<'a> {
     kind: Kind<'a>,
     region: Option<Region>,
     coverage: Option<&'a mut [u32]>,
+    aovs: AovRows<'a>,
 }
 
 /// The pixels a [`Dest`] names.
@@ -67,6 +69,7 @@ impl<'a> Dest<'a> {
             kind,
             region: None,
             coverage: None,
+            aovs: AovRows::default(),
         }
     }
 
@@ -145,6 +148,52 @@ impl<'a> Dest<'a> {
         }
     }
 
+    /// Also writes into `depth` each pixel's eye-space depth (the region's pixels,
+    /// row-major: `y * width + x`): the distance along the camera's view axis of the
+    /// surface the pixel shows, positive in front (for a perspective camera, the clip w;
+    /// what OpenGL's linearized depth gives), or `f32::INFINITY` where it shows the
+    /// background.
+    ///
+    /// **Which surface** (every AOV, and the reference renderer's
+    /// [`crate::reference::render_with_aovs`]): the source triangle that owns most of the
+    /// pixel's samples, the uncovered samples counting as one more candidate (the
+    /// background); ties go to the candidate of the lowest first sample. With one sample,
+    /// the triangle at the pixel centre. Depth and normal are that triangle's at the pixel
+    /// centre (extrapolated where the centre lies outside it, as the shading does), or at
+    /// its first sample of the pixel where the centre's eye ray meets its plane behind the
+    /// eye. AOVs change no colour byte and are the same bytes at every thread count and
+    /// for regions. Another length is an [`Error::Buffer`], before anything is drawn.
+    pub fn depth(mut self, depth: &'a mut [f32]) -> Dest<'a> {
+        self.aovs.depth = Some(depth);
+        self
+    }
+
+    /// Also writes into `normals` each pixel's world-space unit shading normal, three
+    /// floats a pixel (`3 * (y * width + x)`): the vertex normals interpolated as the
+    /// shading interpolates them (perspective-correct unless the scene turns it off),
+    /// normalised (the face normal where they cancel); flat shading, the face normal; on a
+    /// two-sided back face turned as the lighting turns it. Background: 0, 0, 0. Which
+    /// surface, and the errors: as [`Dest::depth`].
+    pub fn normals(mut self, normals: &'a mut [f32]) -> Dest<'a> {
+        self.aovs.normals = Some(normals);
+        self
+    }
+
+    /// Also writes into `ids` each pixel's mesh: its index in `scene.meshes` (a
+    /// segmentation mask), `u32::MAX` for the background. Which surface, and the errors: as
+    /// [`Dest::depth`].
+    pub fn mesh_ids(mut self, ids: &'a mut [u32]) -> Dest<'a> {
+        self.aovs.mesh_ids = Some(ids);
+        self
+    }
+
+    /// Also writes into `ids` each pixel's triangle: its index within its mesh,
+    /// `u32::MAX` for the background. Which surface, and the errors: as [`Dest::depth`].
+    pub fn triangle_ids(mut self, ids: &'a mut [u32]) -> Dest<'a> {
+        self.aovs.triangle_ids = Some(ids);
+        self
+    }
+
     /// The destination checked against `scene`'s frame (the region inside it and not
     /// empty, each buffer the size it needs), owned images sized to the region.
     pub(super) fn target(self, scene: &Scene) -> Result<Target<'a>> {
@@ -157,6 +206,7 @@ impl<'a> Dest<'a> {
             Some(ids) => Some(check_coverage(ids, region, o.samples, "coverage")?),
             None => None,
         };
+        let aovs = check_aovs(self.aovs, region)?;
         let (pixels, stride) = match self.kind {
             Kind::Bytes {
                 bytes,
@@ -190,10 +240,10 @@ impl<'a> Dest<'a> {
                 (Pixels::Linear(px), rw)
             }
             Kind::Counts(counts) => {
-                if coverage.is_some() {
+                if coverage.is_some() || aovs.any() {
                     return Err(Error::Buffer(String::from(
-                        "coverage counts write no pixels and take no coverage ids; render \
-                         the ids with the pixels in a separate call",
+                        "coverage counts write no pixels and take no coverage ids or AOVs; \
+                         render those with the pixels in a separate call",
                     )));
                 }
                 let ids = check_coverage(counts, region, o.samples, "coverage counts")?;
@@ -202,6 +252,7 @@ impl<'a> Dest<'a> {
                     stride: rw,
                     region,
                     coverage: Some(ids),
+                    aovs,
                 });
             }
         };
@@ -210,8 +261,40 @@ impl<'a> Dest<'a> {
             stride,
             region,
             coverage,
+            aovs,
         })
     }
+}
+
+/// The AOV buffers, each checked to hold its values for every pixel of `region`, else an
+/// [`Error::Buffer`] naming it.
+fn check_aovs(aovs: AovRows<'_>, region: Region) -> Result<AovRows<'_>> {
+    let n = region.pixels();
+    let check = |len: usize, per: usize, what: &str| {
+        if len == n * per {
+            return Ok(());
+        }
+        Err(Error::Buffer(format!(
+            "a {what} buffer of {len} values for the region {region} ({}x{}); it needs \
+             exactly {} ({per} a pixel)",
+            region.width(),
+            region.height(),
+            n * per
+        )))
+    };
+    let len = |b: &Option<&mut [f32]>| b.as_ref().map(|b| b.len());
+    let ids = |b: &Option<&mut [u32]>| b.as_ref().map(|b| b.len());
+    for (l, per, what) in [
+        (len(&aovs.depth), 1, "depth"),
+        (len(&aovs.normals), 3, "normals"),
+        (ids(&aovs.mesh_ids), 1, "mesh ids"),
+        (ids(&aovs.triangle_ids), 1, "triangle ids"),
+    ] {
+        if let Some(l) = l {
+            check(l, per, what)?;
+        }
+    }
+    Ok(aovs)
 }
 
 /// `ids` if it holds `samples` values per pixel of `region`, else an [`Error::Buffer`]
@@ -263,6 +346,8 @@ pub(super) struct Target<'a> {
     pub(super) region: Region,
     /// The region's ids (or counts) per sample, pixel-major.
     pub(super) coverage: Option<&'a mut [u32]>,
+    /// The region's AOVs, each checked.
+    pub(super) aovs: AovRows<'a>,
 }
 
 /// The pixels a frame's driver writes: rows of the region `stride` pixels apart.

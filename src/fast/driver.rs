@@ -16,9 +16,11 @@ use crate::region::Region;
 use crate::scene::Encoding;
 use crate::{Error, Result};
 
-use super::data::{CullStats, Needed, SetupChunk, TILE, TileScratch, VertexBuffers, encode};
+use super::data::{
+    AovRows, CullStats, Needed, SetupChunk, TILE, TileScratch, VertexBuffers, encode,
+};
 use super::dest::{ByteOrder, Pixels, Target};
-use super::frame::{FrameContext, TileJob};
+use super::frame::{AovSource, FrameContext, TileJob};
 use super::framebuffer::{Pixel, swap_red_blue};
 use super::kernel::LightKernel;
 use super::prepared::Prepared;
@@ -177,8 +179,13 @@ impl FrameBuffers {
                 coarse_last,
                 resolve_ns: &resolve_ns,
                 counts: matches!(target.pixels, Pixels::Counts),
+                aov: target.aovs.any().then_some(AovSource {
+                    geometry: &p.geometry,
+                    verts: &vb.verts,
+                }),
             };
-            RowJobs::new(&job, simd, &rows_progress).run_all(rows, target.pixels, target.coverage);
+            let extras = (target.coverage, target.aovs);
+            RowJobs::new(&job, simd, &rows_progress).run_all(rows, target.pixels, extras);
             times.raster_shade = t2.elapsed();
             times.resolve = Duration::from_nanos(resolve_ns.into_inner() / threads as u64);
             rows_progress.finish()
@@ -214,9 +221,9 @@ impl<'a> RowJobs<'a> {
         }
     }
 
-    /// Every row of tiles into `pixels` (their kind picks the instance of [`Self::run`])
-    /// and `coverage`, one `scratch` each.
-    fn run_all(&self, scratch: &mut [TileScratch], pixels: Pixels, coverage: Option<&mut [u32]>) {
+    /// Every row of tiles into `pixels` (their kind picks the instance of [`Self::run`]),
+    /// the coverage and the AOVs, one `scratch` each.
+    fn run_all(&self, scratch: &mut [TileScratch], pixels: Pixels, coverage: Extras) {
         let job = self.job;
         let (region, stride) = (job.region, job.px_stride);
         // The region's extent in the pixels: up to its last pixel.
@@ -255,7 +262,7 @@ impl<'a> RowJobs<'a> {
         &self,
         scratch: &mut [TileScratch],
         px: Option<&mut [T]>,
-        coverage: Option<&mut [u32]>,
+        coverage: Extras,
         enc: Encoding,
         after: impl Fn(usize, &mut [T]) + Sync,
     ) {
@@ -268,9 +275,9 @@ impl<'a> RowJobs<'a> {
             region,
             stride,
             samples,
-            |ty, s, out, cov| {
+            |ty, s, out, extras| {
                 if self.progress.go_on() {
-                    run_row!(simd, job, ty, s, out, cov, enc);
+                    run_row!(simd, job, ty, s, out, extras, enc);
                     after(ty, out);
                     self.progress.row_done();
                 }
@@ -343,29 +350,46 @@ fn front(ctx: &FrameContext, b: FrontBuffers, p: &Prepared, simd: SimdLevel) {
     times.setup_bin = t2 - t1;
 }
 
-/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage)` for every row of tiles
-/// that meets `region` in parallel, each on its own disjoint slices of the region's image
-/// (no locks, no unsafe): the first row's slice holds the region's rows down to the next
-/// tile row, each later one `TILE` rows (the last fewer). Without pixels (`px` `None`)
-/// each row's pixel slice is empty; without coverage its coverage is `None`.
+/// The coverage and AOV buffers of a region, or of a row of tiles' slices of them.
+type Extras<'a> = (Option<&'a mut [u32]>, AovRows<'a>);
+
+/// Runs `f(tile_row, scratch, rows_of_pixels, rows_of_coverage_and_aovs)` for every row
+/// of tiles that meets `region` in parallel, each on its own disjoint slices of the
+/// region's image (no locks, no unsafe): the first row's slice holds the region's rows
+/// down to the next tile row, each later one `TILE` rows (the last fewer). Without pixels
+/// (`px` `None`) each row's pixel slice is empty; without coverage (or an AOV) its slice is
+/// `None`.
 fn rows_parallel<T: Send>(
     px: Option<&mut [T]>,
     scratch: &mut [TileScratch],
-    coverage: Option<&mut [u32]>,
+    (coverage, aovs): Extras,
     region: Region,
     px_stride: usize,
     samples: usize,
-    f: impl Fn(usize, &mut TileScratch, &mut [T], Option<&mut [u32]>) + Sync,
+    f: impl Fn(usize, &mut TileScratch, &mut [T], Extras) + Sync,
 ) {
     let (rw, y0) = (region.width() as usize, region.y0 as usize);
     let first_row = y0 / TILE;
     let first_rows = (TILE - y0 % TILE).min(region.height() as usize);
     let n = scratch.len();
+    // The first row's and each later row's values of a buffer of `per` values a pixel.
+    let first = |per: usize| first_rows * rw * per;
+    let step = |per: usize| TILE * rw * per;
     let px_rows = tile_rows(px, first_rows * px_stride, TILE * px_stride, n);
-    let cov_rows = tile_rows(coverage, first_rows * rw * samples, TILE * rw * samples, n);
+    let cov_rows = tile_rows(coverage, first(samples), step(samples), n);
+    let aov_rows = tile_rows(aovs.depth, first(1), step(1), n)
+        .zip(tile_rows(aovs.normals, first(3), step(3), n))
+        .zip(tile_rows(aovs.mesh_ids, first(1), step(1), n))
+        .zip(tile_rows(aovs.triangle_ids, first(1), step(1), n))
+        .map(|(((depth, normals), mesh_ids), triangle_ids)| AovRows {
+            depth,
+            normals,
+            mesh_ids,
+            triangle_ids,
+        });
     px_rows
         .zip(scratch.par_iter_mut())
-        .zip(cov_rows)
+        .zip(cov_rows.zip(aov_rows))
         .enumerate()
         .for_each(|(k, ((p, s), c))| f(first_row + k, s, p.unwrap_or_default(), c));
 }

@@ -9,7 +9,7 @@ use std::sync::atomic::AtomicU64;
 
 use glam::DMat4;
 
-use super::data::{SampleOffsets, SetupChunk, TILE};
+use super::data::{Geometry, SampleOffsets, SetupChunk, TILE, VertexOut};
 use super::kernel::{LightKernel, MaterialF32};
 use super::shadow::Shadows;
 use crate::region::Region;
@@ -126,4 +126,15 @@ pub struct TileJob<'a> {
     /// Debug coverage counts in place of pixels: every tile's binned triangles are
     /// counted per sample into the coverage rows (no depth test), nothing is shaded.
     pub counts: bool,
+    /// Where the frame writes AOVs: what they are computed from (`None`: no AOV asked).
+    pub aov: Option<AovSource<'a>>,
+}
+
+/// What a tile's AOVs are computed from besides its visibility buffer and setups: the
+/// scene's geometry (triangles, meshes, f32 positions and normals) and the frame's
+/// transformed vertices (clip coordinates, depth keys).
+#[derive(Clone, Copy)]
+pub struct AovSource<'a> {
+    pub geometry: &'a Geometry,
+    pub verts: &'a [VertexOut],
 }

@@ -14,6 +14,7 @@ mod shadow;
 mod simd;
 
 // The stages, in frame order.
+mod aov;
 mod binner;
 mod chunk;
 mod clip;

@@ -10,8 +10,9 @@
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+use super::aov;
 use super::data::{
-    NONE, PLANE, SetupChunk, TILE, TileRect, TileScratch, Visibility, decode, encode,
+    AovRows, NONE, PLANE, SetupChunk, TILE, TileRect, TileScratch, Visibility, decode, encode,
 };
 use super::frame::TileJob;
 use super::framebuffer::{Pixel, fill};
@@ -65,6 +66,11 @@ impl Clip {
     #[inline(always)]
     fn at(&self, x: usize, y: usize) -> usize {
         (y - self.y0) * self.stride + x - self.x0 + self.start
+    }
+
+    /// The clip's tile pixels: its columns and its rows.
+    fn pixels(&self) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        (self.x0..self.x1, self.y0..self.y1)
     }
 
     /// The index of tile pixel (x, y) (inside the clip) in the row's pixel slice.
@@ -318,13 +324,13 @@ fn occluder(job: &TileJob, tile: &TileRect, ti: usize, triangles: usize) -> (u32
 
 /// Rasterizes, shades and resolves the tiles of row `ty` that meet the region, into
 /// `out`, the row's slice of the region's image of pixels encoded by `enc` (and `cov`, of
-/// its coverage).
+/// its coverage; `aovs`, of its AOVs).
 pub fn run<T: Pixel>(
     job: &TileJob,
     ty: usize,
     scratch: &mut TileScratch,
     out: &mut [T],
-    mut cov: Option<&mut [u32]>,
+    (mut cov, mut aovs): (Option<&mut [u32]>, AovRows),
     enc: Encoding,
 ) {
     at_level(
@@ -375,6 +381,9 @@ pub fn run<T: Pixel>(
                             cov[row..row + (clip.x1 - clip.x0) * samples].fill(NO_TRIANGLE);
                         }
                     }
+                    if job.aov.is_some() {
+                        aov::background(clip.pixels(), |x, y| clip.at(x, y), &mut aovs);
+                    }
                     continue;
                 }
                 raster(job, &tile, ti, triangles, &mut scratch.vis);
@@ -382,6 +391,11 @@ pub fn run<T: Pixel>(
                 shade_tile(job, &tile, &scratch.vis, triangles, &mut store);
                 if let Some(cov) = cov.as_deref_mut() {
                     write_coverage(&clip, scratch, samples, job.chunks, cov);
+                }
+                if let Some(src) = &job.aov {
+                    let at = |x, y| clip.at(x, y);
+                    let origin = (tile.x as usize, tile.y as usize);
+                    aov::write(job, src, origin, clip.pixels(), &scratch.vis, at, &mut aovs);
                 }
             }
             if let Some(run) = pending {

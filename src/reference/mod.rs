@@ -31,6 +31,12 @@
 //!    lit with -N and the back material. Shadows (`shadow`): the hit test on every
 //!    triangle (bounding boxes skip only triangles a ray cannot meet).
 //! 8. **Resolve**: each pixel is the mean of its samples in linear colour; alpha 1.
+//! 9. **AOVs** ([`render_with_aovs`]): where a piece wins samples of a pixel, its depth
+//!    (1/key, or the key for an orthographic camera, of the depth plane at the centre) and
+//!    shading normal (the interpolated vertex normals, Gouraud too, or the face normal,
+//!    turned for the side) are kept with those samples; at the resolve each pixel takes
+//!    those of the triangle that owns most of its samples (the background one more
+//!    candidate; ties to the lowest first sample), the rule of [`crate::Dest::depth`].
 //!
 //! Two corner cases the format leaves open, decided here: a triangle with a non-finite clip
 //! coordinate (world coordinates so large that the transform overflows) is dropped; and
@@ -48,7 +54,7 @@ use std::time::Instant;
 use glam::{DMat4, DVec3, DVec4};
 
 use crate::lighting::{Lighting, SampleKind};
-use crate::output::{Frame, Image, NO_TRIANGLE};
+use crate::output::{Aovs, Frame, Image, NO_TRIANGLE};
 use crate::progress::{Progress, ProgressFn};
 use crate::scene::camera::key_plane;
 use crate::scene::{Cull, Material, Mesh, Shading};
@@ -82,9 +88,22 @@ pub fn render(scene: &Scene) -> Result<Frame> {
 /// [`render`], reporting the triangles drawn to `progress` (every 256th and the last; see
 /// [`crate::Progress`]), which may cancel the render.
 pub fn render_with_progress(scene: &Scene, progress: &ProgressFn) -> Result<Frame> {
+    Ok(render_frame(scene, progress, false)?.0)
+}
+
+/// [`render_with_progress`], and the frame's AOVs (every one of [`Aovs`]), by the rule of
+/// [`crate::Dest::depth`].
+pub fn render_with_aovs(scene: &Scene, progress: &ProgressFn) -> Result<(Frame, Aovs)> {
+    let (frame, aovs) = render_frame(scene, progress, true)?;
+    Ok((frame, aovs.unwrap_or_default()))
+}
+
+/// The frame of `scene`, with its AOVs where `aovs` asks.
+fn render_frame(scene: &Scene, progress: &ProgressFn, aovs: bool) -> Result<(Frame, Option<Aovs>)> {
     let start = Instant::now();
     validate(scene)?;
-    let ctx = Context::new(scene)?;
+    let mut ctx = Context::new(scene)?;
+    ctx.aovs = aovs;
     let mut fb = Framebuffer::new(&ctx, scene.output.background)?;
     let total = scene.triangle_count();
     let report = |done: usize| match progress(Progress {
@@ -114,7 +133,8 @@ pub fn render_with_progress(scene: &Scene, progress: &ProgressFn) -> Result<Fram
     if total > 0 {
         report(total)?;
     }
-    fb.resolve()
+    let aovs = fb.aov.take().map(|a| a.resolve(&fb, scene));
+    Ok((fb.resolve()?, aovs))
 }
 
 /// Checks what the renderer relies on ([`Scene::validate`], and a triangle count its
@@ -146,6 +166,8 @@ struct Context<'a> {
     height: u32,
     /// Sample positions inside a pixel, in 1/256 px from its top-left corner.
     offsets: Vec<(i64, i64)>,
+    /// The AOVs are asked for: pieces keep them per sample (Gouraud interpolates normals).
+    aovs: bool,
 }
 
 impl<'a> Context<'a> {
@@ -168,6 +190,7 @@ impl<'a> Context<'a> {
             width,
             height,
             offsets,
+            aovs: false,
         })
     }
 
@@ -206,6 +229,62 @@ struct Framebuffer {
     /// Depth key, smaller is nearer: -(1/w) (perspective) or -z_eye (orthographic), as f32.
     depth: Vec<f32>,
     owner: Vec<u32>,
+    /// With AOVs: per sample, those of the piece that owns it.
+    aov: Option<SampleAovs>,
+}
+
+/// Per sample, the AOVs its owner has at the sample's pixel.
+struct SampleAovs {
+    depth: Vec<f32>,
+    normal: Vec<[f32; 3]>,
+}
+
+impl SampleAovs {
+    /// Each pixel's AOVs by the rule: those of the triangle that owns most of its samples
+    /// in `fb` (the background one more candidate; ties to the lowest first sample).
+    fn resolve(&self, fb: &Framebuffer, scene: &Scene) -> Aovs {
+        let s = fb.samples;
+        let n = fb.owner.len() / s;
+        // The first global triangle id of each mesh, to split an id into mesh and index.
+        let firsts: Vec<u32> = scene
+            .meshes
+            .iter()
+            .scan(0u32, |next, m| {
+                let first = *next;
+                *next += m.triangles.len() as u32;
+                Some(first)
+            })
+            .collect();
+        let mut a = Aovs {
+            width: fb.width,
+            height: fb.height,
+            depth: vec![f32::INFINITY; n],
+            normals: vec![0.0; 3 * n],
+            mesh_ids: vec![NO_TRIANGLE; n],
+            triangle_ids: vec![NO_TRIANGLE; n],
+        };
+        for p in 0..n {
+            let owners = &fb.owner[p * s..(p + 1) * s];
+            let count = |id: u32| owners.iter().filter(|&&o| o == id).count();
+            // The first sample of the most-owning candidate (max_by_key keeps the last
+            // maximum: scanned from the last sample, that is the lowest first sample).
+            let best = (0..s)
+                .rev()
+                .filter(|&k| !owners[..k].contains(&owners[k]))
+                .max_by_key(|&k| count(owners[k]))
+                .unwrap_or(0);
+            let id = owners[best];
+            if id == NO_TRIANGLE {
+                continue;
+            }
+            let mesh = firsts.partition_point(|&f| f <= id) - 1;
+            a.depth[p] = self.depth[p * s + best];
+            a.normals[3 * p..3 * p + 3].copy_from_slice(&self.normal[p * s + best]);
+            a.mesh_ids[p] = mesh as u32;
+            a.triangle_ids[p] = id - firsts[mesh];
+        }
+        a
+    }
 }
 
 fn alloc<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
@@ -239,6 +318,13 @@ impl Framebuffer {
             colour: alloc(n, bg, "colour")?,
             depth: alloc(n, f32::INFINITY, "depth")?,
             owner: alloc(n, NO_TRIANGLE, "coverage")?,
+            aov: match ctx.aovs {
+                true => Some(SampleAovs {
+                    depth: alloc(n, f32::INFINITY, "AOV depth")?,
+                    normal: alloc(n, [0.0; 3], "AOV normals")?,
+                }),
+                false => None,
+            },
         })
     }
 
@@ -250,6 +336,7 @@ impl Framebuffer {
             colour,
             depth,
             owner,
+            aov: _,
         } = self;
         drop(depth);
         let mut pixels = alloc(colour.len() / s, [0f32; 4], "image")?;
@@ -478,6 +565,10 @@ fn draw_piece(ctx: &Context, fb: &mut Framebuffer, tri: &mut Triangle, v: [Windo
             Shading::Gouraud => {
                 let c = mix(p.bary, gouraud.unwrap_or_default()) * q;
                 a[1..4].copy_from_slice(&c.to_array());
+                if ctx.aovs {
+                    let n = mix(p.bary, tri.normals) * q;
+                    a[4..7].copy_from_slice(&n.to_array());
+                }
             }
             Shading::Phong => {
                 let w = mix(p.bary, tri.world) * q;
@@ -546,9 +637,51 @@ impl Piece {
     /// The depth key at a sample (1/256 px): linear in the window, rounded to f32; smaller
     /// is nearer.
     fn depth_key(&self, ortho: bool, x: i64, y: i64) -> f32 {
-        let [gx, gy, k] = self.depth_plane;
-        let d = k + gx * (x - self.origin.x) as f64 + gy * (y - self.origin.y) as f64;
+        let d = self.key_at(x, y);
         if ortho { d as f32 } else { -(d as f32) }
+    }
+
+    /// The depth plane's value at a point (1/256 px): 1/w, or -z_eye (orthographic).
+    fn key_at(&self, x: i64, y: i64) -> f64 {
+        let [gx, gy, k] = self.depth_plane;
+        k + gx * (x - self.origin.x) as f64 + gy * (y - self.origin.y) as f64
+    }
+
+    /// The AOVs (eye depth, unit shading normal) of the triangle at pixel (x, y) whose
+    /// varyings at the centre are `at`: at the centre, or at sample `first` where the
+    /// centre's point of the plane is behind the eye.
+    fn aovs_at(
+        &self,
+        ctx: &Context,
+        tri: &Triangle,
+        at: &Varyings,
+        (x, y): (i64, i64),
+        first: usize,
+    ) -> (f32, [f32; 3]) {
+        let mut key = self.key_at(256 * x + 128, 256 * y + 128);
+        let mut at = *at;
+        if !ctx.ortho && !(key > 0.0 && key.is_finite()) {
+            let (cx, cy) = ctx.offsets[first];
+            key = self.key_at(256 * x + cx, 256 * y + cy);
+            at = self.varyings_at(256 * x + cx, 256 * y + cy);
+        }
+        let depth = if ctx.ortho { key } else { 1.0 / key };
+        let n = match ctx.scene.render.shading {
+            Shading::Flat => tri.face_normal,
+            Shading::Gouraud | Shading::Phong => {
+                let n = DVec3::new(at[4], at[5], at[6]) / at[0];
+                let len = n.length();
+                if len > 0.0 && len.is_finite() {
+                    n / len
+                } else {
+                    tri.face_normal
+                }
+            }
+        };
+        (
+            depth as f32,
+            Triangle::turn(self.side, n).as_vec3().to_array(),
+        )
     }
 
     /// The varyings at the centre of pixel (column, row), from the plane equations.
@@ -634,6 +767,13 @@ fn scan_piece(ctx: &Context, fb: &mut Framebuffer, tri: &Triangle, piece: &Piece
                     let c = colour.as_vec3().to_array();
                     for &s in &won[..n_won] {
                         fb.colour[pixel + s] = c;
+                    }
+                    if let Some(aov) = &mut fb.aov {
+                        let (depth, n) = piece.aovs_at(ctx, tri, &at, (x, row), won[0]);
+                        for &s in &won[..n_won] {
+                            aov.depth[pixel + s] = depth;
+                            aov.normal[pixel + s] = n;
+                        }
                     }
                 }
                 for k in 0..NV {

@@ -7,7 +7,7 @@
 //! use lanes (simd, light, vertex, setup, chunk, framebuffer, raster, shade, tile) are
 //! compiled a second time over
 //! [`lanes`], machband's own 256-bit types with `wide`'s lanes and bits; the lane-free
-//! modules they import (data, frame, kernel, shadow, and the binner) are the base level's,
+//! modules they import (data, frame, kernel, shadow, the binner and the AOVs) are the base level's,
 //! so the frame's data passes between levels as it is. [`vertex::run`], [`chunk::run`] and
 //! [`tile::run`] are the level's entries: their bodies (per chunk, per row of tiles), and those of the
 //! stage functions not inlined into them, run inside `lanes::at_level`, a
@@ -22,7 +22,7 @@
 // time is the point (clippy's `duplicate_mod`).
 #![allow(dead_code, clippy::duplicate_mod)]
 
-use super::{binner, data, frame, kernel, shadow};
+use super::{aov, binner, data, frame, kernel, shadow};
 
 mod lanes;
 
