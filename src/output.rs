@@ -6,7 +6,9 @@
 //! extension). Every file is written to a temporary file in the target's folder and renamed
 //! over the target only once it is complete ([`write_atomically`]), so a failed write never
 //! leaves a broken file behind nor replaces a good one. [`read_png`] and [`read_exr`] read
-//! images back (for golden-image tests).
+//! images back (for golden-image tests). A frame's [`Aovs`] (depth, normals, mesh and
+//! triangle ids) go into an EXR's extra channels beside RGBA ([`write_exr_with_aovs`])
+//! and come back with [`read_exr_aovs`].
 //!
 //! A tile of a frame (a [`Region`] rendered apart, for a farm) is written with its
 //! [`TileInfo`]: where it belongs and which render it is part of, as PNG `tEXt` chunks or
@@ -411,35 +413,156 @@ fn exr_bytes(
     // 15360 x 8640 a quarter of the uncompressed size, and faster to write than the image
     // crate's RLE; blocks of 32 rows compressed on every core; the pixels are read in
     // place, no copy of the image.
-    use exr::meta::attribute::{AttributeValue, Text};
-    use exr::prelude::{
-        Blocks, Compression, Encoding as ExrEncoding, Image as ExrImage, LineOrder,
-        SpecificChannels, Vec2, WritableImage,
-    };
+    use exr::prelude::{Image as ExrImage, SpecificChannels, Vec2, WritableImage};
     let channels = SpecificChannels::rgba(|p: Vec2<usize>| {
         let v = pixel(p.x(), p.y());
         (v[0], v[1], v[2], v[3])
     });
-    let encoding = ExrEncoding {
-        compression: Compression::PIZ,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
     let size = (width as usize, height as usize);
-    let mut exr = ExrImage::from_encoded_channels(size, encoding, channels);
-    for (key, text) in tile.iter().flat_map(|t| t.entries()) {
-        exr.attributes.other.insert(
-            Text::from(key),
-            AttributeValue::Text(Text::from(text.as_str())),
-        );
-    }
+    let mut exr = ExrImage::from_encoded_channels(size, EXR_ENCODING, channels);
+    exr.attributes.other = exr_attributes(tile);
     exr.write()
         .on_progress(progress)
         .to_buffered(w)
-        .map_err(|e| Error::Encode {
-            file: path.to_path_buf(),
-            message: e.to_string(),
+        .map_err(exr_error(path))
+}
+
+/// How every EXR is encoded: PIZ, scan lines, increasing.
+const EXR_ENCODING: exr::prelude::Encoding = exr::prelude::Encoding {
+    compression: exr::prelude::Compression::PIZ,
+    blocks: exr::prelude::Blocks::ScanLines,
+    line_order: exr::prelude::LineOrder::Increasing,
+};
+
+/// An EXR's header text attributes: the tile record, if any.
+fn exr_attributes(
+    tile: Option<&TileInfo>,
+) -> std::collections::HashMap<exr::meta::attribute::Text, exr::meta::attribute::AttributeValue> {
+    use exr::meta::attribute::{AttributeValue, Text};
+    tile.iter()
+        .flat_map(|t| t.entries())
+        .map(|(key, text)| {
+            (
+                Text::from(key),
+                AttributeValue::Text(Text::from(text.as_str())),
+            )
         })
+        .collect()
+}
+
+/// An EXR library error as the one error type, naming `path`.
+fn exr_error(path: &Path) -> impl Fn(exr::error::Error) -> Error + '_ {
+    move |e| Error::Encode {
+        file: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The EXR channel names of the AOVs: depth, the normal's three, the mesh and triangle ids.
+pub const AOV_CHANNELS: [&str; 6] = ["Z", "N.X", "N.Y", "N.Z", "mesh.id", "triangle.id"];
+
+/// Writes `image` with the AOVs `aovs` holds (its non-empty vectors, each the image's
+/// size) to the EXR `path` (atomically, as [`write_image`]), all in one part beside R, G,
+/// B, A: `Z` (f32 depth), `N.X`, `N.Y`, `N.Z` (f32 normal), `mesh.id` and `triangle.id`
+/// (u32), and `tile`'s record if any. [`read_exr_aovs`] reads them back.
+pub fn write_exr_with_aovs(
+    image: &Image,
+    aovs: &Aovs,
+    path: &Path,
+    tile: Option<&TileInfo>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<()> {
+    use exr::prelude::{AnyChannel, AnyChannels, FlatSamples, Image as ExrImage, WritableImage};
+    if file_kind(path)? != FileKind::Exr {
+        return Err(Error::Encode {
+            file: path.to_path_buf(),
+            message: String::from("AOVs are written as layers of an .exr only"),
+        });
+    }
+    image.check_size(path)?;
+    let n = image.pixels.len();
+    let sizes = [
+        aovs.depth.len(),
+        aovs.normals.len() / 3,
+        aovs.mesh_ids.len(),
+        aovs.triangle_ids.len(),
+    ];
+    if (aovs.width, aovs.height) != (image.width, image.height)
+        || sizes.iter().any(|&l| l != 0 && l != n)
+    {
+        return Err(Error::Buffer(format!(
+            "AOVs of {}x{} pixels for an image of {}x{}",
+            aovs.width, aovs.height, image.width, image.height
+        )));
+    }
+    let rgba = |c: usize| FlatSamples::F32(image.pixels.iter().map(|p| p[c]).collect());
+    let mut channels: Vec<AnyChannel<FlatSamples>> = ["R", "G", "B", "A"]
+        .iter()
+        .enumerate()
+        .map(|(c, name)| AnyChannel::new(*name, rgba(c)))
+        .collect();
+    let normal =
+        |c: usize| FlatSamples::F32(aovs.normals.iter().skip(c).step_by(3).copied().collect());
+    let layers = [
+        (!aovs.depth.is_empty()).then(|| vec![(0, FlatSamples::F32(aovs.depth.clone()))]),
+        (!aovs.normals.is_empty()).then(|| (0..3).map(|c| (1 + c, normal(c))).collect()),
+        (!aovs.mesh_ids.is_empty()).then(|| vec![(4, FlatSamples::U32(aovs.mesh_ids.clone()))]),
+        (!aovs.triangle_ids.is_empty())
+            .then(|| vec![(5, FlatSamples::U32(aovs.triangle_ids.clone()))]),
+    ];
+    for (k, samples) in layers.into_iter().flatten().flatten() {
+        channels.push(AnyChannel::new(AOV_CHANNELS[k], samples));
+    }
+    let size = (image.width as usize, image.height as usize);
+    let mut exr =
+        ExrImage::from_encoded_channels(size, EXR_ENCODING, AnyChannels::sort(channels.into()));
+    exr.attributes.other = exr_attributes(tile);
+    write_atomically(path, |w| {
+        exr.write()
+            .on_progress(progress)
+            .to_buffered(w)
+            .map_err(exr_error(path))
+    })
+}
+
+/// The AOV layers of an EXR ([`write_exr_with_aovs`]'s channels; those it lacks are empty
+/// vectors), exactly as written.
+pub fn read_exr_aovs(path: &Path) -> Result<Aovs> {
+    use exr::prelude::FlatSamples;
+    let exr = exr::prelude::read_first_flat_layer_from_file(path).map_err(exr_error(path))?;
+    let layer = &exr.layer_data;
+    let size = layer.size;
+    let channel = |name: &str| {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name == *name)
+            .map(|c| &c.sample_data)
+    };
+    let floats = |name: &str| match channel(name) {
+        Some(FlatSamples::F32(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let ids = |name: &str| match channel(name) {
+        Some(FlatSamples::U32(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let (nx, ny, nz) = (floats("N.X"), floats("N.Y"), floats("N.Z"));
+    let normals = nx
+        .iter()
+        .zip(&ny)
+        .zip(&nz)
+        .flat_map(|((x, y), z)| [*x, *y, *z])
+        .collect();
+    Ok(Aovs {
+        width: size.width() as u32,
+        height: size.height() as u32,
+        depth: floats("Z"),
+        normals,
+        mesh_ids: ids("mesh.id"),
+        triangle_ids: ids("triangle.id"),
+    })
 }
 
 /// A band of a frame being rendered for [`write_exr_in_bands`]: rows `y0 .. y1`.

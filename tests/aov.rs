@@ -160,7 +160,8 @@ fn compare(name: &str, scene: &Scene) {
             &f.normals[3 * px..3 * px + 3],
             &r.normals[3 * px..3 * px + 3],
         );
-        let bad = !ids_agree || !(dd <= DEPTH_REL) || !(dn <= NORMAL_RAD);
+        let close = dd <= DEPTH_REL && dn <= NORMAL_RAD;
+        let bad = !ids_agree || !close;
         if bad && fig.first_bad.is_none() {
             fig.first_bad = Some((px % w, px / w));
         }
@@ -251,7 +252,7 @@ fn depth_is_the_distance_along_the_view_axis() {
             eye: glam::DVec3::new(0.0, 0.0, 10.0),
             target: glam::DVec3::ZERO,
             up: glam::DVec3::Y,
-            ..scene.camera.clone()
+            ..scene.camera
         };
         if ortho {
             scene.camera.projection = machband::scene::Projection::Orthographic { height: 4.0 };
@@ -359,5 +360,74 @@ fn a_wrong_length_is_a_buffer_error_naming_it() {
             other => panic!("{what}: {:?}", other.map(|_| ())),
         }
         assert!(image.pixels.is_empty(), "{what}: drew before the check");
+    }
+}
+
+/// `render --aov` writes the asked layers beside RGBA (fast and reference renderer), the
+/// same values the library gives and the same RGBA as without `--aov`; read back by
+/// `read_exr_aovs`.
+#[test]
+fn cli_writes_the_asked_layers_into_the_exr() {
+    let dir = crate::common::scratch("cli_aov");
+    let scene = root().join("tests/scenes/msaa4.toml");
+    let scene = scene.to_str().expect("path");
+    let size = ["--width", "96", "--height", "64"];
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec!["render", scene, "-o", out];
+        args.extend_from_slice(&size);
+        args.extend_from_slice(extra);
+        crate::common::ok(&dir, &args);
+        machband::output::read_exr(&dir.join(out)).expect("read")
+    };
+    let plain = run("plain.exr", &[]);
+    let all = run("all.exr", &["--aov", "depth,normal,mesh,triangle"]);
+    assert_eq!(plain.pixels, all.pixels, "--aov changed the colour");
+    let a = machband::output::read_exr_aovs(&dir.join("all.exr")).expect("aovs");
+    let mut s = Scene::load(&root().join("tests/scenes/msaa4.toml")).expect("scene");
+    (s.output.width, s.output.height) = (96, 64);
+    let (_, _, lib) = fast(&Prepared::new(s.clone()).expect("prepare"), 1, None);
+    assert_eq!(a, lib, "the layers are the library's AOVs");
+    run("some.exr", &["--aov", "mesh,depth"]);
+    let some = machband::output::read_exr_aovs(&dir.join("some.exr")).expect("aovs");
+    assert!(some.normals.is_empty() && some.triangle_ids.is_empty());
+    assert_eq!(
+        (some.depth, some.mesh_ids),
+        (lib.depth, lib.mesh_ids.clone())
+    );
+    run("ref.exr", &["--aov", "mesh", "--renderer", "reference"]);
+    let r = machband::output::read_exr_aovs(&dir.join("ref.exr")).expect("aovs");
+    let agree = r
+        .mesh_ids
+        .iter()
+        .zip(&lib.mesh_ids)
+        .filter(|(a, b)| a == b)
+        .count();
+    assert!(
+        agree * 100 >= 99 * lib.mesh_ids.len(),
+        "reference mesh ids: {agree}"
+    );
+}
+
+/// `--aov` with a PNG, bands, a region or an unknown name is a clear error naming the
+/// flag, and writes no file.
+#[test]
+fn cli_refuses_aov_where_it_cannot_write_it() {
+    let dir = crate::common::scratch("cli_aov_refused");
+    for (args, needle) in [
+        (&["-o", "out.png", "--aov", "depth"][..], "--aov"),
+        (
+            &["-o", "out.exr", "--aov", "depth", "--band-rows", "8"][..],
+            "--band-rows",
+        ),
+        (
+            &["-o", "out.exr", "--aov", "depth", "--region", "0,0,8,8"][..],
+            "--region",
+        ),
+        (&["-o", "out.exr", "--aov", "colour"][..], "unknown AOV"),
+    ] {
+        let mut all = vec!["render", "--width", "32", "--height", "16"];
+        all.extend_from_slice(args);
+        crate::common::bad_input(&dir, &all, needle);
+        assert!(!dir.join("out.png").exists() && !dir.join("out.exr").exists());
     }
 }

@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand, ValueEnum};
 use machband::ProgressFn;
-use machband::output::Rgba8Image;
+use machband::output::{Aovs, Rgba8Image};
 use machband::scene::Animated;
 use machband::scene::Shading;
 use machband::{Dest, Image, PixelLayout, Prepared, Progress, Region, Scene};
@@ -173,6 +173,102 @@ struct RenderArgs {
     /// linear frame does not fit in the memory available.
     #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(1..=32768))]
     band_rows: Option<u32>,
+    /// Also write these AOVs as layers of the .exr output, comma separated, any of depth
+    /// (channel Z), normal (N.X, N.Y, N.Z), mesh (mesh.id), triangle (triangle.id).
+    #[arg(long, value_name = "LIST", value_parser = parse_aovs)]
+    aov: Option<AovSet>,
+}
+
+/// The AOVs `--aov` asks for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct AovSet {
+    depth: bool,
+    normal: bool,
+    mesh: bool,
+    triangle: bool,
+}
+
+/// `--aov`'s list: names from depth, normal, mesh, triangle, comma separated.
+fn parse_aovs(text: &str) -> Result<AovSet, String> {
+    let mut set = AovSet::default();
+    for name in text.split(',').map(str::trim) {
+        let flag = match name {
+            "depth" => &mut set.depth,
+            "normal" => &mut set.normal,
+            "mesh" => &mut set.mesh,
+            "triangle" => &mut set.triangle,
+            _ => {
+                return Err(format!(
+                    "unknown AOV {name:?}; use depth, normal, mesh, triangle (comma separated)"
+                ));
+            }
+        };
+        *flag = true;
+    }
+    Ok(set)
+}
+
+impl AovSet {
+    /// `all` (every AOV of a frame) with only the asked ones kept.
+    fn keep(self, mut all: Aovs) -> Aovs {
+        if !self.depth {
+            all.depth.clear();
+        }
+        if !self.normal {
+            all.normals.clear();
+        }
+        if !self.mesh {
+            all.mesh_ids.clear();
+        }
+        if !self.triangle {
+            all.triangle_ids.clear();
+        }
+        all
+    }
+
+    /// The asked AOVs of `region` of `p`'s frame, with its linear image, by the fast
+    /// renderer `r`.
+    fn render_fast(
+        self,
+        r: &mut machband::Renderer,
+        p: &Prepared,
+        region: Region,
+    ) -> machband::Result<Rendered> {
+        let n = region.pixels();
+        let len = |on: bool, per: usize| if on { n * per } else { 0 };
+        let mut a = Aovs {
+            width: region.width(),
+            height: region.height(),
+            depth: vec![0.0; len(self.depth, 1)],
+            normals: vec![0.0; len(self.normal, 3)],
+            mesh_ids: vec![0; len(self.mesh, 1)],
+            triangle_ids: vec![0; len(self.triangle, 1)],
+        };
+        let mut image = Image::default();
+        let mut dest = Dest::linear_image(&mut image).region(region);
+        dest = if self.depth {
+            dest.depth(&mut a.depth)
+        } else {
+            dest
+        };
+        dest = if self.normal {
+            dest.normals(&mut a.normals)
+        } else {
+            dest
+        };
+        dest = if self.mesh {
+            dest.mesh_ids(&mut a.mesh_ids)
+        } else {
+            dest
+        };
+        dest = if self.triangle {
+            dest.triangle_ids(&mut a.triangle_ids)
+        } else {
+            dest
+        };
+        r.render(p, dest)?;
+        Ok(Rendered::WithAovs(image, a))
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
@@ -183,10 +279,12 @@ enum ProgressArg {
     Never,
 }
 
-/// A rendered image: linear (EXR, and the reference renderer) or encoded RGBA8.
+/// A rendered image: linear (EXR, and the reference renderer), encoded RGBA8, or linear
+/// with AOVs (`--aov`, an EXR).
 enum Rendered {
     Linear(Image),
     Rgba8(Rgba8Image),
+    WithAovs(Image, Aovs),
 }
 
 /// The renderers the CLI offers; a new one is a variant here and an arm in `render`.
@@ -208,14 +306,16 @@ impl Renderer {
         self,
         fast: Option<(&mut machband::Renderer, &Prepared)>,
         scene: &Scene,
-        png: bool,
+        (png, aovs): (bool, Option<AovSet>),
         region: Region,
         progress: Option<Box<ProgressFn>>,
     ) -> machband::Result<Rendered> {
         match (self, fast) {
             (Renderer::Fast, Some((r, p))) => {
                 r.set_progress(progress);
-                if png {
+                if let Some(set) = aovs {
+                    set.render_fast(r, p, region)
+                } else if png {
                     let mut image = Rgba8Image::default();
                     r.render(p, Dest::image(&mut image).region(region))?;
                     Ok(Rendered::Rgba8(image))
@@ -224,6 +324,13 @@ impl Renderer {
                     r.render(p, Dest::linear_image(&mut image).region(region))?;
                     Ok(Rendered::Linear(image))
                 }
+            }
+            _ if aovs.is_some() => {
+                let no_progress = |_: Progress| std::ops::ControlFlow::Continue(());
+                let progress = progress.unwrap_or_else(|| Box::new(no_progress));
+                let (frame, all) = machband::reference::render_with_aovs(scene, &*progress)?;
+                let set = aovs.unwrap_or_default();
+                Ok(Rendered::WithAovs(frame.image, set.keep(all)))
             }
             _ => {
                 let frame = match progress {
@@ -513,6 +620,7 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
         args.width.unwrap_or(animated.scene.output.width),
         args.height.unwrap_or(animated.scene.output.height),
     );
+    check_aov_flags(args)?;
     let region = match (args.region, args.tile) {
         (Some(r), _) => r.check(w, h).map(|()| r),
         (None, Some((i, n))) => Region::tile(i, n, w, h),
@@ -600,7 +708,7 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
             .render(
                 fast,
                 &scene,
-                is_png(&output),
+                (is_png(&output), args.aov),
                 region,
                 printer(progress::Stage::Render)
                     .map(|p| Box::new(move |r| p.report(r)) as Box<ProgressFn>),
@@ -630,7 +738,7 @@ fn render(args: &RenderArgs) -> Result<(), Failure> {
 /// `None` to render the region whole.
 fn band_rows(args: &RenderArgs, output: &Path, region: Region) -> Result<Option<u32>, Failure> {
     use machband::internals::memory;
-    let fits_bands = !is_png(output) && args.renderer == Renderer::Fast;
+    let fits_bands = !is_png(output) && args.renderer == Renderer::Fast && args.aov.is_none();
     if let Some(rows) = args.band_rows {
         return if fits_bands {
             Ok(Some(rows))
@@ -776,8 +884,37 @@ fn write_frame(
         Rendered::Rgba8(image) => image
             .write_png_tile(output, tile)
             .map(|()| write_progress(1.0)),
+        Rendered::WithAovs(image, aovs) => {
+            machband::output::write_exr_with_aovs(image, aovs, output, tile, &mut write_progress)
+        }
     }
     .map_err(|e| Failure::of("cannot write image", &e))
+}
+
+/// `--aov` goes only with an EXR output rendered whole: a PNG has no layers, and
+/// `--band-rows`, `--region` and `--tile` files are written (and stitched) as RGBA only.
+fn check_aov_flags(args: &RenderArgs) -> Result<(), Failure> {
+    if args.aov.is_none() {
+        return Ok(());
+    }
+    let refuse = |why: String| Err(Failure::input(format!("--aov: {why}")));
+    if is_png(&args.output) {
+        return refuse(format!(
+            "{}: a PNG has no layers for AOVs; write an .exr",
+            args.output.display()
+        ));
+    }
+    if args.band_rows.is_some() {
+        return refuse(String::from(
+            "an EXR rendered in bands holds RGBA only; leave out --band-rows",
+        ));
+    }
+    if args.region.is_some() || args.tile.is_some() {
+        return refuse(String::from(
+            "tile files (--region, --tile) and stitch carry RGBA only; render the frame whole",
+        ));
+    }
+    Ok(())
 }
 
 /// Whether the output is a PNG (its extension, any case; checked by [`check_extension`]).

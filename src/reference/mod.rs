@@ -660,7 +660,8 @@ impl Piece {
     ) -> (f32, [f32; 3]) {
         let mut key = self.key_at(256 * x + 128, 256 * y + 128);
         let mut at = *at;
-        if !ctx.ortho && !(key > 0.0 && key.is_finite()) {
+        let in_front = key > 0.0 && key.is_finite();
+        if !ctx.ortho && !in_front {
             let (cx, cy) = ctx.offsets[first];
             key = self.key_at(256 * x + cx, 256 * y + cy);
             at = self.varyings_at(256 * x + cx, 256 * y + cy);
