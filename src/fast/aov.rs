@@ -170,6 +170,9 @@ fn pick(vis: &Visibility, chunks: &[SetupChunk], samples: usize, i: usize) -> Op
 
 /// Writes the AOVs of the tile pixels `xs` x `ys` of the tile at (`tx`, `ty`) (frame
 /// pixels) from its visibility buffer `vis`; `at(x, y)` is a tile pixel's index in `rows`.
+/// Out of line: inlined, it changed the code of the tile job around it (callgrind: +0.3%
+/// on a frame without AOVs).
+#[inline(never)]
 pub fn write(
     job: &TileJob,
     src: &AovSource,
@@ -198,6 +201,8 @@ pub fn write(
 }
 
 /// Writes the background's AOVs at the pixels `xs` x `ys`, `at(x, y)` their indices.
+/// Out of line, as [`write`].
+#[inline(never)]
 pub fn background(
     (xs, ys): (std::ops::Range<usize>, std::ops::Range<usize>),
     at: impl Fn(usize, usize) -> usize,
