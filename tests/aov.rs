@@ -361,6 +361,13 @@ fn a_wrong_length_is_a_buffer_error_naming_it() {
         }
         assert!(image.pixels.is_empty(), "{what}: drew before the check");
     }
+    // The debug coverage counts write no pixels and take no AOV.
+    let mut counts = vec![0u32; n];
+    let mut depth = vec![0f32; n];
+    match r.render(&p, Dest::coverage_counts(&mut counts).depth(&mut depth)) {
+        Err(Error::Buffer(m)) => assert!(m.contains("coverage counts"), "{m}"),
+        other => panic!("counts with depth: {:?}", other.map(|_| ())),
+    }
 }
 
 /// `render --aov` writes the asked layers beside RGBA (fast and reference renderer), the

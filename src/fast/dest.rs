@@ -17,7 +17,8 @@ use crate::{Error, Result};
 /// the pixels (a caller's 8-bit RGBA or BGRA bytes with a stride and an encoding, a
 /// caller's linear f32 buffer, or an owned image the render sizes), the part of the frame
 /// drawn ([`Dest::region`], the whole frame by default) and, if asked, the source triangle
-/// of every sample ([`Dest::coverage`]).
+/// of every sample ([`Dest::coverage`]) and per-pixel AOVs ([`Dest::depth`],
+/// [`Dest::normals`], [`Dest::mesh_ids`], [`Dest::triangle_ids`]).
 ///
 /// ```
 /// # fn main() -> machband::Result<()> {
