@@ -167,7 +167,7 @@ impl Mesh {
 ///    the teapot module (`src/scene/teapot.rs`) documents it, or the OBJ file (see below);
 /// 2. vertex normals by the rule: "auto" keeps the source's normals (analytic; an OBJ's
 ///    when every face corner has one, with vertices split by (v, vn) pair in order of first
-///    use), else averages; "average" as [`average_normals`](super::geometry::average_normals), in object space;
+///    use), else averages; "average" by the format's rule (docs/scene-format.md), in object space;
 /// 3. `p' = T * Rz * Ry * Rx * S * p`, `n' = normalize(M^-T n)`, each triangle reversed
 ///    where det(S) < 0;
 /// 4. "face": each triangle gets three vertices of its own carrying its world-space face
