@@ -230,6 +230,26 @@ class StageTimes(TypedDict):
     raster_shade: float
     frame: float
 
+class Rendered(TypedDict, total=False):
+    """What ``Renderer.render`` returns with depth, normals or ids: the colour and the
+    AOVs asked for, all of the same render (the colour the same bytes as without them).
+    With several samples a pixel's AOVs are the triangle's that covers most of its
+    samples (the background counting as one candidate), at the pixel centre."""
+
+    color: npt.NDArray[Any]
+    """(H, W, 4): the array ``render`` returns without AOVs (``out`` where given)."""
+    depth: npt.NDArray[np.float32]
+    """(H, W): the eye-space distance along the view axis (for a perspective camera
+    OpenGL's linearized depth, positive in front); +inf for the background."""
+    normal: npt.NDArray[np.float32]
+    """(H, W, 3): the world-space unit shading normal; 0, 0, 0 for the background."""
+    mesh: npt.NDArray[np.int32]
+    """(H, W): the mesh's index in the scene; -1 for the background (ids=True)."""
+    triangle: npt.NDArray[np.int32]
+    """(H, W): the triangle's index within its mesh; -1 for the background (ids=True).
+    The ids are the library's uint32 with u32::MAX for the background, viewed as int32
+    (the same memory, no copy), where those bits read -1."""
+
 class Renderer:
     """The fast renderer, on ``threads`` worker threads of its own (0: one per core).
 
@@ -256,6 +276,9 @@ class Renderer:
         out: Optional[npt.NDArray[np.uint8]] = None,
         *,
         progress: Optional[Callable[[float], object]] = None,
+        depth: Literal[False] = False,
+        normals: Literal[False] = False,
+        ids: Literal[False] = False,
     ) -> npt.NDArray[np.uint8]:
         """Renders into an (H, W, 4) array, row 0 at the top: uint8 RGBA in the
         scene's encoding, or with linear=True float32 linear RGBA. With ``out``, into
@@ -265,7 +288,10 @@ class Renderer:
 
         progress: called with the fraction done (0.0 rising to 1.0, per row of tiles,
         one call at a time, from the render's threads); an exception from it stops the
-        render and is raised here, as Ctrl-C's KeyboardInterrupt is."""
+        render and is raised here, as Ctrl-C's KeyboardInterrupt is.
+
+        depth, normals, ids: with any true, the same render also gives those AOVs and
+        returns a dict (``Rendered``) of the colour and them (see ``Rendered``)."""
 
     @overload
     def render(
@@ -275,4 +301,55 @@ class Renderer:
         out: Optional[npt.NDArray[np.float32]] = None,
         *,
         progress: Optional[Callable[[float], object]] = None,
+        depth: Literal[False] = False,
+        normals: Literal[False] = False,
+        ids: Literal[False] = False,
     ) -> npt.NDArray[np.float32]: ...
+    @overload
+    def render(
+        self,
+        scene: Union[Scene, Prepared],
+        linear: bool = False,
+        out: Optional[npt.NDArray[Any]] = None,
+        *,
+        progress: Optional[Callable[[float], object]] = None,
+        depth: Literal[True],
+        normals: bool = False,
+        ids: bool = False,
+    ) -> Rendered: ...
+    @overload
+    def render(
+        self,
+        scene: Union[Scene, Prepared],
+        linear: bool = False,
+        out: Optional[npt.NDArray[Any]] = None,
+        *,
+        progress: Optional[Callable[[float], object]] = None,
+        depth: bool = False,
+        normals: Literal[True],
+        ids: bool = False,
+    ) -> Rendered: ...
+    @overload
+    def render(
+        self,
+        scene: Union[Scene, Prepared],
+        linear: bool = False,
+        out: Optional[npt.NDArray[Any]] = None,
+        *,
+        progress: Optional[Callable[[float], object]] = None,
+        depth: bool = False,
+        normals: bool = False,
+        ids: Literal[True],
+    ) -> Rendered: ...
+    @overload
+    def render(
+        self,
+        scene: Union[Scene, Prepared],
+        linear: bool = False,
+        out: Optional[npt.NDArray[Any]] = None,
+        *,
+        progress: Optional[Callable[[float], object]] = None,
+        depth: bool = False,
+        normals: bool = False,
+        ids: bool = False,
+    ) -> Union[npt.NDArray[Any], Rendered]: ...

@@ -21,8 +21,9 @@ venv="${MACHBAND_VENV:-target/python-venv}"
 rm -rf "$venv"
 python3 -m venv "$venv"
 # pip builds in this tree: cargo's target/ (the workspace's) is reused between runs.
-# trimesh: Scene.from_trimesh's tests (an optional import of the package, not a dependency).
-"$venv/bin/python" -m pip install --quiet ./python pytest numpy trimesh
+# trimesh: Scene.from_trimesh's tests (an optional import of the package, not a dependency);
+# OpenEXR: the AOV tests read the command line's EXR layers with it (a wheel, no build).
+"$venv/bin/python" -m pip install --quiet ./python pytest numpy trimesh OpenEXR
 
 # The oracle: the command line of this tree (a no-op where `cargo test --release` built it).
 cargo build --release --locked --bin machband

@@ -11,9 +11,12 @@
 //!   used from two threads at once is a `RuntimeError`, never a wait or a crash) and
 //!   `Prepared` (a `machband::Prepared` whose camera changes between views), the render
 //!   into a new or the caller's (H, W, 4) array with the GIL released;
+//! - `aovs.rs`: a render's AOVs (depth, normals, mesh and triangle ids) as new arrays
+//!   beside the colour, and the dict `render` returns with them;
 //! - here: the module, and the library's errors as Python exceptions (`SceneError`, a
 //!   `ValueError`, for a scene or an argument the library refuses).
 
+mod aovs;
 mod keys;
 mod render;
 mod scene;

@@ -31,7 +31,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::scene::PyScene;
-use crate::{keys, to_py};
+use crate::{aovs, keys, to_py};
 
 /// How often a waiting render runs Python's signal handlers (Ctrl-C's latency).
 const SIGNAL_INTERVAL: Duration = Duration::from_millis(20);
@@ -252,7 +252,21 @@ impl PyRenderer {
     /// render the same way, with or without a callable: KeyboardInterrupt (or what the
     /// SIGINT handler raises) within about 20 ms. The renderer renders as before after
     /// either.
-    #[pyo3(signature = (scene, linear = false, out = None, *, progress = None))]
+    ///
+    /// depth, normals, ids: with any of them true, the AOVs (arbitrary output values) of
+    /// the same render (one pass, the colour unchanged by a byte) come back beside the
+    /// colour in a dict, holding only what was asked: "color" (the array above), "depth"
+    /// ((H, W) float32, the eye-space distance along the view axis, +inf for the
+    /// background), "normal" ((H, W, 3) float32, the world-space unit shading normal,
+    /// 0, 0, 0 for the background), and with ids=True "mesh" (the mesh's index in the
+    /// scene) and "triangle" (the triangle's index within its mesh), (H, W) int32, -1 for
+    /// the background (the library's u32::MAX background, the same bits viewed as
+    /// int32). The AOV arrays are new for each call. With several samples a pixel's AOVs
+    /// are those of the triangle that covers most of its samples (the background
+    /// counting as one candidate), at the pixel centre.
+    #[pyo3(signature = (scene, linear = false, out = None, *, progress = None,
+                        depth = false, normals = false, ids = false))]
+    #[allow(clippy::too_many_arguments)]
     fn render<'py>(
         &self,
         py: Python<'py>,
@@ -260,7 +274,15 @@ impl PyRenderer {
         linear: bool,
         out: Option<Bound<'py, PyAny>>,
         progress: Option<Py<PyAny>>,
+        depth: bool,
+        normals: bool,
+        ids: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let wanted = aovs::Wanted {
+            depth,
+            normals,
+            ids,
+        };
         if let Some(p) = &progress
             && !p.bind(py).is_callable()
         {
@@ -272,8 +294,7 @@ impl PyRenderer {
             let prepared = prepared.get().read()?;
             let size = frame_size(prepared.scene());
             let out = output(py, size, linear, out)?;
-            self.render_into(py, &prepared, linear, &out, progress)?;
-            Ok(out)
+            self.render_all(py, &prepared, linear, out, wanted, progress)
         } else if let Ok(scene) = scene.cast::<PyScene>() {
             let scene = scene.borrow().scene.clone();
             // Prepared first: a scene it refuses is a SceneError before `out` is looked at.
@@ -281,8 +302,7 @@ impl PyRenderer {
                 .detach(|| Prepared::new(scene))
                 .map_err(|e| to_py(py, e))?;
             let out = output(py, frame_size(prepared.scene()), linear, out)?;
-            self.render_into(py, &prepared, linear, &out, progress)?;
-            Ok(out)
+            self.render_all(py, &prepared, linear, out, wanted, progress)
         } else {
             Err(PyTypeError::new_err(format!(
                 "render takes a machband.Scene or a machband.Prepared, not {}",
@@ -300,33 +320,56 @@ impl PyRenderer {
 }
 
 impl PyRenderer {
+    /// Renders `prepared` into `out` and the AOV arrays `wanted` asks for (made here),
+    /// and gives what `render` returns: `out`, or the dict of it and the AOVs.
+    fn render_all<'py>(
+        &self,
+        py: Python<'py>,
+        prepared: &Prepared,
+        linear: bool,
+        out: Bound<'py, PyAny>,
+        wanted: aovs::Wanted,
+        progress: Option<Py<PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let arrays = aovs::Arrays::new(py, wanted, frame_size(prepared.scene()));
+        self.render_into(py, prepared, linear, &out, &arrays, progress)?;
+        if wanted.any() {
+            Ok(arrays.into_dict(py, out)?.into_any())
+        } else {
+            Ok(out)
+        }
+    }
+
     /// Renders `prepared` into `out` (an array `output` checked or made: uint8, or
-    /// float32 where `linear`), the GIL released, reporting to `progress`.
+    /// float32 where `linear`) and `aovs`, the GIL released, reporting to `progress`.
     fn render_into(
         &self,
         py: Python<'_>,
         prepared: &Prepared,
         linear: bool,
         out: &Bound<'_, PyAny>,
+        aovs: &aovs::Arrays<'_>,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<()> {
         let mut renderer = self.lock()?;
         let renderer = &mut *renderer;
         let (width, height) = frame_size(prepared.scene());
+        let mut aovs = aovs.borrow()?;
         self.watch.start(progress);
         let result = if linear {
             let array = out.cast::<PyArray3<f32>>()?;
             let mut pixels = array.try_readwrite().map_err(borrowed)?;
             let floats = pixels.as_slice_mut().map_err(not_contiguous)?;
             let layout = PixelLayout::packed(width, height, 16);
-            self.watched(py, renderer, prepared, Dest::linear(floats, layout))
+            let dest = aovs.attach(Dest::linear(floats, layout))?;
+            self.watched(py, renderer, prepared, dest)
         } else {
             let array = out.cast::<PyArray3<u8>>()?;
             let mut pixels = array.try_readwrite().map_err(borrowed)?;
             let bytes = pixels.as_slice_mut().map_err(not_contiguous)?;
             let layout = PixelLayout::packed(width, height, 4);
             let encoding = prepared.scene().output.encoding;
-            let dest = Dest::rgba8(bytes, layout, encoding);
+            let dest = aovs.attach(Dest::rgba8(bytes, layout, encoding))?;
             self.watched(py, renderer, prepared, dest)
         };
         // The exception that stopped it comes first (the render's result is then
