@@ -2,8 +2,11 @@
 values, the command line's EXR layers, the colour without them and another thread
 count."""
 
+import _thread
 import math
 import subprocess
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -200,3 +203,28 @@ def test_an_exception_from_progress_stops_a_render_with_aovs(renderer):
         renderer.render(spot_scene(1), ids=True, progress=stop)
     # The renderer renders as before.
     assert renderer.render(spot_scene(1), ids=True)["mesh"].max() == 1
+
+
+def test_ctrl_c_stops_a_render_with_aovs(renderer):
+    """SIGINT 50 ms into a long render with every AOV: KeyboardInterrupt, soon; then the
+    same AOVs as before."""
+    scene = machband.Scene.default()
+    scene.samples = 16
+    prepared = renderer.prepare(scene)
+    start = time.perf_counter()
+    full = renderer.render(prepared, depth=True, normals=True, ids=True)
+    whole = time.perf_counter() - start
+    assert whole > 0.3, f"the frame must be long enough to interrupt ({whole:.2f} s)"
+    timer = threading.Timer(0.05, _thread.interrupt_main)
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            renderer.render(prepared, depth=True, normals=True, ids=True)
+    finally:
+        timer.cancel()
+    stopped = time.perf_counter() - start
+    assert stopped < 0.8 * whole, f"stopped after {stopped:.2f} s of {whole:.2f} s"
+    again = renderer.render(prepared, depth=True, normals=True, ids=True)
+    for key in full:
+        assert np.array_equal(again[key], full[key]), key
