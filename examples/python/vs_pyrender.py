@@ -9,7 +9,8 @@ time of a view against the library's own frame time, Renderer.stage_times), and 
 one view of each as PNG and their difference (mean absolute difference per channel).
 
 What each returns: pyrender colour and depth (it always computes both); machband colour
-only, since its depth output is not there yet: DEPTH below is where it goes (one line).
+and depth in one render (DEPTH below; False: colour only). Prints too how the depth maps
+of one view differ (over the pixels both cover) and how many pixels only one covers.
 The pictures are alike, not equal: pyrender shades with its metallic-roughness model,
 machband with the fixed-function equation of docs/scene-format.md.
 
@@ -43,8 +44,9 @@ import trimesh
 import machband
 
 REPO = Path(__file__).resolve().parents[2]
-# machband's depth AOV, once it is there: render(..., depth=True) returns (colour, depth).
-DEPTH = False
+# machband's depth AOV beside the colour, as pyrender gives both: render(..., depth=True)
+# returns {"color": ..., "depth": ...} of one render.
+DEPTH = True
 
 LIGHT_TOWARDS = np.array([0.4, 0.8, 0.6]) / np.linalg.norm([0.4, 0.8, 0.6])
 GREY = 0.8
@@ -103,6 +105,28 @@ def pyrender_side(mesh, width, height, near, far):
     return pyrender.OffscreenRenderer(width, height), scene, node
 
 
+def machband_view(renderer, prepared):
+    """A render of the prepared scene's view: its colour, and its depth where DEPTH
+    (else None)."""
+    if DEPTH:
+        out = renderer.render(prepared, depth=True)
+        return out["color"], out["depth"]
+    return renderer.render(prepared), None
+
+
+def compare_depth(view, ours, theirs):
+    """Prints how machband's depth (inf where no mesh) and pyrender's (0 there) of one
+    view differ: over the pixels both cover, and the pixels only one covers."""
+    m_cover, p_cover = np.isfinite(ours), theirs > 0
+    both = m_cover & p_cover
+    diff = np.abs(ours[both].astype(np.float64) - theirs[both])
+    print(f"view {view} depth: {both.sum()} pixels both cover, mean absolute difference "
+          f"{diff.mean():.3g}, max {diff.max():.3g} (depth {theirs[both].min():.3g} to "
+          f"{theirs[both].max():.3g}); covered by one only: {(m_cover != p_cover).sum()} "
+          f"(machband only {(m_cover & ~p_cover).sum()}, pyrender only "
+          f"{(p_cover & ~m_cover).sum()})")
+
+
 def write_png(path, rgb):
     """An (H, W, 3) uint8 array as an 8-bit RGB PNG."""
     h, w, _ = rgb.shape
@@ -138,7 +162,7 @@ def main():
     eyes = list(orbit(centre, distance, args.views))
     # One warm-up view each (first-frame allocations, shader compilation).
     prepared.set_camera(eye=eyes[0], target=centre)
-    renderer.render(prepared)
+    machband_view(renderer, prepared)
     pscene.set_pose(camera_node, look_at(eyes[0], centre))
     offscreen.render(pscene)
 
@@ -147,10 +171,7 @@ def main():
     for k, eye in enumerate(eyes):
         t0 = time.perf_counter()
         prepared.set_camera(eye=eye, target=centre)
-        if DEPTH:
-            colour, depth = renderer.render(prepared, depth=True)
-        else:
-            colour = renderer.render(prepared)
+        colour, depth = machband_view(renderer, prepared)
         t1 = time.perf_counter()
         pscene.set_pose(camera_node, look_at(eye, centre))
         p_colour, p_depth = offscreen.render(pscene)
@@ -159,7 +180,7 @@ def main():
         pr_wall += t2 - t1
         mb_frame += renderer.stage_times["frame"]
         if k == keep:
-            kept = (colour[..., :3].copy(), p_colour.copy())
+            kept = (colour[..., :3].copy(), p_colour.copy(), depth, p_depth.copy())
     offscreen.delete()
     # machband again alone, the same views: what the interleaving with pyrender (its
     # llvmpipe threads on the same cores, the caches) costs it.
@@ -167,7 +188,7 @@ def main():
     for eye in eyes:
         t0 = time.perf_counter()
         prepared.set_camera(eye=eye, target=centre)
-        colour = renderer.render(prepared)
+        machband_view(renderer, prepared)
         alone += time.perf_counter() - t0
         alone_frame += renderer.stage_times["frame"]
 
@@ -175,7 +196,7 @@ def main():
     mb, pr, lib = mb_wall / n, pr_wall / n, mb_frame / n
     print(f"{n} views of the bunny ({len(mesh.faces)} triangles), {args.width} x {args.height}, "
           f"one directional light; machband on {renderer.threads} threads, pyrender on OSMesa")
-    print(f"machband (colour{' and depth' if DEPTH else ' only: no depth output yet'}): "
+    print(f"machband (colour{' and depth' if DEPTH else ' only'}):                "
           f"{mb * 1e3:8.3f} ms per view")
     print(f"pyrender (colour and depth):               {pr * 1e3:8.3f} ms per view")
     print(f"ratio pyrender / machband: {pr / mb:.2f}")
@@ -187,7 +208,9 @@ def main():
     print(f"machband alone (the same views, no pyrender between): {alone * 1e3:.3f} ms per "
           f"view, library frame time {alone_frame * 1e3:.3f} ms, outside it "
           f"{(alone - alone_frame) * 1e3:.3f} ms")
-    m, p = kept
+    m, p, m_depth, p_depth = kept
+    if m_depth is not None:
+        compare_depth(keep, m_depth, p_depth)
     diff = np.abs(m.astype(np.int16) - p.astype(np.int16))
     print(f"view {keep}: mean absolute difference {diff.mean():.2f} of 255 per channel "
           f"(max {diff.max()}); images in {args.out}")
