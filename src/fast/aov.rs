@@ -103,7 +103,13 @@ impl Triangle {
     }
 
     /// The triangle at pixel (x, y), whose first covered sample is `first`.
-    fn surface(&self, ctx: &FrameContext, (x, y): (usize, usize), first: usize) -> Surface {
+    fn surface(
+        &self,
+        ctx: &FrameContext,
+        (x, y): (usize, usize),
+        first: usize,
+        normal: bool,
+    ) -> Surface {
         let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
         let (mut b, front) = self.barycentrics(ctx, cx, cy);
         if !front {
@@ -112,7 +118,9 @@ impl Triangle {
                 .barycentrics(ctx, cx + f64::from(ox), cy + f64::from(oy))
                 .0;
         }
-        let n = if ctx.shading == Shading::Flat {
+        let n = if !normal {
+            DVec3::ZERO
+        } else if ctx.shading == Shading::Flat {
             self.face
         } else {
             // Without perspective correction the shading interpolates in the window.
@@ -142,6 +150,10 @@ impl Triangle {
 /// Tile pixel `i`'s (`y * TILE + x`) surface by the rule: the setup of the source triangle
 /// that owns most samples, and its first sample; `None` for the background.
 fn pick(vis: &Visibility, chunks: &[SetupChunk], samples: usize, i: usize) -> Option<(u32, usize)> {
+    if samples == 1 {
+        let setup = vis.ids[i];
+        return (setup != NONE).then_some((setup, 0));
+    }
     // Per candidate: (source id or NONE, a setup of it, first sample, count).
     let mut seen = [(NONE, NONE, 0usize, 0u32); 16];
     let mut n = 0;
@@ -183,6 +195,7 @@ pub fn write(
     rows: &mut AovRows,
 ) {
     let ctx = job.ctx;
+    let normal = rows.normals.is_some();
     let mut last: Option<Triangle> = None;
     for y in ys {
         for x in xs.clone() {
@@ -191,7 +204,7 @@ pub fn write(
                     Some(t) if t.setup == setup => t,
                     _ => Triangle::new(ctx, src, job.chunks, setup),
                 };
-                let s = tri.surface(ctx, (tx + x, ty + y), first);
+                let s = tri.surface(ctx, (tx + x, ty + y), first, normal);
                 last = Some(tri);
                 s
             });
