@@ -184,7 +184,7 @@ impl PyRenderer {
     #[pyo3(signature = (threads = 0))]
     fn new(py: Python<'_>, threads: usize) -> PyResult<PyRenderer> {
         let pool = py
-            .detach(|| start_pool(threads))
+            .detach(|| Renderer::start_pool(threads))
             .map_err(|e| to_py(py, e))?;
         let mut renderer = Renderer::on_pool(Arc::clone(&pool));
         let watch = Arc::new(Watch::default());
@@ -434,21 +434,6 @@ fn on_main_thread(py: Python<'_>) -> bool {
     static MAIN: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
     let main = *MAIN.get_or_init(|| ident("threading", "main").ok());
     main.is_some() && main == ident("_thread", "get_ident").ok()
-}
-
-/// A pool of `threads` workers (0: one per core), each started now (threads start
-/// lazily), as `Renderer::new` makes its own.
-fn start_pool(threads: usize) -> machband::Result<Arc<rayon::ThreadPool>> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("machband-{i}"))
-        .build()
-        .map_err(|e| Error::Threads {
-            threads,
-            message: e.to_string(),
-        })?;
-    pool.broadcast(|_| ());
-    Ok(Arc::new(pool))
 }
 
 /// The frame's width and height.

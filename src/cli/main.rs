@@ -251,26 +251,18 @@ impl AovSet {
         };
         let mut image = Image::default();
         let mut dest = Dest::linear_image(&mut image).region(region);
-        dest = if self.depth {
-            dest.depth(&mut a.depth)
-        } else {
-            dest
-        };
-        dest = if self.normal {
-            dest.normals(&mut a.normals)
-        } else {
-            dest
-        };
-        dest = if self.mesh {
-            dest.mesh_ids(&mut a.mesh_ids)
-        } else {
-            dest
-        };
-        dest = if self.triangle {
-            dest.triangle_ids(&mut a.triangle_ids)
-        } else {
-            dest
-        };
+        if self.depth {
+            dest = dest.depth(&mut a.depth);
+        }
+        if self.normal {
+            dest = dest.normals(&mut a.normals);
+        }
+        if self.mesh {
+            dest = dest.mesh_ids(&mut a.mesh_ids);
+        }
+        if self.triangle {
+            dest = dest.triangle_ids(&mut a.triangle_ids);
+        }
         r.render(p, dest)?;
         Ok(Rendered::WithAovs(image, a))
     }

@@ -72,6 +72,14 @@ impl Renderer {
 
     /// A renderer on `threads` worker threads of its own (0: one per core).
     pub fn new(threads: usize) -> Result<Renderer> {
+        Ok(Renderer::on_pool(Renderer::start_pool(threads)?))
+    }
+
+    /// The pool [`Renderer::new`] makes: `threads` workers (0: one per core), named
+    /// `machband-i`, every one started now (threads start lazily) so that no frame pays
+    /// for it and frames after the first allocate nothing. For a caller that also needs
+    /// the pool itself, e.g. to run a render as a job in it ([`Renderer::on_pool`]).
+    pub fn start_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .thread_name(|i| format!("machband-{i}"))
@@ -80,10 +88,8 @@ impl Renderer {
                 threads,
                 message: e.to_string(),
             })?;
-        // Start every worker now (threads start lazily), so that no frame pays for it
-        // and frames after the first allocate nothing.
         pool.broadcast(|_| ());
-        Ok(Renderer::on_pool(Arc::new(pool)))
+        Ok(Arc::new(pool))
     }
 
     /// Reports the progress of every later frame to `f` (once the geometry is binned, then
